@@ -1,0 +1,24 @@
+"""The one exception family users see: every bad input names the file, the field and the fix."""
+
+from __future__ import annotations
+
+
+class LfhcpError(Exception):
+    """Base class for every error lfhcp-data reports to a user (exit code non-zero, no traceback)."""
+
+
+class InputError(LfhcpError):
+    """Bad user data or configuration.
+
+    The message always reads ``<file>: <field>[ row <row>]: <problem>. Fix: <fix>`` so that a user
+    can find the offending value without reading our code.
+    """
+
+    def __init__(self, file: str, field: str, problem: str, fix: str, row: int | None = None):
+        self.file, self.field, self.problem, self.fix, self.row = str(file), field, problem, fix, row
+        where = f"{self.field} row {row}" if row is not None else self.field
+        super().__init__(f"{self.file}: {where}: {problem}. Fix: {fix}")
+
+
+class StageError(LfhcpError):
+    """A stage could not run (missing upstream output, lock held, ...)."""
