@@ -26,7 +26,7 @@ test-fast: setup
 	$(BIN)/python -m pytest -m "not slow"
 
 schemas: setup
-	$(BIN)/python -m lfhcp_data.store.schemas schemas
+	$(BIN)/lfhcp-data schemas schemas
 
 clean:
 	rm -rf $(VENV) runs

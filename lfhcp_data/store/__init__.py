@@ -1,1 +1,1 @@
-"""store."""
+"""The artefact store: run directories, fingerprints, manifests, atomic commits and locks."""

@@ -1,0 +1,57 @@
+"""Options every command shares, and the one place user-facing errors become exit codes."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+from rich.console import Console
+
+from ..config.pipeline import DEFAULT_PIPELINE, PipelineConfig, load_pipeline
+from ..errors import LfhcpError
+from ..stages.base import RunOptions
+from ..store.run import RunDir
+
+console = Console(stderr=True)
+
+RunOpt = Annotated[Path, typer.Option("--run", help="Run directory holding one folder per stage.")]
+PipelineOpt = Annotated[str, typer.Option("--pipeline", help="Pipeline TOML: a name (quick, paper) or a path.")]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option("--set", help="Override one parameter, e.g. --set window.stride=1 (repeatable)."),
+]
+WaitOpt = Annotated[float, typer.Option("--wait", help="Seconds to wait if another process holds the run.")]
+WorkersOpt = Annotated[int, typer.Option("--workers", min=1, help="Worker processes for parallel stages.")]
+DEFAULT_RUN = Path("runs/default")
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def reports_errors(func: F) -> F:
+    """Print an LfhcpError as one red line and exit 1, instead of a traceback."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except LfhcpError as exc:
+            console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+            raise typer.Exit(1) from None
+        except KeyboardInterrupt:
+            raise typer.Exit(130) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def resolve(run: Path, pipeline: str, overrides: list[str] | None) -> tuple[RunDir, PipelineConfig]:
+    """The run store and the validated pipeline configuration of a command's options."""
+    config, _ = load_pipeline(pipeline or DEFAULT_PIPELINE, overrides or [])
+    return RunDir(run), config
+
+
+def options(**kwargs: Any) -> RunOptions:
+    """Run options with the CLI's console."""
+    return RunOptions(console=console, **kwargs)

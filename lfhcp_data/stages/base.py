@@ -1,0 +1,72 @@
+"""What a stage is: a name, a code version, its upstream stages and a ``run`` over a context."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+from rich.console import Console
+
+from ..config.base import StrictModel
+from ..config.pipeline import PipelineConfig
+from ..store.manifest import StageManifest
+from ..store.run import RunDir
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How to run (not what to compute): never part of a fingerprint, never changes output bytes."""
+
+    sources: tuple[str, ...] | None = None  # ingest sources; None = reuse the run's, else synthetic
+    workers: int = 1
+    device: str = "cpu"
+    wait_s: float = 0.0  # how long to wait for another process's lock on the run
+    console: Console = field(default_factory=lambda: Console(stderr=True))
+
+
+@dataclass
+class StageContext:
+    """Everything a running stage may touch."""
+
+    run: RunDir
+    out: Path  # the stage's own folder: the only place it writes
+    config: StrictModel  # the stage's table of the pipeline
+    upstream: dict[str, StageManifest]
+    options: RunOptions
+
+    def upstream_dir(self, stage: str) -> Path:
+        """The folder of an upstream stage (read-only for this stage)."""
+        return self.run.stage_dir(stage)
+
+
+@dataclass
+class StageResult:
+    """What a stage reports for its manifest besides its files."""
+
+    rows: dict[str, int] = field(default_factory=dict)
+    counts: dict[str, float] = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Stage(ABC):
+    """One step of the pipeline. Subclasses set the class variables and implement :meth:`run`."""
+
+    name: ClassVar[str]
+    code_version: ClassVar[str]  # bump whenever the stage's output bytes would change
+    upstream: ClassVar[tuple[str, ...]] = ()
+
+    def config(self, pipeline: PipelineConfig) -> StrictModel:
+        """This stage's table of the pipeline configuration."""
+        return getattr(pipeline, self.name)
+
+    def input_fingerprints(
+        self, run: RunDir, upstream_fingerprints: dict[str, str], options: RunOptions
+    ) -> dict[str, str] | None:
+        """Fingerprints of what the stage reads; None when they cannot be known yet."""
+        return dict(upstream_fingerprints)
+
+    @abstractmethod
+    def run(self, ctx: StageContext) -> StageResult:
+        """Compute the stage's outputs into ``ctx.out``, each file written atomically."""

@@ -1,0 +1,47 @@
+"""Zarr v3 group and array creation with the project's codecs, written atomically as whole groups."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import zarr
+from zarr.codecs import ZstdCodec
+
+
+def open_new_group(path: Path, attributes: dict | None = None) -> zarr.Group:
+    """Create an empty Zarr v3 group at ``path`` (which must not exist yet)."""
+    return zarr.open_group(store=str(path), mode="w-", zarr_format=3, attributes=attributes or {})
+
+
+def create_array(
+    group: zarr.Group,
+    name: str,
+    shape: tuple[int, ...],
+    dtype: str | np.dtype,
+    chunk_rows: int,
+    zstd_level: int,
+    shard_rows: int | None = None,
+    fill_value: float | int | None = None,
+) -> zarr.Array:
+    """An array chunked (and optionally sharded) along axis 0 only, zstd-compressed when level > 0."""
+    rows = max(1, min(chunk_rows, shape[0] or 1))
+    chunks = (rows,) + tuple(shape[1:])
+    shards = None
+    if shard_rows is not None:
+        per = max(1, shard_rows // rows) * rows
+        shards = (per,) + tuple(shape[1:])
+    return group.create_array(
+        name,
+        shape=shape,
+        dtype=dtype,
+        chunks=chunks,
+        shards=shards,
+        compressors=ZstdCodec(level=zstd_level) if zstd_level > 0 else None,
+        fill_value=fill_value,
+    )
+
+
+def open_group(path: Path) -> zarr.Group:
+    """Open an existing Zarr v3 group read-only."""
+    return zarr.open_group(store=str(path), mode="r", zarr_format=3)

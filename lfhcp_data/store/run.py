@@ -1,0 +1,100 @@
+"""A run directory: one folder per stage, each complete only once its marker names its fingerprint.
+
+Layout::
+
+    <run>/.lock                  held by the process writing the run
+    <run>/<stage>/_BUILDING      fingerprint the folder is being built for (resumable partial work)
+    <run>/<stage>/...            the stage's outputs, each written to a temporary name and renamed
+    <run>/<stage>/manifest.json  the StageManifest
+    <run>/<stage>/_COMPLETE      the fingerprint again, written last: its presence means "complete"
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+
+from . import atomic
+from .hashing import sha256_file
+from .manifest import OutputFile, StageManifest
+from .paths import BUILDING, COMPLETE, MANIFEST, TMP_PREFIX
+
+MARKERS = frozenset({MANIFEST, COMPLETE, BUILDING})
+
+
+class StageState(StrEnum):
+    """Where a stage folder stands relative to the fingerprint the current configuration asks for."""
+
+    COMPLETE = "complete"  # marker present, fingerprint matches
+    STALE = "stale"  # complete, but for another fingerprint (config, code or inputs changed)
+    PARTIAL = "partial"  # started, never completed (killed or failed): resumable if same fingerprint
+    MISSING = "missing"  # never started
+
+
+class RunDir:
+    """The artefact store of one run, rooted at ``root``."""
+
+    def __init__(self, root: Path | str):
+        self.root = Path(root)
+
+    def stage_dir(self, stage: str) -> Path:
+        """The folder a stage writes into (and nowhere else)."""
+        return self.root / stage
+
+    def manifest(self, stage: str) -> StageManifest | None:
+        """The manifest of a complete stage, or None if the stage is not complete."""
+        folder = self.stage_dir(stage)
+        marker, manifest_path = folder / COMPLETE, folder / MANIFEST
+        if not (marker.is_file() and manifest_path.is_file()):
+            return None
+        manifest = StageManifest.model_validate_json(manifest_path.read_text())
+        if marker.read_text().strip() != manifest.fingerprint:
+            return None
+        return manifest
+
+    def state(self, stage: str, expected: str | None) -> StageState:
+        """The stage's state given the fingerprint the current configuration expects (None: unknown)."""
+        manifest = self.manifest(stage)
+        if manifest is not None:
+            return StageState.COMPLETE if manifest.fingerprint == expected else StageState.STALE
+        return StageState.PARTIAL if self.stage_dir(stage).exists() else StageState.MISSING
+
+    def begin(self, stage: str, fingerprint: str) -> Path:
+        """Prepare the stage folder for building ``fingerprint`` and return it.
+
+        Partial work for the same fingerprint is kept (the stage may resume it); anything else in the
+        folder (another fingerprint's outputs, a completed stale run) is removed first. The old
+        completion marker goes first, so a crash here never leaves a folder that looks complete.
+        """
+        folder = self.stage_dir(stage)
+        building = folder / BUILDING
+        same = building.is_file() and building.read_text().strip() == fingerprint
+        if not same and folder.exists():
+            atomic.remove(folder / COMPLETE)
+            atomic.remove(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic.remove(folder / COMPLETE)
+        atomic.clean_temporaries(folder)
+        if not same:
+            atomic.write_text(building, fingerprint)
+        return folder
+
+    def list_outputs(self, stage: str) -> list[OutputFile]:
+        """Every file in the stage folder except markers and temporaries, sorted, with size and sha256."""
+        folder = self.stage_dir(stage)
+        files = []
+        for p in sorted(folder.rglob("*")):
+            rel = p.relative_to(folder)
+            if not p.is_file() or rel.as_posix() in MARKERS or any(
+                part.startswith(TMP_PREFIX) for part in rel.parts
+            ):
+                continue
+            files.append(OutputFile(path=rel.as_posix(), bytes=p.stat().st_size, sha256=sha256_file(p)))
+        return files
+
+    def commit(self, manifest: StageManifest) -> None:
+        """Write the manifest, then the completion marker (last), then drop the building marker."""
+        folder = self.stage_dir(manifest.stage)
+        atomic.write_text(folder / MANIFEST, manifest.model_dump_json(indent=2) + "\n")
+        atomic.write_text(folder / COMPLETE, manifest.fingerprint + "\n")
+        atomic.remove(folder / BUILDING)

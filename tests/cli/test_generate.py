@@ -1,0 +1,125 @@
+"""generate / status / skip logic through the real CLI, on a small synthetic recording."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from lfhcp_data import __version__
+from lfhcp_data.cli import app
+from lfhcp_data.kernels import windowing
+from lfhcp_data.store.paths import BUILDING, COMPLETE
+
+SMALL = ["--set", "ingest.synthetic.duration_s=30"]
+runner = CliRunner()
+
+
+def invoke(*args: str):
+    result = runner.invoke(app, list(args), catch_exceptions=False)
+    return result
+
+
+def status(run: Path, *extra: str) -> dict:
+    result = invoke("status", "--run", str(run), "--json", *SMALL, *extra)
+    assert result.exit_code == 0, result.output
+    return {s["name"]: s for s in json.loads(result.stdout)["stages"]}
+
+
+def test_version():
+    result = invoke("--version")
+    assert result.exit_code == 0 and __version__ in result.stdout
+
+
+def test_generate_then_noop_then_changed_parameter_reruns_window_only(tmp_path):
+    run = tmp_path / "run"
+    assert status(run)["ingest"]["state"] == "missing"
+    first = invoke("generate", "--run", str(run), *SMALL)
+    assert first.exit_code == 0, first.output
+    s1 = status(run)
+    assert {k: v["state"] for k, v in s1.items()} == {"ingest": "complete", "window": "complete"}
+    assert s1["window"]["rows"]["windows"] == len(windowing.window_bases(1500, 8))
+    assert set(s1["window"]["outputs"]) >= {"index.parquet", "windows.zarr/zarr.json"}
+    manifests = {n: (run / n / "manifest.json").read_bytes() for n in ("ingest", "window")}
+
+    again = invoke("generate", "--run", str(run), *SMALL)
+    assert again.exit_code == 0 and again.output.count("skipped") == 2
+    assert {n: (run / n / "manifest.json").read_bytes() for n in manifests} == manifests
+
+    assert status(run, "--set", "window.stride=4")["window"]["state"] == "stale"
+    changed = invoke("generate", "--run", str(run), *SMALL, "--set", "window.stride=4")
+    assert changed.exit_code == 0, changed.output
+    assert (run / "ingest" / "manifest.json").read_bytes() == manifests["ingest"]
+    assert (run / "window" / "manifest.json").read_bytes() != manifests["window"]
+    s2 = status(run, "--set", "window.stride=4")
+    assert s2["window"]["rows"]["windows"] == len(windowing.window_bases(1500, 4))
+    # a changed ingest parameter re-runs everything downstream
+    assert status(run, "--set", "window.stride=4", "--set", "ingest.synthetic.seed=7")["window"]["fingerprint"] != s2["window"]["fingerprint"]
+
+
+def test_stage_alone_needs_its_upstream(tmp_path):
+    result = invoke("window", "--run", str(tmp_path / "r"), *SMALL)
+    assert result.exit_code == 1
+    assert "needs 'ingest'" in result.output and "generate" in result.output
+
+
+def test_bad_config_is_a_clear_error(tmp_path):
+    result = invoke("generate", "--run", str(tmp_path / "r"), "--set", "window.strid=2")
+    assert result.exit_code == 1
+    assert "window.strid" in result.output and "unknown key" in result.output
+    assert not (tmp_path / "r").exists()
+
+
+def test_failure_mid_stage_leaves_no_marker_and_the_next_run_completes(tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    real = windowing.cut_windows
+    calls = {"n": 0}
+
+    def failing(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise RuntimeError("injected failure")
+        return real(*args, **kwargs)
+
+    import lfhcp_data.stages.window as window_stage
+
+    monkeypatch.setattr(window_stage, "cut_windows", failing)
+    with pytest.raises(RuntimeError, match="injected"):
+        runner.invoke(app, ["generate", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16"], catch_exceptions=False)
+    assert not (run / "window" / COMPLETE).exists() and (run / "window" / BUILDING).exists()
+    assert not (run / "window" / "windows.zarr").exists()
+    assert status(run, "--set", "window.chunk_windows=16")["window"]["state"] == "partial"
+    monkeypatch.setattr(window_stage, "cut_windows", real)
+    result = invoke("generate", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16")
+    assert result.exit_code == 0, result.output
+    assert "ingest: complete" in result.output and "window: resuming" in result.output
+    assert status(run, "--set", "window.chunk_windows=16")["window"]["state"] == "complete"
+
+
+@pytest.mark.slow
+def test_kill_9_mid_write_then_rerun_gives_the_same_bytes(tmp_path):
+    """A real SIGKILL during the window stage: no marker, and the rerun matches an uninterrupted run."""
+    args = ["--set", "ingest.synthetic.duration_s=900", "--set", "window.stride=1", "--set", "window.chunk_windows=256"]
+    cli = [sys.executable, "-m", "lfhcp_data.cli", "generate"]
+    clean = tmp_path / "clean"
+    subprocess.run([*cli, "--run", str(clean), *args], check=True, capture_output=True)
+
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([*cli, "--run", str(killed), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not any((killed / "window").glob(".tmp-*")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "window" / COMPLETE).exists()
+    subprocess.run([*cli, "--run", str(killed), *args], check=True, capture_output=True)
+    a = json.loads((clean / "window" / "manifest.json").read_text())
+    b = json.loads((killed / "window" / "manifest.json").read_text())
+    assert a["fingerprint"] == b["fingerprint"] and a["outputs"] == b["outputs"]
