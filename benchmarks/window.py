@@ -61,7 +61,10 @@ def main() -> None:
     start = time.perf_counter()
     peer = [window_one(pos, ori, vel, int(b)) for b in bases]
     peer_rate = len(bases) / (time.perf_counter() - start)
-    ours = cut_windows(pos, ori, vel, np.zeros((len(pos), 2)), bases)
+    cmd = np.zeros((len(pos), 2))
+    start = time.perf_counter()
+    ours = cut_windows(pos, ori, vel, cmd, bases)
+    ours_rate = len(bases) / (time.perf_counter() - start)
     diff = max(float(np.abs(ours.plan_pos - np.stack([p["plan_pos"] for p in peer])).max()),
                float(np.abs(ours.encoder - np.stack([p["encoder"] for p in peer])).max()))
 
@@ -70,7 +73,8 @@ def main() -> None:
     print(f"window  median {statistics.median(window_s):6.2f} s  (runs: {', '.join(f'{s:.2f}' for s in window_s)})")
     print(f"total   {total:6.2f} s  -> {n / total:,.0f} windows/s (target: < 10 s)")
     print(f"public-code loop (scipy Rotation per window, arrays only, no writing): {peer_rate:,.0f} windows/s")
-    print(f"ratio (ours incl. ingest and Zarr writing / peer compute only): {n / total / peer_rate:.1f}x")
+    print(f"ours, compute only (all window arrays, same windows): {ours_rate:,.0f} windows/s -> {ours_rate / peer_rate:.1f}x the peer")
+    print(f"whole stage (ingest + all arrays + Zarr writing) vs peer compute only: {n / total / peer_rate:.2f}x")
     print(f"max |ours - peer| over {len(bases)} windows: {diff:.2e} m")
 
 

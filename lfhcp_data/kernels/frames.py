@@ -23,6 +23,15 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     return m.reshape(q.shape[:-1] + (3, 3))
 
 
+def body_x_axis(q: np.ndarray) -> np.ndarray:
+    """The body x axis (heading direction) in the world frame of quaternions (..., 4): (..., 3).
+
+    The first column of :func:`quat_to_matrix`, without building the whole matrix.
+    """
+    x, y, z, w = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
+    return np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], axis=-1)
+
+
 def yaw_from_quat(q: np.ndarray) -> np.ndarray:
     """Heading (rad, in (-pi, pi]) of quaternions (..., 4) x y z w: the z-rotation of the body x axis."""
     q = np.asarray(q, dtype=np.float64)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bspline import PLAN_STEPS, reference_offsets
-from .frames import quat_to_matrix
+from .frames import body_x_axis, quat_to_matrix
 
 REFERENCE_OFFSETS = reference_offsets()  # (34,) -8, 0, 8, 15, ..., 240
 FIRST_OFFSET = int(REFERENCE_OFFSETS[0])  # -8
@@ -61,17 +61,17 @@ def cut_windows(
         raise ValueError(f"window bases must lie in [{-FIRST_OFFSET}, {n - 1 - LAST_OFFSET}] for {n} rows")
     pos = np.asarray(pos, dtype=np.float64)
     vel = np.asarray(vel, dtype=np.float64)
-    rot_base = quat_to_matrix(ori[bases])  # (W, 3, 3)
+    ori = np.asarray(ori, dtype=np.float64)
+    rot_base = quat_to_matrix(ori[bases])  # (W, 3, 3); row vectors times R apply R^T
     rows = bases[:, None] + ENCODER_OFFSETS[None, :]  # (W, 249)
-    rel_pos = np.einsum("wji,wtj->wti", rot_base, pos[rows] - pos[bases][:, None, :])
-    rel_vel = np.einsum("wji,wtj->wti", rot_base, vel[rows])
+    rel_pos = (pos[rows] - pos[bases][:, None, :]) @ rot_base
+    rel_vel = vel[rows] @ rot_base
     encoder = np.concatenate([rel_pos[..., :2], rel_vel[..., :2]], axis=-1)
 
     plan = slice(-FIRST_OFFSET, -FIRST_OFFSET + PLAN_STEPS)  # encoder rows of offsets 0 ... 232
     plan_pos, plan_vel = rel_pos[:, plan, :2], rel_vel[:, plan, :2]
     plan_rows = rows[:, plan]
-    heading = quat_to_matrix(ori[plan_rows])[..., :, 0]  # body x axis in the world, (W, 233, 3)
-    heading_rel = np.einsum("wji,wtj->wti", rot_base, heading)
+    heading_rel = body_x_axis(ori[plan_rows]) @ rot_base  # (W, 233, 3)
     plan_yaw = np.unwrap(np.arctan2(heading_rel[..., 1], heading_rel[..., 0]), axis=1)
 
     steps = np.linalg.norm(np.diff(plan_pos, axis=1), axis=-1)
@@ -82,7 +82,7 @@ def cut_windows(
         plan_yaw=plan_yaw.astype(np.float32),
         reference_pts=rel_pos[:, REFERENCE_OFFSETS - FIRST_OFFSET, :2].astype(np.float32),
         odom_pos=pos[plan_rows].astype(np.float32),
-        odom_ori=np.asarray(ori, dtype=np.float64)[plan_rows].astype(np.float32),
+        odom_ori=ori[plan_rows].astype(np.float32),
         cmd=np.asarray(cmd, dtype=np.float64)[plan_rows].astype(np.float32),
         goal=plan_pos[:, -1, :].astype(np.float32),
         path_length=steps.sum(axis=1),
