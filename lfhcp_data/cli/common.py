@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
@@ -24,7 +25,9 @@ SetOpt = Annotated[
     typer.Option("--set", help="Override one parameter, e.g. --set window.stride=1 (repeatable)."),
 ]
 WaitOpt = Annotated[float, typer.Option("--wait", help="Seconds to wait if another process holds the run.")]
-WorkersOpt = Annotated[int, typer.Option("--workers", min=1, help="Worker processes for parallel stages.")]
+WorkersOpt = Annotated[int, typer.Option("--workers", min=1, help="Worker processes for parallel stages (default: all cores).")]
+DeviceOpt = Annotated[str, typer.Option("--device", help="Torch device for training and decoding: cpu, or cuda when present.")]
+DEFAULT_WORKERS = os.cpu_count() or 1
 DEFAULT_RUN = Path("runs/default")
 
 F = TypeVar("F", bound=Callable[..., Any])

@@ -8,7 +8,19 @@ import typer
 
 from ..stages import PIPELINE
 from ..stages.runner import run_stages
-from .common import DEFAULT_RUN, PipelineOpt, RunOpt, SetOpt, WaitOpt, options, reports_errors, resolve
+from .common import (
+    DEFAULT_RUN,
+    DEFAULT_WORKERS,
+    DeviceOpt,
+    PipelineOpt,
+    RunOpt,
+    SetOpt,
+    WaitOpt,
+    WorkersOpt,
+    options,
+    reports_errors,
+    resolve,
+)
 
 SourcesArg = Annotated[
     list[str] | None,
@@ -27,13 +39,16 @@ def register(app: typer.Typer) -> None:
         pipeline: PipelineOpt = "quick",
         set_: SetOpt = None,
         wait: WaitOpt = 0.0,
+        workers: WorkersOpt = DEFAULT_WORKERS,
+        device: DeviceOpt = "cpu",
     ) -> None:
         """Run every stage in order, skipping those already complete for the current configuration.
 
         Without SOURCE, a run reuses the recordings it was built from (a new run uses 'synthetic').
         """
         store, config = resolve(run, pipeline, set_)
-        run_stages(store, config, options(sources=tuple(sources) if sources else None, wait_s=wait))
+        sources = tuple(sources) if sources else None
+        run_stages(store, config, options(sources=sources, wait_s=wait, workers=workers, device=device))
 
     @app.command()
     @reports_errors
@@ -59,9 +74,11 @@ def _register_stage(app: typer.Typer, name: str, summary: str) -> None:
         pipeline: PipelineOpt = "quick",
         set_: SetOpt = None,
         wait: WaitOpt = 0.0,
+        workers: WorkersOpt = DEFAULT_WORKERS,
+        device: DeviceOpt = "cpu",
     ) -> None:
         store, config = resolve(run, pipeline, set_)
-        run_stages(store, config, options(wait_s=wait), [name])
+        run_stages(store, config, options(wait_s=wait, workers=workers, device=device), [name])
 
     command.__doc__ = f"Run stage '{name}' alone (its upstream must be complete): {summary}"
     app.command(name=name)(reports_errors(command))

@@ -1,0 +1,260 @@
+"""Stage ``sample``: S2 obstacle-trajectory samples g(K) per accepted window, plus the augmentations.
+
+Outputs (all Parquet, in ``<run>/sample/``):
+
+- ``sequences.parquet``: one row per candidate sequence (window x sample, and open-space ones).
+- ``obstacles.parquet``: one row per obstacle of a sequence: its motion law (position ``x, y`` at
+  time ``t0``, velocity, acceleration, jerk) and radius; ``render`` evaluates it at the scan steps.
+- ``windows.parquet``: what happened to every window (sequences made, or why it was dropped).
+
+Work is split into tasks of ``windows_per_task`` windows; each finished task is kept as a part
+file, so a killed run resumes where it stopped. Randomness comes from
+``SeedSequence(seed, (window_id, sample_id))``: the result does not depend on workers or order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from ..config.sample import SampleConfig
+from ..kernels.trajectories import (
+    CriticalFailure,
+    TrajectoryParams,
+    goal_directions,
+    is_open_space,
+    odometry_times,
+    sample_critical_obstacles,
+    sample_random_obstacles,
+    sample_rng,
+)
+from ..progress import progress_bar
+from ..store.arrays import open_group
+from ..store.atomic import remove
+from ..store.tables import read_parquet, write_parquet
+from .base import Stage, StageContext, StageResult
+from .parallel import run_tasks
+from .window import INDEX_FILE, WINDOWS_ZARR
+
+SEQUENCES_FILE = "sequences.parquet"
+OBSTACLES_FILE = "obstacles.parquet"
+WINDOWS_FILE = "windows.parquet"
+PARTS_DIR = "parts"
+
+KIND_CRITICAL, KIND_RANDOM = 1, 2  # obstacle kinds, as in dataset format v1
+SEQUENCE_KINDS = ("critical", "open_space")
+MOTION_FIELDS = ("x", "y", "t0", "vx", "vy", "ax", "ay", "jx", "jy", "radius")
+
+SEQUENCES_SCHEMA = pa.schema([
+    pa.field("candidate_id", pa.int64(), nullable=False),
+    pa.field("window_id", pa.int64(), nullable=False),
+    pa.field("sample_id", pa.int32(), nullable=False),
+    pa.field("kind", pa.string(), nullable=False),
+    pa.field("n_critical", pa.int16(), nullable=False),
+    pa.field("n_random", pa.int16(), nullable=False),
+])
+OBSTACLES_SCHEMA = pa.schema(
+    [pa.field("candidate_id", pa.int64(), nullable=False), pa.field("slot", pa.int16(), nullable=False),
+     pa.field("kind", pa.int8(), nullable=False)]
+    + [pa.field(name, pa.float64(), nullable=False) for name in MOTION_FIELDS]
+)
+WINDOWS_SCHEMA = pa.schema([
+    pa.field("window_id", pa.int64(), nullable=False),
+    pa.field("critical_sequences", pa.int32(), nullable=False),
+    pa.field("open_space_sequences", pa.int32(), nullable=False),
+    pa.field("reason", pa.string(), nullable=True),
+])
+
+
+@dataclass(frozen=True)
+class WindowInput:
+    """One window as a task sees it. critical_xy (M, 2) m and t_crit_s (M,) s, M = 0 if not accepted."""
+
+    window_id: int
+    accepted: bool
+    critical_xy: np.ndarray
+    t_crit_s: np.ndarray
+    plan_pos: np.ndarray  # (233, 2) m
+    plan_yaw: np.ndarray  # (233,) rad
+    cmd: np.ndarray  # (233, 2) v, omega
+    mean_speed: float
+
+
+@dataclass(frozen=True)
+class Task:
+    index: int
+    windows: tuple[WindowInput, ...]
+    config: SampleConfig
+
+
+def trajectory_params(config: SampleConfig) -> TrajectoryParams:
+    """The trajectory kernel's parameters from the stage's configuration."""
+    names = TrajectoryParams.__dataclass_fields__.keys() - {"open_space_turn_horizon_s"}
+    return TrajectoryParams(**{name: getattr(config, name) for name in names})
+
+
+def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
+    """Sequences, obstacles and window outcomes of one task (candidate ids local to the task)."""
+    cfg, params, times = task.config, trajectory_params(task.config), odometry_times()
+    seqs: list[tuple] = []
+    obstacles: list[np.ndarray] = []
+    outcomes: list[tuple] = []
+    for w in task.windows:
+        made, reason = [], None
+        if w.accepted and len(w.critical_xy):
+            for sample_id in range(cfg.samples_per_window):
+                rng = sample_rng(cfg.seed, w.window_id, sample_id)
+                crit = sample_critical_obstacles(rng, w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw, times, params)
+                if isinstance(crit, CriticalFailure):
+                    made, reason = [], crit.reason
+                    break
+                rows = [_motion_rows(KIND_CRITICAL, w.critical_xy, w.t_crit_s, _polar(crit.speed, crit.heading), crit.acceleration, crit.jerk, cfg.radius)]
+                n_random = 0
+                if cfg.random_obstacles and cfg.random_count_max > 0:
+                    rand = sample_random_obstacles(rng, None, w.plan_pos, w.plan_yaw, times, params, existing=crit.positions)
+                    n_random = rand.count
+                    zeros = np.zeros((n_random, 2))
+                    rows.append(_motion_rows(KIND_RANDOM, rand.positions[:, 0], times[:1].repeat(n_random), _polar(rand.speed, rand.heading), zeros, zeros, cfg.radius))
+                made.append(((w.window_id, sample_id, "critical", len(w.critical_xy), n_random), np.concatenate(rows)))
+        elif w.accepted:
+            reason = "no_critical_points"
+        else:
+            reason = "not_accepted_by_filter"
+        n_open = 0
+        if cfg.open_space:
+            goal = goal_directions(w.plan_pos, w.plan_yaw)
+            if is_open_space(w.mean_speed, w.cmd, goal, params):
+                made.append(((w.window_id, 0, "open_space", 0, 0), np.zeros((0, 3 + len(MOTION_FIELDS)))))
+                n_open = 1
+        for meta, rows in made:
+            candidate = len(seqs)
+            seqs.append(meta)
+            if len(rows):
+                rows = rows.copy()
+                rows[:, 0] = candidate
+                rows[:, 1] = np.arange(len(rows))
+                obstacles.append(rows)
+        outcomes.append((w.window_id, len(made) - n_open, n_open, reason))
+    return _tables(seqs, obstacles, outcomes)
+
+
+def _polar(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """Velocity vectors (k, 2) m/s of speeds (k,) and headings (k,) rad."""
+    return np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1)
+
+
+def _motion_rows(kind: int, origin, t0, velocity, acceleration, jerk, radius: float) -> np.ndarray:
+    """(k, 13) rows: candidate (filled later), slot (filled later), kind, then MOTION_FIELDS."""
+    k = len(origin)
+    return np.column_stack([
+        np.zeros(k), np.zeros(k), np.full(k, kind), origin, t0, velocity, acceleration, jerk, np.full(k, radius),
+    ])
+
+
+def _tables(seqs: list[tuple], obstacles: list[np.ndarray], outcomes: list[tuple]) -> tuple[pa.Table, pa.Table, pa.Table]:
+    cols = list(zip(*seqs)) if seqs else [[]] * 5
+    sequences = pa.Table.from_pydict({
+        "candidate_id": np.arange(len(seqs), dtype=np.int64),
+        "window_id": np.asarray(cols[0], np.int64), "sample_id": np.asarray(cols[1], np.int32),
+        "kind": pa.array(cols[2], pa.string()), "n_critical": np.asarray(cols[3], np.int16),
+        "n_random": np.asarray(cols[4], np.int16),
+    }, schema=SEQUENCES_SCHEMA)
+    rows = np.concatenate(obstacles) if obstacles else np.zeros((0, 3 + len(MOTION_FIELDS)))
+    obstacle_table = pa.Table.from_pydict({
+        "candidate_id": rows[:, 0].astype(np.int64), "slot": rows[:, 1].astype(np.int16), "kind": rows[:, 2].astype(np.int8),
+        **{name: rows[:, 3 + i] for i, name in enumerate(MOTION_FIELDS)},
+    }, schema=OBSTACLES_SCHEMA)
+    ocols = list(zip(*outcomes)) if outcomes else [[]] * 4
+    windows = pa.Table.from_pydict({
+        "window_id": np.asarray(ocols[0], np.int64), "critical_sequences": np.asarray(ocols[1], np.int32),
+        "open_space_sequences": np.asarray(ocols[2], np.int32), "reason": pa.array(ocols[3], pa.string()),
+    }, schema=WINDOWS_SCHEMA)
+    return sequences, obstacle_table, windows
+
+
+class SampleStage(Stage):
+    """Accepted windows and their critical points -> obstacle motion laws for every sequence."""
+
+    name = "sample"
+    code_version = "1"
+    upstream = ("window", "filter")
+
+    def run(self, ctx: StageContext) -> StageResult:
+        config: SampleConfig = ctx.config  # type: ignore[assignment]
+        final = [ctx.out / name for name in (SEQUENCES_FILE, OBSTACLES_FILE, WINDOWS_FILE)]
+        if not all(p.is_file() for p in final):
+            tasks = self._tasks(ctx, config)
+            parts = ctx.out / PARTS_DIR
+            parts.mkdir(exist_ok=True)
+            todo = [t for t in tasks if not _part_path(parts, t.index, 2).is_file()]
+            n_windows = sum(len(t.windows) for t in tasks)
+            with progress_bar(ctx.options.console, "sample", n_windows, unit="windows") as bar:
+                bar.advance(n_windows - sum(len(t.windows) for t in todo))
+
+                def keep(task: Task, tables: tuple[pa.Table, ...]) -> None:
+                    for i, table in enumerate(tables):
+                        write_parquet(table, _part_path(parts, task.index, i))
+                    bar.advance(len(task.windows))
+
+                run_tasks(sample_windows, todo, ctx.options.workers, keep)
+            self._concatenate(parts, len(tasks), final)
+            remove(parts)
+        return self._summary(final)
+
+    def _tasks(self, ctx: StageContext, config: SampleConfig) -> list[Task]:
+        group = open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)
+        plan_pos, plan_yaw, cmd = group["plan_pos"][:], group["plan_yaw"][:], group["cmd"][:]
+        speed = read_parquet(ctx.upstream_dir("window") / INDEX_FILE, ["mean_speed"]).column(0).to_numpy()
+        filt = ctx.upstream_dir("filter")
+        accepted = read_parquet(filt / "windows.parquet", ["window_id", "accepted"])
+        accepted_ids = set(accepted.filter(accepted.column("accepted")).column("window_id").to_pylist())
+        points = read_parquet(filt / "critical_points.parquet").sort_by([("window_id", "ascending"), ("rank", "ascending")])
+        pid = points.column("window_id").to_numpy()
+        pxy = np.stack([points.column("x").to_numpy(), points.column("y").to_numpy()], axis=1)
+        pt = points.column("t_crit_s").to_numpy()
+        starts = np.searchsorted(pid, np.arange(len(plan_pos)), side="left")
+        stops = np.searchsorted(pid, np.arange(len(plan_pos)), side="right")
+        windows = [
+            WindowInput(w, w in accepted_ids, pxy[a:b], pt[a:b], plan_pos[w].astype(np.float64),
+                        plan_yaw[w].astype(np.float64), cmd[w].astype(np.float64), float(speed[w]))
+            for w, (a, b) in enumerate(zip(starts, stops))
+        ]
+        step = config.windows_per_task
+        return [Task(i, tuple(windows[a : a + step]), config) for i, a in enumerate(range(0, len(windows), step))]
+
+    @staticmethod
+    def _concatenate(parts: Path, n_tasks: int, final: list[Path]) -> None:
+        """Join the parts in task order, renumbering candidate ids globally."""
+        sequences, obstacles, windows, offset = [], [], [], 0
+        for t in range(n_tasks):
+            seq, obs, win = (pq.read_table(_part_path(parts, t, i)) for i in range(3))
+            sequences.append(seq.set_column(0, "candidate_id", pc.add(seq.column(0), offset)))
+            obstacles.append(obs.set_column(0, "candidate_id", pc.add(obs.column(0), offset)))
+            windows.append(win)
+            offset += seq.num_rows
+        for table, path, schema in zip((sequences, obstacles, windows), final, (SEQUENCES_SCHEMA, OBSTACLES_SCHEMA, WINDOWS_SCHEMA)):
+            write_parquet(pa.concat_tables(table).cast(schema), path)
+
+    @staticmethod
+    def _summary(final: list[Path]) -> StageResult:
+        sequences, windows = pq.read_table(final[0]), pq.read_table(final[2])
+        kinds = sequences.column("kind").to_numpy(zero_copy_only=False)
+        reasons = windows.column("reason").to_pylist()
+        counts: dict[str, float] = {
+            "critical_sequences": float((kinds == "critical").sum()),
+            "open_space_sequences": float((kinds == "open_space").sum()),
+            "windows_sampled": float((windows.column("critical_sequences").to_numpy() > 0).sum()),
+        }
+        for reason in sorted({r for r in reasons if r}):
+            counts[f"windows_dropped.{reason}"] = float(reasons.count(reason))
+        rows = {"sequences": sequences.num_rows, "obstacles": pq.read_metadata(final[1]).num_rows}
+        return StageResult(rows=rows, counts=counts)
+
+
+def _part_path(parts: Path, task: int, table: int) -> Path:
+    return parts / f"task-{task:06d}-{table}.parquet"
