@@ -7,19 +7,32 @@ all chunks, the 15-subset table, and the samples-vs-coverage curve; optionally t
 (`obstacle_components` from poses, positions and velocities) and, as the peer, the authors'
 method (`np.histogramdd` per chunk, summed, then projected), whose result must agree.
 
-    .venv/bin/python benchmarks/coverage.py [--points 10000000] [--chunk 1000000] [--peer]
+With ``--stage``, the same number of critical obstacle-steps is also written as a dataset of
+format v1 (27 slots a sequence, 21 critical and 6 random, 47 steps; scans left at max range) and
+streamed by the coverage stage's pass (``dataset_coverage``: read the obstacle arrays shard by shard,
+components, every grid, merge, summary), with one and with two worker processes.
+
+    .venv/bin/python benchmarks/coverage.py [--points 10000000] [--chunk 1000000] [--peer] [--stage [--dataset DIR]]
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 
+from lfhcp_data.config.coverage import CoverageConfig
+from lfhcp_data.dataset.format import BEAMS, CRITICAL, MAX_RANGE_MM, RANDOM, SAMPLES_SCHEMA, STEPS
+from lfhcp_data.dataset.writer import create_dataset, write_samples, write_shard
 from lfhcp_data.kernels.coverage import COMPONENTS, PAPER_BINS, CoverageAccumulator, obstacle_components
+from lfhcp_data.stages.coverage import dataset_coverage
 
 CURVE = (1, 2, 5, 10, 20, 50)
+SLOTS, CRITICAL_SLOTS = 27, 21  # obstacle slots a sequence in the --stage dataset, the first 21 critical
 
 
 def random_chunk(rng: np.random.Generator, n: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
@@ -39,6 +52,55 @@ def random_geometry(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
             np.column_stack([speed * np.cos(heading), speed * np.sin(heading)]), np.full(n, 0.5))
 
 
+def write_dataset(folder: Path, critical_steps: int, samples: int, seed: int) -> int:
+    """A v1 dataset with at least ``critical_steps`` critical obstacle-steps; returns its sequences.
+
+    Robot poses random per step; obstacles within 3.5 m of the robot at 1 ... 2 m/s, any heading.
+    """
+    n = -(-critical_steps // (CRITICAL_SLOTS * STEPS))
+    layout = create_dataset(folder / "dataset.zarr", n, SLOTS)
+    kind = np.where(np.arange(SLOTS) < CRITICAL_SLOTS, CRITICAL, RANDOM).astype(np.int8)
+    for i in range(layout.n_shards):
+        a, b = layout.shard_rows(i)
+        rng = np.random.default_rng([seed, i])
+        m = b - a
+        pose = np.concatenate([rng.uniform(-2, 2, (m, STEPS, 2)), rng.uniform(-np.pi, np.pi, (m, STEPS, 1))], axis=-1)
+        bearing, dist = rng.uniform(-np.pi, np.pi, (m, SLOTS, STEPS)), rng.uniform(0.5, 3.5, (m, SLOTS, STEPS))
+        heading, speed = rng.uniform(-np.pi, np.pi, (m, SLOTS, 1)), rng.uniform(1, 2, (m, SLOTS, 1))
+        write_shard(folder / "dataset.zarr", i, {
+            "scans": np.full((m, STEPS, BEAMS), MAX_RANGE_MM, np.uint16), "pose": pose,
+            "cmd": np.zeros((m, STEPS, 2)), "goal": np.zeros((m, STEPS, 2)),
+            "obstacles": pose[:, None, :, :2] + dist[..., None] * np.stack([np.cos(bearing), np.sin(bearing)], -1),
+            "obstacle_velocity": np.broadcast_to(speed[..., None] * np.stack([np.cos(heading), np.sin(heading)], -1), (m, SLOTS, STEPS, 2)),
+            "obstacle_kind": np.broadcast_to(kind, (m, SLOTS)), "obstacle_radius": np.full((m, SLOTS), 0.5),
+        })
+    ids = np.arange(n)
+    write_samples(folder / "samples.parquet", pa.table({
+        "sequence_id": ids, "window_id": ids // samples, "sample_id": ids % samples, "kind": ["critical"] * n,
+        "n_critical": np.full(n, CRITICAL_SLOTS), "n_random": np.full(n, SLOTS - CRITICAL_SLOTS), "seed": np.zeros(n, np.uint64),
+        "recording": np.zeros(n, np.int32), "base_step": ids,
+    }).cast(SAMPLES_SCHEMA))
+    return n
+
+
+def stage_benchmark(points: int, samples: int, seed: int, folder: Path) -> None:
+    """Time the coverage stage's streamed pass over a dataset of ``points`` critical obstacle-steps."""
+    if not (folder / "samples.parquet").is_file():
+        t0 = time.perf_counter()
+        n = write_dataset(folder, points, samples, seed)
+        print(f"wrote {n:,} sequences to {folder} in {time.perf_counter() - t0:.1f} s (not timed below)")
+    for label, config, workers in (
+        ("headline only", CoverageConfig(pairs=False, random_obstacles=False, authors_grid=False), 1),
+        ("every grid   ", CoverageConfig(), 1),
+        ("every grid   ", CoverageConfig(), 2),
+    ):
+        t0 = time.perf_counter()
+        doc = dataset_coverage(str(folder), config, workers=workers)
+        wall = time.perf_counter() - t0
+        print(f"stage pass, {label}, {workers} worker(s): {wall:7.3f} s  ({doc.points['seen']:,} critical obstacle-steps, "
+              f"{doc.points['seen'] / wall / 1e6:.1f} M/s; DCS {doc.dcs():.3f} %)")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--points", type=int, default=10_000_000, help="obstacle-steps in all")
@@ -47,6 +109,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--geometry", action="store_true", help="also time obstacle_components")
     parser.add_argument("--peer", action="store_true", help="also time np.histogramdd and compare")
+    parser.add_argument("--stage", action="store_true", help="also time the coverage stage's pass over a written dataset")
+    parser.add_argument("--dataset", type=Path, help="folder for the --stage dataset (kept and reused); default a temporary one")
     args = parser.parse_args(argv)
 
     rng = np.random.default_rng(args.seed)
@@ -98,6 +162,15 @@ def main(argv: list[str] | None = None) -> None:
         worst = max(abs(a - b) for a, (_, b) in zip(peer, table))
         print(f"peer np.histogramdd {t_peer:7.3f} s (table only, no curve); "
               f"largest DCS difference {worst:.2e} % (edge-tolerance cases only)")
+
+    if args.stage:
+        del chunks
+        if args.dataset is not None:
+            args.dataset.mkdir(parents=True, exist_ok=True)
+            stage_benchmark(args.points, args.samples, args.seed, args.dataset)
+        else:
+            with tempfile.TemporaryDirectory() as tmp:
+                stage_benchmark(args.points, args.samples, args.seed, Path(tmp))
 
 
 if __name__ == "__main__":

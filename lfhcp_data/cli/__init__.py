@@ -6,8 +6,8 @@ from typing import Annotated
 
 import typer
 
-from .. import __version__
-from . import run, schemas, status
+from ..version import __version__
+from . import coverage, dataset, run, schemas, status
 
 app = typer.Typer(
     name="lfhcp-data",
@@ -33,6 +33,8 @@ def root(
 
 
 run.register(app)
+coverage.register(app)
+dataset.register(app)
 status.register(app)
 schemas.register(app)
 

@@ -81,9 +81,9 @@ def register(app: typer.Typer) -> None:
                              storage_options=storage_options(storage_option), console=console)
         c = result.info.counts
         if result.status == "unchanged":
-            console.print(f"[green]✓[/] {result.url}: already published with this content ({result.info.fingerprint[:12]}), nothing to do")
+            console.print(f"[green]✓[/] {result.url}: already published with this content ({result.info.fingerprint[:12]}), nothing to do", soft_wrap=True)
         else:
-            console.print(f"[green]✓[/] published {result.url}: {c.sequences:,} sequences, {c.scans:,} scans, fingerprint {result.info.fingerprint[:12]}")
+            console.print(f"[green]✓[/] published {result.url}: {c.sequences:,} sequences, {c.scans:,} scans, fingerprint {result.info.fingerprint[:12]}", soft_wrap=True)
 
     @app.command()
     @reports_errors
@@ -94,14 +94,14 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Check every file of a published version (or a run's render folder) against its manifest; exit 1 if any is bad."""
         report = verify_dataset(dest, quick=quick, storage_options=storage_options(storage_option), console=console)
-        out = Console()
+        out = Console(soft_wrap=True)
         mode = "sizes and metadata" if quick else "sha256, sizes and metadata"
         if report.ok:
-            out.print(f"[green]✓ intact[/] {report.url} ({report.kind}): {report.files} files, {report.bytes / 1e6:,.1f} MB, {mode} checked")
+            out.print(f"[green]✓ intact[/] {report.url} ({report.kind}): {report.files} files, {report.bytes / 1e6:,.1f} MB, {mode} checked", soft_wrap=True)
             return
         for p in report.problems:
             out.print(f"[red]✗[/] {p.file}: {p.problem}", highlight=False, soft_wrap=True)
-        out.print(f"[bold red]{len(report.problems)} problem(s)[/] in {report.url} ({mode} checked)")
+        out.print(f"[bold red]{len(report.problems)} problem(s)[/] in {report.url} ({mode} checked)", soft_wrap=True)
         raise typer.Exit(1)
 
     @app.command()
@@ -119,7 +119,7 @@ def register(app: typer.Typer) -> None:
         if as_json:
             typer.echo(json.dumps({**info.model_dump(mode="json"), "files": len(rows), "bytes": stored, "array_bytes_uncompressed": raw}, indent=2))
             return
-        out = Console()
+        out = Console(soft_wrap=True)
         c = info.counts
         out.print(f"[bold]{dataset.url}[/]  version [bold]{info.version}[/]  format {info.format}  licence {info.licence}")
         out.print(f"fingerprint {info.fingerprint}  published {info.created_at:%Y-%m-%d %H:%M} UTC by lfhcp-data {info.package_version}")

@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from ..stages import PIPELINE
+from ..stages.registry import PIPELINE
 from ..stages.runner import run_stages
 from .common import (
     DEFAULT_RUN,
@@ -64,7 +64,7 @@ def register(app: typer.Typer) -> None:
         run_stages(store, config, options(sources=tuple(sources) if sources else None, wait_s=wait), ["ingest"])
 
     for stage in PIPELINE:
-        if stage.name != "ingest":
+        if stage.name not in ("ingest", "coverage"):  # both take a positional argument of their own
             _register_stage(app, stage.name, (type(stage).__doc__ or "").strip().splitlines()[0])
 
 

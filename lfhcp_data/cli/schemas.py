@@ -14,6 +14,9 @@ import pyarrow as pa
 import typer
 
 from ..config.pipeline import PipelineConfig
+from ..dataset.format import MANIFEST_SCHEMA, SAMPLES_SCHEMA
+from ..dataset.info import DatasetInfo
+from ..stages.coverage.document import COVERAGE_SCHEMA, Coverage
 from ..stages.ingest import ODOMETRY_TABLE_SCHEMA
 from ..stages.window import INDEX_SCHEMA
 from ..store.manifest import StageManifest
@@ -36,6 +39,11 @@ def _exports() -> dict[str, Callable[[], dict[str, Any]]]:
         "pipeline.schema.json": lambda: PipelineConfig.model_json_schema(),
         "odometry.schema.json": lambda: arrow_schema_json(ODOMETRY_TABLE_SCHEMA, "ingest/odometry.parquet"),
         "window-index.schema.json": lambda: arrow_schema_json(INDEX_SCHEMA, "window/index.parquet"),
+        "dataset.schema.json": lambda: DatasetInfo.model_json_schema(),
+        "dataset-samples.schema.json": lambda: arrow_schema_json(SAMPLES_SCHEMA, "samples.parquet"),
+        "dataset-manifest.schema.json": lambda: arrow_schema_json(MANIFEST_SCHEMA, "manifest.parquet"),
+        "coverage.schema.json": lambda: Coverage.model_json_schema(),
+        "coverage-table.schema.json": lambda: arrow_schema_json(COVERAGE_SCHEMA, "coverage/coverage.parquet"),
     }
 
 

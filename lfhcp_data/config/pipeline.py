@@ -11,7 +11,13 @@ from pydantic import BaseModel, Field, ValidationError
 
 from ..errors import InputError
 from .base import StrictModel
+from .coverage import CoverageConfig
+from .filter import FilterConfig
+from .hallucinate import HallucinateConfig
 from .ingest import IngestConfig
+from .render import RenderConfig
+from .report import ReportConfig
+from .sample import SampleConfig
 from .window import WindowConfig
 
 PIPELINES_DIR = Path(__file__).resolve().parents[2] / "pipelines"
@@ -23,6 +29,12 @@ class PipelineConfig(StrictModel):
 
     ingest: IngestConfig = Field(default_factory=IngestConfig, description="Odometry ingest and resampling.")
     window: WindowConfig = Field(default_factory=WindowConfig, description="Windowing of plans.")
+    hallucinate: HallucinateConfig = Field(default_factory=HallucinateConfig, description="Training of the hallucination network h_psi.")
+    filter: FilterConfig = Field(default_factory=FilterConfig, description="Critical-point sampling, selection and filtering.")
+    sample: SampleConfig = Field(default_factory=SampleConfig, description="Obstacle trajectories through the critical points, and augmentation.")
+    render: RenderConfig = Field(default_factory=RenderConfig, description="LiDAR rendering into dataset format v1.")
+    coverage: CoverageConfig = Field(default_factory=CoverageConfig, description="Dataset Coverage Score: bins, curve and extra scores.")
+    report: ReportConfig = Field(default_factory=ReportConfig, description="The self-contained HTML report.")
 
 
 def resolve_pipeline_path(name_or_path: str | Path) -> Path:

@@ -7,14 +7,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import UTC, datetime
 
-from .. import __version__
+from ..version import __version__
 from ..config.pipeline import PipelineConfig
 from ..errors import StageError
 from ..store.hashing import fingerprint
 from ..store.lock import RunLock
 from ..store.manifest import StageManifest
 from ..store.run import RunDir, StageState
-from . import PIPELINE, STAGES
+from .registry import PIPELINE, STAGES
 from .base import RunOptions, Stage, StageContext
 
 

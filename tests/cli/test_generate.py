@@ -19,6 +19,17 @@ from lfhcp_data.kernels import windowing
 from lfhcp_data.store.paths import BUILDING, COMPLETE
 
 SMALL = ["--set", "ingest.synthetic.duration_s=30"]
+#: The whole pipeline in seconds: a short recording and a token training schedule.
+TINY = SMALL + [
+    f"--set={key}"
+    for key in (
+        "hallucinate.phase1_epochs=2", "hallucinate.phase2_epochs=2", "hallucinate.tau_anneal_epochs=1",
+        "hallucinate.batch_size=16", "hallucinate.batches_per_epoch=1", "hallucinate.validation_windows=8",
+        "hallucinate.reconstruction_windows=2", "hallucinate.n_obstacles=3", "hallucinate.checkpoint_every=1",
+        "sample.samples_per_window=2", "render.rows_per_shard=64",
+    )
+]
+STAGES = ["ingest", "window", "hallucinate", "filter", "sample", "render", "coverage", "report"]
 runner = CliRunner()
 
 
@@ -38,30 +49,55 @@ def test_version():
     assert result.exit_code == 0 and __version__ in result.stdout
 
 
-def test_generate_then_noop_then_changed_parameter_reruns_window_only(tmp_path):
+def stage_commands(run: Path, *extra: str) -> list:
+    """``lfhcp-data ingest`` then ``lfhcp-data window``: the first two stages, alone."""
+    return [invoke(name, "--run", str(run), *SMALL, *extra) for name in ("ingest", "window")]
+
+
+def test_stage_commands_then_noop_then_changed_parameter_reruns_window_only(tmp_path):
     run = tmp_path / "run"
     assert status(run)["ingest"]["state"] == "missing"
-    first = invoke("generate", "--run", str(run), *SMALL)
-    assert first.exit_code == 0, first.output
+    for result in stage_commands(run):
+        assert result.exit_code == 0, result.output
     s1 = status(run)
-    assert {k: v["state"] for k, v in s1.items()} == {"ingest": "complete", "window": "complete"}
+    assert (s1["ingest"]["state"], s1["window"]["state"], s1["hallucinate"]["state"]) == ("complete", "complete", "missing")
     assert s1["window"]["rows"]["windows"] == len(windowing.window_bases(1500, 8))
     assert set(s1["window"]["outputs"]) >= {"index.parquet", "windows.zarr/zarr.json"}
     manifests = {n: (run / n / "manifest.json").read_bytes() for n in ("ingest", "window")}
 
-    again = invoke("generate", "--run", str(run), *SMALL)
-    assert again.exit_code == 0 and again.output.count("skipped") == 2
+    again = stage_commands(run)
+    assert all(r.exit_code == 0 and "skipped" in r.output for r in again)
     assert {n: (run / n / "manifest.json").read_bytes() for n in manifests} == manifests
 
     assert status(run, "--set", "window.stride=4")["window"]["state"] == "stale"
-    changed = invoke("generate", "--run", str(run), *SMALL, "--set", "window.stride=4")
-    assert changed.exit_code == 0, changed.output
+    for result in stage_commands(run, "--set", "window.stride=4"):
+        assert result.exit_code == 0, result.output
     assert (run / "ingest" / "manifest.json").read_bytes() == manifests["ingest"]
     assert (run / "window" / "manifest.json").read_bytes() != manifests["window"]
     s2 = status(run, "--set", "window.stride=4")
     assert s2["window"]["rows"]["windows"] == len(windowing.window_bases(1500, 4))
-    # a changed ingest parameter re-runs everything downstream
-    assert status(run, "--set", "window.stride=4", "--set", "ingest.synthetic.seed=7")["window"]["fingerprint"] != s2["window"]["fingerprint"]
+    # a changed ingest parameter changes every downstream fingerprint
+    s3 = status(run, "--set", "window.stride=4", "--set", "ingest.synthetic.seed=7")
+    assert all(s3[n]["fingerprint"] != s2[n]["fingerprint"] for n in STAGES)
+
+
+@pytest.mark.slow
+def test_generate_runs_every_stage_then_is_a_noop_and_a_render_change_reruns_only_downstream(tmp_path):
+    run = tmp_path / "run"
+    first = invoke("generate", "--run", str(run), "--workers", "1", *TINY)
+    assert first.exit_code == 0, first.output
+    s1 = {k: v for k, v in status(run, *TINY[len(SMALL):]).items()}
+    assert [s1[n]["state"] for n in STAGES] == ["complete"] * len(STAGES)
+    before = {n: (run / n / "manifest.json").read_bytes() for n in STAGES}
+
+    again = invoke("generate", "--run", str(run), *TINY)
+    assert again.exit_code == 0 and again.output.count("skipped") == len(STAGES)
+    assert {n: (run / n / "manifest.json").read_bytes() for n in STAGES} == before
+
+    changed = invoke("generate", "--run", str(run), *TINY, "--set", "render.rows_per_chunk=16")
+    assert changed.exit_code == 0, changed.output
+    after = {n: (run / n / "manifest.json").read_bytes() for n in STAGES}
+    assert [n for n in STAGES if after[n] != before[n]] == ["render", "coverage", "report"]
 
 
 def test_stage_alone_needs_its_upstream(tmp_path):
@@ -91,35 +127,38 @@ def test_failure_mid_stage_leaves_no_marker_and_the_next_run_completes(tmp_path,
     import lfhcp_data.stages.window as window_stage
 
     monkeypatch.setattr(window_stage, "cut_windows", failing)
+    assert invoke("ingest", "--run", str(run), *SMALL).exit_code == 0
     with pytest.raises(RuntimeError, match="injected"):
-        runner.invoke(app, ["generate", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16"], catch_exceptions=False)
+        runner.invoke(app, ["window", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16"], catch_exceptions=False)
     assert not (run / "window" / COMPLETE).exists() and (run / "window" / BUILDING).exists()
     assert not (run / "window" / "windows.zarr").exists()
     assert status(run, "--set", "window.chunk_windows=16")["window"]["state"] == "partial"
     monkeypatch.setattr(window_stage, "cut_windows", real)
-    result = invoke("generate", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16")
+    result = invoke("window", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16")
     assert result.exit_code == 0, result.output
-    assert "ingest: complete" in result.output and "window: resuming" in result.output
+    assert "window: resuming" in result.output
     assert status(run, "--set", "window.chunk_windows=16")["window"]["state"] == "complete"
 
 
 @pytest.mark.slow
 def test_kill_9_mid_write_then_rerun_gives_the_same_bytes(tmp_path):
     """A real SIGKILL during the window stage: no marker, and the rerun matches an uninterrupted run."""
-    args = ["--set", "ingest.synthetic.duration_s=900", "--set", "window.stride=1", "--set", "window.chunk_windows=256"]
-    cli = [sys.executable, "-m", "lfhcp_data.cli", "generate"]
+    args = ["--set", "ingest.synthetic.duration_s=120", "--set", "window.stride=1", "--set", "window.chunk_windows=256"]
+    cli = [sys.executable, "-m", "lfhcp_data.cli"]
     clean = tmp_path / "clean"
-    subprocess.run([*cli, "--run", str(clean), *args], check=True, capture_output=True)
+    for stage in ("ingest", "window"):
+        subprocess.run([*cli, stage, "--run", str(clean), *args], check=True, capture_output=True)
 
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([*cli, "--run", str(killed), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run([*cli, "ingest", "--run", str(killed), *args], check=True, capture_output=True)
+    proc = subprocess.Popen([*cli, "window", "--run", str(killed), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
     while not any((killed / "window").glob(".tmp-*")) and time.monotonic() < deadline:
         time.sleep(0.02)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not (killed / "window" / COMPLETE).exists()
-    subprocess.run([*cli, "--run", str(killed), *args], check=True, capture_output=True)
+    subprocess.run([*cli, "window", "--run", str(killed), *args], check=True, capture_output=True)
     a = json.loads((clean / "window" / "manifest.json").read_text())
     b = json.loads((killed / "window" / "manifest.json").read_text())
     assert a["fingerprint"] == b["fingerprint"] and a["outputs"] == b["outputs"]

@@ -1,0 +1,123 @@
+"""``coverage``: the Dataset Coverage Score as the paper's Table II, of a run or of any dataset.
+
+``lfhcp-data coverage --run DIR`` runs stage ``coverage`` (skipped when complete) and prints its
+result; ``lfhcp-data coverage DATASET`` scores a published version or a render folder (path or
+fsspec URL) without touching any run; ``--against OTHER`` adds a second dataset side by side. Both
+use the pipeline's ``[coverage]`` table (``--pipeline``, ``--set coverage.pairs=false``).
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..kernels.coverage import COMPONENTS
+from ..stages.coverage import COVERAGE_FILE, Coverage, dataset_coverage, load_coverage
+from ..stages.runner import run_stages
+from .common import DEFAULT_RUN, DEFAULT_WORKERS, PipelineOpt, RunOpt, SetOpt, WaitOpt, WorkersOpt, console, options, reports_errors, resolve
+from .dataset import StorageOpt, storage_options
+
+DatasetArg = Annotated[
+    str | None,
+    typer.Argument(help="A dataset: a published version or a run's render folder, path or fsspec URL. Without it: the run's stage 'coverage'.", show_default=False),
+]
+AgainstOpt = Annotated[str | None, typer.Option("--against", help="A second dataset (folder or URL), printed side by side.")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print the coverage documents as JSON instead of tables.")]
+SECTION_ENDS = (0, 4, 10)  # Table II's rules: after 4, 3 and 2 components
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``coverage`` to ``app``."""
+
+    @app.command(name="coverage")
+    @reports_errors
+    def coverage(
+        dataset: DatasetArg = None,
+        against: AgainstOpt = None,
+        run: RunOpt = DEFAULT_RUN,
+        pipeline: PipelineOpt = "quick",
+        set_: SetOpt = None,
+        wait: WaitOpt = 0.0,
+        workers: WorkersOpt = DEFAULT_WORKERS,
+        storage_option: StorageOpt = None,
+        as_json: JsonOpt = False,
+    ) -> None:
+        """Dataset Coverage Score of all 15 component subsets (paper Table II), of DATASET or of the run."""
+        store, config = resolve(run, pipeline, set_)
+        fsspec_options = storage_options(storage_option)
+        scored: list[tuple[str, Coverage]] = []
+        if dataset is None:
+            run_stages(store, config, options(wait_s=wait, workers=workers), ["coverage"])
+            scored.append((str(store.stage_dir("render")), load_coverage(store.stage_dir("coverage") / COVERAGE_FILE)))
+        else:
+            scored.append((dataset, dataset_coverage(dataset, config.coverage, fsspec_options, workers, console)))
+        if against is not None:
+            scored.append((against, dataset_coverage(against, config.coverage, fsspec_options, workers, console)))
+        if as_json:
+            typer.echo(json.dumps([{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2))
+            return
+        print_coverage(Console(), scored)
+
+
+def print_coverage(out: Console, scored: list[tuple[str, Coverage]]) -> None:
+    """Table II for one dataset (with the authors'-grid and paper columns) or two side by side, then the curve."""
+    labels = [chr(ord("A") + i) for i in range(len(scored))]
+    for label, (url, doc) in zip(labels, scored):
+        out.print(f"{label}: {url}  ({doc.sequences:,} sequences, S2 = {doc.samples_per_window}, "
+                  f"{doc.points['kept']:,} of {doc.points['seen']:,} critical obstacle-steps in bounds)", highlight=False, soft_wrap=True)
+    out.print(subset_table(labels, [doc for _, doc in scored]))
+    out.print(curve_table(labels, [doc for _, doc in scored]))
+    for label, (_, doc) in zip(labels, scored):
+        notes = []
+        if doc.authors_grid is not None and doc.authors_grid.subsets[0].paper is not None:
+            notes.append(f"on the authors' grid {doc.authors_grid.subsets[0].dcs:.2f} % over {', '.join(COMPONENTS)} vs paper {doc.authors_grid.subsets[0].paper:.2f} %")
+        if doc.pairs is not None:
+            notes.append(f"two nearest obstacles (r1, theta1, r2, theta2) {doc.pairs.dcs:.2f} %")
+        if doc.random is not None:
+            notes.append(f"random obstacles alone (not in the headline) {doc.random.subsets[0].dcs:.2f} %")
+        if notes:
+            out.print(f"{label}: " + "; ".join(notes), highlight=False, soft_wrap=True)
+
+
+def subset_table(labels: list[str], docs: list[Coverage]) -> Table:
+    """DCS (%) per subset in Table II order: the datasets' columns, then a difference or the paper's."""
+    table = Table(title="Dataset Coverage Score (%), critical obstacles")
+    table.add_column("components")
+    for label in labels:
+        table.add_column(label, justify="right")
+    one = len(docs) == 1
+    authors = docs[0].authors_grid if one else None
+    if len(docs) == 2:
+        table.add_column(f"{labels[1]} - {labels[0]}", justify="right")
+    if authors is not None:
+        table.add_column("authors' grid", justify="right")
+        if authors.subsets[0].paper is not None:
+            table.add_column("paper LfH-CP", justify="right")
+            table.add_column("paper Dyna-LfLH", justify="right")
+    for i, subset in enumerate(docs[0].subsets):
+        row = [", ".join(subset.components)] + [f"{doc.subsets[i].dcs:.2f}" for doc in docs]
+        if len(docs) == 2:
+            row.append(f"{docs[1].subsets[i].dcs - docs[0].subsets[i].dcs:+.2f}")
+        if authors is not None:
+            paper = authors.subsets[i]
+            row.append(f"{paper.dcs:.2f}")
+            if paper.paper is not None:
+                row += [f"{paper.paper:.2f}", f"{paper.paper_dyna_lflh:.2f}"]
+        table.add_row(*row, end_section=i in SECTION_ENDS)
+    return table
+
+
+def curve_table(labels: list[str], docs: list[Coverage]) -> Table:
+    """DCS over all four components against S (sample ids below S), one column per dataset."""
+    table = Table(title="DCS (%) against samples per window")
+    table.add_column("samples S", justify="right")
+    for label in labels:
+        table.add_column(label, justify="right")
+    values = [{p.samples: p.dcs for p in doc.curve} for doc in docs]
+    for s in sorted(set().union(*values)):
+        table.add_row(str(s), *(f"{v[s]:.2f}" if s in v else "" for v in values))
+    return table

@@ -1,0 +1,67 @@
+"""Parameters of the ``coverage`` stage: the Dataset Coverage Score's bins (METHOD.md section 8).
+
+The defaults are the paper's Table I. The bin rule itself (METHOD.md's ``ceil`` count, edges from
+``low``, a value equal to ``high`` in the last bin) is fixed by the coverage kernel, so only the
+bounds and resolutions are configurable.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field, field_validator, model_validator
+
+from .base import StrictModel
+
+
+class ComponentBins(StrictModel):
+    """Bounds and resolution of one coverage component: values in [low, high], bins of ``resolution``."""
+
+    low: float = Field(description="Lower bound (component's unit); a value below it does not count.")
+    high: float = Field(description="Upper bound; a value equal to it falls in the last bin.")
+    resolution: float = Field(gt=0, description="Bin width (component's unit).")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> ComponentBins:
+        if not self.high > self.low:
+            raise ValueError(f"high ({self.high}) must exceed low ({self.low})")
+        if (self.high - self.low) / self.resolution > 100_000:
+            raise ValueError(f"{(self.high - self.low) / self.resolution:.0f} bins is more than 100,000 per component")
+        return self
+
+
+class CoverageConfig(StrictModel):
+    """Which obstacle-steps are binned how, and which extra scores are computed beside the headline."""
+
+    r: ComponentBins = Field(
+        default_factory=lambda: ComponentBins(low=0.15, high=2.0, resolution=0.1),
+        description="r: centre distance minus radius (m); Table I 0.15 .. 2, 0.1.",
+    )
+    theta: ComponentBins = Field(
+        default_factory=lambda: ComponentBins(low=-180.0, high=180.0, resolution=5.0),
+        description="theta: bearing of the obstacle in the robot frame (deg); Table I -180 .. 180, 5.",
+    )
+    s: ComponentBins = Field(
+        default_factory=lambda: ComponentBins(low=1.0, high=2.0, resolution=0.1),
+        description="s: obstacle speed (m/s); Table I 1 .. 2, 0.1.",
+    )
+    psi: ComponentBins = Field(
+        default_factory=lambda: ComponentBins(low=-180.0, high=180.0, resolution=5.0),
+        description="psi: obstacle heading in the robot frame (deg); Table I -180 .. 180, 5.",
+    )
+    curve_samples: list[int] = Field(
+        default_factory=lambda: [1, 2, 5, 10, 20, 50],
+        description="S of the samples-vs-coverage curve (sample ids below S); those below the dataset's S2 are kept and S2 is added.",
+    )
+    pairs: bool = Field(True, description="Also score the (r, theta) of the two nearest critical obstacles at each step (multi-obstacle coverage).")
+    random_obstacles: bool = Field(True, description="Also score the random (augmentation) obstacles, separately from the headline.")
+    authors_grid: bool = Field(True, description="Also score on the authors' notebook grid (73 x 19 x 73 x 11 bins for Table I), the grid the paper's Table II numbers were computed on.")
+    sequences_per_task: int | None = Field(
+        None, ge=1, le=1_000_000,
+        description="Sequences read per parallel task (sequences); None = one dataset shard. Never changes the result.",
+    )
+
+    @field_validator("curve_samples")
+    @classmethod
+    def _counts(cls, value: list[int]) -> list[int]:
+        if not value or any(s < 1 for s in value) or sorted(set(value)) != value:
+            raise ValueError("curve_samples must be positive sample counts in increasing order, without repeats")
+        return value

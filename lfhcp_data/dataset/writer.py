@@ -1,0 +1,305 @@
+"""Writing format v1: the Zarr group, one shard at a time and kill-safe, then the two Parquet tables.
+
+The render stage calls, in order::
+
+    create_dataset(render / "dataset.zarr", n, k_slots)          # metadata only; keeps a resumable one
+    for i in missing_shards(render / "dataset.zarr"):            # in worker processes, any order
+        write_shard(render / "dataset.zarr", i, arrays_of_shard_i)
+    write_samples(render / "samples.parquet", table)              # last, atomically
+    write_file_manifest(render)                                   # very last, atomically
+
+Atomic shards. zarr 3.1's ``LocalStore.set`` does write a key to ``<key>.<uuid>.partial`` and
+rename it, so a single key never appears half-written; but that is an implementation detail (not a
+documented promise of the Store API), a kill -9 leaves the ``.partial`` file inside the store, and
+a shard is one file per array (8 keys), which no single ``set`` covers. So ``write_shard`` writes the
+shard with zarr into a private temporary store next to the dataset (``.tmp-<pid>-...``, holding
+byte-identical copies of the group's and arrays' ``zarr.json``), fsyncs each resulting shard file and
+renames it (``os.replace``) onto its key in the real store. A shard index is finished when all 8 of its files
+exist (``missing_shards``); each file appears whole or not at all, so a crash leaves at worst a
+shard with some arrays missing, which is listed as missing and rewritten with the same bytes. The
+bytes depend only on the metadata and the arrays (deterministic codecs, chunks in grid order,
+``write_empty_chunks`` on), never on worker count or order.
+
+Codec, measured on one thread over 256 sequences of ``synthetic.synthetic_arrays`` (1-27 moving
+circles, 54 % max-range beams; 2.2 MB chunks in 256-sequence shards), compression ratio and MB/s
+of raw data written / read; in brackets the ratio on a sparser scene set (71 % max range):
+
+    scans (uint16)                ratio          write   read
+    zstd level 1                  3.39 (4.36)    498     727
+    zstd level 3                  4.20 (5.10)    306     861
+    blosc-zstd 1 + bitshuffle     4.06 (4.97)    273     473
+    blosc-zstd 3 + bitshuffle     4.15 (5.03)    152     627
+    blosc-zstd 3 + byte shuffle   5.12 (6.39)    190     867    <- chosen, for every array
+    obstacles (float32): zstd 3 2.56, blosc-zstd 3 + byte shuffle 2.97
+
+Byte shuffle stores the high bytes of all ranges (a few distinct values, 0x13 for 5000 mm) before
+the low bytes, which zstd compresses well; bitshuffle gained nothing over plain zstd 3 here. At
+190 MB/s per core the codec needs about
+a minute of CPU for a paper-size render (12.7 GB of raw scans); reading is faster than that.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import zarr
+from zarr.codecs import BloscCodec, BloscShuffle
+
+from ..errors import InputError, LfhcpError
+from ..store import atomic
+from ..store.paths import TMP_PREFIX
+from ..store.tables import write_parquet
+from .files import local_rows, manifest_table
+from .format import (
+    ARRAY_SPECS,
+    ARRAYS,
+    BEAMS,
+    DATASET_ZARR,
+    DEFAULT_K_SLOTS,
+    DEFAULT_ROWS_PER_CHUNK,
+    DEFAULT_ROWS_PER_SHARD,
+    EMPTY,
+    FORMAT_VERSION,
+    MANIFEST_FILE,
+    MAX_RANGE_MM,
+    OBSTACLE_KINDS,
+    SAMPLES_FILE,
+    SAMPLES_SCHEMA,
+    SEQUENCE_KINDS,
+    STEPS,
+)
+
+#: Every array is written with every chunk stored, so an all-fill shard still gets its file.
+WRITE_CONFIG = {"write_empty_chunks": True}
+LAYOUT_KEYS = ("format", "n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard", "steps", "beams", "max_range_mm")
+
+
+def compressor() -> BloscCodec:
+    """The codec of every array: blosc with zstd level 3 and byte shuffle (see the module notes)."""
+    return BloscCodec(cname="zstd", clevel=3, shuffle=BloscShuffle.shuffle)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How a dataset's sequences are split into chunks and shards (from the group's attributes)."""
+
+    n_sequences: int
+    k_slots: int
+    rows_per_chunk: int
+    rows_per_shard: int
+
+    @property
+    def n_shards(self) -> int:
+        """Number of shard files per array: ceil(n_sequences / rows_per_shard)."""
+        return -(-self.n_sequences // self.rows_per_shard)
+
+    def shard_rows(self, shard_index: int) -> tuple[int, int]:
+        """The sequences ``[start, stop)`` of one shard (the last one may be short)."""
+        if not 0 <= shard_index < self.n_shards:
+            raise InputError(DATASET_ZARR, "shard_index", f"{shard_index} is outside 0 .. {self.n_shards - 1}", "write only the shards missing_shards lists")
+        start = shard_index * self.rows_per_shard
+        return start, min(self.n_sequences, start + self.rows_per_shard)
+
+
+def read_layout(path: Path | str) -> Layout:
+    """The layout stored in a dataset group's attributes, refusing a group that is not format v1."""
+    try:
+        attrs = zarr.open_group(store=str(path), mode="r", zarr_format=3).attrs.asdict()
+    except (FileNotFoundError, zarr.errors.GroupNotFoundError):
+        raise InputError(str(path), "zarr.json", "no Zarr group here", "call create_dataset first") from None
+    if attrs.get("format") != FORMAT_VERSION:
+        raise InputError(str(path), "format", f"group attribute format is {attrs.get('format')!r}, not {FORMAT_VERSION}", "create it with create_dataset")
+    return Layout(attrs["n_sequences"], attrs["k_slots"], attrs["rows_per_chunk"], attrs["rows_per_shard"])
+
+
+def create_dataset(
+    path: Path | str,
+    n_sequences: int,
+    k_slots: int = DEFAULT_K_SLOTS,
+    rows_per_chunk: int = DEFAULT_ROWS_PER_CHUNK,
+    rows_per_shard: int = DEFAULT_ROWS_PER_SHARD,
+    attributes: dict[str, Any] | None = None,
+) -> Layout:
+    """Create ``dataset.zarr`` (group and empty arrays, metadata only) and return its layout.
+
+    If ``path`` already holds a group with exactly this metadata (a resumed run), it is kept with its
+    finished shards; a group with other metadata is replaced. ``attributes`` (JSON) are added to the
+    group's, which already carry the format version and the layout.
+    """
+    path = Path(path)
+    if n_sequences < 0 or k_slots < 0:
+        raise InputError(str(path), "n_sequences", "sizes must be non-negative", "pass the number of sequences and slots")
+    if rows_per_chunk < 1 or rows_per_shard < rows_per_chunk or rows_per_shard % rows_per_chunk:
+        raise InputError(str(path), "rows_per_shard", f"{rows_per_shard} is not a positive multiple of rows_per_chunk {rows_per_chunk}", "choose rows_per_shard = m * rows_per_chunk")
+    clash = sorted(set(attributes or {}) & set(LAYOUT_KEYS))
+    if clash:
+        raise InputError(str(path), "attributes", f"keys {clash} are reserved by the format", "rename them")
+    layout = {"format": FORMAT_VERSION, "n_sequences": n_sequences, "k_slots": k_slots, "rows_per_chunk": rows_per_chunk,
+              "rows_per_shard": rows_per_shard, "steps": STEPS, "beams": BEAMS, "max_range_mm": MAX_RANGE_MM}
+    tmp = atomic.tmp_sibling(path)
+    atomic.remove(tmp)
+    group = zarr.open_group(store=str(tmp), mode="w-", zarr_format=3, attributes={**(attributes or {}), **layout})
+    for spec in ARRAYS:
+        shape = spec.shape(n_sequences, k_slots)
+        group.create_array(
+            spec.name, shape=shape, dtype=spec.dtype, chunks=(rows_per_chunk, *shape[1:]), shards=(rows_per_shard, *shape[1:]),
+            compressors=compressor(), fill_value=spec.fill_value, attributes={"unit": spec.unit, "description": spec.description},
+        )
+    if path.is_dir() and _metadata(path) == _metadata(tmp):
+        atomic.remove(tmp)
+    else:
+        atomic.remove(path)
+        os.replace(tmp, path)
+    return read_layout(path)
+
+
+def _metadata(path: Path) -> dict[str, bytes]:
+    """Every ``zarr.json`` under a group, by relative path."""
+    return {p.relative_to(path).as_posix(): p.read_bytes() for p in path.rglob("zarr.json")}
+
+
+def shard_keys(path: Path | str, shard_indices: list[int]) -> list[dict[str, str]]:
+    """For each shard index: array name -> key (path relative to the group) of its shard file."""
+    metas = {spec.name: zarr.open_array(store=str(Path(path) / spec.name), mode="r", zarr_format=3).metadata for spec in ARRAYS}
+    return [
+        {name: f"{name}/{meta.encode_chunk_key((i,) + (0,) * (len(meta.shape) - 1))}" for name, meta in metas.items()}
+        for i in shard_indices
+    ]
+
+
+def missing_shards(path: Path | str) -> list[int]:
+    """Shard indices not yet complete: some array lacks its shard file (a resumed run writes these)."""
+    path = Path(path)
+    indices = list(range(read_layout(path).n_shards))
+    keys = shard_keys(path, indices)
+    return [i for i, k in zip(indices, keys) if not all((path / key).is_file() for key in k.values())]
+
+
+def write_shard(path: Path | str, shard_index: int, arrays: dict[str, np.ndarray]) -> None:
+    """Write all sequences of one shard, for every array, atomically per file (see the module notes).
+
+    ``arrays`` holds every array of ARRAYS with axis 0 = the shard's sequences ``[start, stop)``:
+    scans (m, 47, 720) uint16 mm, pose (m, 47, 3), cmd (m, 47, 2), goal (m, 47, 2), obstacles and
+    obstacle_velocity (m, K, 47, 2) NaN in empty slots, obstacle_kind (m, K) int8, obstacle_radius
+    (m, K). Values are cast to the format's dtypes when that loses no kind (floats stay floats).
+    """
+    path = Path(path)
+    layout = read_layout(path)
+    start, stop = layout.shard_rows(shard_index)
+    data = _checked(path, arrays, start, stop - start, layout.k_slots)
+    (keys,) = shard_keys(path, [shard_index])
+    tmp = path.parent / f"{TMP_PREFIX}{os.getpid()}-{path.name}-shard{shard_index}"
+    atomic.remove(tmp)
+    try:
+        tmp.mkdir(parents=True)
+        shutil.copyfile(path / "zarr.json", tmp / "zarr.json")
+        for spec in ARRAYS:
+            (tmp / spec.name).mkdir()
+            shutil.copyfile(path / spec.name / "zarr.json", tmp / spec.name / "zarr.json")
+            array = zarr.open_array(store=str(tmp / spec.name), mode="r+", zarr_format=3).with_config(WRITE_CONFIG)
+            array[start:stop] = data[spec.name]
+        for name, key in keys.items():
+            src, dst = tmp / key, path / key
+            with open(src, "rb") as f:
+                os.fsync(f.fileno())
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(src, dst)
+        for name in keys:
+            _fsync_dir((path / keys[name]).parent)
+    finally:
+        atomic.remove(tmp)
+
+
+def _fsync_dir(folder: Path) -> None:
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _checked(path: Path, arrays: dict[str, np.ndarray], start: int, rows: int, k_slots: int) -> dict[str, np.ndarray]:
+    """The arrays cast to the format's dtypes, after checking names, shapes, ranges and empty slots."""
+    file = str(path)
+    if set(arrays) != set(ARRAY_SPECS):
+        missing, extra = sorted(set(ARRAY_SPECS) - set(arrays)), sorted(set(arrays) - set(ARRAY_SPECS))
+        raise InputError(file, "arrays", f"missing {missing}, unexpected {extra}", f"pass exactly {sorted(ARRAY_SPECS)}")
+    out = {}
+    for spec in ARRAYS:
+        a = np.asarray(arrays[spec.name])
+        want = spec.shape(rows, k_slots)
+        if a.shape != want:
+            raise InputError(file, spec.name, f"shape {a.shape}, expected {want} for sequences {start}..{start + rows - 1}", "pass one whole shard per call")
+        if not np.can_cast(a.dtype, spec.dtype, casting="same_kind"):
+            raise InputError(file, spec.name, f"dtype {a.dtype} cannot become {spec.dtype}", f"pass {spec.dtype} values")
+        if np.issubdtype(np.dtype(spec.dtype), np.integer) and a.size:
+            info = np.iinfo(spec.dtype)
+            lo, hi = a.min(), a.max()
+            if lo < info.min or hi > info.max:
+                raise InputError(file, spec.name, f"values {lo}..{hi} overflow {spec.dtype}", "pass values in range")
+        out[spec.name] = np.ascontiguousarray(a, dtype=spec.dtype)
+    if rows and out["scans"].max() > MAX_RANGE_MM:
+        row = int(np.flatnonzero((out["scans"] > MAX_RANGE_MM).any(axis=(1, 2)))[0])
+        raise InputError(file, "scans", f"range above {MAX_RANGE_MM} mm", "clip ranges at the max range (5000 = no return)", row=start + row)
+    kind = out["obstacle_kind"]
+    bad_kind = ~np.isin(kind, list(OBSTACLE_KINDS))
+    if bad_kind.any():
+        row = int(np.flatnonzero(bad_kind.any(axis=1))[0])
+        raise InputError(file, "obstacle_kind", f"values outside {OBSTACLE_KINDS}", "use 0 empty, 1 critical, 2 random", row=start + row)
+    all_nan = np.isnan(out["obstacles"]).all(axis=(2, 3))
+    all_finite = np.isfinite(out["obstacles"]).all(axis=(2, 3))
+    wrong = np.where(kind == EMPTY, ~all_nan, ~all_finite)
+    if wrong.any():
+        row = int(np.flatnonzero(wrong.any(axis=1))[0])
+        raise InputError(file, "obstacles", "empty slots must be all NaN and used slots finite", f"fill slots of kind {EMPTY} with NaN, others with positions", row=start + row)
+    return out
+
+
+def write_samples(path: Path | str, table: pa.Table) -> None:
+    """Write ``samples.parquet`` atomically after checking it against SAMPLES_SCHEMA.
+
+    One row per sequence in array order: ``sequence_id`` must be 0 .. n-1, and n must equal the
+    sibling ``dataset.zarr``'s sequence count when that exists.
+    """
+    path = Path(path)
+    file = str(path)
+    missing = [n for n in SAMPLES_SCHEMA.names if n not in table.column_names]
+    if missing:
+        raise InputError(file, "columns", f"missing {missing}", f"give every column of {SAMPLES_SCHEMA.names}")
+    try:
+        table = table.select(SAMPLES_SCHEMA.names).cast(SAMPLES_SCHEMA)
+    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as exc:
+        raise InputError(file, "schema", f"columns do not fit SAMPLES_SCHEMA ({exc})", "give non-null values of the schema's types") from None
+    n = table.num_rows
+    if not np.array_equal(table.column("sequence_id").to_numpy(), np.arange(n)):
+        raise InputError(file, "sequence_id", "not 0 .. n-1 in order", "one row per sequence, in array order")
+    kinds = set(table.column("kind").unique().to_pylist())
+    if not kinds <= set(SEQUENCE_KINDS):
+        raise InputError(file, "kind", f"values {sorted(kinds - set(SEQUENCE_KINDS))}", f"use {SEQUENCE_KINDS}")
+    zarr_path = path.parent / DATASET_ZARR
+    if zarr_path.is_dir() and (layout := read_layout(zarr_path)).n_sequences != n:
+        raise InputError(file, "rows", f"{n} rows, but {zarr_path} has {layout.n_sequences} sequences", "write one row per sequence")
+    write_parquet(table, path)
+
+
+def write_file_manifest(folder: Path | str) -> pa.Table:
+    """Write ``<folder>/manifest.parquet`` (every file's path, bytes, sha256, sorted) atomically; return it.
+
+    Refuses a folder whose dataset is incomplete (missing shards or no ``samples.parquet``), so a
+    manifest always describes a whole dataset.
+    """
+    folder = Path(folder)
+    zarr_path = folder / DATASET_ZARR
+    if not (folder / SAMPLES_FILE).is_file():
+        raise LfhcpError(f"{folder / SAMPLES_FILE}: missing. Fix: call write_samples before write_file_manifest")
+    if zarr_path.is_dir() and (missing := missing_shards(zarr_path)):
+        raise LfhcpError(f"{zarr_path}: shards {missing[:10]} are missing. Fix: write them before write_file_manifest")
+    table = manifest_table(local_rows(folder))
+    write_parquet(table, folder / MANIFEST_FILE)
+    return table

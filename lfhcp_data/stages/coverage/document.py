@@ -1,0 +1,159 @@
+"""``coverage.json`` and ``coverage.parquet``: the documents the coverage stage writes, and the paper's
+numbers they are shown beside."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+import pyarrow as pa
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from ...dataset.format import COVERAGE_JSON
+from ...errors import InputError
+from ...kernels.coverage import COMPONENTS, PAPER_SUBSETS
+
+COVERAGE_FILE = PurePosixPath(COVERAGE_JSON).name  # coverage.json, where publish looks for it
+COVERAGE_TABLE_FILE = "coverage.parquet"
+COVERAGE_FORMAT = "lfhcp-coverage/1"
+
+#: The paper's Table II, (LfH-CP, Dyna-LfLH) percent per subset, in PAPER_SUBSETS order.
+PAPER_TABLE_II: dict[tuple[str, ...], tuple[float, float]] = dict(zip(PAPER_SUBSETS, [
+    (62.21, 11.05), (100.0, 74.61), (99.18, 49.30), (100.0, 69.6), (93.20, 40.49),
+    (100.0, 99.13), (100.0, 89.47), (100.0, 89.40), (100.0, 86.52), (100.0, 89.06), (100.0, 91.41),
+    (100.0, 89.47), (100.0, 100.0), (100.0, 100.0), (100.0, 100.0),
+]))
+#: The authors' samples-vs-coverage curve (METHOD.md section 8: read off their figure, "about").
+PAPER_CURVE: tuple[tuple[int, float], ...] = ((10, 24.0), (20, 39.0), (50, 62.0), (100, 70.0))
+
+
+class _Doc(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SubsetDcs(_Doc):
+    """DCS of one component subset, percent."""
+
+    components: list[str]
+    dcs: float
+
+
+class CurvePoint(_Doc):
+    """DCS (percent) using only the samples with id below ``samples``."""
+
+    samples: int
+    dcs: float
+
+
+class PaperRow(_Doc):
+    """One subset on the authors' grid next to the paper's Table II (None when the bins are not Table I's)."""
+
+    components: list[str]
+    dcs: float
+    paper: float | None
+    paper_dyna_lflh: float | None
+
+
+class BinsInfo(_Doc):
+    """One component's grid."""
+
+    low: float
+    high: float
+    resolution: float
+    n_bins: int
+    rule: str
+
+
+class Scores(_Doc):
+    """All 15 subsets of some obstacles and the kernel's point counts."""
+
+    subsets: list[SubsetDcs]
+    points: dict[str, Any]
+
+
+class PairScores(_Doc):
+    """Two-obstacle coverage: (r, theta) of the two nearest critical obstacles at a step."""
+
+    dcs: float
+    reachable_bins: int
+    curve: list[CurvePoint]
+    points: dict[str, Any]
+
+
+class AuthorsGrid(_Doc):
+    """The same obstacle-steps on the authors' notebook grid, for a like-for-like look at the paper."""
+
+    bins: dict[str, BinsInfo]
+    subsets: list[PaperRow]
+    curve: list[CurvePoint]
+    paper_curve: list[CurvePoint] | None
+
+
+class Coverage(_Doc):
+    """``coverage.json``: the headline (critical obstacles only) first, then what else was scored.
+
+    ``points``: obstacle-steps seen, kept (all four components in bounds), out_of_bounds, missing
+    (NaN) and out_of_bounds_by_component. ``samples_per_window`` is the dataset's S2 (largest sample
+    id + 1); the curve stops there. ``obstacles``: critical and random obstacle slots in the dataset.
+    """
+
+    subsets: list[SubsetDcs]
+    curve: list[CurvePoint]
+    points: dict[str, Any]
+    format: str = COVERAGE_FORMAT
+    bins: dict[str, BinsInfo]
+    joint_bins: int
+    sequences: int
+    samples_per_window: int
+    obstacles: dict[str, int]
+    random: Scores | None
+    pairs: PairScores | None
+    authors_grid: AuthorsGrid | None
+
+    def dcs(self, components: tuple[str, ...] = COMPONENTS) -> float:
+        """The headline DCS of one subset (all four components by default), percent."""
+        wanted = sorted(components)
+        return next(s.dcs for s in self.subsets if sorted(s.components) == wanted)
+
+
+def load_coverage(path: Path) -> Coverage:
+    """A ``coverage.json`` written by this stage, or an InputError naming the file."""
+    try:
+        return Coverage.model_validate_json(path.read_bytes())
+    except FileNotFoundError:
+        raise InputError(str(path), "file", "missing", "run the coverage stage (lfhcp-data coverage --run RUN)") from None
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise InputError(str(path), ".".join(str(p) for p in err["loc"]) or "json", err["msg"], "re-run the coverage stage") from None
+
+
+COVERAGE_SCHEMA = pa.schema([
+    pa.field("components", pa.string(), nullable=False, metadata={"description": "comma-separated subset, Table II order"}),
+    pa.field("n_components", pa.int8(), nullable=False),
+    pa.field("joint_bins", pa.int64(), nullable=False, metadata={"description": "bins of the subset's joint grid"}),
+    pa.field("occupied_bins", pa.int64(), nullable=False, metadata={"description": "bins holding a critical obstacle-step"}),
+    pa.field("dcs", pa.float64(), nullable=False, metadata={"unit": "%", "description": "critical obstacles (the headline)"}),
+    pa.field("random_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "random obstacles alone"}),
+    pa.field("authors_grid_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "critical obstacles on the authors' grid"}),
+    pa.field("paper_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, LfH-CP"}),
+    pa.field("paper_dyna_lflh_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, Dyna-LfLH"}),
+])
+
+
+def coverage_table(doc: Coverage) -> pa.Table:
+    """``coverage.parquet``: one row per subset of ``doc``, in Table II order."""
+    n_bins = {name: b.n_bins for name, b in doc.bins.items()}
+    joint = [math.prod(n_bins[c] for c in s.components) for s in doc.subsets]
+    column = {
+        "components": [",".join(s.components) for s in doc.subsets],
+        "n_components": [len(s.components) for s in doc.subsets],
+        "joint_bins": joint,
+        "occupied_bins": [round(s.dcs * j / 100) for s, j in zip(doc.subsets, joint)],
+        "dcs": [s.dcs for s in doc.subsets],
+        "random_dcs": [s.dcs for s in doc.random.subsets] if doc.random else [None] * len(joint),
+        "authors_grid_dcs": [r.dcs for r in doc.authors_grid.subsets] if doc.authors_grid else [None] * len(joint),
+        "paper_dcs": [r.paper for r in doc.authors_grid.subsets] if doc.authors_grid else [None] * len(joint),
+        "paper_dyna_lflh_dcs": [r.paper_dyna_lflh for r in doc.authors_grid.subsets] if doc.authors_grid else [None] * len(joint),
+    }
+    return pa.Table.from_pydict(column, schema=COVERAGE_SCHEMA)

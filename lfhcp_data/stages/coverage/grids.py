@@ -1,0 +1,170 @@
+"""The grids of one coverage pass and the work of one task: obstacle arrays in, min-sample-id grids out.
+
+A task (:class:`CoverageTask`, picklable) names a dataset and a range of its sequences; a worker
+runs :func:`task_grids` on it and returns plain arrays, which the parent folds together with
+:meth:`Grids.merge` (elementwise minimum: order and split do not matter).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ...config.coverage import CoverageConfig
+from ...dataset.format import CRITICAL, EMPTY, RANDOM
+from ...dataset.reader import open_group
+from ...errors import InputError
+from ...kernels.coverage import (
+    COMPONENTS,
+    BinSpec,
+    CoverageAccumulator,
+    PairCoverageAccumulator,
+    obstacle_components,
+    pair_bins,
+    pair_components,
+)
+
+OBSTACLE_ARRAYS = ("obstacle_kind", "pose", "obstacles", "obstacle_velocity", "obstacle_radius")  # all a pass reads
+BLOCK_SEQUENCES = 512  # sequences turned into components at once inside a task (bounds its memory)
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """Which grids a pass fills: the headline's bins, and the optional random, authors and pair grids."""
+
+    bins: tuple[BinSpec, ...]
+    random: bool
+    authors: bool
+    pairs: bool
+
+    @classmethod
+    def of(cls, config: CoverageConfig) -> GridSpec:
+        """The grids a configuration asks for (its bounds and resolutions under METHOD.md's rule)."""
+        bins = tuple(BinSpec(name, *_bounds(config, name)) for name in COMPONENTS)
+        return cls(bins, config.random_obstacles, config.authors_grid, config.pairs)
+
+    def empty(self) -> Grids:
+        """Fresh grids (all bins empty); InputError when the configured grid is too large."""
+        try:
+            return Grids(
+                CoverageAccumulator(self.bins),
+                CoverageAccumulator(self.bins) if self.random else None,
+                CoverageAccumulator([BinSpec(b.name, b.low, b.high, b.resolution, rule="authors") for b in self.bins]) if self.authors else None,
+                PairCoverageAccumulator(pair_bins(self.bins[0], self.bins[1])) if self.pairs else None,
+            )
+        except ValueError as exc:
+            raise InputError("coverage", "bins", str(exc), "use coarser resolutions or narrower bounds") from None
+
+
+def _bounds(config: CoverageConfig, name: str) -> tuple[float, float, float]:
+    b = getattr(config, name)
+    return b.low, b.high, b.resolution
+
+
+GRID_NAMES = ("critical", "random", "authors", "pairs")
+
+
+@dataclass
+class Grids:
+    """The accumulators of one pass (None where not asked for) and the obstacle slots seen.
+
+    slots: int64 (3,) critical, random and unknown-kind obstacle slots of the sequences covered.
+    """
+
+    critical: CoverageAccumulator
+    random: CoverageAccumulator | None
+    authors: CoverageAccumulator | None
+    pairs: PairCoverageAccumulator | None
+    slots: np.ndarray = field(default_factory=lambda: np.zeros(3, np.int64))
+
+    def merge(self, other: Grids) -> Grids:
+        """Fold in another pass's grids (elementwise min, counts added); returns self."""
+        for name in GRID_NAMES:
+            mine = getattr(self, name)
+            if mine is not None:
+                mine.merge(getattr(other, name))
+        self.slots += other.slots
+        return self
+
+    def to_arrays(self) -> dict[str, Any]:
+        """Plain arrays (picklable without views), one ``to_arrays`` dict per grid, plus ``slots``."""
+        out: dict[str, Any] = {name: grid.to_arrays() for name in GRID_NAMES if (grid := getattr(self, name)) is not None}
+        return {**out, "slots": self.slots.copy()}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, Any]) -> Grids:
+        """Rebuild the grids of ``to_arrays`` (in the parent, from a worker's result)."""
+
+        def grid(name: str, kind: type) -> Any:
+            return kind.from_arrays(arrays[name]) if name in arrays else None
+
+        return cls(grid("critical", CoverageAccumulator), grid("random", CoverageAccumulator),
+                   grid("authors", CoverageAccumulator), grid("pairs", PairCoverageAccumulator), np.asarray(arrays["slots"], np.int64))
+
+
+@dataclass(frozen=True)
+class CoverageTask:
+    """Sequences ``[start, stop)`` of a dataset and their sample ids (stop - start,) int64."""
+
+    url: str
+    storage_options: dict[str, Any]
+    start: int
+    stop: int
+    sample_id: np.ndarray
+    spec: GridSpec
+
+
+def task_grids(task: CoverageTask) -> dict[str, Any]:
+    """Grids of one task's sequences, as ``Grids.to_arrays`` (a worker's result)."""
+    group = open_group(task.url, task.storage_options)
+    grids = task.spec.empty()
+    for a in range(task.start, task.stop, BLOCK_SEQUENCES):
+        b = min(a + BLOCK_SEQUENCES, task.stop)
+        add_block(grids, {name: group[name][a:b] for name in OBSTACLE_ARRAYS}, task.sample_id[a - task.start : b - task.start])
+    return grids.to_arrays()
+
+
+def add_block(grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray) -> None:
+    """Fold one block of m sequences into ``grids``.
+
+    arrays: the block of every array of OBSTACLE_ARRAYS: obstacle_kind (m, K) int8, pose (m, 47, 3),
+    obstacles and obstacle_velocity (m, K, 47, 2), obstacle_radius (m, K); sample_id (m,) int64.
+    Only slots in use are turned into components.
+    """
+    kind = arrays["obstacle_kind"]
+    critical, random = kind == CRITICAL, kind == RANDOM
+    grids.slots += (int(critical.sum()), int(random.sum()), int(((kind != EMPTY) & ~critical & ~random).sum()))
+    wanted = critical | random if grids.random is not None else critical
+    seq, slot = np.nonzero(wanted)
+    if len(seq) == 0:
+        return
+    pose, pos, vel, radius = (arrays[name] for name in ("pose", "obstacles", "obstacle_velocity", "obstacle_radius"))
+    parts = obstacle_components(pose[seq], pos[seq, slot], vel[seq, slot], radius[seq, slot][:, None])
+    comps = np.stack(parts, axis=-1)  # (U, 47, 4)
+    steps = comps.shape[1]
+    is_critical = kind[seq, slot] == CRITICAL
+    for grid, rows in ((grids.critical, is_critical), (grids.authors, is_critical), (grids.random, ~is_critical)):
+        if grid is not None and rows.any():
+            grid.update(comps[rows].reshape(-1, 4), np.repeat(sample_id[seq[rows]], steps))
+    if grids.pairs is not None:
+        _add_pairs(grids.pairs, comps[is_critical], seq[is_critical], sample_id)
+
+
+def _add_pairs(pairs: PairCoverageAccumulator, comps: np.ndarray, seq: np.ndarray, sample_id: np.ndarray) -> None:
+    """Fold the two nearest critical obstacles of every step of sequences with two or more of them.
+
+    comps (U, T, 4) components of critical slots; seq (U,) their sequences (sorted, as np.nonzero gives).
+    """
+    ids, first, count = np.unique(seq, return_index=True, return_counts=True)
+    rank = np.arange(len(seq)) - np.repeat(first, count)  # slot's place among its sequence's critical ones
+    many = count >= 2
+    if not many.any():
+        return
+    row = np.repeat(np.cumsum(many) - 1, count)  # row of the sequence among those with >= 2
+    keep = np.repeat(many, count)
+    table = np.full((int(many.sum()), int(count.max()), comps.shape[1], 4), np.nan)  # (n, Kc, T, 4)
+    table[row[keep], rank[keep]] = comps[keep]
+    points = pair_components(table.transpose(0, 2, 1, 3))  # (n, T, 4)
+    pairs.update(points.reshape(-1, 4), np.repeat(sample_id[ids[many]], comps.shape[1]))

@@ -1,0 +1,314 @@
+"""Stage ``report``: one self-contained ``report.html`` a researcher can show a colleague.
+
+Reads every upstream stage's outputs and manifest (never writing outside ``<run>/report/``) and
+lays out, in order: the DCS table and curve (paper Table II and "DCS increases with more
+samples"), the critical-point map, one window's generated obstacle trajectories with its plan,
+phase-1 vs phase-2 reconstructions, the training losses, what each stage kept and dropped, example
+LiDAR scans, stage timings and counts, and the lineage and configuration. Figures come from
+:mod:`lfhcp_data.report` as PNG bytes and are embedded as data URIs; the page has no script and
+loads nothing, so it opens anywhere, offline. The bytes depend only on the upstream outputs.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import PurePosixPath
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from ..version import __version__
+from ..config.report import ReportConfig
+from ..dataset.format import CRITICAL, MM_PER_M, RANDOM, REPORT_HTML, SAMPLES_FILE
+from ..dataset.reader import open_group as open_dataset_group
+from ..kernels.bspline import ODOM_HZ
+from ..kernels.raycast import FOV_DEG, MAX_RANGE
+from ..kernels.selection import ACCEPTED, REASONS
+from ..report import html
+from ..report.coverage import dcs_curve_png, dcs_subsets_png
+from ..report.critical_points import critical_point_map_png, generated_trajectories_png
+from ..report.outcomes import outcomes_png
+from ..report.reconstructions import reconstructions_png
+from ..report.scans import scans_png
+from ..report.training import loss_curves_png
+from ..store import atomic
+from ..store.arrays import open_group
+from ..store.tables import read_parquet
+from .base import Stage, StageContext, StageResult
+from .coverage import COVERAGE_FILE, Coverage, load_coverage
+from .filter import CRITICAL_POINTS_FILE
+from .filter import WINDOWS_FILE as FILTER_WINDOWS_FILE
+from .hallucinate import RECONSTRUCTIONS_ZARR, TRAINING_LOG_FILE
+from .sample import WINDOWS_FILE as SAMPLE_WINDOWS_FILE
+from .window import WINDOWS_ZARR
+
+REPORT_FILE = PurePosixPath(REPORT_HTML).name  # report.html, where publish looks for it
+ACCEPTED_REASON = REASONS[ACCEPTED]  # the filter's reason of an accepted draw
+TABLE_II_RULES = (1, 5, 11)  # rows after which the paper's Table II draws a rule
+
+
+class ReportStage(Stage):
+    """Every stage's outputs and manifests -> ``report.html`` (figures embedded, no network)."""
+
+    name = "report"
+    code_version = "1"
+    upstream = ("ingest", "window", "hallucinate", "filter", "sample", "render", "coverage")
+
+    def run(self, ctx: StageContext) -> StageResult:
+        config: ReportConfig = ctx.config  # type: ignore[assignment]
+        points = read_parquet(ctx.upstream_dir("filter") / CRITICAL_POINTS_FILE)
+        windows = read_parquet(ctx.upstream_dir("filter") / FILTER_WINDOWS_FILE)
+        samples = read_parquet(ctx.upstream_dir("render") / SAMPLES_FILE, ["window_id", "kind"])
+        coverage = load_coverage(ctx.upstream_dir("coverage") / COVERAGE_FILE)
+        sections = [
+            coverage_section(coverage, config),
+            critical_map_section(points, config),
+            trajectories_section(ctx, points, samples, config),
+            reconstructions_section(ctx, config),
+            training_section(ctx, config),
+            outcomes_section(ctx, windows, config),
+            scans_section(ctx, samples, config),
+            stages_section(ctx),
+            lineage_section(ctx),
+        ]
+        sources = ctx.upstream["ingest"].extra.get("sources", [])
+        subtitle = (f"{samples.num_rows:,} sequences from {len(sources)} recording(s); "
+                    f"dataset fingerprint {ctx.upstream['render'].fingerprint[:12]}; lfhcp-data {__version__}")
+        document = html.page(config.title, subtitle, sections)
+        atomic.write_text(ctx.out / REPORT_FILE, document)
+        figures = document.count("<img ")
+        ctx.options.console.print(f"report: {ctx.out / REPORT_FILE} ({len(document) / 1e6:.1f} MB, {figures} figures)")
+        return StageResult(rows={"sections": len(sections), "figures": figures}, counts={"bytes": float(len(document.encode()))})
+
+
+# ---------------------------------------------------------------- coverage
+
+
+def coverage_section(doc: Coverage, config: ReportConfig) -> html.Section:
+    """DCS of the 15 subsets like Table II, the samples curve, and the extra scores."""
+    authors, four = doc.authors_grid, doc.dcs()
+    lines = [html.paragraph(f"DCS over r, theta, s, psi: {four:.2f} % of {doc.joint_bins:,} joint bins "
+                            f"(paper: 62.21 %, Dyna-LfLH 11.05 %), from {doc.points['kept']:,} of {doc.points['seen']:,} "
+                            f"critical obstacle-steps inside the bounds; S2 = {doc.samples_per_window}.", "headline")]
+    if authors is not None and authors.subsets[0].paper is not None:
+        lines.append(html.paragraph(f"On the authors' notebook grid ({' x '.join(str(b.n_bins) for b in authors.bins.values())} bins, "
+                                    f"the grid behind the paper's numbers): {authors.subsets[0].dcs:.2f} % vs the paper's {authors.subsets[0].paper:.2f} %."))
+    header = ["components", "DCS (%)"]
+    columns: dict[str, list[float | None]] = {"this dataset": [s.dcs for s in doc.subsets]}
+    if doc.random is not None:
+        header.append("random obstacles alone (%)")
+    if authors is not None:
+        header.append("authors' grid (%)")
+        columns["authors' grid"] = [r.dcs for r in authors.subsets]
+        if authors.subsets[0].paper is not None:
+            header += ["paper LfH-CP (%)", "paper Dyna-LfLH (%)"]
+            columns["paper LfH-CP"] = [r.paper for r in authors.subsets]
+    rows = []
+    for i, subset in enumerate(doc.subsets):
+        row: list[object] = [", ".join(subset.components), f"{subset.dcs:.2f}"]
+        if doc.random is not None:
+            row.append(f"{doc.random.subsets[i].dcs:.2f}")
+        if authors is not None:
+            row.append(f"{authors.subsets[i].dcs:.2f}")
+            if authors.subsets[i].paper is not None:
+                row += [f"{authors.subsets[i].paper:.2f}", f"{authors.subsets[i].paper_dyna_lflh:.2f}"]
+        rows.append(row)
+    lines.append(html.table(header, rows, numeric=range(1, len(header)), rules=TABLE_II_RULES))
+    curves = {"this dataset": [(p.samples, p.dcs) for p in doc.curve]}
+    if authors is not None:
+        curves["authors' grid"] = [(p.samples, p.dcs) for p in authors.curve]
+        if authors.paper_curve:
+            curves["paper (read off its figure)"] = [(p.samples, p.dcs) for p in authors.paper_curve]
+    lines.append(html.figure(dcs_curve_png(curves, config.dpi), "DCS over all four components using only sample ids below S: "
+                             "no regeneration, the same pass.", "DCS against samples per window"))
+    lines.append(html.figure(dcs_subsets_png([", ".join(s.components) for s in doc.subsets], columns, config.dpi),
+                             "DCS of every component subset, in Table II order.", "DCS per component subset"))
+    if doc.pairs is not None:
+        lines.append(html.paragraph(
+            f"Two-obstacle coverage (beyond the paper): the (r, theta) of the two nearest critical obstacles at the same step fill "
+            f"{doc.pairs.dcs:.2f} % of the {doc.pairs.reachable_bins:,} reachable joint bins, from {doc.pairs.points['kept']:,} steps "
+            f"with two or more critical obstacles in bounds."))
+    by = doc.points.get("out_of_bounds_by_component", {})
+    lines.append(html.table(["obstacle-steps", "critical"] + (["random"] if doc.random else []),
+                            [[k, f"{doc.points[k]:,}"] + ([f"{doc.random.points[k]:,}"] if doc.random else []) for k in ("seen", "kept", "out_of_bounds", "missing")]
+                            + [[f"out of bounds in {c}", f"{n:,}"] + ([f"{doc.random.points['out_of_bounds_by_component'][c]:,}"] if doc.random else []) for c, n in by.items()],
+                            numeric=(1, 2)))
+    return html.Section("coverage", "Dataset coverage", "".join(lines))
+
+
+# ---------------------------------------------------------------- critical points
+
+
+def _sorted(points: pa.Table) -> pa.Table:
+    """The filter's critical points (all of accepted draws), by window and rank, as sample reads them."""
+    return points.sort_by([("window_id", "ascending"), ("rank", "ascending")])
+
+
+def critical_map_section(points: pa.Table, config: ReportConfig) -> html.Section:
+    """Every accepted critical point in the window frame, coloured by t_crit (thinned evenly when many)."""
+    kept = _sorted(points)
+    n = kept.num_rows
+    take = np.unique(np.linspace(0, n - 1, min(n, config.max_points)).round().astype(np.int64)) if n else np.zeros(0, np.int64)
+    xy = np.stack([kept.column("x").to_numpy()[take], kept.column("y").to_numpy()[take]], axis=-1)
+    n_windows = len(np.unique(kept.column("window_id").to_numpy()))
+    caption = (f"{n:,} critical points of {n_windows:,} accepted windows ({n / max(n_windows, 1):.2f} per window), each the obstacle "
+               f"centre at its critical time, in the frame of its window's plan start" + (f"; {len(take):,} drawn" if len(take) < n else "") + ".")
+    body = html.figure(critical_point_map_png(xy, kept.column("t_crit_s").to_numpy()[take], config.dpi), caption, "critical point map")
+    return html.Section("critical-points", "Critical-point map", body)
+
+
+def trajectories_section(ctx: StageContext, points: pa.Table, samples: pa.Table, config: ReportConfig) -> html.Section:
+    """One window's plan, critical points and the obstacle trajectories generated through them."""
+    title = "Generated obstacle trajectories"
+    kept = _sorted(points)
+    seq_window = samples.column("window_id").to_numpy()
+    critical_seq = samples.column("kind").to_numpy(zero_copy_only=False) == "critical"
+    rendered = set(np.unique(seq_window[critical_seq]).tolist())
+    counts = Counter(w for w in kept.column("window_id").to_pylist() if w in rendered)
+    w = config.trajectory_window if config.trajectory_window is not None else (min(counts, key=lambda k: (-counts[k], k)) if counts else None)
+    if w is None or w not in counts:
+        what = f"window {w}" if w is not None else "no accepted window"
+        return html.Section("trajectories", title, html.missing(f"{what} has no rendered critical sequences to draw (report.trajectory_window)."))
+    mine = kept.filter(pc.equal(kept.column("window_id"), w))
+    centres = np.stack([mine.column("x").to_numpy(), mine.column("y").to_numpy()], axis=-1)
+    plan = np.asarray(open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)["plan_pos"][w], np.float64)
+    steps = np.clip(np.round(mine.column("t_crit_s").to_numpy() * ODOM_HZ).astype(np.int64), 0, len(plan) - 1)
+    rows = np.flatnonzero((seq_window == w) & critical_seq)
+    group = open_dataset_group(str(ctx.upstream_dir("render")))
+    kind = group["obstacle_kind"].get_orthogonal_selection((rows,))
+    seq, slot = np.nonzero(kind == CRITICAL)
+    if not len(seq):
+        return html.Section("trajectories", title, html.missing(f"the rendered sequences of window {w} hold no critical obstacle."))
+    tracks_all = group["obstacles"].get_orthogonal_selection((rows,))  # (m, K, 47, 2)
+    radius = group["obstacle_radius"].get_orthogonal_selection((rows,))
+    point = np.concatenate([np.arange(c) for c in np.bincount(seq, minlength=len(rows))]).astype(np.int64)
+    limit = min(len(seq), config.max_trajectories)
+    png = generated_trajectories_png(plan, centres, plan[steps], tracks_all[seq, slot][:limit], point[:limit], float(radius[seq[0], slot[0]]), config.dpi)
+    caption = (f"Window {w}: the robot plan (green), its {len(centres)} critical points (circles, at the obstacle's critical time) and "
+               f"{limit:,} of the {len(seq):,} obstacle trajectories sampled through them over {len(rows):,} rendered samples, at the scan steps.")
+    return html.Section("trajectories", title, html.figure(png, caption, f"generated obstacle trajectories of window {w}"))
+
+
+# ---------------------------------------------------------------- hallucinate
+
+
+def reconstructions_section(ctx: StageContext, config: ReportConfig) -> html.Section:
+    """Plans decoded with the phase-1 obstacles and with the phase-2 obstacles at their critical points."""
+    title = "Phase 1 vs phase 2 reconstructions"
+    group = open_group(ctx.upstream_dir("hallucinate") / RECONSTRUCTIONS_ZARR)
+    n = min(group["window_id"].shape[0], config.reconstruction_panels)
+    if n == 0:
+        return html.Section("reconstructions", title, html.missing("the hallucinate stage saved no reconstructions (hallucinate.reconstruction_windows = 0)."))
+    a = {name: group[name][:n] for name in ("window_id", "plan_pos", "p1_positions", "p2_positions", "p1_loss", "p2_loss", "p1_centres", "p2_centres")}
+    png = reconstructions_png(a["window_id"].tolist(), a["plan_pos"], a["p1_positions"], a["p2_positions"], a["p1_loss"], a["p2_loss"],
+                              a["p1_centres"], a["p2_centres"], float(group.attrs["obstacle_radius"]), config.dpi)
+    caption = ("The plan p (green) and its reconstructions by the decoder: with the phase-1 obstacles, always present (blue; blue "
+               "outlines), and with the final network's obstacles present only at their critical times (orange, dashed; red discs).")
+    rows = [[int(w), f"{x:.4g}", f"{y:.4g}"] for w, x, y in zip(a["window_id"], a["p1_loss"], a["p2_loss"])]
+    table = html.table(["window", "P1 loss", "P2 loss"], rows, numeric=(1, 2))
+    return html.Section("reconstructions", title, html.figure(png, caption, "phase 1 vs phase 2 reconstructions") + table)
+
+
+def training_section(ctx: StageContext, config: ReportConfig) -> html.Section:
+    """Every loss term the training log holds, per epoch, and the last epoch of each phase."""
+    log = read_parquet(ctx.upstream_dir("hallucinate") / TRAINING_LOG_FILE)
+    names = [c for c in log.column_names if c.endswith("_loss")]
+    epoch = log.column("epoch").to_numpy()
+    phase = log.column("phase").to_numpy()
+    tau = log.column("tau").to_numpy().astype(np.float64) if "tau" in log.column_names else np.full(len(epoch), np.nan)
+    losses = {name: log.column(name).to_numpy().astype(np.float64) for name in names}
+    body = html.figure(loss_curves_png(epoch, losses, phase, tau, config.dpi),
+                       f"Per-epoch means of every logged term over {len(epoch):,} epochs; phase 2 shaded; tau dotted (right axis).", "training losses")
+    last = [int(np.flatnonzero(phase == p)[-1]) for p in (1, 2) if (phase == p).any()]
+    body += html.table(["epoch", "phase"] + names, [[int(epoch[i]), int(phase[i])] + [f"{losses[n][i]:.4g}" for n in names] for i in last],
+                       numeric=range(2, 2 + len(names)))
+    return html.Section("training", "Training losses", body)
+
+
+# ---------------------------------------------------------------- stage outcomes
+
+
+def outcomes_section(ctx: StageContext, filter_windows: pa.Table, config: ReportConfig) -> html.Section:
+    """What filter, sample and render kept, and every reason they dropped the rest."""
+    reasons = Counter(filter_windows.column("reason").to_pylist())
+    stages: dict[str, dict[str, int]] = {"filter (draws)": {ACCEPTED_REASON: reasons.pop(ACCEPTED_REASON, 0), **reasons}}
+    accepted = np.unique(filter_windows.filter(filter_windows.column("accepted")).column("window_id").to_numpy())
+    sampled = read_parquet(ctx.upstream_dir("sample") / SAMPLE_WINDOWS_FILE)
+    mine = sampled.filter(pa.array(np.isin(sampled.column("window_id").to_numpy(), accepted)))
+    made = mine.column("critical_sequences").to_numpy() > 0
+    dropped = Counter(r or "no sequences" for r, m in zip(mine.column("reason").to_pylist(), made) if not m)
+    stages["sample (accepted windows)"] = {"sampled": int(made.sum()), **dropped}
+    render = ctx.upstream["render"]
+    drops = {k.removeprefix("dropped."): int(v) for k, v in render.counts.items() if k.startswith("dropped.")}
+    stages["render (sequences)"] = {"kept": int(render.rows.get("sequences", 0)), **drops}
+    kept = {"filter (draws)": ACCEPTED_REASON, "sample (accepted windows)": "sampled", "render (sequences)": "kept"}
+    rows = [[stage, outcome, f"{n:,}", f"{100 * n / max(sum(c.values()), 1):.1f}"] for stage, c in stages.items() for outcome, n in c.items()]
+    open_space = int(sampled.column("open_space_sequences").to_numpy().sum())
+    body = (html.figure(outcomes_png(stages, kept, config.dpi), "Kept (green) and dropped (red, by reason) at each stage.", "stage outcomes")
+            + html.table(["stage", "outcome", "count", "share (%)"], rows, numeric=(2, 3))
+            + html.paragraph(f"{len(accepted):,} windows accepted by filter; open-space sequences added by sample (obstacle-free, fast, "
+                             f"goal-aligned windows): {open_space:,}."))
+    return html.Section("outcomes", "Acceptance and drop reasons", body)
+
+
+# ---------------------------------------------------------------- scans
+
+
+def _robot_frame(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Window-frame points (k, 2) seen from a robot at pose (3,) x, y, yaw: (k, 2) x ahead, y left."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    d = points - pose[:2]
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=-1)
+
+
+def scans_section(ctx: StageContext, samples: pa.Table, config: ReportConfig) -> html.Section:
+    """A few critical sequences' scans at one step, evenly spread over the dataset."""
+    critical = np.flatnonzero(samples.column("kind").to_numpy(zero_copy_only=False) == "critical")
+    if not len(critical):
+        return html.Section("scans", "Example LiDAR scans", html.missing("the dataset has no critical sequences."))
+    rows = np.unique(critical[np.linspace(0, len(critical) - 1, min(config.example_scans, len(critical))).round().astype(np.int64)])
+    group = open_dataset_group(str(ctx.upstream_dir("render")))
+    step = config.scan_step
+    ranges = group["scans"].get_orthogonal_selection((rows, step)).astype(np.float64) / MM_PER_M  # (n, 720)
+    pose = group["pose"].get_orthogonal_selection((rows, step)).astype(np.float64)  # (n, 3)
+    centres = group["obstacles"].get_orthogonal_selection((rows, slice(None), step)).astype(np.float64)  # (n, K, 2)
+    kind = group["obstacle_kind"].get_orthogonal_selection((rows,))
+    local = [_robot_frame(centres[i], pose[i]) for i in range(len(rows))]
+    png = scans_png(ranges, FOV_DEG, MAX_RANGE, [p[k == CRITICAL] for p, k in zip(local, kind)], [p[k == RANDOM] for p, k in zip(local, kind)],
+                    [f"sequence {r}, t = {step / 10:.1f} s" for r in rows], config.dpi)
+    caption = (f"Scan {step} of {len(rows)} critical sequences: {FOV_DEG:.0f} degree field of view, forward up, {MAX_RANGE:.0f} m range "
+               "(grey: no return); obstacle centres critical x, random o.")
+    return html.Section("scans", "Example LiDAR scans", html.figure(png, caption, "example LiDAR scans"))
+
+
+# ---------------------------------------------------------------- manifests
+
+
+def _pairs(values: dict[str, Any], limit: int = 12) -> str:
+    items = [f"{k} {v:,.6g}" if isinstance(v, float) else f"{k} {v:,}" if isinstance(v, int) else f"{k} {v}" for k, v in values.items()]
+    return ", ".join(items[:limit]) + (f", ... ({len(items) - limit} more)" if len(items) > limit else "")
+
+
+def stages_section(ctx: StageContext) -> html.Section:
+    """Wall time, rows and counts of every upstream stage, from its manifest."""
+    manifests = [ctx.upstream[name] for name in ReportStage.upstream]
+    rows = [[m.stage, f"{m.wall_time_s:,.1f}", _pairs(m.rows), _pairs(m.counts), m.code_version, m.created_at.isoformat(timespec="seconds")] for m in manifests]
+    total = sum(m.wall_time_s for m in manifests)
+    body = html.table(["stage", "wall time (s)", "rows", "counts", "code", "finished"], rows, numeric=(1,)) + html.paragraph(f"Total: {total:,.1f} s.")
+    return html.Section("stages", "Stage timings and counts", body)
+
+
+def lineage_section(ctx: StageContext) -> html.Section:
+    """Every stage's fingerprint and inputs, the source recordings, and each stage's configuration."""
+    manifests = [ctx.upstream[name] for name in ReportStage.upstream]
+    rows = [[m.stage, m.fingerprint, ", ".join(f"{k} {v[:12]}" for k, v in m.inputs.items()), m.package_version] for m in manifests]
+    sources = ctx.upstream["ingest"].extra.get("sources", [])
+    body = html.table(["stage", "fingerprint", "inputs", "package"], rows)
+    if sources:
+        keys = list(sources[0])
+        body += html.table(keys, [[s.get(k, "") for k in keys] for s in sources])
+    body += "".join(html.details(f"{m.stage} configuration", html.preformatted(json.dumps(m.config, indent=2, sort_keys=True))) for m in manifests)
+    return html.Section("lineage", "Lineage and configuration", body)

@@ -1,0 +1,86 @@
+"""``lfhcp-data coverage``: Table II of a dataset folder, a published version, two side by side, and a run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from lfhcp_data.cli import app
+from lfhcp_data.config.coverage import CoverageConfig
+from lfhcp_data.dataset.publish import publish_run
+from lfhcp_data.dataset.synthetic import SyntheticSpec, write_synthetic
+from lfhcp_data.stages.coverage import COVERAGE_FILE, dataset_coverage
+from tests.dataset.conftest import build_run
+
+runner = CliRunner()
+SPEC = SyntheticSpec(windows=6, samples_per_window=5)
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args), catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def two_datasets(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """Two render folders of the synthetic generator, 30 and 40 sequences, other seeds."""
+    a, b = tmp_path_factory.mktemp("a"), tmp_path_factory.mktemp("b")
+    write_synthetic(a, SPEC, rows_per_chunk=5, rows_per_shard=10)
+    write_synthetic(b, SyntheticSpec(windows=8, samples_per_window=5, seed=7), rows_per_chunk=5, rows_per_shard=10)
+    return a, b
+
+
+def test_against_prints_both_datasets_side_by_side(two_datasets):
+    a, b = two_datasets
+    result = invoke("coverage", str(a), "--against", str(b), "--workers", "1")
+    assert result.exit_code == 0, result.output
+    out = result.stdout
+    assert f"A: {a}" in out and f"B: {b}" in out and "B - A" in out
+    left, right = (dataset_coverage(str(p), CoverageConfig()) for p in (a, b))
+    table_ii = [line for line in out.splitlines() if line.count("│") >= 4]
+    rows = {line.split("│")[1].strip(): [c.strip() for c in line.split("│")[2:5]] for line in table_ii}
+    for i, subset in enumerate(left.subsets):
+        name = ", ".join(subset.components)
+        assert rows[name] == [f"{subset.dcs:.2f}", f"{right.subsets[i].dcs:.2f}", f"{right.subsets[i].dcs - subset.dcs:+.2f}"], name
+    assert "two nearest obstacles" in out and "random obstacles alone" in out
+
+
+def test_json_gives_the_coverage_documents(two_datasets):
+    a, _ = two_datasets
+    result = invoke("coverage", str(a), "--json", "--workers", "1", "--set", "coverage.pairs=false")
+    assert result.exit_code == 0, result.output
+    (entry,) = json.loads(result.stdout)
+    assert entry["dataset"] == str(a) and entry["coverage"]["pairs"] is None
+    assert entry["coverage"]["subsets"][0]["components"] == ["r", "theta", "s", "psi"]
+    assert [p["samples"] for p in entry["coverage"]["curve"]] == [1, 2, 5]  # S2 = 5
+
+
+def test_a_published_version_with_the_paper_columns(tmp_path: Path):
+    url = publish_run(build_run(tmp_path / "run"), str(tmp_path / "dest"), "1.0.0", command="test").url
+    result = invoke("coverage", url, "--workers", "1")
+    assert result.exit_code == 0, result.output
+    assert "paper LfH-CP" in result.stdout and "62.21" in result.stdout and "authors' grid" in result.stdout
+
+
+def test_run_form_runs_the_stage_then_prints_its_result(two_datasets, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    a, _ = two_datasets
+    called = []
+
+    def fake_run_stages(store, config, options, names):  # the runner itself is tested elsewhere
+        called.append(names)
+        out = store.stage_dir("coverage")
+        out.mkdir(parents=True)
+        (out / COVERAGE_FILE).write_text(dataset_coverage(str(a), config.coverage).model_dump_json())
+
+    monkeypatch.setattr("lfhcp_data.cli.coverage.run_stages", fake_run_stages)
+    result = invoke("coverage", "--run", str(tmp_path / "run"))
+    assert result.exit_code == 0, result.output
+    assert called == [["coverage"]] and "Dataset Coverage Score" in result.stdout and str(tmp_path / "run" / "render") in result.stdout
+
+
+def test_not_a_dataset_is_one_red_line(tmp_path: Path):
+    result = invoke("coverage", str(tmp_path))
+    assert result.exit_code == 1
+    assert "not a published lfhcp dataset" in result.output and "Traceback" not in result.output
