@@ -1,0 +1,56 @@
+"""Parameters of the differentiable decoder d, the Ego-Planner problem of METHOD.md section 3.
+
+The defaults are the public code's ``optimization_params`` (``LfH/params.json``) and its knot
+spacing; the solver fields bound the batched semi-smooth Newton iteration of
+``lfhcp_data.kernels.decoder``.
+"""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from .base import StrictModel
+
+
+class DecoderConfig(StrictModel):
+    """Weights, limits, clearance and knot spacing of the decoder's objective, plus solver caps."""
+
+    smoothness_weight: float = Field(
+        1.0,
+        gt=0.0,
+        description="ls: weight of sum(acc^2 + jerk^2), the raw 2nd and 3rd differences of the control points (1/m^2).",
+    )
+    collision_weight: float = Field(
+        0.1, ge=0.0, description="lc: weight of the squared collision hinges, in m (1/m^2)."
+    )
+    feasibility_weight: float = Field(
+        1.0,
+        ge=0.0,
+        description=(
+            "lf: weight of the squared velocity (m/s, divided by dt^2) and acceleration (m/s^2) limit hinges "
+            "(a dimensionless multiplier, the public code's lambda_feasibility)."
+        ),
+    )
+    max_velocity: float = Field(2.0, ge=0.0, description="vmax: per-axis velocity limit (m/s).")
+    max_acceleration: float = Field(10.0, ge=0.0, description="amax: per-axis acceleration limit (m/s^2).")
+    clearance: float = Field(
+        0.4, ge=0.0, description="Distance kept from an obstacle's surface, also widening the activation test (m)."
+    )
+    knot_dt: float = Field(0.15, gt=0.0, description="Knot spacing of the cubic B-spline (s).")
+    max_iterations: int = Field(
+        50, ge=1, le=10_000, description="Newton steps before a sample falls back to the obstacle-free plan (steps)."
+    )
+    undamped_steps: int = Field(
+        8,
+        ge=0,
+        le=10_000,
+        description=(
+            "Full Newton steps a sample takes before the exact line search takes over (steps): "
+            "full steps find chains of active limits fastest, the line search guarantees convergence."
+        ),
+    )
+    step_tolerance: float = Field(
+        1e-10,
+        gt=0.0,
+        description="A sample has converged once its Newton step is at most this long in every coordinate (m).",
+    )
