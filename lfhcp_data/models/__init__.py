@@ -1,1 +1,7 @@
-"""models."""
+"""The hallucination function h_psi and its training (METHOD.md section 4), free of run-directory logic.
+
+Modules, in the order the data flows: ``plans`` (windows as tensors, the y-flip), ``hallucinator``
+(the network and its time masks), ``losses`` (every loss term), ``schedule`` (phases, tau and the
+loss weights per epoch), ``training`` (the loop, validation, resume), ``checkpoint`` (the model
+file and the training checkpoint) and ``reconstruct`` (phase-1 and phase-2 reconstructions).
+"""

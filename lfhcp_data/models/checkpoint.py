@@ -1,0 +1,100 @@
+"""The trained-model file and the resumable training checkpoint, both plain tensors and numbers.
+
+Both are ``torch.save`` dictionaries of tensors, numbers, strings, lists and dicts only, read back
+with ``torch.load(..., weights_only=True)`` (never a full pickle), and written atomically, so a
+kill leaves the previous file or the new one.
+"""
+
+from __future__ import annotations
+
+import io
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from lfhcp_data.config.hallucinate import HallucinateConfig
+from lfhcp_data.errors import InputError
+from lfhcp_data.store.atomic import write_bytes
+
+from .hallucinator import Hallucinator
+
+MODEL_FORMAT = "lfhcp-hallucinator/1"
+CHECKPOINT_FORMAT = "lfhcp-hallucinate-checkpoint/1"
+
+
+@dataclass
+class TrainingState:
+    """Everything a run needs to continue exactly where it stopped.
+
+    next_epoch: the first epoch still to train; model, optimizer: state dicts; phase1_model: the
+    weights at the end of phase 1 once reached, else None; log: one dict per finished epoch;
+    rng: the generator states the loop draws from (``data``: shuffles and flips, ``sample``:
+    reparameterisation and Gumbel noise), uint8 tensors.
+    """
+
+    next_epoch: int
+    model: dict[str, torch.Tensor]
+    optimizer: dict[str, Any]
+    phase1_model: dict[str, torch.Tensor] | None
+    log: list[dict[str, float | int]]
+    rng: dict[str, torch.Tensor]
+
+
+@dataclass(frozen=True)
+class TrainedModel:
+    """A trained h_psi: its configuration, the final network and the network at the end of phase 1."""
+
+    config: HallucinateConfig
+    final: Hallucinator
+    phase1: Hallucinator
+
+
+def _save(path: Path, payload: dict[str, Any]) -> None:
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    write_bytes(path, buffer.getvalue())
+
+
+def _load(path: Path, kind: str, expected_format: str) -> dict[str, Any]:
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
+        raise InputError(str(path), kind, f"unreadable ({exc})", "delete it and re-run the stage") from None
+    if not isinstance(payload, dict) or payload.get("format") != expected_format:
+        found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
+        raise InputError(str(path), "format", f"expected {expected_format}, found {found!r}", "re-run the stage that writes it")
+    return payload
+
+
+def save_checkpoint(path: Path, state: TrainingState) -> None:
+    """Write ``state`` to ``path`` atomically."""
+    _save(path, {"format": CHECKPOINT_FORMAT, **state.__dict__})
+
+
+def load_checkpoint(path: Path) -> TrainingState | None:
+    """The state saved at ``path``, or None when there is no checkpoint yet."""
+    if not path.is_file():
+        return None
+    payload = _load(path, "checkpoint", CHECKPOINT_FORMAT)
+    return TrainingState(**{k: v for k, v in payload.items() if k != "format"})
+
+
+def save_model(path: Path, config: HallucinateConfig, final: dict[str, torch.Tensor], phase1: dict[str, torch.Tensor]) -> None:
+    """Write the model file: the configuration (JSON types) and both state dicts."""
+    cpu = {name: {k: v.detach().cpu() for k, v in state.items()} for name, state in (("state_dict", final), ("phase1_state_dict", phase1))}
+    _save(path, {"format": MODEL_FORMAT, "config": config.model_dump(mode="json"), **cpu})
+
+
+def load_model(path: Path, device: torch.device | str = "cpu") -> TrainedModel:
+    """Read a model file onto ``device``, both networks in eval mode."""
+    payload = _load(path, "model", MODEL_FORMAT)
+    config = HallucinateConfig.model_validate(payload["config"])
+    networks = []
+    for key in ("state_dict", "phase1_state_dict"):
+        network = Hallucinator.from_config(config)
+        network.load_state_dict(payload[key])
+        networks.append(network.to(device).eval())
+    return TrainedModel(config, networks[0], networks[1])

@@ -1,0 +1,204 @@
+"""Stage ``filter``: sample critical points from h_psi for every window, select and keep them.
+
+For each window, ``samples_per_window`` independent draws (slots) of the N obstacles are made by
+the final network with one-hot masks (t_crit = argmax of the mask); each slot goes through the
+greedy forward selection and the acceptance rules of ``kernels.selection``, and a rejected slot
+is drawn again up to ``max_tries`` times. Windows are processed ``batch_windows`` at a time, each
+selection round one decoder batch.
+
+Outputs: ``windows.parquet`` (one row per window and slot: the losses, how many obstacles were
+kept, accepted or why not) and ``critical_points.parquet`` (the kept critical points of the
+accepted slots, in selection order, window frame). Both name each window by its ``window_id``, its
+row in ``window/windows.zarr``. The manifest counts the acceptance rate, the mean number of
+critical points per accepted slot, every drop reason, and the mean phase-1 and phase-2
+reconstruction losses of all windows (the same windows, one draw each).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyarrow as pa
+import torch
+
+from ..config.filter import FilterConfig
+from ..kernels.bspline import reference_times
+from ..kernels.selection import ACCEPTED, REASONS, SelectionRules, select
+from ..models.checkpoint import TrainedModel, load_model
+from ..models.hallucinator import MaskMode
+from ..models.plans import Plans
+from ..models.reconstruct import critical_mask, phase_reconstructions
+from ..progress import progress_bar
+from ..store.tables import write_parquet
+from .base import Stage, StageContext, StageResult
+from .hallucinate import MODEL_FILE, read_plans, resolve_device
+
+WINDOWS_FILE = "windows.parquet"
+CRITICAL_POINTS_FILE = "critical_points.parquet"
+
+
+def _field(name: str, kind: pa.DataType, description: str, unit: str | None = None) -> pa.Field:
+    return pa.field(name, kind, nullable=False, metadata={"description": description, **({"unit": unit} if unit else {})})
+
+
+#: ``windows.parquet``: one row per (window, slot).
+WINDOWS_SCHEMA = pa.schema([
+    _field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
+    _field("sample", pa.int32(), "slot of the window's draws, 0 ... samples_per_window - 1"),
+    _field("baseline_loss", pa.float64(), "reconstruction loss of the obstacle-free decoded plan"),
+    _field("final_loss", pa.float64(), "reconstruction loss with the selected obstacles"),
+    _field("n_selected", pa.int32(), "obstacles kept by the greedy selection"),
+    _field("accepted", pa.bool_(), "the slot's critical points are kept"),
+    _field("reason", pa.string(), "accepted, or the first rule that rejected it: " + ", ".join(REASONS[1:])),
+    _field("tries", pa.int32(), "draws made for this slot (the accepted one, or max_tries)"),
+    _field("p1_recon_loss", pa.float64(), "the window's reconstruction loss with the phase-1 network (all obstacles, always present)"),
+    _field("p2_recon_loss", pa.float64(), "the window's reconstruction loss with the final network (all obstacles, at their critical points only)"),
+])
+
+#: ``critical_points.parquet``: one row per kept critical point of an accepted slot.
+CRITICAL_POINTS_SCHEMA = pa.schema([
+    _field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
+    _field("sample", pa.int32(), "slot of the window's draws"),
+    _field("rank", pa.int32(), "order of selection, 0 = the obstacle that helped most"),
+    _field("obstacle", pa.int32(), "index of the network head that drew it (0 ... N-1)"),
+    _field("x", pa.float64(), "centre x, robot frame of the window's base pose", "m"),
+    _field("y", pa.float64(), "centre y, robot frame of the window's base pose", "m"),
+    _field("t_crit_index", pa.int32(), "reference-time index of the critical point (0 ... 33)"),
+    _field("t_crit_s", pa.float64(), "plan time of the critical point, (t_crit_index - 1) x 0.15 s", "s"),
+    _field("loss_after", pa.float64(), "reconstruction loss once this obstacle was added"),
+])
+
+
+@dataclass
+class _Columns:
+    """Rows gathered chunk by chunk, as numpy arrays per column."""
+
+    parts: dict[str, list[np.ndarray]] = field(default_factory=dict)
+
+    def add(self, **columns: np.ndarray) -> None:
+        for name, values in columns.items():
+            self.parts.setdefault(name, []).append(np.asarray(values))
+
+    def table(self, schema: pa.Schema) -> pa.Table:
+        data = {f.name: pa.array(np.concatenate(self.parts[f.name]) if f.name in self.parts else [], f.type) for f in schema}
+        return pa.Table.from_pydict(data, schema=schema)
+
+
+def draw_and_select(trained: TrainedModel, slots: Plans, mode: MaskMode, rules: SelectionRules, max_tries: int, generator: torch.Generator) -> dict:
+    """Draw, select and judge every slot, redrawing rejected ones up to ``max_tries`` times.
+
+    Returns per-slot tensors (on the CPU): the selection's fields, the drawn centres (K, N, 2) and
+    t_crit (K, N) of the kept draw, and tries (K,).
+    """
+    config = trained.config
+    out: dict[str, torch.Tensor] = {}
+    pending = torch.arange(len(slots))
+    fallbacks = 0
+    for attempt in range(1, max_tries + 1):
+        batch = slots.take(pending)
+        with torch.no_grad():
+            drawn = trained.final(batch.encoder, mode, generator)
+        selection = select(batch.reference_pts, batch.plan_pos, batch.plan_vel, drawn.centres, drawn.t_crit,
+                           config.obstacle_radius, config.decoder, rules)
+        fallbacks += selection.fallbacks
+        values = {
+            "order": selection.order, "loss_after": selection.loss_after, "n_selected": selection.n_selected,
+            "baseline_loss": selection.baseline_loss, "final_loss": selection.final_loss, "reason": selection.reason,
+            "centres": drawn.centres, "t_crit": drawn.t_crit, "tries": torch.full_like(selection.n_selected, attempt),
+        }
+        for name, value in values.items():
+            value = value.cpu()
+            if name not in out:
+                out[name] = torch.empty((len(slots), *value.shape[1:]), dtype=value.dtype)
+            out[name][pending] = value
+        pending = pending[~selection.accepted.cpu()]
+        if pending.numel() == 0:
+            break
+    out["fallbacks"] = torch.tensor(fallbacks)
+    return out
+
+
+def _add_rows(per_slot: _Columns, points: _Columns, ids: np.ndarray, s1: int, result: dict,
+              p1_loss: np.ndarray, p2_loss: np.ndarray, times: np.ndarray) -> None:
+    """Append one chunk's rows: windows ``ids`` (W,), S1 slots each, with ``draw_and_select``'s
+    result over the W x S1 slots (window-major), the windows' P1 / P2 losses (W,) and the
+    reference times (34,) s."""
+    window_id, sample = ids.repeat(s1), np.tile(np.arange(s1), len(ids))
+    accepted = (result["reason"] == ACCEPTED).numpy()
+    per_slot.add(
+        window_id=window_id, sample=sample, baseline_loss=result["baseline_loss"].numpy(),
+        final_loss=result["final_loss"].numpy(), n_selected=result["n_selected"].numpy(), accepted=accepted,
+        reason=np.array(REASONS, dtype=object)[result["reason"].numpy()], tries=result["tries"].numpy(),
+        p1_recon_loss=p1_loss.repeat(s1), p2_recon_loss=p2_loss.repeat(s1),
+    )
+    order = result["order"].numpy()
+    slot, rank = np.nonzero((order >= 0) & accepted[:, None])
+    obstacle = order[slot, rank]
+    centre = result["centres"].numpy()[slot, obstacle]
+    t_crit = result["t_crit"].numpy()[slot, obstacle]
+    points.add(
+        window_id=window_id[slot], sample=sample[slot], rank=rank, obstacle=obstacle, x=centre[:, 0], y=centre[:, 1],
+        t_crit_index=t_crit, t_crit_s=times[t_crit], loss_after=result["loss_after"].numpy()[slot, rank],
+    )
+
+
+class FilterStage(Stage):
+    """Sample critical points from h_psi, keep the few that make each plan, and the windows they make."""
+
+    name = "filter"
+    code_version = "1"
+    upstream = ("window", "hallucinate")
+
+    def run(self, ctx: StageContext) -> StageResult:
+        config: FilterConfig = ctx.config  # type: ignore[assignment]
+        device = resolve_device(ctx.options.device, ctx.options.console)
+        trained = load_model(ctx.upstream_dir("hallucinate") / MODEL_FILE, device)
+        plans = read_plans(ctx.upstream_dir("window"), device)
+        rules = SelectionRules(config.max_obstacles, config.min_improvement, config.max_loss_ratio,
+                               config.t_crit_clearance, config.absolute_loss_keep)
+        mode = critical_mask(trained.config) if config.time_from == "sample" else MaskMode("argmax")
+        draws = torch.Generator(device=device).manual_seed(config.seed)
+        report = torch.Generator(device=device).manual_seed(config.seed + 1)
+        times = reference_times(trained.config.decoder.knot_dt)
+        per_slot, points = _Columns(), _Columns()
+        fallbacks = 0
+        s1, n_windows, n_accepted = config.samples_per_window, len(plans), 0
+        with progress_bar(ctx.options.console, "filter", n_windows, unit="windows") as bar:
+            for start in range(0, n_windows, config.batch_windows):
+                ids = torch.arange(start, min(n_windows, start + config.batch_windows))
+                chunk = plans.take(ids)
+                p1, p2 = phase_reconstructions(trained.phase1, trained.final, chunk, trained.config, report)
+                result = draw_and_select(trained, chunk.take(torch.arange(len(ids)).repeat_interleave(s1)), mode, rules, config.max_tries, draws)
+                fallbacks += int(result["fallbacks"]) + p1.decoded.fallbacks + p2.decoded.fallbacks
+                _add_rows(per_slot, points, ids.numpy(), s1, result, p1.loss.cpu().numpy(), p2.loss.cpu().numpy(), times)
+                n_accepted = int(sum(part.sum() for part in per_slot.parts["accepted"]))
+                bar.advance(len(ids), status=f"accepted {n_accepted}/{(start + len(ids)) * s1}")
+
+        windows_table = per_slot.table(WINDOWS_SCHEMA)
+        points_table = points.table(CRITICAL_POINTS_SCHEMA)
+        write_parquet(windows_table, ctx.out / WINDOWS_FILE)
+        write_parquet(points_table, ctx.out / CRITICAL_POINTS_FILE)
+        return StageResult(
+            rows={"windows": n_windows, "slots": windows_table.num_rows, "accepted": n_accepted, "critical_points": points_table.num_rows},
+            counts=self._counts(windows_table, points_table, fallbacks),
+        )
+
+    @staticmethod
+    def _counts(windows_table: pa.Table, points_table: pa.Table, fallbacks: int) -> dict[str, float]:
+        reasons = windows_table.column("reason").to_numpy(zero_copy_only=False)
+        accepted = windows_table.column("accepted").to_numpy()
+        slots = max(len(accepted), 1)
+        counts = {
+            "acceptance_rate": float(accepted.sum() / slots),
+            "mean_critical_points": float(points_table.num_rows / accepted.sum()) if accepted.any() else 0.0,
+            "mean_tries": float(windows_table.column("tries").to_numpy().mean()) if len(accepted) else 0.0,
+            "decoder_fallbacks": float(fallbacks),
+        }
+        for reason in REASONS[1:]:
+            counts[f"rejected_{reason}"] = float((reasons == reason).sum())
+        for phase in ("p1", "p2"):
+            values = windows_table.column(f"{phase}_recon_loss").to_numpy()
+            if len(values):
+                counts[f"{phase}_recon_loss_mean"] = float(values.mean())
+        return counts
