@@ -19,6 +19,10 @@ class InputError(LfhcpError):
         where = f"{self.field} row {row}" if row is not None else self.field
         super().__init__(f"{self.file}: {where}: {problem}. Fix: {fix}")
 
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        """Rebuild from the constructor's arguments, so the error survives a worker process boundary."""
+        return (type(self), (self.file, self.field, self.problem, self.fix, self.row))
+
 
 class StageError(LfhcpError):
     """A stage could not run (missing upstream output, lock held, ...)."""

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import os
+
+# Idle OpenMP threads spin on the other cores by default; on a small or shared machine that makes
+# torch's training steps 10-30x slower (measured). Set before torch is first imported below.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from typing import Annotated  # noqa: E402
 
 import typer
 

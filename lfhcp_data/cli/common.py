@@ -13,6 +13,7 @@ from rich.console import Console
 
 from ..config.pipeline import DEFAULT_PIPELINE, PipelineConfig, load_pipeline
 from ..errors import LfhcpError
+from ..executors import ExecutorKind, check_executor
 from ..stages.base import RunOptions
 from ..store.run import RunDir
 
@@ -27,6 +28,9 @@ SetOpt = Annotated[
 WaitOpt = Annotated[float, typer.Option("--wait", help="Seconds to wait if another process holds the run.")]
 WorkersOpt = Annotated[int, typer.Option("--workers", min=1, help="Worker processes for parallel stages (default: all cores).")]
 DeviceOpt = Annotated[str, typer.Option("--device", help="Torch device for training and decoding: cpu, or cuda when present.")]
+ExecutorOpt = Annotated[ExecutorKind, typer.Option("--executor", help="Where sample, render and coverage run their tasks: local processes, "
+                                                   "a running Dask cluster (with --scheduler), or a Dask LocalCluster of --workers workers on 127.0.0.1.")]
+SchedulerOpt = Annotated[str | None, typer.Option("--scheduler", help="The Dask scheduler of --executor dask: tcp://HOST:PORT, or a scheduler file.")]
 DEFAULT_WORKERS = os.cpu_count() or 1
 DEFAULT_RUN = Path("runs/default")
 
@@ -56,5 +60,7 @@ def resolve(run: Path, pipeline: str, overrides: list[str] | None) -> tuple[RunD
 
 
 def options(**kwargs: Any) -> RunOptions:
-    """Run options with the CLI's console."""
-    return RunOptions(console=console, **kwargs)
+    """Run options with the CLI's console; an executor that cannot work (an unreachable scheduler) fails here, before any stage runs."""
+    run_options = RunOptions(console=console, **kwargs)
+    check_executor(run_options.executor, run_options.scheduler, connect=True)
+    return run_options

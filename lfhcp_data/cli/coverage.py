@@ -18,7 +18,21 @@ from rich.table import Table
 from ..kernels.coverage import COMPONENTS
 from ..stages.coverage import COVERAGE_FILE, Coverage, dataset_coverage, load_coverage
 from ..stages.runner import run_stages
-from .common import DEFAULT_RUN, DEFAULT_WORKERS, PipelineOpt, RunOpt, SetOpt, WaitOpt, WorkersOpt, console, options, reports_errors, resolve
+from .common import (
+    DEFAULT_RUN,
+    DEFAULT_WORKERS,
+    ExecutorOpt,
+    PipelineOpt,
+    RunOpt,
+    SchedulerOpt,
+    SetOpt,
+    WaitOpt,
+    WorkersOpt,
+    console,
+    options,
+    reports_errors,
+    resolve,
+)
 from .dataset import StorageOpt, storage_options
 
 DatasetArg = Annotated[
@@ -43,20 +57,23 @@ def register(app: typer.Typer) -> None:
         set_: SetOpt = None,
         wait: WaitOpt = 0.0,
         workers: WorkersOpt = DEFAULT_WORKERS,
+        executor: ExecutorOpt = "local",
+        scheduler: SchedulerOpt = None,
         storage_option: StorageOpt = None,
         as_json: JsonOpt = False,
     ) -> None:
         """Dataset Coverage Score of all 15 component subsets (paper Table II), of DATASET or of the run."""
         store, config = resolve(run, pipeline, set_)
         fsspec_options = storage_options(storage_option)
+        run_options = options(wait_s=wait, workers=workers, executor=executor, scheduler=scheduler)
         scored: list[tuple[str, Coverage]] = []
         if dataset is None:
-            run_stages(store, config, options(wait_s=wait, workers=workers), ["coverage"])
+            run_stages(store, config, run_options, ["coverage"])
             scored.append((str(store.stage_dir("render")), load_coverage(store.stage_dir("coverage") / COVERAGE_FILE)))
-        else:
-            scored.append((dataset, dataset_coverage(dataset, config.coverage, fsspec_options, workers, console)))
-        if against is not None:
-            scored.append((against, dataset_coverage(against, config.coverage, fsspec_options, workers, console)))
+        others = [url for url in (dataset, against) if url is not None]
+        if others:
+            with run_options.open_executor() as pool:
+                scored += [(url, dataset_coverage(url, config.coverage, fsspec_options, console=console, executor=pool)) for url in others]
         if as_json:
             typer.echo(json.dumps([{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2))
             return

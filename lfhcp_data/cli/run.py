@@ -12,8 +12,10 @@ from .common import (
     DEFAULT_RUN,
     DEFAULT_WORKERS,
     DeviceOpt,
+    ExecutorOpt,
     PipelineOpt,
     RunOpt,
+    SchedulerOpt,
     SetOpt,
     WaitOpt,
     WorkersOpt,
@@ -41,6 +43,8 @@ def register(app: typer.Typer) -> None:
         wait: WaitOpt = 0.0,
         workers: WorkersOpt = DEFAULT_WORKERS,
         device: DeviceOpt = "cpu",
+        executor: ExecutorOpt = "local",
+        scheduler: SchedulerOpt = None,
     ) -> None:
         """Run every stage in order, skipping those already complete for the current configuration.
 
@@ -48,7 +52,7 @@ def register(app: typer.Typer) -> None:
         """
         store, config = resolve(run, pipeline, set_)
         sources = tuple(sources) if sources else None
-        run_stages(store, config, options(sources=sources, wait_s=wait, workers=workers, device=device))
+        run_stages(store, config, options(sources=sources, wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler))
 
     @app.command()
     @reports_errors
@@ -76,9 +80,11 @@ def _register_stage(app: typer.Typer, name: str, summary: str) -> None:
         wait: WaitOpt = 0.0,
         workers: WorkersOpt = DEFAULT_WORKERS,
         device: DeviceOpt = "cpu",
+        executor: ExecutorOpt = "local",
+        scheduler: SchedulerOpt = None,
     ) -> None:
         store, config = resolve(run, pipeline, set_)
-        run_stages(store, config, options(wait_s=wait, workers=workers, device=device), [name])
+        run_stages(store, config, options(wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler), [name])
 
     command.__doc__ = f"Run stage '{name}' alone (its upstream must be complete): {summary}"
     app.command(name=name)(reports_errors(command))

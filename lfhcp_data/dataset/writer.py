@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import socket
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -194,7 +195,7 @@ def write_shard(path: Path | str, shard_index: int, arrays: dict[str, np.ndarray
     start, stop = layout.shard_rows(shard_index)
     data = _checked(path, arrays, start, stop - start, layout.k_slots)
     (keys,) = shard_keys(path, [shard_index])
-    tmp = path.parent / f"{TMP_PREFIX}{os.getpid()}-{path.name}-shard{shard_index}"
+    tmp = path.parent / f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{path.name}-shard{shard_index}"
     atomic.remove(tmp)
     try:
         tmp.mkdir(parents=True)

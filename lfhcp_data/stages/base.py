@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -11,6 +12,7 @@ from rich.console import Console
 
 from ..config.base import StrictModel
 from ..config.pipeline import PipelineConfig
+from ..executors import Executor, open_executor
 from ..store.manifest import StageManifest
 from ..store.run import RunDir
 
@@ -24,6 +26,12 @@ class RunOptions:
     device: str = "cpu"
     wait_s: float = 0.0  # how long to wait for another process's lock on the run
     console: Console = field(default_factory=lambda: Console(stderr=True))
+    executor: str = "local"  # where parallel tasks run: local (processes), dask (a running cluster) or dask-local
+    scheduler: str | None = None  # the Dask scheduler of executor "dask": tcp://HOST:PORT or a scheduler file
+
+    def open_executor(self) -> AbstractContextManager[Executor]:
+        """The executor of these options for one stage's tasks (a Dask cluster is joined or started, then let go)."""
+        return open_executor(self.executor, self.workers, self.scheduler, self.console)
 
 
 @dataclass

@@ -26,9 +26,9 @@ from ..kernels.raycast import FOV_DEG, MAX_RANGE, N_BEAMS, quantise_mm, render_s
 from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_steps, surely_seen
 from ..progress import progress_bar
 from ..store.arrays import open_group
+from ..store.atomic import clean_temporaries
 from ..store.tables import read_parquet
 from .base import Stage, StageContext, StageResult
-from .parallel import run_tasks
 from .sample import MOTION_FIELDS, OBSTACLES_FILE, SEQUENCES_FILE
 from .window import INDEX_FILE, WINDOWS_ZARR
 
@@ -136,9 +136,10 @@ class RenderStage(Stage):
         layout = create_dataset(zarr_path, n, config.obstacle_slots, config.rows_per_chunk, config.rows_per_shard,
                                 attributes={"lidar": {"beams": N_BEAMS, "fov_deg": FOV_DEG, "max_range_m": MAX_RANGE, "scan_steps": STEPS_AT.tolist()}})
         todo = missing_shards(zarr_path)
-        tasks = (ShardTask(str(zarr_path), i, scenes.take(np.arange(*layout.shard_rows(i)))) for i in todo)
+        # An absolute path: a Dask worker elsewhere has its own working directory.
+        tasks = (ShardTask(str(zarr_path.absolute()), i, scenes.take(np.arange(*layout.shard_rows(i)))) for i in todo)
         done_rows = n - sum(np.subtract(*layout.shard_rows(i)[::-1]) for i in todo)
-        with progress_bar(console, "render", n, unit="sequences") as bar:
+        with ctx.options.open_executor() as executor, progress_bar(console, "render", n, unit="sequences") as bar:
             bar.advance(done_rows)
             t0 = time.perf_counter()
             rendered = {"scans": 0}
@@ -147,7 +148,8 @@ class RenderStage(Stage):
                 rendered["scans"] += scans
                 bar.advance(len(task.scenes.poses), status=f"{rendered['scans'] / max(time.perf_counter() - t0, 1e-9):,.0f} scans/s")
 
-            run_tasks(render_shard, tasks, ctx.options.workers, finished)
+            executor.run(render_shard, tasks, finished)
+        clean_temporaries(ctx.out)  # what attempts on workers that died left behind (their tasks ran again elsewhere)
 
         seed = ctx.upstream["sample"].config["seed"]
         samples = pa.Table.from_pydict({

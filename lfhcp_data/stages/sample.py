@@ -38,7 +38,6 @@ from ..store.arrays import open_group
 from ..store.atomic import remove
 from ..store.tables import read_parquet, write_parquet
 from .base import Stage, StageContext, StageResult
-from .parallel import run_tasks
 from .window import INDEX_FILE, WINDOWS_ZARR
 
 SEQUENCES_FILE = "sequences.parquet"
@@ -193,7 +192,7 @@ class SampleStage(Stage):
             parts.mkdir(exist_ok=True)
             todo = [t for t in tasks if not _part_path(parts, t.index, 2).is_file()]
             n_windows = sum(len(t.windows) for t in tasks)
-            with progress_bar(ctx.options.console, "sample", n_windows, unit="windows") as bar:
+            with ctx.options.open_executor() as executor, progress_bar(ctx.options.console, "sample", n_windows, unit="windows") as bar:
                 bar.advance(n_windows - sum(len(t.windows) for t in todo))
 
                 def keep(task: Task, tables: tuple[pa.Table, ...]) -> None:
@@ -201,7 +200,7 @@ class SampleStage(Stage):
                         write_parquet(table, _part_path(parts, task.index, i))
                     bar.advance(len(task.windows))
 
-                run_tasks(sample_windows, todo, ctx.options.workers, keep)
+                executor.run(sample_windows, todo, keep)
             self._concatenate(parts, len(tasks), final)
             remove(parts)
         return self._summary(final)

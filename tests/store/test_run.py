@@ -129,3 +129,12 @@ def test_second_process_on_a_run_fails_clearly_or_waits(tmp_path):
         holder.join(10)
     with RunLock(tmp_path):  # free again once the holder is gone
         assert (tmp_path / ".lock").read_text() == str(os.getpid())
+
+
+def test_input_errors_survive_a_process_boundary():
+    import pickle
+
+    from lfhcp_data.errors import InputError
+
+    err = pickle.loads(pickle.dumps(InputError("a.csv", "t", "goes back", "sort it", row=4)))
+    assert (err.file, err.field, err.row, str(err)) == ("a.csv", "t", 4, "a.csv: t row 4: goes back. Fix: sort it")

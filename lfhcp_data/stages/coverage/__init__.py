@@ -70,7 +70,8 @@ class CoverageStage(Stage):
 
     def run(self, ctx: StageContext) -> StageResult:
         config: CoverageConfig = ctx.config  # type: ignore[assignment]
-        doc = dataset_coverage(str(ctx.upstream_dir("render")), config, workers=ctx.options.workers, console=ctx.options.console)
+        with ctx.options.open_executor() as executor:
+            doc = dataset_coverage(str(ctx.upstream_dir("render")), config, console=ctx.options.console, executor=executor)
         atomic.write_text(ctx.out / COVERAGE_FILE, doc.model_dump_json(indent=2) + "\n")
         write_parquet(coverage_table(doc), ctx.out / COVERAGE_TABLE_FILE)
         four = doc.dcs()

@@ -14,11 +14,11 @@ from rich.console import Console
 
 from ...config.coverage import CoverageConfig
 from ...dataset.format import DATASET_JSON, DATASET_ZARR, SAMPLES_FILE, STEPS, check_format
-from ...dataset.reader import open_dataset, open_group, resolve
+from ...dataset.reader import is_local, open_dataset, open_group, resolve
 from ...errors import InputError
 from ...kernels.coverage import NEVER, PAPER_BINS, CoverageAccumulator, PairCoverageAccumulator
 from ...progress import progress_bar
-from ..parallel import run_tasks
+from ...executors import Executor, LocalExecutor
 from .document import PAPER_CURVE, PAPER_TABLE_II, AuthorsGrid, BinsInfo, Coverage, CurvePoint, PairScores, PaperRow, Scores, SubsetDcs
 from .grids import CoverageTask, Grids, GridSpec, task_grids
 
@@ -76,12 +76,18 @@ def _check_arrays(group: Any, n: int, label: str) -> None:
             raise InputError(label, name, f"shape {tuple(group[name].shape)}, expected {shape} (one row per row of {SAMPLES_FILE})", "re-render the dataset")
 
 
-def stream_grids(source: Source, config: CoverageConfig, workers: int = 1, console: Console | None = None) -> Grids:
-    """One pass over every sequence of ``source``, in parallel tasks, merged in the parent."""
+def stream_grids(source: Source, config: CoverageConfig, workers: int = 1, console: Console | None = None,
+                 executor: Executor | None = None) -> Grids:
+    """One pass over every sequence of ``source``, in parallel tasks, merged in the parent.
+
+    The tasks run on ``executor`` (None: a local pool of ``workers`` processes).
+    """
     spec = GridSpec.of(config)
     total = spec.empty()
     step = config.sequences_per_task or source.rows_per_shard
-    tasks = [CoverageTask(source.url, source.storage_options, a, min(a + step, source.n_sequences),
+    fs, root = resolve(source.url, source.storage_options)
+    url = root if is_local(fs) else source.url  # a local folder as an absolute path, for workers elsewhere
+    tasks = [CoverageTask(url, source.storage_options, a, min(a + step, source.n_sequences),
                           source.sample_id[a : a + step], spec) for a in range(0, source.n_sequences, step)]
     with progress_bar(console or Console(quiet=True), "coverage", source.n_sequences, unit="sequences") as bar:
 
@@ -89,7 +95,7 @@ def stream_grids(source: Source, config: CoverageConfig, workers: int = 1, conso
             total.merge(Grids.from_arrays(arrays))
             bar.advance(task.stop - task.start)
 
-        run_tasks(task_grids, tasks, min(workers, max(len(tasks), 1)), merge)
+        (executor or LocalExecutor(workers)).run(task_grids, tasks, merge)
     if total.slots[2]:
         raise InputError(f"{source.url}/{DATASET_ZARR}", "obstacle_kind", f"{total.slots[2]} slots of unknown kind", "use 0 empty, 1 critical, 2 random")
     return total
@@ -147,7 +153,7 @@ def _reachable(pairs: PairCoverageAccumulator) -> int:
 
 
 def dataset_coverage(url: str, config: CoverageConfig, storage_options: dict[str, Any] | None = None,
-                     workers: int = 1, console: Console | None = None) -> Coverage:
-    """The coverage document of a dataset folder or fsspec URL: one streamed pass, then the summary."""
+                     workers: int = 1, console: Console | None = None, executor: Executor | None = None) -> Coverage:
+    """The coverage document of a dataset folder or fsspec URL: one streamed pass (on ``executor``), then the summary."""
     source = open_source(url, storage_options)
-    return summarize(stream_grids(source, config, workers, console), source, config)
+    return summarize(stream_grids(source, config, workers, console, executor), source, config)

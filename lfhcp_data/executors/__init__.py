@@ -1,0 +1,16 @@
+"""Where the stages' parallel tasks run: a local process pool (the default) or a Dask cluster.
+
+Modules: ``base`` (the :class:`Executor` protocol every stage codes against, and
+:class:`ExecutorError`), ``local`` (the process pool), ``dask`` (joining a running cluster or
+starting a LocalCluster on 127.0.0.1; Dask is imported only there), ``factory`` (the
+``--executor`` names and :func:`open_executor`). Executors never change what is computed: tasks
+are deterministic, so the bytes are the same on one core, a pool or a cluster.
+"""
+
+from __future__ import annotations
+
+from .base import Executor, ExecutorError
+from .factory import EXECUTORS, ExecutorKind, check_executor, open_executor
+from .local import LocalExecutor
+
+__all__ = ["EXECUTORS", "Executor", "ExecutorError", "ExecutorKind", "LocalExecutor", "check_executor", "open_executor"]
