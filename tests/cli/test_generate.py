@@ -162,3 +162,48 @@ def test_kill_9_mid_write_then_rerun_gives_the_same_bytes(tmp_path):
     a = json.loads((clean / "window" / "manifest.json").read_text())
     b = json.loads((killed / "window" / "manifest.json").read_text())
     assert a["fingerprint"] == b["fingerprint"] and a["outputs"] == b["outputs"]
+
+
+def missing_shards_complement(zarr_root: Path) -> list[int]:
+    """Shard indices whose files exist for every array (finished before the kill)."""
+    from lfhcp_data.dataset.writer import missing_shards, read_layout
+
+    missing = set(missing_shards(zarr_root))
+    return [i for i in range(read_layout(zarr_root).n_shards) if i not in missing]
+
+
+@pytest.mark.slow
+def test_render_killed_mid_run_resumes_only_missing_shards_with_the_uninterrupted_bytes(tmp_path):
+    """kill -9 during render, then the same command (with another worker count): the same dataset."""
+    import shutil
+
+    args = [*TINY, "--set", "filter.max_loss_ratio=10", "--set", "sample.samples_per_window=40",
+            "--set", "render.rows_per_shard=128", "--set", "render.rows_per_chunk=32"]
+    cli = [sys.executable, "-m", "lfhcp_data.cli"]
+    clean = tmp_path / "clean"
+    subprocess.run([*cli, "generate", "--run", str(clean), "--workers", "1", *args], check=True, capture_output=True)
+
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    for stage in ("ingest", "window", "hallucinate", "filter", "sample"):
+        shutil.copytree(clean / stage, killed / stage)
+    zarr_root = killed / "render" / "dataset.zarr"
+    shards = zarr_root / "scans" / "c"
+    proc = subprocess.Popen([*cli, "render", "--run", str(killed), "--workers", "1", *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and len(list(shards.glob("*/0/0"))) < 2:
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "render" / COMPLETE).exists()
+    finished = [i for i in missing_shards_complement(zarr_root)]
+    before = {p: p.stat().st_mtime_ns for i in finished for p in zarr_root.glob(f"*/c/{i}/**/*") if p.is_file()}
+    assert before, "the render was killed before any shard was finished"
+
+    subprocess.run([*cli, "render", "--run", str(killed), "--workers", "2", *args], check=True, capture_output=True)
+    assert all(p.stat().st_mtime_ns == t for p, t in before.items())  # finished shards were not redone
+    assert (killed / "render" / "manifest.parquet").read_bytes() == (clean / "render" / "manifest.parquet").read_bytes()
+    a = json.loads((clean / "render" / "manifest.json").read_text())
+    b = json.loads((killed / "render" / "manifest.json").read_text())
+    assert a["fingerprint"] == b["fingerprint"] and a["outputs"] == b["outputs"]
