@@ -16,3 +16,15 @@ def shared_recording() -> Path:
     if not SHARED_RECORDING.is_file():
         pytest.skip(f"shared recording not found at {SHARED_RECORDING} (a fresh clone has no ../shared)")
     return SHARED_RECORDING
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """One torch thread for a module: faster for small batches, and immune to other processes on a
+    shared machine (OpenMP threads spin-waiting for each other slow down many times there)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -50,9 +50,8 @@ def register(app: typer.Typer) -> None:
 
         Without SOURCE, a run reuses the recordings it was built from (a new run uses 'synthetic').
         """
-        store, config = resolve(run, pipeline, set_)
-        sources = tuple(sources) if sources else None
-        run_stages(store, config, options(sources=sources, wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler))
+        _execute(None, run, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait,
+                 workers=workers, device=device, executor=executor, scheduler=scheduler)
 
     @app.command()
     @reports_errors
@@ -64,12 +63,17 @@ def register(app: typer.Typer) -> None:
         wait: WaitOpt = 0.0,
     ) -> None:
         """Read odometry recordings into the run's typed 50 Hz table (stage 'ingest')."""
-        store, config = resolve(run, pipeline, set_)
-        run_stages(store, config, options(sources=tuple(sources) if sources else None, wait_s=wait), ["ingest"])
+        _execute(["ingest"], run, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait)
 
     for stage in PIPELINE:
         if stage.name not in ("ingest", "coverage"):  # both take a positional argument of their own
             _register_stage(app, stage.name, (type(stage).__doc__ or "").strip().splitlines()[0])
+
+
+def _execute(names: list[str] | None, run, pipeline: str, overrides: list[str] | None, **run_options) -> None:  # type: ignore[no-untyped-def]
+    """Resolve the run and pipeline, then run the named stages (None: all) with these RunOptions."""
+    store, config = resolve(run, pipeline, overrides)
+    run_stages(store, config, options(**run_options), names)
 
 
 def _register_stage(app: typer.Typer, name: str, summary: str) -> None:
@@ -83,8 +87,7 @@ def _register_stage(app: typer.Typer, name: str, summary: str) -> None:
         executor: ExecutorOpt = "local",
         scheduler: SchedulerOpt = None,
     ) -> None:
-        store, config = resolve(run, pipeline, set_)
-        run_stages(store, config, options(wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler), [name])
+        _execute([name], run, pipeline, set_, wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler)
 
     command.__doc__ = f"Run stage '{name}' alone (its upstream must be complete): {summary}"
     app.command(name=name)(reports_errors(command))

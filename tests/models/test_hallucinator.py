@@ -38,7 +38,7 @@ def test_shapes_and_masks_of_each_kind(plans: Plans):
 
 
 def test_hard_masks_are_one_hot_with_straight_through_gradients():
-    logits = torch.randn(3, 5, 34, requires_grad=True)
+    logits = torch.randn(3, 5, 34, generator=torch.Generator().manual_seed(0)).requires_grad_()
     weights, presence = time_masks(logits, MaskMode("hard", 0.1), torch.Generator().manual_seed(1))
     assert torch.equal(presence.detach().sum(dim=-1), torch.ones(3, 5))
     assert set(presence.detach().unique().tolist()) == {0.0, 1.0}
@@ -47,7 +47,7 @@ def test_hard_masks_are_one_hot_with_straight_through_gradients():
 
 
 def test_soft_masks_scale_to_one_and_a_huge_tau_is_almost_always_present():
-    logits = torch.randn(2, 3, 34) * 3
+    logits = torch.randn(2, 3, 34, generator=torch.Generator().manual_seed(0)) * 3
     weights, presence = time_masks(logits, MaskMode("soft", 2048.0), torch.Generator().manual_seed(2))
     assert torch.allclose(weights.sum(dim=-1), torch.ones(2, 3))
     assert float(presence.min()) > 0.99  # at tau 2048 the mask is nearly all ones, as in phase 1

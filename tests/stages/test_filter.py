@@ -7,7 +7,6 @@ import shutil
 import numpy as np
 import polars as pl
 import pytest
-import torch
 from rich.console import Console
 
 from lfhcp_data.config.pipeline import load_pipeline
@@ -31,14 +30,7 @@ def run(root, overrides=(), stages=ALL):
     return run_stages(RunDir(root), config, RunOptions(console=Console(quiet=True)), stages)[-1]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    """One torch thread: faster for these small batches, and immune to other processes on a shared
-    machine (OpenMP threads spin-waiting for each other slow down many times there)."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

@@ -34,14 +34,7 @@ def train(root, overrides=TINY):
     return run_stages(RunDir(root), config, options(), STAGES)[-1]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def one_thread():
-    """One torch thread: faster for these small batches, and immune to other processes on a shared
-    machine (OpenMP threads spin-waiting for each other slow down many times there)."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")
