@@ -9,7 +9,7 @@ import pytest
 from lfhcp_data.config.sample import SampleConfig
 from lfhcp_data.kernels.scene import goal_vectors, scan_poses
 from lfhcp_data.kernels.trajectories import odometry_times
-from lfhcp_data.stages.parallel import run_tasks
+from lfhcp_data.executors import LocalExecutor
 from lfhcp_data.stages.render import STEPS_AT, Scenes, has_return, scans_of
 from lfhcp_data.stages.sample import MOTION_FIELDS, Task, WindowInput, sample_windows
 
@@ -26,7 +26,7 @@ def straight_window(window_id: int, critical: bool = True, speed: float = 1.0) -
 def run_sample(windows, config, workers=1, per_task=2):
     tasks = [Task(i, tuple(windows[a : a + per_task]), config) for i, a in enumerate(range(0, len(windows), per_task))]
     out = {}
-    run_tasks(sample_windows, tasks, workers, lambda task, tables: out.__setitem__(task.index, tables))
+    LocalExecutor(workers).run(sample_windows, tasks, lambda task, tables: out.__setitem__(task.index, tables))
     return [out[i] for i in sorted(out)]
 
 
