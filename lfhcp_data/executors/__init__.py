@@ -3,14 +3,17 @@
 Modules: ``base`` (the :class:`Executor` protocol every stage codes against, and
 :class:`ExecutorError`), ``local`` (the process pool), ``dask`` (joining a running cluster or
 starting a LocalCluster on 127.0.0.1; Dask is imported only there), ``factory`` (the
-``--executor`` names and :func:`open_executor`). Executors never change what is computed: tasks
-are deterministic, so the bytes are the same on one core, a pool or a cluster.
+``--executor`` names, :func:`open_executor`, and :class:`ExecutorPool`: one executor shared by a
+run's stages). Executors never change what is computed: tasks are deterministic, so the bytes are
+the same on one core, a pool or a cluster.
 """
 
 from __future__ import annotations
 
 from .base import Executor, ExecutorError
-from .factory import EXECUTORS, ExecutorKind, check_executor, open_executor
+from .factory import EXECUTORS, ExecutorKind, ExecutorPool, check_executor, open_executor
 from .local import LocalExecutor
 
-__all__ = ["EXECUTORS", "Executor", "ExecutorError", "ExecutorKind", "LocalExecutor", "check_executor", "open_executor"]
+__all__ = [
+    "EXECUTORS", "Executor", "ExecutorError", "ExecutorKind", "ExecutorPool", "LocalExecutor", "check_executor", "open_executor",
+]

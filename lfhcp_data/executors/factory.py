@@ -1,9 +1,10 @@
-"""Choosing an executor: the ``--executor`` names, their checks, and opening one for a stage."""
+"""Choosing an executor: the ``--executor`` names, their checks, opening one, and one per run (:class:`ExecutorPool`)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
+from types import TracebackType
 from typing import Literal, get_args
 
 from rich.console import Console
@@ -49,3 +50,38 @@ def open_executor(kind: str, workers: int, scheduler: str | None, console: Conso
     # checked: a scheduler is given exactly when kind is "dask"
     with dask.connect(scheduler, console) if scheduler else dask.local_cluster(workers, console) as executor:
         yield executor
+
+
+class ExecutorPool:
+    """One executor for a whole run: opened on the first :meth:`lease`, closed when the pool's ``with`` ends.
+
+    Starting a Dask LocalCluster (or joining a scheduler) takes seconds; with the pool a run pays that
+    once however many parallel stages it runs, and not at all when none runs. A lease taken outside
+    the pool's ``with`` is its own scope: its executor is closed when the lease ends.
+    """
+
+    def __init__(self, kind: str, workers: int, scheduler: str | None, console: Console):
+        self.kind, self.workers, self.scheduler, self.console = kind, workers, scheduler, console
+        self._stack = ExitStack()  # holds the open executor's context, if any
+        self._executor: Executor | None = None
+        self._depth = 0  # nested ``with`` scopes: the outermost one closes
+
+    def __enter__(self) -> ExecutorPool:
+        self._depth += 1
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        self._depth -= 1
+        if self._depth == 0:
+            stack, self._stack, self._executor = self._stack, ExitStack(), None
+            stack.__exit__(exc_type, exc, tb)  # closes the executor, if one was opened; never swallows ``exc``
+
+    @contextmanager
+    def lease(self) -> Iterator[Executor]:
+        """The pool's executor for the block, opened now if it is not yet; a failed open is retried on the next lease."""
+        with ExitStack() as scope:
+            if not self._depth:
+                scope.enter_context(self)  # outside a run's scope: this lease is the scope
+            if self._executor is None:
+                self._executor = self._stack.enter_context(open_executor(self.kind, self.workers, self.scheduler, self.console))
+            yield self._executor

@@ -5,15 +5,15 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, ClassVar
 
 from rich.console import Console
 
 from ..config.base import StrictModel
 from ..config.pipeline import PipelineConfig
-from ..executors import Executor, open_executor
-from ..store.manifest import StageManifest
+from ..executors import Executor, ExecutorPool
+from ..store.manifest import OutputFile, StageManifest
+from ..store.location import StorePath
 from ..store.run import RunDir
 
 
@@ -28,10 +28,16 @@ class RunOptions:
     console: Console = field(default_factory=lambda: Console(stderr=True))
     executor: str = "local"  # where parallel tasks run: local (processes), dask (a running cluster) or dask-local
     scheduler: str | None = None  # the Dask scheduler of executor "dask": tcp://HOST:PORT or a scheduler file
+    #: the executor shared by the stages of one run (``run_stages`` holds its scope); new for every RunOptions
+    pool: ExecutorPool = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pool", ExecutorPool(self.executor, self.workers, self.scheduler, self.console))
 
     def open_executor(self) -> AbstractContextManager[Executor]:
-        """The executor of these options for one stage's tasks (a Dask cluster is joined or started, then let go)."""
-        return open_executor(self.executor, self.workers, self.scheduler, self.console)
+        """The executor of these options for one stage's tasks: the run's shared one inside ``run_stages``
+        (a Dask cluster is started or joined once per run), else one opened for this block alone."""
+        return self.pool.lease()
 
 
 @dataclass
@@ -39,12 +45,12 @@ class StageContext:
     """Everything a running stage may touch."""
 
     run: RunDir
-    out: Path  # the stage's own folder: the only place it writes
+    out: StorePath  # the stage's own folder (on disk or at a URL): the only place it writes
     config: StrictModel  # the stage's table of the pipeline
     upstream: dict[str, StageManifest]
     options: RunOptions
 
-    def upstream_dir(self, stage: str) -> Path:
+    def upstream_dir(self, stage: str) -> StorePath:
         """The folder of an upstream stage (read-only for this stage)."""
         return self.run.stage_dir(stage)
 
@@ -56,6 +62,8 @@ class StageResult:
     rows: dict[str, int] = field(default_factory=dict)
     counts: dict[str, float] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
+    #: output files the stage has hashed already (path relative to its folder -> row): not read again
+    hashed: dict[str, OutputFile] = field(default_factory=dict)
 
 
 class Stage(ABC):

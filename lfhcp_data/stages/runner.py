@@ -75,7 +75,7 @@ def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: S
         fingerprint=plan.fingerprint,
         config=config.model_dump(mode="json"),
         inputs=plan.inputs,
-        outputs=run.list_outputs(stage.name),
+        outputs=run.list_outputs(stage.name, result.hashed),
         rows=result.rows,
         counts=result.counts,
         extra=result.extra,
@@ -94,14 +94,15 @@ def run_stages(
     """Run the named stages (default: all) in pipeline order under the run lock.
 
     A named stage whose upstream is missing or stale is an error telling the user to run
-    ``generate``; ``generate`` itself names every stage, so upstream always runs first.
+    ``generate``; ``generate`` itself names every stage, so upstream always runs first. The
+    parallel stages share one executor (a Dask cluster starts once), closed when the run ends.
     """
     wanted = list(names) if names is not None else [s.name for s in PIPELINE]
     unknown = [n for n in wanted if n not in STAGES]
     if unknown:
         raise StageError(f"unknown stage(s) {unknown}; known: {list(STAGES)}")
     manifests = []
-    with RunLock(run.root, wait_s=options.wait_s):
+    with RunLock(run.root, wait_s=options.wait_s), options.pool:  # one executor for the run, opened by the first stage that asks
         for name in [s.name for s in PIPELINE if s.name in wanted]:
             plan = next(p for p in plan_stages(run, pipeline, options) if p.stage.name == name)
             try:

@@ -2,20 +2,26 @@
 
 Layout::
 
-    <run>/.lock                  held by the process writing the run
+    <run>/.lock                  held by the process writing the run (see :mod:`.lock`)
     <run>/<stage>/_BUILDING      fingerprint the folder is being built for (resumable partial work)
     <run>/<stage>/...            the stage's outputs, each written to a temporary name and renamed
     <run>/<stage>/manifest.json  the StageManifest
     <run>/<stage>/_COMPLETE      the fingerprint again, written last: its presence means "complete"
+
+``<run>`` is a local folder or any fsspec URL (:mod:`.location`), e.g. an S3 prefix that every
+Dask worker can write its shards to.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from enum import StrEnum
-from pathlib import Path
+from os import PathLike
+from typing import Any
 
 from . import atomic
 from .hashing import sha256_file
+from .location import StorePath, list_files, make_dirs, store_path
 from .manifest import OutputFile, StageManifest
 from .paths import BUILDING, COMPLETE, MANIFEST, TMP_PREFIX
 
@@ -32,12 +38,12 @@ class StageState(StrEnum):
 
 
 class RunDir:
-    """The artefact store of one run, rooted at ``root``."""
+    """The artefact store of one run, rooted at ``root`` (a folder or URL; ``storage_options`` go to fsspec)."""
 
-    def __init__(self, root: Path | str):
-        self.root = Path(root)
+    def __init__(self, root: str | PathLike[str] | StorePath, storage_options: Mapping[str, Any] | None = None):
+        self.root = store_path(root, storage_options)
 
-    def stage_dir(self, stage: str) -> Path:
+    def stage_dir(self, stage: str) -> StorePath:
         """The folder a stage writes into (and nowhere else)."""
         return self.root / stage
 
@@ -59,7 +65,7 @@ class RunDir:
             return StageState.COMPLETE if manifest.fingerprint == expected else StageState.STALE
         return StageState.PARTIAL if self.stage_dir(stage).exists() else StageState.MISSING
 
-    def begin(self, stage: str, fingerprint: str) -> Path:
+    def begin(self, stage: str, fingerprint: str) -> StorePath:
         """Prepare the stage folder for building ``fingerprint`` and return it.
 
         Partial work for the same fingerprint is kept (the stage may resume it); anything else in the
@@ -72,24 +78,27 @@ class RunDir:
         if not same and folder.exists():
             atomic.remove(folder / COMPLETE)
             atomic.remove(folder)
-        folder.mkdir(parents=True, exist_ok=True)
+        make_dirs(folder)
         atomic.remove(folder / COMPLETE)
         atomic.clean_temporaries(folder)
         if not same:
             atomic.write_text(building, fingerprint)
         return folder
 
-    def list_outputs(self, stage: str) -> list[OutputFile]:
-        """Every file in the stage folder except markers and temporaries, sorted, with size and sha256."""
-        folder = self.stage_dir(stage)
+    def list_outputs(self, stage: str, known: Mapping[str, OutputFile] | None = None) -> list[OutputFile]:
+        """Every file in the stage folder except markers and temporaries, sorted, with size and sha256.
+
+        ``known`` holds files the stage has just hashed itself (render: every shard, hashed by the
+        worker that wrote it); one whose size still matches is not read again.
+        """
+        folder, known = self.stage_dir(stage), known or {}
         files = []
-        for p in sorted(folder.rglob("*")):
-            rel = p.relative_to(folder)
-            if not p.is_file() or rel.as_posix() in MARKERS or any(
-                part.startswith(TMP_PREFIX) for part in rel.parts
-            ):
+        for rel, size in sorted(list_files(folder).items()):
+            if rel in MARKERS or any(part.startswith(TMP_PREFIX) for part in rel.split("/")):
                 continue
-            files.append(OutputFile(path=rel.as_posix(), bytes=p.stat().st_size, sha256=sha256_file(p)))
+            hashed = known.get(rel)
+            digest = hashed.sha256 if hashed is not None and hashed.bytes == size else sha256_file(folder / rel)
+            files.append(OutputFile(path=rel, bytes=size, sha256=digest))
         return files
 
     def commit(self, manifest: StageManifest) -> None:

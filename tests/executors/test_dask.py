@@ -77,7 +77,7 @@ def test_dask_local_generate_gives_the_local_run_bytes(local_run, tmp_path):
     run = upstream_of(local_run, tmp_path / "run", (*PARALLEL, "report"))
     result = invoke("generate", "--run", str(run), "--executor", "dask-local", "--workers", "2", *ARGS)
     assert result.exit_code == 0, result.output
-    assert result.output.count("dask: 2 workers, 2 threads, scheduler tcp://127.0.0.1:") == len(PARALLEL)
+    assert result.output.count("dask: 2 workers, 2 threads, scheduler tcp://127.0.0.1:") == 1  # one cluster for all of PARALLEL
     assert stage_manifest(local_run, "render")["rows"]["sequences"] > 2 * 8  # several shards, with obstacles
     assert stage_manifest(local_run, "render")["counts"]["critical_sequences"] > 0
     assert_same_render(run, local_run)
