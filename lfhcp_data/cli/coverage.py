@@ -24,6 +24,7 @@ from .common import (
     ExecutorOpt,
     PipelineOpt,
     RunOpt,
+    RunOptionOpt,
     SchedulerOpt,
     SetOpt,
     WaitOpt,
@@ -53,6 +54,7 @@ def register(app: typer.Typer) -> None:
         dataset: DatasetArg = None,
         against: AgainstOpt = None,
         run: RunOpt = DEFAULT_RUN,
+        run_option: RunOptionOpt = None,
         pipeline: PipelineOpt = "quick",
         set_: SetOpt = None,
         wait: WaitOpt = 0.0,
@@ -63,7 +65,7 @@ def register(app: typer.Typer) -> None:
         as_json: JsonOpt = False,
     ) -> None:
         """Dataset Coverage Score of all 15 component subsets (paper Table II), of DATASET or of the run."""
-        store, config = resolve(run, pipeline, set_)
+        store, config = resolve(run, run_option, pipeline, set_)
         fsspec_options = storage_options(storage_option)
         run_options = options(wait_s=wait, workers=workers, executor=executor, scheduler=scheduler)
         scored: list[tuple[str, Coverage]] = []

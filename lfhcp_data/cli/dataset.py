@@ -16,7 +16,8 @@ from ..dataset.publish import publish_run
 from ..dataset.reader import open_dataset
 from ..dataset.verify import verify_dataset
 from ..errors import InputError
-from .common import DEFAULT_RUN, RunOpt, console, reports_errors
+from ..store.run import RunDir
+from .common import DEFAULT_RUN, RunOpt, RunOptionOpt, console, key_values, reports_errors
 
 DestArg = Annotated[str, typer.Argument(help="A published version: folder or fsspec URL (e.g. s3://bucket/prefix/1.0.0).")]
 StorageOpt = Annotated[
@@ -26,17 +27,8 @@ StorageOpt = Annotated[
 
 
 def storage_options(items: list[str] | None) -> dict[str, Any]:
-    """``KEY=VALUE`` strings as a dict; values are read as JSON when they parse, else kept as text."""
-    options: dict[str, Any] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise InputError("--storage-option", item, "not KEY=VALUE", "write e.g. --storage-option endpoint_url=http://127.0.0.1:9000")
-        try:
-            options[key] = json.loads(value)
-        except json.JSONDecodeError:
-            options[key] = value
-    return options
+    """``--storage-option KEY=VALUE`` strings as fsspec options."""
+    return key_values(items, "--storage-option")
 
 
 def parse_splits(text: str | None, seed: int | None) -> SplitDefaults:
@@ -67,6 +59,7 @@ def register(app: typer.Typer) -> None:
         to: Annotated[str, typer.Option("--to", help="Folder or fsspec URL; version X.Y.Z is written to DEST/X.Y.Z/.")],
         version: Annotated[str, typer.Option("--version", help="Dataset version, semver X.Y.Z; immutable once published.")],
         run: RunOpt = DEFAULT_RUN,
+        run_option: RunOptionOpt = None,
         licence: Annotated[str | None, typer.Option("--licence", help="Licence of the data (default: config's licence, else CC-BY-4.0).")] = None,
         splits: Annotated[str | None, typer.Option("--splits", help="Default train,val,test fractions, e.g. 0.8,0.1,0.1.")] = None,
         split_seed: Annotated[int | None, typer.Option("--split-seed", help="Default seed of the split.")] = None,
@@ -77,7 +70,7 @@ def register(app: typer.Typer) -> None:
         for flag, value in (("--licence", licence), ("--splits", splits), ("--split-seed", split_seed)):
             if value is not None:
                 words += [flag, str(value)]
-        result = publish_run(run, to, version, licence=licence, splits=parse_splits(splits, split_seed), command=shlex.join(words),
+        result = publish_run(RunDir(run, key_values(run_option, "--run-option")), to, version, licence=licence, splits=parse_splits(splits, split_seed), command=shlex.join(words),
                              storage_options=storage_options(storage_option), console=console)
         c = result.info.counts
         if result.status == "unchanged":

@@ -15,6 +15,7 @@ from .common import (
     ExecutorOpt,
     PipelineOpt,
     RunOpt,
+    RunOptionOpt,
     SchedulerOpt,
     SetOpt,
     WaitOpt,
@@ -38,6 +39,7 @@ def register(app: typer.Typer) -> None:
     def generate(
         sources: SourcesArg = None,
         run: RunOpt = DEFAULT_RUN,
+        run_option: RunOptionOpt = None,
         pipeline: PipelineOpt = "quick",
         set_: SetOpt = None,
         wait: WaitOpt = 0.0,
@@ -50,7 +52,7 @@ def register(app: typer.Typer) -> None:
 
         Without SOURCE, a run reuses the recordings it was built from (a new run uses 'synthetic').
         """
-        _execute(None, run, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait,
+        _execute(None, run, run_option, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait,
                  workers=workers, device=device, executor=executor, scheduler=scheduler)
 
     @app.command()
@@ -58,27 +60,29 @@ def register(app: typer.Typer) -> None:
     def ingest(
         sources: SourcesArg = None,
         run: RunOpt = DEFAULT_RUN,
+        run_option: RunOptionOpt = None,
         pipeline: PipelineOpt = "quick",
         set_: SetOpt = None,
         wait: WaitOpt = 0.0,
     ) -> None:
         """Read odometry recordings into the run's typed 50 Hz table (stage 'ingest')."""
-        _execute(["ingest"], run, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait)
+        _execute(["ingest"], run, run_option, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait)
 
     for stage in PIPELINE:
         if stage.name not in ("ingest", "coverage"):  # both take a positional argument of their own
             _register_stage(app, stage.name, (type(stage).__doc__ or "").strip().splitlines()[0])
 
 
-def _execute(names: list[str] | None, run, pipeline: str, overrides: list[str] | None, **run_options) -> None:  # type: ignore[no-untyped-def]
+def _execute(names: list[str] | None, run: str, run_option: list[str] | None, pipeline: str, overrides: list[str] | None, **run_options) -> None:  # type: ignore[no-untyped-def]
     """Resolve the run and pipeline, then run the named stages (None: all) with these RunOptions."""
-    store, config = resolve(run, pipeline, overrides)
+    store, config = resolve(run, run_option, pipeline, overrides)
     run_stages(store, config, options(**run_options), names)
 
 
 def _register_stage(app: typer.Typer, name: str, summary: str) -> None:
     def command(
         run: RunOpt = DEFAULT_RUN,
+        run_option: RunOptionOpt = None,
         pipeline: PipelineOpt = "quick",
         set_: SetOpt = None,
         wait: WaitOpt = 0.0,
@@ -87,7 +91,7 @@ def _register_stage(app: typer.Typer, name: str, summary: str) -> None:
         executor: ExecutorOpt = "local",
         scheduler: SchedulerOpt = None,
     ) -> None:
-        _execute([name], run, pipeline, set_, wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler)
+        _execute([name], run, run_option, pipeline, set_, wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler)
 
     command.__doc__ = f"Run stage '{name}' alone (its upstream must be complete): {summary}"
     app.command(name=name)(reports_errors(command))

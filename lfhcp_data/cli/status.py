@@ -11,7 +11,7 @@ from rich.table import Table
 
 from ..stages.runner import plan_stages
 from ..store.run import StageState
-from .common import DEFAULT_RUN, PipelineOpt, RunOpt, SetOpt, options, reports_errors, resolve
+from .common import DEFAULT_RUN, PipelineOpt, RunOpt, RunOptionOpt, SetOpt, options, reports_errors, resolve
 
 STATE_STYLE = {StageState.COMPLETE: "green", StageState.STALE: "yellow", StageState.PARTIAL: "magenta", StageState.MISSING: "dim"}
 
@@ -23,12 +23,13 @@ def register(app: typer.Typer) -> None:
     @reports_errors
     def status(
         run: RunOpt = DEFAULT_RUN,
+        run_option: RunOptionOpt = None,
         pipeline: PipelineOpt = "quick",
         set_: SetOpt = None,
         as_json: Annotated[bool, typer.Option("--json", help="Print JSON for scripts.")] = False,
     ) -> None:
         """Show each stage's state for the current configuration: complete, stale, partial or missing."""
-        store, config = resolve(run, pipeline, set_)
+        store, config = resolve(run, run_option, pipeline, set_)
         plans = plan_stages(store, config, options())
         stages = []
         for p in plans:

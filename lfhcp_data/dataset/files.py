@@ -8,16 +8,16 @@ store's markers, sorted by POSIX path relative to the folder. Hashing runs on a 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputError
+from ..store.location import StorePath, list_files
 from ..store.paths import TMP_PREFIX
 from ..store.run import MARKERS
 from .format import DATASET_JSON, MANIFEST_FILE, MANIFEST_SCHEMA, is_data_path
@@ -55,15 +55,21 @@ def sha256_stream(open_file: Callable[[], Any], progress: Callable[[int], None] 
     return h.hexdigest()
 
 
-def local_rows(folder: Path, progress: Callable[[int], None] | None = None) -> list[FileRow]:
-    """Manifest rows of every listed file under ``folder``, hashed on HASH_THREADS threads."""
-    folder = Path(folder)
-    paths = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
-    paths = [p for p in paths if listed(p)]
+def folder_rows(folder: StorePath, progress: Callable[[int], None] | None = None,
+                known: Mapping[str, FileRow] | None = None) -> list[FileRow]:
+    """Manifest rows of every listed file under ``folder`` (a path or URL), hashed on HASH_THREADS threads.
+
+    A file of ``known`` (rows its writer hashed) whose size matches is not read again.
+    """
+    sizes = list_files(folder)
+    paths = sorted(p for p in sizes if listed(p))
+    known = known or {}
 
     def row(rel: str) -> FileRow:
+        if (hashed := known.get(rel)) is not None and hashed.bytes == sizes[rel]:
+            return hashed
         path = folder / rel
-        return FileRow(rel, path.stat().st_size, sha256_stream(lambda: open(path, "rb"), progress))
+        return FileRow(rel, sizes[rel], sha256_stream(lambda: path.open("rb"), progress))
 
     with ThreadPoolExecutor(HASH_THREADS) as pool:
         return list(pool.map(row, paths))

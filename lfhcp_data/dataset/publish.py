@@ -21,7 +21,6 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import fsspec
 from pydantic import ValidationError
 from rich.console import Console
 
@@ -30,6 +29,7 @@ from ..errors import InputError, LfhcpError, StageError
 from ..progress import progress_bar
 from ..store import atomic
 from ..store.hashing import files_digest, sha256_file
+from ..store.location import StorePath, is_remote, storage_options_of
 from ..store.run import RunDir
 from ..store.tables import read_parquet
 from .card import render_card
@@ -66,7 +66,7 @@ class PublishResult:
 
 
 def publish_run(
-    run: Path | str,
+    run: RunDir | Path | str,
     dest: str,
     version: str,
     *,
@@ -80,7 +80,7 @@ def publish_run(
     console = console or Console(stderr=True, quiet=True)
     if not SEMVER.match(version):
         raise InputError("--version", "version", f"{version!r} is not a semantic version", "give X.Y.Z, e.g. 1.0.0")
-    store = RunDir(run)
+    store = run if isinstance(run, RunDir) else RunDir(run)
     render_dir = store.stage_dir(RENDER_STAGE)
     if store.manifest(RENDER_STAGE) is None:
         raise StageError(f"{render_dir}: stage render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first")
@@ -100,7 +100,7 @@ def publish_run(
     fs, root = resolve(url, storage_options)
     if (old := _published(fs, root, url, info)) is not None:
         return PublishResult(url, "unchanged", old)
-    check = verify_dataset(str(render_dir), console=console)
+    check = verify_dataset(str(render_dir), storage_options=storage_options_of(render_dir), console=console)
     if not check.ok:
         listing = "; ".join(f"{p.file}: {p.problem}" for p in check.problems[:5])
         raise LfhcpError(f"{render_dir}: the render output does not match its manifest ({listing}). Fix: delete {render_dir} and run render again")
@@ -118,18 +118,18 @@ def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _describe(store: RunDir, render_dir: Path, data: list[FileRow], version: str, licence: str | None,
+def _describe(store: RunDir, render_dir: StorePath, data: list[FileRow], version: str, licence: str | None,
               splits: SplitDefaults, command: str) -> DatasetInfo:
     """DatasetInfo of the run (manifest_sha256 still to be filled in)."""
     stages = sorted((m for p in store.root.iterdir() if p.is_dir() and (m := store.manifest(p.name))), key=lambda m: m.created_at)
     config = {m.stage: m.config for m in stages}
     ingest = store.manifest("ingest")
     samples = read_parquet(render_dir / SAMPLES_FILE)
-    group = open_group(str(render_dir))
+    group = open_group(str(render_dir), storage_options_of(render_dir))
     dcs = None
     coverage = store.root / COVERAGE_JSON
     if store.manifest("coverage") is not None and coverage.is_file():
-        dcs = _dcs(read_json_file(fsspec.filesystem("file"), str(coverage), str(coverage)), str(coverage))
+        dcs = _dcs(read_json_file(*resolve(str(coverage), storage_options_of(coverage)), str(coverage)), str(coverage))
     return DatasetInfo(
         version=version,
         fingerprint=files_digest((r.path, r.bytes, r.sha256) for r in data),
@@ -198,11 +198,14 @@ def _clear_interrupted(fs: Any, root: str, url: str) -> None:
     fs.rm(root, recursive=True)
 
 
-def _upload(fs: Any, root: str, files: list[tuple[Path, str]], console: Console) -> None:
+def _upload(fs: Any, root: str, files: list[tuple[StorePath, str]], console: Console) -> None:
     with progress_bar(console, "publish", len(files), unit="files") as bar:
         for i in range(0, len(files), UPLOAD_BATCH):
             batch = files[i:i + UPLOAD_BATCH]
-            if is_local(fs):
+            if any(is_remote(source) for source, _ in batch):  # a run on a URL: copy file by file
+                for source, rel in batch:
+                    _write(fs, f"{root}/{rel}", source.read_bytes())
+            elif is_local(fs):
                 for local, rel in batch:
                     target = Path(root) / rel
                     target.parent.mkdir(parents=True, exist_ok=True)
@@ -213,7 +216,7 @@ def _upload(fs: Any, root: str, files: list[tuple[Path, str]], console: Console)
 
 
 def _write(fs: Any, path: str, data: bytes) -> None:
-    """Write one small file whole: rename into place on disk, a single PUT elsewhere."""
+    """Write one file whole: rename into place on disk, a single PUT elsewhere."""
     if is_local(fs):
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         atomic.write_bytes(Path(path), data)

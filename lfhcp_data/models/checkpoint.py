@@ -60,7 +60,7 @@ def _save(path: Path, payload: dict[str, Any]) -> None:
 
 def _load(path: Path, kind: str, expected_format: str) -> dict[str, Any]:
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
+        payload = torch.load(io.BytesIO(path.read_bytes()), map_location="cpu", weights_only=True)
     except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
         raise InputError(str(path), kind, f"unreadable ({exc})", "delete it and re-run the stage") from None
     if not isinstance(payload, dict) or payload.get("format") != expected_format:

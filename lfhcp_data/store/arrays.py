@@ -1,17 +1,27 @@
-"""Zarr v3 group and array creation with the project's codecs, written atomically as whole groups."""
+"""Zarr v3 group and array creation with the project's codecs, on disk or behind a URL."""
 
 from __future__ import annotations
 
-from pathlib import Path
+from typing import Any
 
 import numpy as np
 import zarr
 from zarr.codecs import ZstdCodec
+from zarr.storage import FsspecStore, LocalStore
+
+from .location import StorePath, is_remote, storage_options_of
 
 
-def open_new_group(path: Path, attributes: dict | None = None) -> zarr.Group:
+def zarr_store(path: StorePath, read_only: bool) -> Any:
+    """The Zarr store of a group or array at ``path``: a LocalStore on disk, an FsspecStore for a URL."""
+    if is_remote(path):
+        return FsspecStore.from_url(str(path), storage_options=storage_options_of(path), read_only=read_only)
+    return LocalStore(str(path), read_only=read_only)
+
+
+def open_new_group(path: StorePath, attributes: dict | None = None) -> zarr.Group:
     """Create an empty Zarr v3 group at ``path`` (which must not exist yet)."""
-    return zarr.open_group(store=str(path), mode="w-", zarr_format=3, attributes=attributes or {})
+    return zarr.open_group(store=zarr_store(path, read_only=False), mode="w-", zarr_format=3, attributes=attributes or {})
 
 
 def create_array(
@@ -42,6 +52,6 @@ def create_array(
     )
 
 
-def open_group(path: Path) -> zarr.Group:
+def open_group(path: StorePath) -> zarr.Group:
     """Open an existing Zarr v3 group read-only."""
-    return zarr.open_group(store=str(path), mode="r", zarr_format=3)
+    return zarr.open_group(store=zarr_store(path, read_only=True), mode="r", zarr_format=3)

@@ -1,22 +1,34 @@
-"""Write-then-rename helpers: a reader sees a whole file or folder, or nothing."""
+"""Write-then-rename helpers: a reader sees a whole file or folder, or nothing.
+
+On disk a file is written to a hidden temporary sibling, fsynced and renamed onto its name. On an
+object store (s3, gs, az, memory) one whole-object write is already atomic, so the object is
+written straight to its key; on any other fsspec filesystem it is written to a temporary key and
+moved. A folder (a Zarr group) is built in a temporary folder on disk and renamed, or, for a URL,
+built in a local temporary folder and uploaded file by file: an object store has no atomic folder
+rename, and a stage's completion marker, written last, is what says that its files are whole.
+"""
 
 from __future__ import annotations
 
 import os
 import shutil
+import socket
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from .location import OBJECT_STORES, StorePath, is_remote, list_files
 from .paths import TMP_PREFIX
 
 
-def tmp_sibling(path: Path) -> Path:
-    """A hidden temporary name next to ``path``, unique to this process."""
-    return path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")
+def tmp_sibling(path: StorePath) -> StorePath:
+    """A hidden temporary name next to ``path``, unique to this host and process (a shared store has many)."""
+    return path.with_name(f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{path.name}")
 
 
-def _fsync_dir(folder: Path) -> None:
+def fsync_dir(folder: Path) -> None:
+    """Make a rename inside ``folder`` durable (local disk only)."""
     fd = os.open(folder, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -24,36 +36,59 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def remove(path: Path) -> None:
+def remove(path: StorePath) -> None:
     """Delete a file or folder if it exists."""
-    if path.is_dir() and not path.is_symlink():
+    if is_remote(path):
+        if path.exists():
+            path.fs.rm(path.path, recursive=True)
+    elif path.is_dir() and not path.is_symlink():
         shutil.rmtree(path)
     elif path.exists() or path.is_symlink():
         path.unlink()
 
 
-def write_bytes(path: Path, data: bytes) -> None:
-    """Atomically replace ``path`` with ``data`` (fsynced before the rename)."""
+def write_bytes(path: StorePath, data: bytes) -> None:
+    """Atomically replace ``path`` with ``data`` (on disk: fsynced before the rename; parents created)."""
+    if is_remote(path):
+        if path.protocol in OBJECT_STORES:
+            path.fs.pipe_file(path.path, data)
+        else:
+            tmp = tmp_sibling(path)
+            path.fs.pipe_file(tmp.path, data)
+            path.fs.mv(tmp.path, path.path)
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = tmp_sibling(path)
     with open(tmp, "wb") as f:
         f.write(data)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
-    _fsync_dir(path.parent)
+    fsync_dir(path.parent)
 
 
-def write_text(path: Path, text: str) -> None:
+def write_text(path: StorePath, text: str) -> None:
     """Atomically replace ``path`` with UTF-8 ``text``."""
     write_bytes(path, text.encode("utf-8"))
 
 
 @contextmanager
-def staged_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary path to build a file or folder in; rename it onto ``path`` on success.
+def staged_path(path: StorePath) -> Iterator[Path]:
+    """Yield a local temporary path to build a file or folder in; put it onto ``path`` on success.
 
     On an exception the temporary is removed and ``path`` is untouched.
     """
+    if is_remote(path):
+        with tempfile.TemporaryDirectory(prefix=TMP_PREFIX) as scratch:
+            tmp = Path(scratch) / path.name
+            yield tmp
+            remove(path)
+            if tmp.is_dir():
+                for rel in sorted(list_files(tmp)):
+                    write_bytes(path / rel, (tmp / rel).read_bytes())
+            else:
+                write_bytes(path, tmp.read_bytes())
+        return
     tmp = tmp_sibling(path)
     remove(tmp)
     try:
@@ -64,11 +99,23 @@ def staged_path(path: Path) -> Iterator[Path]:
     if path.exists() and path.is_dir():
         remove(path)
     os.replace(tmp, path)
-    _fsync_dir(path.parent)
+    fsync_dir(path.parent)
 
 
-def clean_temporaries(folder: Path) -> None:
-    """Remove leftovers of killed writers (``.tmp-*``) directly inside ``folder``."""
-    if folder.is_dir():
+def clean_temporaries(folder: StorePath, recursive: bool = False) -> None:
+    """Remove leftovers of killed writers (``.tmp-*`` files and folders) directly in ``folder``, or anywhere below it."""
+    if recursive:
+        leftovers = set()
+        for rel in list_files(folder):
+            parts = rel.split("/")
+            hit = next((i for i, part in enumerate(parts) if part.startswith(TMP_PREFIX)), None)
+            if hit is not None:
+                leftovers.add("/".join(parts[: hit + 1]))
+        for rel in sorted(leftovers):
+            remove(folder / rel)
+    if is_remote(folder):
+        for name in folder.fs.glob(f"{folder.path.rstrip('/')}/{TMP_PREFIX}*"):
+            folder.fs.rm(name, recursive=True)
+    elif folder.is_dir():
         for p in folder.glob(f"{TMP_PREFIX}*"):
             remove(p)

@@ -11,10 +11,10 @@ from typing import Any
 CHUNK = 1 << 20
 
 
-def sha256_file(path: Path) -> str:
-    """Hex sha256 of a file's bytes, read in 1 MiB chunks."""
+def sha256_file(path: Path | Any) -> str:
+    """Hex sha256 of a file's bytes (a local path or a URL path), read in 1 MiB chunks."""
     h = hashlib.sha256()
-    with open(path, "rb") as f:
+    with path.open("rb") as f:
         while block := f.read(CHUNK):
             h.update(block)
     return h.hexdigest()

@@ -1,22 +1,39 @@
-"""One writer per run directory: an advisory ``flock`` on ``<run>/.lock``."""
+"""One writer per run: an advisory ``flock`` on ``<run>/.lock``, or, for a run on a URL, on a local lock file named after it.
+
+An object store has no locks, so a run at a URL is locked on the machine that drives it, under
+``$XDG_CACHE_HOME/lfhcp-data/locks/`` (``~/.cache`` by default): two commands on that machine
+never write one run at once. Two drivers on different machines are not detected; one run has one
+driver (its workers write only the shards their tasks name, which is safe).
+"""
 
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import os
 import time
 from pathlib import Path
 from types import TracebackType
 
 from ..errors import StageError
+from .location import StorePath, is_remote, store_path
 from .paths import LOCK
 
 
-class RunLock:
-    """Exclusive lock on a run directory; waits up to ``wait_s`` then fails naming the holder."""
+def lock_file(run_dir: StorePath) -> Path:
+    """The file whose flock guards ``run_dir``: inside it on disk, in the local cache for a URL."""
+    if not is_remote(run_dir):
+        return run_dir / LOCK
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "lfhcp-data" / "locks" / f"{hashlib.sha256(str(run_dir).encode()).hexdigest()[:32]}{LOCK}"
 
-    def __init__(self, run_dir: Path, wait_s: float = 0.0):
-        self.path = Path(run_dir) / LOCK
+
+class RunLock:
+    """Exclusive lock on a run store; waits up to ``wait_s`` then fails naming the holder."""
+
+    def __init__(self, run_dir: StorePath | str, wait_s: float = 0.0):
+        self.run_dir = run_dir = store_path(run_dir)
+        self.path = lock_file(run_dir)
         self.wait_s = wait_s
         self._fd: int | None = None
 
@@ -33,7 +50,7 @@ class RunLock:
                     holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "unknown"
                     os.close(fd)
                     raise StageError(
-                        f"{self.path.parent}: run directory is in use by process {holder}. "
+                        f"{self.run_dir}: run directory is in use by process {holder}. "
                         "Fix: wait for it to finish (or pass --wait SECONDS), or use another --run"
                     ) from None
                 time.sleep(0.2)

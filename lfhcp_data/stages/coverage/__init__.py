@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from ...config.coverage import CoverageConfig
 from ...store import atomic
+from ...store.location import storage_options_of
 from ...store.tables import write_parquet
 from ..base import Stage, StageContext, StageResult
 from .document import (
@@ -71,7 +72,8 @@ class CoverageStage(Stage):
     def run(self, ctx: StageContext) -> StageResult:
         config: CoverageConfig = ctx.config  # type: ignore[assignment]
         with ctx.options.open_executor() as executor:
-            doc = dataset_coverage(str(ctx.upstream_dir("render")), config, console=ctx.options.console, executor=executor)
+            render = ctx.upstream_dir("render")
+            doc = dataset_coverage(str(render), config, storage_options_of(render), console=ctx.options.console, executor=executor)
         atomic.write_text(ctx.out / COVERAGE_FILE, doc.model_dump_json(indent=2) + "\n")
         write_parquet(coverage_table(doc), ctx.out / COVERAGE_TABLE_FILE)
         four = doc.dcs()
