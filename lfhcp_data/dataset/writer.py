@@ -4,21 +4,23 @@ The render stage calls, in order::
 
     create_dataset(render / "dataset.zarr", n, k_slots)          # metadata only; keeps a resumable one
     for i in missing_shards(render / "dataset.zarr"):            # in worker processes, any order
-        write_shard(render / "dataset.zarr", i, arrays_of_shard_i)
+        rows += write_shard(render / "dataset.zarr", i, arrays_of_shard_i)
     write_samples(render / "samples.parquet", table)              # last, atomically
-    write_file_manifest(render)                                   # very last, atomically
+    write_file_manifest(render, known=rows)                       # very last, atomically
 
-Atomic shards. zarr 3.1's ``LocalStore.set`` does write a key to ``<key>.<uuid>.partial`` and
-rename it, so a single key never appears half-written; but that is an implementation detail (not a
-documented promise of the Store API), a kill -9 leaves the ``.partial`` file inside the store, and
-a shard is one file per array (8 keys), which no single ``set`` covers. So ``write_shard`` writes the
-shard with zarr into a private temporary store next to the dataset (``.tmp-<pid>-...``, holding
-byte-identical copies of the group's and arrays' ``zarr.json``), fsyncs each resulting shard file and
-renames it (``os.replace``) onto its key in the real store. A shard index is finished when all 8 of its files
-exist (``missing_shards``); each file appears whole or not at all, so a crash leaves at worst a
-shard with some arrays missing, which is listed as missing and rewritten with the same bytes. The
-bytes depend only on the metadata and the arrays (deterministic codecs, chunks in grid order,
-``write_empty_chunks`` on), never on worker count or order.
+``render`` is a folder or a URL (``s3://bucket/run/render``) that every worker can write to.
+
+Atomic shards. A shard is one file per array (8 keys), which no single Store ``set`` covers, and
+zarr's own ``LocalStore.set`` leaves a ``.partial`` file inside the store when killed. So
+``write_shard`` encodes the shard with zarr into a MemoryStore holding byte-identical copies of the
+group's and arrays' ``zarr.json``, then writes each resulting shard file whole: on disk to a
+temporary next to the dataset (``.tmp-<host>-<pid>-...``, outside the store), fsynced and renamed
+(``os.replace``) onto its key; on a URL (an object store) as one object write, which is atomic. A
+shard index is finished when all 8 of its files exist (``missing_shards``); each file appears whole
+or not at all, so a crash leaves at worst a shard with some arrays missing, which is listed as
+missing and rewritten with the same bytes. The bytes depend only on the metadata and the arrays
+(deterministic codecs, chunks in grid order, ``write_empty_chunks`` on), never on worker count,
+order or store; the writer hashes what it wrote, so the manifests need not read it back.
 
 Codec, measured on one thread over 256 sequences of ``synthetic.synthetic_arrays`` (1-27 moving
 circles, 54 % max-range beams; 2.2 MB chunks in 256-sequence shards), compression ratio and MB/s
@@ -40,23 +42,27 @@ a minute of CPU for a paper-size render (12.7 GB of raw scans); reading is faste
 
 from __future__ import annotations
 
+import hashlib
 import os
-import shutil
 import socket
+from collections.abc import Iterable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import zarr
 from zarr.codecs import BloscCodec, BloscShuffle
+from zarr.core.buffer import default_buffer_prototype
+from zarr.storage import MemoryStore
 
 from ..errors import InputError, LfhcpError
 from ..store import atomic
+from ..store.arrays import open_group, zarr_store
+from ..store.location import StorePath, is_remote, list_files, store_path
 from ..store.paths import TMP_PREFIX
 from ..store.tables import write_parquet
-from .files import local_rows, manifest_table
+from .files import FileRow, folder_rows, manifest_table
 from .format import (
     ARRAY_SPECS,
     ARRAYS,
@@ -108,10 +114,11 @@ class Layout:
         return start, min(self.n_sequences, start + self.rows_per_shard)
 
 
-def read_layout(path: Path | str) -> Layout:
+def read_layout(path: StorePath | str) -> Layout:
     """The layout stored in a dataset group's attributes, refusing a group that is not format v1."""
+    path = store_path(path)
     try:
-        attrs = zarr.open_group(store=str(path), mode="r", zarr_format=3).attrs.asdict()
+        attrs = open_group(path).attrs.asdict()
     except (FileNotFoundError, zarr.errors.GroupNotFoundError):
         raise InputError(str(path), "zarr.json", "no Zarr group here", "call create_dataset first") from None
     if attrs.get("format") != FORMAT_VERSION:
@@ -120,7 +127,7 @@ def read_layout(path: Path | str) -> Layout:
 
 
 def create_dataset(
-    path: Path | str,
+    path: StorePath | str,
     n_sequences: int,
     k_slots: int = DEFAULT_K_SLOTS,
     rows_per_chunk: int = DEFAULT_ROWS_PER_CHUNK,
@@ -131,9 +138,10 @@ def create_dataset(
 
     If ``path`` already holds a group with exactly this metadata (a resumed run), it is kept with its
     finished shards; a group with other metadata is replaced. ``attributes`` (JSON) are added to the
-    group's, which already carry the format version and the layout.
+    group's, which already carry the format version and the layout. The metadata is built in
+    memory and written array by array, the group's ``zarr.json`` (which holds the layout) last.
     """
-    path = Path(path)
+    path = store_path(path)
     if n_sequences < 0 or k_slots < 0:
         raise InputError(str(path), "n_sequences", "sizes must be non-negative", "pass the number of sequences and slots")
     if rows_per_chunk < 1 or rows_per_shard < rows_per_chunk or rows_per_shard % rows_per_chunk:
@@ -143,89 +151,99 @@ def create_dataset(
         raise InputError(str(path), "attributes", f"keys {clash} are reserved by the format", "rename them")
     layout = {"format": FORMAT_VERSION, "n_sequences": n_sequences, "k_slots": k_slots, "rows_per_chunk": rows_per_chunk,
               "rows_per_shard": rows_per_shard, "steps": STEPS, "beams": BEAMS, "max_range_mm": MAX_RANGE_MM}
-    tmp = atomic.tmp_sibling(path)
-    atomic.remove(tmp)
-    group = zarr.open_group(store=str(tmp), mode="w-", zarr_format=3, attributes={**(attributes or {}), **layout})
+    built: dict[str, Any] = {}
+    group = zarr.open_group(store=MemoryStore(built), mode="w-", zarr_format=3, attributes={**(attributes or {}), **layout})
     for spec in ARRAYS:
         shape = spec.shape(n_sequences, k_slots)
         group.create_array(
             spec.name, shape=shape, dtype=spec.dtype, chunks=(rows_per_chunk, *shape[1:]), shards=(rows_per_shard, *shape[1:]),
             compressors=compressor(), fill_value=spec.fill_value, attributes={"unit": spec.unit, "description": spec.description},
         )
-    if path.is_dir() and _metadata(path) == _metadata(tmp):
-        atomic.remove(tmp)
-    else:
+    metadata = {key: value.to_bytes() for key, value in built.items()}
+    if _metadata(path) != metadata:
         atomic.remove(path)
-        os.replace(tmp, path)
+        for key in sorted(metadata, key=lambda k: k == "zarr.json"):  # the group's last
+            atomic.write_bytes(path / key, metadata[key])
     return read_layout(path)
 
 
-def _metadata(path: Path) -> dict[str, bytes]:
+def _metadata(path: StorePath) -> dict[str, bytes]:
     """Every ``zarr.json`` under a group, by relative path."""
-    return {p.relative_to(path).as_posix(): p.read_bytes() for p in path.rglob("zarr.json")}
+    return {rel: (path / rel).read_bytes() for rel in list_files(path) if rel.rsplit("/", 1)[-1] == "zarr.json"}
 
 
-def shard_keys(path: Path | str, shard_indices: list[int]) -> list[dict[str, str]]:
+def shard_keys(path: StorePath | str, shard_indices: list[int]) -> list[dict[str, str]]:
     """For each shard index: array name -> key (path relative to the group) of its shard file."""
-    metas = {spec.name: zarr.open_array(store=str(Path(path) / spec.name), mode="r", zarr_format=3).metadata for spec in ARRAYS}
+    path = store_path(path)
+    metas = {spec.name: zarr.open_array(store=zarr_store(path / spec.name, read_only=True), mode="r", zarr_format=3).metadata for spec in ARRAYS}
     return [
         {name: f"{name}/{meta.encode_chunk_key((i,) + (0,) * (len(meta.shape) - 1))}" for name, meta in metas.items()}
         for i in shard_indices
     ]
 
 
-def missing_shards(path: Path | str) -> list[int]:
+def missing_shards(path: StorePath | str) -> list[int]:
     """Shard indices not yet complete: some array lacks its shard file (a resumed run writes these)."""
-    path = Path(path)
+    path = store_path(path)
     indices = list(range(read_layout(path).n_shards))
-    keys = shard_keys(path, indices)
-    return [i for i, k in zip(indices, keys) if not all((path / key).is_file() for key in k.values())]
+    present = list_files(path)
+    return [i for i, k in zip(indices, shard_keys(path, indices)) if not all(key in present for key in k.values())]
 
 
-def write_shard(path: Path | str, shard_index: int, arrays: dict[str, np.ndarray]) -> None:
+def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.ndarray]) -> list[FileRow]:
     """Write all sequences of one shard, for every array, atomically per file (see the module notes).
 
     ``arrays`` holds every array of ARRAYS with axis 0 = the shard's sequences ``[start, stop)``:
     scans (m, 47, 720) uint16 mm, pose (m, 47, 3), cmd (m, 47, 2), goal (m, 47, 2), obstacles and
     obstacle_velocity (m, K, 47, 2) NaN in empty slots, obstacle_kind (m, K) int8, obstacle_radius
     (m, K). Values are cast to the format's dtypes when that loses no kind (floats stay floats).
+    Returns the manifest rows (path relative to the dataset's folder, bytes, sha256) of the shard's
+    files, so nobody reads them back to hash them.
     """
-    path = Path(path)
+    path = store_path(path)
     layout = read_layout(path)
     start, stop = layout.shard_rows(shard_index)
     data = _checked(path, arrays, start, stop - start, layout.k_slots)
     (keys,) = shard_keys(path, [shard_index])
-    tmp = path.parent / f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{path.name}-shard{shard_index}"
-    atomic.remove(tmp)
+    encoded: dict[str, Any] = {}
+    memory = MemoryStore(encoded)
+    prototype = default_buffer_prototype()
+    metadata = ["zarr.json"] + [f"{spec.name}/zarr.json" for spec in ARRAYS]
+    for key in metadata:
+        encoded[key] = prototype.buffer.from_bytes((path / key).read_bytes())
+    for spec in ARRAYS:
+        array = zarr.open_array(store=memory, path=spec.name, mode="r+", zarr_format=3).with_config(WRITE_CONFIG)
+        array[start:stop] = data[spec.name]
+    rows = []
+    for key in keys.values():
+        blob = encoded[key].to_bytes()
+        _put(path / key, blob, path.parent / f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{path.name}-{key.replace('/', '_')}")
+        rows.append(FileRow(f"{path.name}/{key}", len(blob), hashlib.sha256(blob).hexdigest()))
+    if not is_remote(path):
+        for folder in sorted({(path / key).parent for key in keys.values()}):
+            atomic.fsync_dir(folder)
+    return rows
+
+
+def _put(target: StorePath, blob: bytes, scratch: StorePath) -> None:
+    """Write one shard file atomically. On disk through ``scratch``, a temporary outside the Zarr
+    store (so a killed writer never leaves a stray key inside it), fsynced and renamed onto
+    ``target``; on a URL as one whole-object write."""
+    if is_remote(target):
+        atomic.write_bytes(target, blob)
+        return
+    target.parent.mkdir(parents=True, exist_ok=True)
     try:
-        tmp.mkdir(parents=True)
-        shutil.copyfile(path / "zarr.json", tmp / "zarr.json")
-        for spec in ARRAYS:
-            (tmp / spec.name).mkdir()
-            shutil.copyfile(path / spec.name / "zarr.json", tmp / spec.name / "zarr.json")
-            array = zarr.open_array(store=str(tmp / spec.name), mode="r+", zarr_format=3).with_config(WRITE_CONFIG)
-            array[start:stop] = data[spec.name]
-        for name, key in keys.items():
-            src, dst = tmp / key, path / key
-            with open(src, "rb") as f:
-                os.fsync(f.fileno())
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(src, dst)
-        for name in keys:
-            _fsync_dir((path / keys[name]).parent)
+        with open(scratch, "wb") as f:
+            f.write(blob)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(scratch, target)
     finally:
-        atomic.remove(tmp)
+        atomic.remove(scratch)
 
 
-def _fsync_dir(folder: Path) -> None:
-    fd = os.open(folder, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _checked(path: Path, arrays: dict[str, np.ndarray], start: int, rows: int, k_slots: int) -> dict[str, np.ndarray]:
+def _checked(path: StorePath, arrays: dict[str, np.ndarray], start: int, rows: int, k_slots: int) -> dict[str, np.ndarray]:
     """The arrays cast to the format's dtypes, after checking names, shapes, ranges and empty slots."""
     file = str(path)
     if set(arrays) != set(ARRAY_SPECS):
@@ -262,13 +280,13 @@ def _checked(path: Path, arrays: dict[str, np.ndarray], start: int, rows: int, k
     return out
 
 
-def write_samples(path: Path | str, table: pa.Table) -> None:
+def write_samples(path: StorePath | str, table: pa.Table) -> None:
     """Write ``samples.parquet`` atomically after checking it against SAMPLES_SCHEMA.
 
     One row per sequence in array order: ``sequence_id`` must be 0 .. n-1, and n must equal the
     sibling ``dataset.zarr``'s sequence count when that exists.
     """
-    path = Path(path)
+    path = store_path(path)
     file = str(path)
     missing = [n for n in SAMPLES_SCHEMA.names if n not in table.column_names]
     if missing:
@@ -284,23 +302,24 @@ def write_samples(path: Path | str, table: pa.Table) -> None:
     if not kinds <= set(SEQUENCE_KINDS):
         raise InputError(file, "kind", f"values {sorted(kinds - set(SEQUENCE_KINDS))}", f"use {SEQUENCE_KINDS}")
     zarr_path = path.parent / DATASET_ZARR
-    if zarr_path.is_dir() and (layout := read_layout(zarr_path)).n_sequences != n:
+    if (zarr_path / "zarr.json").is_file() and (layout := read_layout(zarr_path)).n_sequences != n:
         raise InputError(file, "rows", f"{n} rows, but {zarr_path} has {layout.n_sequences} sequences", "write one row per sequence")
     write_parquet(table, path)
 
 
-def write_file_manifest(folder: Path | str) -> pa.Table:
+def write_file_manifest(folder: StorePath | str, known: Iterable[FileRow] = ()) -> pa.Table:
     """Write ``<folder>/manifest.parquet`` (every file's path, bytes, sha256, sorted) atomically; return it.
 
     Refuses a folder whose dataset is incomplete (missing shards or no ``samples.parquet``), so a
-    manifest always describes a whole dataset.
+    manifest always describes a whole dataset. ``known`` rows (what ``write_shard`` returned) are
+    trusted while their size matches and are not read again.
     """
-    folder = Path(folder)
+    folder = store_path(folder)
     zarr_path = folder / DATASET_ZARR
     if not (folder / SAMPLES_FILE).is_file():
         raise LfhcpError(f"{folder / SAMPLES_FILE}: missing. Fix: call write_samples before write_file_manifest")
     if zarr_path.is_dir() and (missing := missing_shards(zarr_path)):
         raise LfhcpError(f"{zarr_path}: shards {missing[:10]} are missing. Fix: write them before write_file_manifest")
-    table = manifest_table(local_rows(folder))
+    table = manifest_table(folder_rows(folder, known={row.path: row for row in known}))
     write_parquet(table, folder / MANIFEST_FILE)
     return table

@@ -1,12 +1,17 @@
 """Stage ``render``: LiDAR scans along every plan, written as dataset format v1 (METHOD.md section 9).
 
-1. Evaluate every candidate sequence's obstacles at the 47 scan steps and drop critical sequences
-   whose scans would be all max range (they teach nothing); open-space sequences are kept. This is
-   decided before any shard is written, so the layout (sequence ids, shards) is fixed and a resumed
-   run writes exactly the missing shards.
-2. Render each missing shard in a worker (exact ray-circle intersection, culled by angular extent)
+1. Screen: drop critical sequences whose scans would all be max range (they teach nothing);
+   open-space sequences are kept. Tasks of ``rows_per_shard`` candidates each evaluate their
+   obstacles at the 47 scan steps and render only the doubtful ones. This fixes the layout
+   (sequence ids, shards) before any shard is written, so a resumed run, which screens again (the
+   same answer: it is deterministic), writes exactly the missing shards.
+2. Render each missing shard in a task (exact ray-circle intersection, culled by angular extent)
    and write it kill-safely with :mod:`lfhcp_data.dataset.writer`.
 3. Write ``samples.parquet`` and then ``manifest.parquet`` last.
+
+Tasks carry candidate ids, not arrays: each worker reads its own sequences' motion laws (only the
+Parquet row groups that hold them) and plans from the run store, a folder or URL every worker
+reaches, and writes its shard there; the driver holds one row per sequence and the results.
 """
 
 from __future__ import annotations
@@ -16,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from ..config.render import RenderConfig
+from ..dataset.files import FileRow
 from ..dataset.format import DATASET_ZARR, MAX_RANGE_MM, SAMPLES_SCHEMA, STEPS
 from ..dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
 from ..errors import InputError
@@ -27,7 +32,9 @@ from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_step
 from ..progress import progress_bar
 from ..store.arrays import open_group
 from ..store.atomic import clean_temporaries
-from ..store.tables import read_parquet
+from ..store.location import StorePath, is_remote
+from ..store.manifest import OutputFile
+from ..store.tables import read_parquet, read_parquet_range
 from .base import Stage, StageContext, StageResult
 from .sample import MOTION_FIELDS, OBSTACLES_FILE, SEQUENCES_FILE
 from .window import INDEX_FILE, WINDOWS_ZARR
@@ -93,17 +100,68 @@ def has_return(scenes: Scenes, block: int = 2048) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class SceneSource:
+    """Where a task reads its sequences from: the sample and window stage folders (paths or URLs)."""
+
+    sample_dir: StorePath
+    window_dir: StorePath
+    k_slots: int
+
+    def scenes(self, candidate_ids: np.ndarray, window_ids: np.ndarray) -> Scenes:
+        """The padded scenes of the candidates (m,) int64, sorted, of windows (m,) int64."""
+        m, k = len(candidate_ids), self.k_slots
+        motion = np.full((m, k, len(MOTION_FIELDS)), np.nan)
+        kind = np.zeros((m, k), np.int8)
+        if m == 0:
+            empty = np.zeros((0, STEPS, 2))
+            return Scenes(np.zeros((0, STEPS, 3)), empty, empty.astype(np.float32), motion, kind)
+        obstacles = read_parquet_range(self.sample_dir / OBSTACLES_FILE, "candidate_id", int(candidate_ids[0]), int(candidate_ids[-1]))
+        owner = obstacles.column("candidate_id").to_numpy()
+        rows = np.searchsorted(candidate_ids, owner)
+        mine = candidate_ids[np.minimum(rows, m - 1)] == owner
+        slots = obstacles.column("slot").to_numpy().astype(np.int64)[mine]
+        motion[rows[mine], slots] = np.stack([obstacles.column(name).to_numpy()[mine] for name in MOTION_FIELDS], axis=-1)
+        kind[rows[mine], slots] = obstacles.column("kind").to_numpy()[mine]
+
+        group = open_group(self.window_dir / WINDOWS_ZARR)
+        used, inverse = np.unique(window_ids, return_inverse=True)
+        plan_pos = np.asarray(group["plan_pos"].get_orthogonal_selection((used,)), np.float64)[inverse]
+        plan_yaw = np.asarray(group["plan_yaw"].get_orthogonal_selection((used,)), np.float64)[inverse]
+        cmd = np.asarray(group["cmd"].get_orthogonal_selection((used, STEPS_AT)), np.float32)[inverse]
+        return Scenes(scan_poses(plan_pos, plan_yaw, STEPS_AT), goal_vectors(plan_pos, plan_yaw, STEPS_AT), cmd, motion, kind)
+
+
+@dataclass(frozen=True)
+class ScreenTask:
+    """Screen candidates ``[start, start + len(window_ids))`` of windows ``window_ids``."""
+
+    source: SceneSource
+    start: int
+    window_ids: np.ndarray
+
+
+def screen(task: ScreenTask) -> np.ndarray:
+    """(m,) bool: which of the task's candidates have some LiDAR return (see :func:`has_return`)."""
+    ids = np.arange(task.start, task.start + len(task.window_ids), dtype=np.int64)
+    return has_return(task.source.scenes(ids, task.window_ids))
+
+
+@dataclass(frozen=True)
 class ShardTask:
-    zarr_path: str
+    """Render shard ``index`` of the dataset at ``zarr_path``: the kept candidates ``candidate_ids`` (sorted)."""
+
+    zarr_path: StorePath
     index: int
-    scenes: Scenes
+    source: SceneSource
+    candidate_ids: np.ndarray
+    window_ids: np.ndarray
 
 
-def render_shard(task: ShardTask) -> int:
-    """Render and write one shard; returns the number of scans rendered."""
-    scenes = task.scenes
+def render_shard(task: ShardTask) -> list[FileRow]:
+    """Read, render and write one shard; returns the manifest rows of the files it wrote."""
+    scenes = task.source.scenes(task.candidate_ids, task.window_ids)
     pos, vel, radius = scenes.obstacle_tracks()
-    write_shard(task.zarr_path, task.index, {
+    return write_shard(task.zarr_path, task.index, {
         "scans": scans_of(scenes),
         "pose": scenes.poses,
         "cmd": scenes.cmd,
@@ -113,7 +171,6 @@ def render_shard(task: ShardTask) -> int:
         "obstacle_kind": scenes.kind,
         "obstacle_radius": radius,
     })
-    return len(scenes.poses) * STEPS
 
 
 class RenderStage(Stage):
@@ -126,29 +183,45 @@ class RenderStage(Stage):
     def run(self, ctx: StageContext) -> StageResult:
         config: RenderConfig = ctx.config  # type: ignore[assignment]
         console, start = ctx.options.console, time.perf_counter()
-        candidates, scenes = self._scenes(ctx, config)
-        visible = has_return(scenes)
-        keep = np.flatnonzero(visible | (candidates.column("kind").to_numpy(zero_copy_only=False) == "open_space"))
-        scenes, kept = scenes.take(keep), candidates.take(pa.array(keep))
-        n = len(keep)
+        candidates = self._candidates(ctx, config)
+        source = SceneSource(ctx.upstream_dir("sample"), ctx.upstream_dir("window"), config.obstacle_slots)
+        window_ids = candidates.column("window_id").to_numpy()
+        block = config.rows_per_shard
+        visible = np.zeros(len(candidates), bool)
+        with ctx.options.open_executor() as executor:
+            with progress_bar(console, "render: screen", len(candidates), unit="sequences") as bar:
+                def screened(task: ScreenTask, seen: np.ndarray) -> None:
+                    visible[task.start : task.start + len(seen)] = seen
+                    bar.advance(len(seen))
 
-        zarr_path = ctx.out / DATASET_ZARR
-        layout = create_dataset(zarr_path, n, config.obstacle_slots, config.rows_per_chunk, config.rows_per_shard,
-                                attributes={"lidar": {"beams": N_BEAMS, "fov_deg": FOV_DEG, "max_range_m": MAX_RANGE, "scan_steps": STEPS_AT.tolist()}})
-        todo = missing_shards(zarr_path)
-        # An absolute path: a Dask worker elsewhere has its own working directory.
-        tasks = (ShardTask(str(zarr_path.absolute()), i, scenes.take(np.arange(*layout.shard_rows(i)))) for i in todo)
-        done_rows = n - sum(np.subtract(*layout.shard_rows(i)[::-1]) for i in todo)
-        with ctx.options.open_executor() as executor, progress_bar(console, "render", n, unit="sequences") as bar:
-            bar.advance(done_rows)
-            t0 = time.perf_counter()
+                executor.run(screen, (ScreenTask(source, a, window_ids[a : a + block]) for a in range(0, len(candidates), block)), screened)
+            keep = np.flatnonzero(visible | (candidates.column("kind").to_numpy(zero_copy_only=False) == "open_space"))
+            kept, n = candidates.take(pa.array(keep)), len(keep)
+
+            zarr_path = ctx.out / DATASET_ZARR
+            if not is_remote(zarr_path):
+                zarr_path = zarr_path.absolute()  # a Dask worker elsewhere has its own working directory
+            layout = create_dataset(zarr_path, n, config.obstacle_slots, config.rows_per_chunk, config.rows_per_shard,
+                                    attributes={"lidar": {"beams": N_BEAMS, "fov_deg": FOV_DEG, "max_range_m": MAX_RANGE, "scan_steps": STEPS_AT.tolist()}})
+            todo = missing_shards(zarr_path)
+
+            def shard(i: int) -> ShardTask:
+                rows = keep[slice(*layout.shard_rows(i))]
+                return ShardTask(zarr_path, i, source, rows.astype(np.int64), window_ids[rows])
+
+            done_rows = n - sum(np.subtract(*layout.shard_rows(i)[::-1]) for i in todo)
+            written: list[FileRow] = []  # every shard file this run wrote, hashed by its writer
             rendered = {"scans": 0}
+            with progress_bar(console, "render", n, unit="sequences") as bar:
+                bar.advance(done_rows)
+                t0 = time.perf_counter()
 
-            def finished(task: ShardTask, scans: int) -> None:
-                rendered["scans"] += scans
-                bar.advance(len(task.scenes.poses), status=f"{rendered['scans'] / max(time.perf_counter() - t0, 1e-9):,.0f} scans/s")
+                def finished(task: ShardTask, rows: list[FileRow]) -> None:
+                    written.extend(rows)
+                    rendered["scans"] += len(task.candidate_ids) * STEPS
+                    bar.advance(len(task.candidate_ids), status=f"{rendered['scans'] / max(time.perf_counter() - t0, 1e-9):,.0f} scans/s")
 
-            executor.run(render_shard, tasks, finished)
+                executor.run(render_shard, (shard(i) for i in todo), finished)
         clean_temporaries(ctx.out)  # what attempts on workers that died left behind (their tasks ran again elsewhere)
 
         seed = ctx.upstream["sample"].config["seed"]
@@ -164,11 +237,12 @@ class RenderStage(Stage):
             "base_step": kept.column("base_step"),
         }, schema=SAMPLES_SCHEMA)
         write_samples(ctx.out / SAMPLES_FILE, samples)
-        write_file_manifest(ctx.out)
+        manifest = write_file_manifest(ctx.out, known=written)
 
-        stored = sum(p.stat().st_size for p in zarr_path.rglob("*") if p.is_file())
+        sizes = dict(zip(manifest.column("path").to_pylist(), manifest.column("bytes").to_pylist()))
+        stored = sum(size for rel, size in sizes.items() if rel.startswith(f"{DATASET_ZARR}/"))
+        scans_stored = sum(size for rel, size in sizes.items() if rel.startswith(f"{DATASET_ZARR}/scans/"))
         raw = n * STEPS * N_BEAMS * 2
-        scans_stored = sum(p.stat().st_size for p in (zarr_path / "scans").rglob("*") if p.is_file())
         kinds = kept.column("kind").to_numpy(zero_copy_only=False)
         dropped = int(len(candidates) - n)
         wall = time.perf_counter() - start
@@ -176,6 +250,7 @@ class RenderStage(Stage):
             f"render: {n:,} sequences, {n * STEPS:,} scans, {stored / 1e6:,.1f} MB on disk, "
             f"scans compressed {raw / max(scans_stored, 1):.1f}x, {dropped:,} all-max-range sequences dropped, {wall:.1f} s"
         )
+        hashed = {r["path"]: OutputFile(path=r["path"], bytes=r["bytes"], sha256=r["sha256"]) for r in manifest.to_pylist()}
         return StageResult(
             rows={"sequences": n, "scans": n * STEPS},
             counts={
@@ -186,38 +261,21 @@ class RenderStage(Stage):
                 "scans_compression_ratio": raw / max(scans_stored, 1),
                 "shards": float(layout.n_shards),
             },
+            hashed=hashed,
         )
 
-    def _scenes(self, ctx: StageContext, config: RenderConfig) -> tuple[pa.Table, Scenes]:
-        """The candidate sequences (with recording and base_step) and their padded scene arrays."""
+    def _candidates(self, ctx: StageContext, config: RenderConfig) -> pa.Table:
+        """The candidate sequences, with their recording and base_step; refuses more obstacles than slots."""
         sample_dir, window_dir = ctx.upstream_dir("sample"), ctx.upstream_dir("window")
         candidates = read_parquet(sample_dir / SEQUENCES_FILE)
-        obstacles = read_parquet(sample_dir / OBSTACLES_FILE)
-        index = read_parquet(window_dir / INDEX_FILE, ["recording", "base_step"])
-        window_id = candidates.column("window_id").to_numpy()
-        candidates = candidates.append_column("recording", index.column("recording").take(pa.array(window_id)))
-        candidates = candidates.append_column("base_step", index.column("base_step").take(pa.array(window_id)))
-
-        group = open_group(window_dir / WINDOWS_ZARR)
-        used = np.unique(window_id)
-        plan_pos = np.zeros((group["plan_pos"].shape[0], 233, 2), np.float64)
-        plan_yaw = np.zeros((group["plan_yaw"].shape[0], 233), np.float64)
-        cmd = np.zeros((group["cmd"].shape[0], STEPS, 2), np.float32)
-        if len(used):
-            plan_pos[used] = group["plan_pos"].get_orthogonal_selection((used,))
-            plan_yaw[used] = group["plan_yaw"].get_orthogonal_selection((used,))
-            cmd[used] = group["cmd"].get_orthogonal_selection((used, STEPS_AT))
-        poses = scan_poses(plan_pos[window_id], plan_yaw[window_id], STEPS_AT)
-        goal = goal_vectors(plan_pos[window_id], plan_yaw[window_id], STEPS_AT)
-
+        slots = read_parquet(sample_dir / OBSTACLES_FILE, ["slot"]).column(0).to_numpy()
         k = config.obstacle_slots
-        slots = obstacles.column("slot").to_numpy().astype(np.int64)
         if len(slots) and slots.max() >= k:
             raise InputError(str(sample_dir / OBSTACLES_FILE), "slot", f"a sequence has {slots.max() + 1} obstacles but render.obstacle_slots is {k}",
                              f"raise render.obstacle_slots to at least {slots.max() + 1}")
-        rows = obstacles.column("candidate_id").to_numpy()
-        motion = np.full((len(candidates), k, len(MOTION_FIELDS)), np.nan)
-        motion[rows, slots] = np.stack([obstacles.column(name).to_numpy() for name in MOTION_FIELDS], axis=-1)
-        kind = np.zeros((len(candidates), k), np.int8)
-        kind[rows, slots] = obstacles.column("kind").to_numpy()
-        return candidates, Scenes(poses, goal, cmd[window_id], motion, kind)
+        if not np.array_equal(candidates.column("candidate_id").to_numpy(), np.arange(len(candidates))):
+            raise InputError(str(sample_dir / SEQUENCES_FILE), "candidate_id", "not 0 .. n-1 in order", "re-run stage sample")
+        index = read_parquet(window_dir / INDEX_FILE, ["recording", "base_step"])
+        window_id = pa.array(candidates.column("window_id").to_numpy())
+        candidates = candidates.append_column("recording", index.column("recording").take(window_id))
+        return candidates.append_column("base_step", index.column("base_step").take(window_id))

@@ -7,15 +7,18 @@ Outputs (all Parquet, in ``<run>/sample/``):
   time ``t0``, velocity, acceleration, jerk) and radius; ``render`` evaluates it at the scan steps.
 - ``windows.parquet``: what happened to every window (sequences made, or why it was dropped).
 
-Work is split into tasks of ``windows_per_task`` windows; each finished task is kept as a part
-file, so a killed run resumes where it stopped. Randomness comes from
-``SeedSequence(seed, (window_id, sample_id))``: the result does not depend on workers or order.
+Work is split into tasks of ``windows_per_task`` windows; each task's worker writes its tables as
+part files straight into the run store (a folder or URL), so a killed run resumes where it
+stopped. The driver then streams the parts, in task order, into the three tables, in row groups of
+``ROW_GROUP_ROWS`` rows (``render``'s tasks read only the groups of their sequences). Randomness
+comes from ``SeedSequence(seed, (window_id, sample_id))``: the result does not depend on workers,
+order or the task split.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -36,7 +39,8 @@ from ..kernels.trajectories import (
 from ..progress import progress_bar
 from ..store.arrays import open_group
 from ..store.atomic import remove
-from ..store.tables import read_parquet, write_parquet
+from ..store.location import StorePath, make_dirs
+from ..store.tables import read_parquet, write_parquet, write_parquet_stream
 from .base import Stage, StageContext, StageResult
 from .window import INDEX_FILE, WINDOWS_ZARR
 
@@ -44,6 +48,7 @@ SEQUENCES_FILE = "sequences.parquet"
 OBSTACLES_FILE = "obstacles.parquet"
 WINDOWS_FILE = "windows.parquet"
 PARTS_DIR = "parts"
+ROW_GROUP_ROWS = 65_536  # rows per Parquet row group of the three tables
 
 KIND_CRITICAL, KIND_RANDOM = 1, 2  # obstacle kinds, as in dataset format v1
 SEQUENCE_KINDS = ("critical", "open_space")
@@ -89,6 +94,16 @@ class Task:
     index: int
     windows: tuple[WindowInput, ...]
     config: SampleConfig
+    parts: StorePath | None = None  # where sample_task writes this task's part files
+
+
+def sample_task(task: Task) -> int:
+    """Sample one task's windows and write its three part files (atomically, each); returns the windows done."""
+    if task.parts is None:
+        raise ValueError("sample_task needs Task.parts, the folder its part files go to")
+    for i, table in enumerate(sample_windows(task)):
+        write_parquet(table, _part_path(task.parts, task.index, i))
+    return len(task.windows)
 
 
 def trajectory_params(config: SampleConfig) -> TrajectoryParams:
@@ -180,32 +195,26 @@ class SampleStage(Stage):
     """Accepted windows and their critical points -> obstacle motion laws for every sequence."""
 
     name = "sample"
-    code_version = "1"
+    code_version = "2"  # 2: tables written in fixed row groups of ROW_GROUP_ROWS
     upstream = ("window", "filter")
 
     def run(self, ctx: StageContext) -> StageResult:
         config: SampleConfig = ctx.config  # type: ignore[assignment]
         final = [ctx.out / name for name in (SEQUENCES_FILE, OBSTACLES_FILE, WINDOWS_FILE)]
         if not all(p.is_file() for p in final):
-            tasks = self._tasks(ctx, config)
             parts = ctx.out / PARTS_DIR
-            parts.mkdir(exist_ok=True)
+            make_dirs(parts)
+            tasks = self._tasks(ctx, config, parts)
             todo = [t for t in tasks if not _part_path(parts, t.index, 2).is_file()]
             n_windows = sum(len(t.windows) for t in tasks)
             with ctx.options.open_executor() as executor, progress_bar(ctx.options.console, "sample", n_windows, unit="windows") as bar:
                 bar.advance(n_windows - sum(len(t.windows) for t in todo))
-
-                def keep(task: Task, tables: tuple[pa.Table, ...]) -> None:
-                    for i, table in enumerate(tables):
-                        write_parquet(table, _part_path(parts, task.index, i))
-                    bar.advance(len(task.windows))
-
-                executor.run(sample_windows, todo, keep)
+                executor.run(sample_task, todo, lambda task, windows: bar.advance(windows))
             self._concatenate(parts, len(tasks), final)
             remove(parts)
         return self._summary(final)
 
-    def _tasks(self, ctx: StageContext, config: SampleConfig) -> list[Task]:
+    def _tasks(self, ctx: StageContext, config: SampleConfig, parts: StorePath) -> list[Task]:
         group = open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)
         plan_pos, plan_yaw, cmd = group["plan_pos"][:], group["plan_yaw"][:], group["cmd"][:]
         speed = read_parquet(ctx.upstream_dir("window") / INDEX_FILE, ["mean_speed"]).column(0).to_numpy()
@@ -224,24 +233,27 @@ class SampleStage(Stage):
             for w, (a, b) in enumerate(zip(starts, stops))
         ]
         step = config.windows_per_task
-        return [Task(i, tuple(windows[a : a + step]), config) for i, a in enumerate(range(0, len(windows), step))]
+        return [Task(i, tuple(windows[a : a + step]), config, parts) for i, a in enumerate(range(0, len(windows), step))]
 
     @staticmethod
-    def _concatenate(parts: Path, n_tasks: int, final: list[Path]) -> None:
-        """Join the parts in task order, renumbering candidate ids globally."""
-        sequences, obstacles, windows, offset = [], [], [], 0
+    def _concatenate(parts: StorePath, n_tasks: int, final: list[StorePath]) -> None:
+        """Stream the parts in task order into the three tables, renumbering candidate ids globally."""
+        offsets = np.zeros(n_tasks + 1, np.int64)
         for t in range(n_tasks):
-            seq, obs, win = (pq.read_table(_part_path(parts, t, i)) for i in range(3))
-            sequences.append(seq.set_column(0, "candidate_id", pc.add(seq.column(0), offset)))
-            obstacles.append(obs.set_column(0, "candidate_id", pc.add(obs.column(0), offset)))
-            windows.append(win)
-            offset += seq.num_rows
-        for table, path, schema in zip((sequences, obstacles, windows), final, (SEQUENCES_SCHEMA, OBSTACLES_SCHEMA, WINDOWS_SCHEMA)):
-            write_parquet(pa.concat_tables(table).cast(schema), path)
+            with _part_path(parts, t, 0).open("rb") as f:
+                offsets[t + 1] = offsets[t] + pq.read_metadata(f).num_rows
+
+        def stream(table: int) -> Iterator[pa.Table]:
+            for t in range(n_tasks):
+                part = read_parquet(_part_path(parts, t, table))
+                yield part.set_column(0, "candidate_id", pc.add(part.column(0), int(offsets[t]))) if table < 2 else part
+
+        for table, (path, schema) in enumerate(zip(final, (SEQUENCES_SCHEMA, OBSTACLES_SCHEMA, WINDOWS_SCHEMA))):
+            write_parquet_stream(stream(table), schema, path, ROW_GROUP_ROWS)
 
     @staticmethod
-    def _summary(final: list[Path]) -> StageResult:
-        sequences, windows = pq.read_table(final[0]), pq.read_table(final[2])
+    def _summary(final: list[StorePath]) -> StageResult:
+        sequences, windows = read_parquet(final[0]), read_parquet(final[2])
         kinds = sequences.column("kind").to_numpy(zero_copy_only=False)
         reasons = windows.column("reason").to_pylist()
         counts: dict[str, float] = {
@@ -251,9 +263,10 @@ class SampleStage(Stage):
         }
         for reason in sorted({r for r in reasons if r}):
             counts[f"windows_dropped.{reason}"] = float(reasons.count(reason))
-        rows = {"sequences": sequences.num_rows, "obstacles": pq.read_metadata(final[1]).num_rows}
+        with final[1].open("rb") as f:
+            rows = {"sequences": sequences.num_rows, "obstacles": pq.read_metadata(f).num_rows}
         return StageResult(rows=rows, counts=counts)
 
 
-def _part_path(parts: Path, task: int, table: int) -> Path:
+def _part_path(parts: StorePath, task: int, table: int) -> StorePath:
     return parts / f"task-{task:06d}-{table}.parquet"

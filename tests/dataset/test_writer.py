@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 import pytest
 import zarr
 
-from lfhcp_data.dataset.files import local_rows
+from lfhcp_data.dataset.files import folder_rows
 from lfhcp_data.dataset.format import ARRAYS, DEFAULT_K_SLOTS, FORMAT_VERSION
 from lfhcp_data.dataset.synthetic import SyntheticSpec, synthetic_arrays, synthetic_samples, write_synthetic
 from lfhcp_data.dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
@@ -36,7 +36,7 @@ def shard_arrays(index: int) -> dict[str, np.ndarray]:
 
 
 def digests(path: Path) -> dict[str, str]:
-    return {r.path: r.sha256 for r in local_rows(path)}
+    return {r.path: r.sha256 for r in folder_rows(path)}
 
 
 def test_create_dataset_makes_metadata_only_with_the_format_layout(tmp_path):
@@ -105,21 +105,26 @@ def test_write_shard_refuses_an_index_outside_the_dataset(tmp_path):
 
 def _crash_in_write(path: Path, index: int, after_renames: int | None) -> None:
     """Child process: write a shard and SIGKILL itself once ``after_renames`` shard files are in the
-    store (None: at zarr's first write into the temporary store, i.e. while encoding)."""
+    store (None: while the first shard file's bytes are being flushed to its temporary)."""
     real, done = os.replace, [0]
 
     def replace(src, dst):
         into_store = Path(dst).is_relative_to(path)
-        if after_renames is None or (into_store and done[0] == after_renames):
+        if after_renames is not None and into_store and done[0] == after_renames:
             os.kill(os.getpid(), signal.SIGKILL)
         real(src, dst)
         done[0] += into_store
 
-    os.replace = replace  # only in this forked child (zarr's LocalStore renames through it too)
+    def fsync(fd):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    os.replace = replace  # only in this forked child
+    if after_renames is None:
+        os.fsync = fsync
     write_shard(path, index, shard_arrays(index))
 
 
-@pytest.mark.parametrize("after_renames", [None, 0, 3], ids=["while-encoding", "before-renames", "between-renames"])
+@pytest.mark.parametrize("after_renames", [None, 0, 3], ids=["while-writing", "before-renames", "between-renames"])
 def test_kill_minus_9_mid_shard_leaves_no_partial_shard_and_resume_gives_the_same_bytes(tmp_path, after_renames):
     clean = new_dataset(tmp_path / "clean")
     for i in range(3):
