@@ -1,7 +1,9 @@
-"""Shared fixtures: the real recording (skipped with a message where ../shared is absent) and small runs."""
+"""Shared fixtures: the real recording (skipped with a message where ../shared is absent), one torch
+thread, and a local S3-compatible server."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -28,3 +30,17 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="session")
+def s3_server() -> Iterator[dict]:
+    """A moto S3 server on 127.0.0.1 (random port) with a bucket 'lfhcp'; yields fsspec storage options."""
+    moto_server = pytest.importorskip("moto.server")
+    s3fs = pytest.importorskip("s3fs")
+    server = moto_server.ThreadedMotoServer(ip_address="127.0.0.1", port=0, verbose=False)
+    server.start()
+    host, port = server.get_host_and_port()
+    options = {"endpoint_url": f"http://{host}:{port}", "key": "testing", "secret": "testing"}
+    s3fs.S3FileSystem(**options).mkdir("lfhcp")
+    yield options
+    server.stop()

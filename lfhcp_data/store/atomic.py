@@ -102,17 +102,8 @@ def staged_path(path: StorePath) -> Iterator[Path]:
     fsync_dir(path.parent)
 
 
-def clean_temporaries(folder: StorePath, recursive: bool = False) -> None:
-    """Remove leftovers of killed writers (``.tmp-*`` files and folders) directly in ``folder``, or anywhere below it."""
-    if recursive:
-        leftovers = set()
-        for rel in list_files(folder):
-            parts = rel.split("/")
-            hit = next((i for i, part in enumerate(parts) if part.startswith(TMP_PREFIX)), None)
-            if hit is not None:
-                leftovers.add("/".join(parts[: hit + 1]))
-        for rel in sorted(leftovers):
-            remove(folder / rel)
+def clean_temporaries(folder: StorePath) -> None:
+    """Remove leftovers of killed writers (``.tmp-*`` files and folders) directly inside ``folder``."""
     if is_remote(folder):
         for name in folder.fs.glob(f"{folder.path.rstrip('/')}/{TMP_PREFIX}*"):
             folder.fs.rm(name, recursive=True)

@@ -67,10 +67,10 @@ def read_parquet_range(path: StorePath, column: str, lo: int, hi: int, columns: 
                 stats = parquet.metadata.row_group(g).column(index).statistics
                 if stats is None or not stats.has_min_max or (stats.min <= hi and stats.max >= lo):
                     groups.append(g)
-            table = parquet.read_row_groups(groups, columns=columns) if groups else parquet.schema_arrow.empty_table()
+            wanted = None if columns is None else list(dict.fromkeys([*columns, column]))
+            table = parquet.read_row_groups(groups, columns=wanted) if groups else parquet.schema_arrow.empty_table()
     except (pa.ArrowInvalid, OSError) as exc:
         raise InputError(str(path), "file", f"unreadable Parquet ({exc})", "delete it and re-run the stage") from None
-    if columns is not None and not groups:
-        table = table.select(columns)
     values = table.column(column)
-    return table.filter(pc.and_(pc.greater_equal(values, lo), pc.less_equal(values, hi)))
+    table = table.filter(pc.and_(pc.greater_equal(values, lo), pc.less_equal(values, hi)))
+    return table if columns is None else table.select(columns)

@@ -1,12 +1,12 @@
 """Factories for small synthetic v1 datasets: a run with render (and coverage, report) stages, written
-through the real writer and stage store, a published version of it, and a local S3-compatible server."""
+through the real writer and stage store, and a published version of it."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import shutil
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -81,17 +81,3 @@ def make_run(tmp_path_factory: pytest.TempPathFactory, _built_runs: dict[tuple, 
 def published(make_run: Callable[..., Path], tmp_path: Path) -> str:
     """A version 1.0.0 of the SMALL run, published to a local folder; its URL (the version folder)."""
     return publish_run(make_run(), str(tmp_path / "dest"), "1.0.0", command="test").url
-
-
-@pytest.fixture(scope="session")
-def s3_server() -> Iterator[dict]:
-    """A moto S3 server on 127.0.0.1 (random port) with a bucket 'lfhcp'; yields fsspec storage options."""
-    moto_server = pytest.importorskip("moto.server")
-    s3fs = pytest.importorskip("s3fs")
-    server = moto_server.ThreadedMotoServer(ip_address="127.0.0.1", port=0, verbose=False)
-    server.start()
-    host, port = server.get_host_and_port()
-    options = {"endpoint_url": f"http://{host}:{port}", "key": "testing", "secret": "testing"}
-    s3fs.S3FileSystem(**options).mkdir("lfhcp")
-    yield options
-    server.stop()

@@ -1,0 +1,91 @@
+"""The sample stage streams its task parts into fixed row groups: the task split never changes the bytes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from lfhcp_data.stages import sample
+from lfhcp_data.stages.sample import (
+    OBSTACLES_FILE,
+    PARTS_DIR,
+    SEQUENCES_FILE,
+    WINDOWS_FILE,
+)
+from lfhcp_data.store.paths import COMPLETE
+from tests.cli.test_generate import TINY, invoke
+
+ARGS = [*TINY, "--set", "filter.max_loss_ratio=10", "--set", "sample.samples_per_window=40"]
+UPSTREAM = ("ingest", "window", "hallucinate", "filter")
+TABLES = (SEQUENCES_FILE, OBSTACLES_FILE, WINDOWS_FILE)
+SMALL_GROUPS = 64
+
+
+def run_stage(run: Path, name: str, *extra: str) -> None:
+    workers = [] if name == "ingest" else ["--workers", "1"]  # inline: no process pool to start
+    result = invoke(name, "--run", str(run), *ARGS, *workers, *extra)
+    assert result.exit_code == 0, f"{name} failed:\n{result.output}"
+
+
+@pytest.fixture(scope="module")
+def upstream(tmp_path_factory, one_torch_thread) -> Path:
+    """A run with every stage before sample complete (built once for the module)."""
+    run = tmp_path_factory.mktemp("upstream") / "run"
+    for name in UPSTREAM:
+        run_stage(run, name)
+    assert all((run / name / COMPLETE).is_file() for name in UPSTREAM)
+    return run
+
+
+def sample_in_copy(upstream: Path, dest: Path, *extra: str) -> Path:
+    """Copy the upstream stages into ``dest`` and run ``sample`` there alone."""
+    for name in UPSTREAM:
+        shutil.copytree(upstream / name, dest / name)
+    run_stage(dest, "sample", *extra)
+    out = dest / "sample"
+    assert (out / COMPLETE).is_file()
+    assert not (out / PARTS_DIR).exists(), "the part files were not removed after the stage completed"
+    return out
+
+
+def group_sizes(path: Path) -> list[int]:
+    meta = pq.ParquetFile(path).metadata
+    return [meta.row_group(g).num_rows for g in range(meta.num_row_groups)]
+
+
+def test_the_task_split_never_changes_the_bytes_of_the_three_tables(upstream, tmp_path, monkeypatch):
+    monkeypatch.setattr(sample, "ROW_GROUP_ROWS", SMALL_GROUPS)  # the driver concatenates in this process
+    one = sample_in_copy(upstream, tmp_path / "per64")  # windows_per_task: the default 64
+    many = sample_in_copy(upstream, tmp_path / "per3", "--set", "sample.windows_per_task=3")
+
+    for name in TABLES:
+        assert (one / name).read_bytes() == (many / name).read_bytes(), f"{name} differs between task splits"
+        sizes = group_sizes(one / name)
+        assert all(n == SMALL_GROUPS for n in sizes[:-1]) and 0 < sizes[-1] <= SMALL_GROUPS, (name, sizes)
+    assert len(group_sizes(one / OBSTACLES_FILE)) > 1
+    windows = pq.read_table(one / WINDOWS_FILE)
+    assert windows.num_rows > 3 * 2  # windows_per_task=3 really made several tasks
+    assert windows.column("window_id").to_pylist() == list(range(windows.num_rows))
+    sequences = pq.read_table(one / SEQUENCES_FILE)
+    assert sequences.column("candidate_id").to_pylist() == list(range(sequences.num_rows))  # global ids, in order
+    obstacle_ids = pq.read_table(one / OBSTACLES_FILE, columns=["candidate_id"]).column(0).to_numpy()
+    assert (obstacle_ids[1:] >= obstacle_ids[:-1]).all() and obstacle_ids.max() < sequences.num_rows
+
+    a, b = (json.loads((d / "manifest.json").read_text()) for d in (one, many))
+    assert a["fingerprint"] != b["fingerprint"]  # another configuration ...
+    assert a["outputs"] == b["outputs"] and a["rows"] == b["rows"] and a["counts"] == b["counts"]  # ... same data
+
+
+def test_row_group_size_changes_only_the_layout_not_the_rows(upstream, tmp_path, monkeypatch):
+    default = sample_in_copy(upstream, tmp_path / "default", "--set", "sample.windows_per_task=5")
+    assert sample.ROW_GROUP_ROWS == 65_536
+    monkeypatch.setattr(sample, "ROW_GROUP_ROWS", SMALL_GROUPS)
+    small = sample_in_copy(upstream, tmp_path / "small", "--set", "sample.windows_per_task=5")
+    for name in TABLES:
+        assert group_sizes(default / name) == [pq.ParquetFile(default / name).metadata.num_rows]
+        assert len(group_sizes(small / name)) > 1
+        assert pq.read_table(default / name).equals(pq.read_table(small / name))
