@@ -8,12 +8,13 @@ times stage ``render`` alone, again and again, into a fresh render folder. Each 
 renders the same sequences into the same bytes (checked: every repeat's ``manifest.parquet`` is
 the first one's). Dask runs join a LocalCluster on 127.0.0.1 started once per worker count (as a
 long-lived cluster would be) and warmed by one untimed render; the local pool starts its processes
-inside every stage, as it does for users. For each configuration it prints the medians over the
-repeats of the stage's wall time, of its task phase (first submission to last result: the part
-workers share) and of the driver's serial rest (reading the scenes, the all-max-range check,
-hashing every file for the two manifests), sequences/s of both, and the scaling ratios. The start-up time of a
-``--executor dask-local`` cluster, which that executor pays once per parallel stage, is printed
-once. Configurations take turns, round after round, so a change in background load hits all of
+inside the stage, as it does for a user's ``lfhcp-data render``. For each configuration it prints
+the medians over the repeats of the stage's wall time, of its task phases (the all-max-range screen
+and the shards, first submission to last result: the parts workers share) and of the driver's
+serial rest (reading the candidate table, the dataset's metadata, writing samples.parquet and the
+two manifests from the hashes the workers return), sequences/s of both, and the scaling ratios.
+The start-up time of a ``--executor dask-local`` cluster, which that executor pays once per run,
+is printed once. Configurations take turns, round after round, so a change in background load hits all of
 them alike. Figures depend on the cores free: on 2 shared cores, 2 workers compete with the driver
 (and, in the Dask runs, with the scheduler).
 """
@@ -95,12 +96,13 @@ def build(root: Path, args: argparse.Namespace) -> tuple[RunDir, Any]:
 
 
 def render_once(run: RunDir, config: Any, options: TimedOptions) -> tuple[float, float, int, bytes]:
-    """Stage ``render`` into a fresh folder: wall s, task-phase s, sequences, manifest.parquet bytes."""
+    """Stage ``render`` into a fresh folder: wall s, task-phase s (screen and shards), sequences, manifest.parquet bytes."""
     shutil.rmtree(run.stage_dir("render"), ignore_errors=True)
+    phases = len(options.task_seconds)
     start = time.perf_counter()
     (manifest,) = run_stages(run, config, options, ["render"])
     wall = time.perf_counter() - start
-    return wall, options.task_seconds[-1], manifest.rows["sequences"], (run.stage_dir("render") / "manifest.parquet").read_bytes()
+    return wall, sum(options.task_seconds[phases:]), manifest.rows["sequences"], (run.stage_dir("render") / "manifest.parquet").read_bytes()
 
 
 @dataclass
@@ -168,7 +170,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"scaling {name:<10} x2/x1: tasks {two.rate / one.rate:.2f}x, stage {one.wall_s / two.wall_s:.2f}x")
     print(f"dask / local pool (tasks): x1 {by['dask x1'].rate / by['local pool x1'].rate:.2f}x, "
           f"x2 {by['dask x2'].rate / by['local pool x2'].rate:.2f}x")
-    print(f"dask-local cluster start and close (2 workers), paid once per parallel stage: {started:.1f} s")
+    print(f"dask-local cluster start and close (2 workers), paid once per run: {started:.1f} s")
 
 
 if __name__ == "__main__":

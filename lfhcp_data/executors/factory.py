@@ -41,11 +41,12 @@ def open_executor(kind: str, workers: int, scheduler: str | None, console: Conso
     """The executor ``kind`` for the duration of the block: joined or started on entry, let go on exit.
 
     ``workers`` sizes the local pool and dask-local's cluster; a running cluster (``dask``) has the
-    workers it has. A cluster started here (dask-local) is closed on exit.
+    workers it has. A process pool or a cluster started here (dask-local) is closed on exit.
     """
     check_executor(kind, scheduler)
     if kind == "local":
-        yield LocalExecutor(workers)
+        with LocalExecutor(workers) as local:
+            yield local
         return
     # checked: a scheduler is given exactly when kind is "dask"
     with dask.connect(scheduler, console) if scheduler else dask.local_cluster(workers, console) as executor:

@@ -18,15 +18,17 @@ class LocalExecutor:
     """Tasks in a spawn-started pool of ``workers`` processes, with at most ``2 * workers`` in flight.
 
     Spawn, not fork: the driver may hold torch's thread pool, which a forked child would inherit
-    broken. The in-flight bound keeps memory at a few tasks' worth however many tasks there are.
-    With one worker, or fewer than two tasks, everything runs inline: a process would only add its
-    start-up time (seconds, for a child that imports the package).
+    broken. The pool starts with the first ``run`` that needs it and serves every later one (the
+    stages of a run, render's two phases) until :meth:`close`: a child that imports the package
+    takes seconds to start. The in-flight bound keeps memory at a few tasks' worth however many
+    tasks there are. With one worker, or fewer than two tasks, everything runs inline.
     """
 
     def __init__(self, workers: int = 1):
         if workers < 1:
             raise ExecutorError(f"workers is {workers}. Fix: pass --workers 1 or more")
         self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
 
     def run(self, fn: Callable[[T], R], tasks: Iterable[T], on_result: Callable[[T, R], Any]) -> None:
         """Call ``fn(task)`` for every task and ``on_result(task, result)`` here as each finishes."""
@@ -36,20 +38,33 @@ class LocalExecutor:
             for task in chain(head, tasks):
                 on_result(task, fn(task))
             return
-        with ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn")) as pool:
-            pending: dict[Future, T] = {}
-            try:
-                for task in chain(head, tasks):
-                    pending[pool.submit(fn, task)] = task
-                    while len(pending) >= 2 * self.workers:
-                        _drain(pending, on_result)
-                while pending:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+        pending: dict[Future, T] = {}
+        try:
+            for task in chain(head, tasks):
+                pending[self._pool.submit(fn, task)] = task
+                while len(pending) >= 2 * self.workers:
                     _drain(pending, on_result)
-            except BaseException:
-                for future in pending:
-                    future.cancel()
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+            while pending:
+                _drain(pending, on_result)
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            self.close()  # a failed or interrupted run leaves no busy workers behind
+            raise
+
+    def close(self) -> None:
+        """Stop the worker processes (waiting for none of the cancelled tasks)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
 
 
 def _drain(pending: dict[Future, Any], on_result: Callable[[Any, Any], Any]) -> None:

@@ -26,7 +26,8 @@ def straight_window(window_id: int, critical: bool = True, speed: float = 1.0) -
 def run_sample(windows, config, workers=1, per_task=2):
     tasks = [Task(i, tuple(windows[a : a + per_task]), config) for i, a in enumerate(range(0, len(windows), per_task))]
     out = {}
-    LocalExecutor(workers).run(sample_windows, tasks, lambda task, tables: out.__setitem__(task.index, tables))
+    with LocalExecutor(workers) as executor:
+        executor.run(sample_windows, tasks, lambda task, tables: out.__setitem__(task.index, tables))
     return [out[i] for i in sorted(out)]
 
 

@@ -95,7 +95,11 @@ def stream_grids(source: Source, config: CoverageConfig, workers: int = 1, conso
             total.merge(Grids.from_arrays(arrays))
             bar.advance(task.stop - task.start)
 
-        (executor or LocalExecutor(workers)).run(task_grids, tasks, merge)
+        if executor is not None:
+            executor.run(task_grids, tasks, merge)
+        else:
+            with LocalExecutor(workers) as local:
+                local.run(task_grids, tasks, merge)
     if total.slots[2]:
         raise InputError(f"{source.url}/{DATASET_ZARR}", "obstacle_kind", f"{total.slots[2]} slots of unknown kind", "use 0 empty, 1 critical, 2 random")
     return total
