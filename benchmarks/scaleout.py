@@ -38,11 +38,13 @@ from dataclasses import dataclass, field  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
+import dask  # noqa: E402
 from distributed import LocalCluster  # noqa: E402
 from rich.console import Console  # noqa: E402
 
 from lfhcp_data.config.pipeline import load_pipeline  # noqa: E402
 from lfhcp_data.executors import Executor, open_executor  # noqa: E402
+from lfhcp_data.executors.dask import worker_environ  # noqa: E402
 from lfhcp_data.stages.base import RunOptions  # noqa: E402
 from lfhcp_data.stages.runner import run_stages  # noqa: E402
 from lfhcp_data.store.run import RunDir  # noqa: E402
@@ -151,6 +153,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"built the run through sample in {time.perf_counter() - start:.1f} s; {os.cpu_count()} cores visible")
         configs = {f"local pool x{n}": TimedOptions(console=QUIET, workers=n) for n in (1, 2)}
         for n in (1, 2):
+            clusters.enter_context(dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}))  # as dask-local and docs/cluster.md
             cluster = clusters.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"))
             configs[f"dask x{n}"] = TimedOptions(console=QUIET, executor="dask", scheduler=cluster.scheduler_address)
             render_once(run, config, configs[f"dask x{n}"])  # warm: workers import the package once, as on a long-lived cluster

@@ -8,7 +8,7 @@ Faults. A worker that dies mid-task (killed, out of memory, node lost) has its t
 the scheduler on another worker, until more than ``distributed.scheduler.allowed-failures`` (3)
 workers died running it; an exception raised by a task is retried ``RETRIES`` times (a shared file system's hiccup).
 Either way the task runs again from its start: the stages' task functions write atomically
-(``write_shard``: a private temporary store, then one rename per file), so a dead attempt leaves
+(``write_shard``: each file whole, renamed into place on disk or one object write), so a dead attempt leaves
 no half-written file under a name a reader trusts, and the retry writes the same bytes.
 
 Every task checks, on its worker, that the worker's lfhcp-data is the driver's version: a worker
@@ -140,17 +140,34 @@ def connect(address: str, console: Console) -> Iterator[DaskExecutor]:
         yield DaskExecutor(client)
 
 
+def worker_environ() -> dict[str, Any]:
+    """Dask's environment for new worker processes, with ``MALLOC_TRIM_THRESHOLD_`` unset (None).
+
+    Dask's nanny sets it (65536) to hand freed memory back to the OS sooner; but setting it at all
+    turns off glibc's dynamic mmap threshold, so every large numpy temporary of the ray caster is a
+    fresh mmap and page faults: render ran 28 % slower per core with it (benchmarks/scaleout.py,
+    1 worker: 360 against 521 sequences/s). The one-thread BLAS settings are kept. A cluster
+    started by hand gets the same from a Dask config file (docs/cluster.md).
+    """
+    import dask
+
+    return {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), "MALLOC_TRIM_THRESHOLD_": None}
+
+
 @contextmanager
 def local_cluster(workers: int, console: Console) -> Iterator[DaskExecutor]:
     """An executor on a fresh LocalCluster of ``workers`` single-threaded worker processes on 127.0.0.1.
 
     Processes, not threads: the kernels are numpy code that holds the GIL. The scheduler, the
     workers and the scheduler's HTTP server (the dashboard, with bokeh installed) listen on
-    127.0.0.1 only.
+    127.0.0.1 only. Workers start with :func:`worker_environ`.
     """
+    import dask
+
     distributed = distributed_module()
     bokeh = importlib.util.find_spec("bokeh") is not None
     with (
+        dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}),
         distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                  dashboard_address=LOCAL_DASHBOARD if bokeh else None) as cluster,
         distributed.Client(cluster, set_as_default=False) as client,

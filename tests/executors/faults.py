@@ -11,8 +11,8 @@ from lfhcp_data.store.paths import TMP_PREFIX
 def render_dying_once(marker: str, shard: int, task: ShardTask) -> int:
     """``render_shard``, except that the first attempt at ``shard`` kills its worker process mid-write.
 
-    The attempt writes the shard into its temporary store, renames the first of its files into the
-    dataset and then exits the process (no cleanup, as under ``kill -9``), leaving a shard with
+    The attempt encodes the shard, renames the first of its files into the dataset and then exits
+    the process (no cleanup, as under ``kill -9``), leaving a shard with
     some arrays missing. ``marker`` (created exclusively) makes it the first attempt only, on
     whichever worker it lands.
     """
