@@ -32,7 +32,7 @@ from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_step
 from ..progress import progress_bar
 from ..store.arrays import open_group
 from ..store.atomic import clean_temporaries
-from ..store.location import StorePath, is_remote
+from ..store.location import StorePath
 from ..store.manifest import OutputFile
 from ..store.tables import read_parquet, read_parquet_range
 from .base import Stage, StageContext, StageResult
@@ -198,9 +198,7 @@ class RenderStage(Stage):
             keep = np.flatnonzero(visible | (candidates.column("kind").to_numpy(zero_copy_only=False) == "open_space"))
             kept, n = candidates.take(pa.array(keep)), len(keep)
 
-            zarr_path = ctx.out / DATASET_ZARR
-            if not is_remote(zarr_path):
-                zarr_path = zarr_path.absolute()  # a Dask worker elsewhere has its own working directory
+            zarr_path = ctx.out / DATASET_ZARR  # absolute, or a URL (RunDir): workers elsewhere write to it
             layout = create_dataset(zarr_path, n, config.obstacle_slots, config.rows_per_chunk, config.rows_per_shard,
                                     attributes={"lidar": {"beams": N_BEAMS, "fov_deg": FOV_DEG, "max_range_m": MAX_RANGE, "scan_steps": STEPS_AT.tolist()}})
             todo = missing_shards(zarr_path)

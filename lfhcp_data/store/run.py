@@ -21,7 +21,7 @@ from typing import Any
 
 from . import atomic
 from .hashing import sha256_file
-from .location import StorePath, list_files, make_dirs, store_path
+from .location import StorePath, is_remote, list_files, make_dirs, store_path
 from .manifest import OutputFile, StageManifest
 from .paths import BUILDING, COMPLETE, MANIFEST, TMP_PREFIX
 
@@ -41,7 +41,9 @@ class RunDir:
     """The artefact store of one run, rooted at ``root`` (a folder or URL; ``storage_options`` go to fsspec)."""
 
     def __init__(self, root: str | PathLike[str] | StorePath, storage_options: Mapping[str, Any] | None = None):
-        self.root = store_path(root, storage_options)
+        root = store_path(root, storage_options)
+        # Absolute on disk: the paths a stage derives from it go into tasks that run on other machines.
+        self.root = root if is_remote(root) else root.absolute()
 
     def stage_dir(self, stage: str) -> StorePath:
         """The folder a stage writes into (and nowhere else)."""

@@ -138,3 +138,9 @@ def test_input_errors_survive_a_process_boundary():
 
     err = pickle.loads(pickle.dumps(InputError("a.csv", "t", "goes back", "sort it", row=4)))
     assert (err.file, err.field, err.row, str(err)) == ("a.csv", "t", 4, "a.csv: t row 4: goes back. Fix: sort it")
+
+
+def test_a_relative_run_folder_is_made_absolute_for_tasks_on_other_machines(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    store = RunDir("runs/mine")
+    assert store.root == tmp_path / "runs" / "mine" and store.stage_dir("render").is_absolute()
