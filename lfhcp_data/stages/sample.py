@@ -211,7 +211,7 @@ class SampleStage(Stage):
                 bar.advance(n_windows - sum(len(t.windows) for t in todo))
                 executor.run(sample_task, todo, lambda task, windows: bar.advance(windows))
             self._concatenate(parts, len(tasks), final)
-            remove(parts)
+        remove(ctx.out / PARTS_DIR)  # also what a run killed after writing the tables left behind
         return self._summary(final)
 
     def _tasks(self, ctx: StageContext, config: SampleConfig, parts: StorePath) -> list[Task]:

@@ -16,7 +16,7 @@ from lfhcp_data.stages.sample import (
     SEQUENCES_FILE,
     WINDOWS_FILE,
 )
-from lfhcp_data.store.paths import COMPLETE
+from lfhcp_data.store.paths import BUILDING, COMPLETE
 from tests.cli.test_generate import TINY, invoke
 
 ARGS = [*TINY, "--set", "filter.max_loss_ratio=10", "--set", "sample.samples_per_window=40"]
@@ -89,3 +89,18 @@ def test_row_group_size_changes_only_the_layout_not_the_rows(upstream, tmp_path,
         assert group_sizes(default / name) == [pq.ParquetFile(default / name).metadata.num_rows]
         assert len(group_sizes(small / name)) > 1
         assert pq.read_table(default / name).equals(pq.read_table(small / name))
+
+
+def test_a_run_killed_after_writing_the_tables_drops_its_parts_on_resume(upstream, tmp_path):
+    out = sample_in_copy(upstream, tmp_path / "run")
+    reference = {name: (out / name).read_bytes() for name in TABLES}
+    fingerprint = (out / COMPLETE).read_text().strip()
+    (out / COMPLETE).unlink()  # as if killed between the tables and the commit, parts still there
+    (out / "manifest.json").unlink()
+    (out / BUILDING).write_text(fingerprint)
+    (out / PARTS_DIR).mkdir()
+    (out / PARTS_DIR / "task-000000-0.parquet").write_bytes(b"left over")
+    run_stage(tmp_path / "run", "sample")
+    assert not (out / PARTS_DIR).exists() and (out / COMPLETE).is_file()
+    assert {name: (out / name).read_bytes() for name in TABLES} == reference
+    assert all(not o["path"].startswith(PARTS_DIR) for o in json.loads((out / "manifest.json").read_text())["outputs"])
