@@ -26,6 +26,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from ..config.sample import SampleConfig
+from ..dataset.format import CRITICAL, RANDOM
 from ..kernels.trajectories import (
     CriticalFailure,
     TrajectoryParams,
@@ -39,7 +40,7 @@ from ..kernels.trajectories import (
 from ..progress import progress_bar
 from ..store.arrays import open_group
 from ..store.atomic import remove
-from ..store.location import StorePath, make_dirs
+from ..store.location import StorePath, list_files, make_dirs
 from ..store.tables import read_parquet, write_parquet, write_parquet_stream
 from .base import Stage, StageContext, StageResult
 from .window import INDEX_FILE, WINDOWS_ZARR
@@ -50,8 +51,6 @@ WINDOWS_FILE = "windows.parquet"
 PARTS_DIR = "parts"
 ROW_GROUP_ROWS = 65_536  # rows per Parquet row group of the three tables
 
-KIND_CRITICAL, KIND_RANDOM = 1, 2  # obstacle kinds, as in dataset format v1
-SEQUENCE_KINDS = ("critical", "open_space")
 MOTION_FIELDS = ("x", "y", "t0", "vx", "vy", "ax", "ay", "jx", "jy", "radius")
 
 SEQUENCES_SCHEMA = pa.schema([
@@ -127,13 +126,13 @@ def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
                 if isinstance(crit, CriticalFailure):
                     made, reason = [], crit.reason
                     break
-                rows = [_motion_rows(KIND_CRITICAL, w.critical_xy, w.t_crit_s, _polar(crit.speed, crit.heading), crit.acceleration, crit.jerk, cfg.radius)]
+                rows = [_motion_rows(CRITICAL, w.critical_xy, w.t_crit_s, _polar(crit.speed, crit.heading), crit.acceleration, crit.jerk, cfg.radius)]
                 n_random = 0
                 if cfg.random_obstacles and cfg.random_count_max > 0:
                     rand = sample_random_obstacles(rng, None, w.plan_pos, w.plan_yaw, times, params, existing=crit.positions)
                     n_random = rand.count
                     zeros = np.zeros((n_random, 2))
-                    rows.append(_motion_rows(KIND_RANDOM, rand.positions[:, 0], times[:1].repeat(n_random), _polar(rand.speed, rand.heading), zeros, zeros, cfg.radius))
+                    rows.append(_motion_rows(RANDOM, rand.positions[:, 0], times[:1].repeat(n_random), _polar(rand.speed, rand.heading), zeros, zeros, cfg.radius))
                 made.append(((w.window_id, sample_id, "critical", len(w.critical_xy), n_random), np.concatenate(rows)))
         elif w.accepted:
             reason = "no_critical_points"
@@ -204,36 +203,46 @@ class SampleStage(Stage):
         if not all(p.is_file() for p in final):
             parts = ctx.out / PARTS_DIR
             make_dirs(parts)
-            tasks = self._tasks(ctx, config, parts)
-            todo = [t for t in tasks if not _part_path(parts, t.index, 2).is_file()]
-            n_windows = sum(len(t.windows) for t in tasks)
+            n_windows = read_parquet(ctx.upstream_dir("window") / INDEX_FILE, ["window_id"]).num_rows
+            step = config.windows_per_task
+            spans = [(i, a, min(a + step, n_windows)) for i, a in enumerate(range(0, n_windows, step))]
+            done = set(list_files(parts))  # one listing, not a request per task on a URL store
+            todo = [span for span in spans if _part_path(parts, span[0], 2).name not in done]
             with ctx.options.open_executor() as executor, progress_bar(ctx.options.console, "sample", n_windows, unit="windows") as bar:
-                bar.advance(n_windows - sum(len(t.windows) for t in todo))
-                executor.run(sample_task, todo, lambda task, windows: bar.advance(windows))
-            self._concatenate(parts, len(tasks), final)
+                bar.advance(n_windows - sum(b - a for _, a, b in todo))
+                executor.run(sample_task, self._tasks(ctx, config, parts, todo), lambda task, windows: bar.advance(windows))
+            self._concatenate(parts, len(spans), final)
         remove(ctx.out / PARTS_DIR)  # also what a run killed after writing the tables left behind
         return self._summary(final)
 
-    def _tasks(self, ctx: StageContext, config: SampleConfig, parts: StorePath) -> list[Task]:
+    def _tasks(self, ctx: StageContext, config: SampleConfig, parts: StorePath, spans: list[tuple[int, int, int]]) -> Iterator[Task]:
+        """The tasks of ``spans`` (task index, first window, stop), built as they are submitted."""
         group = open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)
         plan_pos, plan_yaw, cmd = group["plan_pos"][:], group["plan_yaw"][:], group["cmd"][:]
         speed = read_parquet(ctx.upstream_dir("window") / INDEX_FILE, ["mean_speed"]).column(0).to_numpy()
         filt = ctx.upstream_dir("filter")
-        accepted = read_parquet(filt / "windows.parquet", ["window_id", "accepted"])
-        accepted_ids = set(accepted.filter(accepted.column("accepted")).column("window_id").to_pylist())
-        points = read_parquet(filt / "critical_points.parquet").sort_by([("window_id", "ascending"), ("rank", "ascending")])
+        # filter's WINDOWS_FILE and CRITICAL_POINTS_FILE, spelled here: importing stages.filter loads torch into sample's workers
+        slots = read_parquet(filt / "windows.parquet", ["window_id", "sample", "accepted"])
+        first = slots.filter(slots.column("accepted")).group_by("window_id").aggregate([("sample", "min")])
+        first = first.select(["window_id", "sample_min"]).rename_columns(["window_id", "sample"])
+        accepted_ids = set(first.column("window_id").to_pylist())
+        # A window's critical points are those of its first accepted draw: with filter.samples_per_window > 1
+        # each draw is a whole answer of its own, and merging their points would make another one.
+        points = read_parquet(filt / "critical_points.parquet").join(first, keys=["window_id", "sample"], join_type="inner")
+        points = points.sort_by([("window_id", "ascending"), ("rank", "ascending")])
         pid = points.column("window_id").to_numpy()
         pxy = np.stack([points.column("x").to_numpy(), points.column("y").to_numpy()], axis=1)
         pt = points.column("t_crit_s").to_numpy()
         starts = np.searchsorted(pid, np.arange(len(plan_pos)), side="left")
         stops = np.searchsorted(pid, np.arange(len(plan_pos)), side="right")
-        windows = [
-            WindowInput(w, w in accepted_ids, pxy[a:b], pt[a:b], plan_pos[w].astype(np.float64),
-                        plan_yaw[w].astype(np.float64), cmd[w].astype(np.float64), float(speed[w]))
-            for w, (a, b) in enumerate(zip(starts, stops))
-        ]
-        step = config.windows_per_task
-        return [Task(i, tuple(windows[a : a + step]), config, parts) for i, a in enumerate(range(0, len(windows), step))]
+
+        def window(w: int) -> WindowInput:
+            a, b = starts[w], stops[w]
+            return WindowInput(w, w in accepted_ids, pxy[a:b], pt[a:b], plan_pos[w].astype(np.float64),
+                               plan_yaw[w].astype(np.float64), cmd[w].astype(np.float64), float(speed[w]))
+
+        for index, a, b in spans:
+            yield Task(index, tuple(window(w) for w in range(a, b)), config, parts)
 
     @staticmethod
     def _concatenate(parts: StorePath, n_tasks: int, final: list[StorePath]) -> None:

@@ -104,3 +104,23 @@ def test_a_run_killed_after_writing_the_tables_drops_its_parts_on_resume(upstrea
     assert not (out / PARTS_DIR).exists() and (out / COMPLETE).is_file()
     assert {name: (out / name).read_bytes() for name in TABLES} == reference
     assert all(not o["path"].startswith(PARTS_DIR) for o in json.loads((out / "manifest.json").read_text())["outputs"])
+
+
+def test_with_several_filter_draws_a_window_takes_the_points_of_its_first_accepted_draw_only(upstream, tmp_path):
+    run = tmp_path / "run"
+    for name in ("ingest", "window", "hallucinate"):
+        shutil.copytree(upstream / name, run / name)
+    draws = ("--set", "filter.samples_per_window=3")
+    run_stage(run, "filter", *draws)
+    run_stage(run, "sample", *draws)
+    slots = pq.read_table(run / "filter" / "windows.parquet").to_pylist()
+    first = {}
+    for row in slots:
+        if row["accepted"]:
+            first[row["window_id"]] = min(first.get(row["window_id"], row["sample"]), row["sample"])
+    points = pq.read_table(run / "filter" / "critical_points.parquet").to_pylist()
+    expected = {w: sum(1 for p in points if p["window_id"] == w and p["sample"] == s) for w, s in first.items()}
+    assert any(sum(1 for r in slots if r["window_id"] == w and r["accepted"]) > 1 for w in first), "no window with two accepted draws"
+    sequences = pq.read_table(run / "sample" / SEQUENCES_FILE).to_pylist()
+    got = {r["window_id"]: r["n_critical"] for r in sequences if r["kind"] == "critical"}
+    assert got == {w: n for w, n in expected.items() if w in got} and set(got) <= set(first)
