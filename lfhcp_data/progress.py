@@ -31,7 +31,7 @@ class _RateColumn(TextColumn):
 
 @contextmanager
 def progress_bar(console: Console, description: str, total: int, unit: str = "it") -> Iterator[Progress]:
-    """A progress bar with count, rate, elapsed and ETA; yields (progress, task id) via ``.advance(n)``.
+    """A progress bar with count, rate, elapsed and ETA; yields a bar whose ``.advance(n, status)`` moves it.
 
     Usage::
 
@@ -64,6 +64,3 @@ class _Bar:
         kwargs = {} if status is None else {"status": status}
         self._progress.update(self._task, advance=n, **kwargs)
 
-    def status(self, text: str) -> None:
-        """Replace the status text (losses, tau, ...)."""
-        self._progress.update(self._task, status=text)

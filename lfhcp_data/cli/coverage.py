@@ -69,13 +69,14 @@ def register(app: typer.Typer) -> None:
         fsspec_options = storage_options(storage_option)
         run_options = options(wait_s=wait, workers=workers, executor=executor, scheduler=scheduler)
         scored: list[tuple[str, Coverage]] = []
-        if dataset is None:
-            run_stages(store, config, run_options, ["coverage"])
-            scored.append((str(store.stage_dir("render")), load_coverage(store.stage_dir("coverage") / COVERAGE_FILE)))
-        others = [url for url in (dataset, against) if url is not None]
-        if others:
-            with run_options.open_executor() as pool:
-                scored += [(url, dataset_coverage(url, config.coverage, fsspec_options, console=console, executor=pool)) for url in others]
+        with run_options.pool:  # one executor (one Dask cluster) for the run's coverage and the datasets'
+            if dataset is None:
+                run_stages(store, config, run_options, ["coverage"])
+                scored.append((str(store.stage_dir("render")), load_coverage(store.stage_dir("coverage") / COVERAGE_FILE)))
+            others = [url for url in (dataset, against) if url is not None]
+            if others:
+                with run_options.open_executor() as pool:
+                    scored += [(url, dataset_coverage(url, config.coverage, fsspec_options, console=console, executor=pool)) for url in others]
         if as_json:
             typer.echo(json.dumps([{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2))
             return

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import time
 import uuid
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -41,6 +42,7 @@ R = TypeVar("R")
 CONNECT_TIMEOUT_S = 10.0  # an unreachable scheduler is an error after this long
 RETRIES = 2  # re-runs of a task that raised (a worker's death is retried by the scheduler anyway)
 IN_FLIGHT_PER_THREAD = 2  # tasks submitted per worker thread: enough to keep workers busy, bounded memory
+THREADS_REFRESH_S = 1.0  # how often the bound re-reads the cluster's size (workers come and go)
 LOCAL_DASHBOARD = "127.0.0.1:8787"  # dask-local's dashboard, never on a public interface
 INSTALL = "pip install 'lfhcp-data[dask]'"
 
@@ -74,8 +76,12 @@ class DaskExecutor:
         pending: dict[Future, T] = {}
         finished = distributed.as_completed(loop=self.client.loop)  # this client is not the default one
 
+        threads = {"count": 0, "asked": -THREADS_REFRESH_S}
+
         def top_up() -> None:
-            room = max(IN_FLIGHT_PER_THREAD * sum(self.client.nthreads().values()), IN_FLIGHT_PER_THREAD) - len(pending)
+            if time.monotonic() - threads["asked"] >= THREADS_REFRESH_S:  # a scheduler round trip: not after every task
+                threads.update(count=sum(self.client.nthreads().values()), asked=time.monotonic())
+            room = max(IN_FLIGHT_PER_THREAD * threads["count"], IN_FLIGHT_PER_THREAD) - len(pending)
             for task in islice(tasks, max(room, 0)):
                 future = self.client.submit(call, task, key=f"{name}-{uuid.uuid4().hex}", retries=self.retries)
                 pending[future] = task
@@ -140,34 +146,17 @@ def connect(address: str, console: Console) -> Iterator[DaskExecutor]:
         yield DaskExecutor(client)
 
 
-def worker_environ() -> dict[str, Any]:
-    """Dask's environment for new worker processes, with ``MALLOC_TRIM_THRESHOLD_`` unset (None).
-
-    Dask's nanny sets it (65536) to hand freed memory back to the OS sooner; but setting it at all
-    turns off glibc's dynamic mmap threshold, so every large numpy temporary of the ray caster is a
-    fresh mmap and page faults: render ran 28 % slower per core with it (benchmarks/scaleout.py,
-    1 worker: 360 against 521 sequences/s). The one-thread BLAS settings are kept. A cluster
-    started by hand gets the same from a Dask config file (docs/cluster.md).
-    """
-    import dask
-
-    return {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), "MALLOC_TRIM_THRESHOLD_": None}
-
-
 @contextmanager
 def local_cluster(workers: int, console: Console) -> Iterator[DaskExecutor]:
     """An executor on a fresh LocalCluster of ``workers`` single-threaded worker processes on 127.0.0.1.
 
     Processes, not threads: the kernels are numpy code that holds the GIL. The scheduler, the
     workers and the scheduler's HTTP server (the dashboard, with bokeh installed) listen on
-    127.0.0.1 only. Workers start with :func:`worker_environ`.
+    127.0.0.1 only.
     """
-    import dask
-
     distributed = distributed_module()
     bokeh = importlib.util.find_spec("bokeh") is not None
     with (
-        dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}),
         distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                  dashboard_address=LOCAL_DASHBOARD if bokeh else None) as cluster,
         distributed.Client(cluster, set_as_default=False) as client,

@@ -49,6 +49,7 @@ class StageContext:
     config: StrictModel  # the stage's table of the pipeline
     upstream: dict[str, StageManifest]
     options: RunOptions
+    inputs: dict[str, str] = field(default_factory=dict)  # the fingerprints of what it reads, as planned
 
     def upstream_dir(self, stage: str) -> StorePath:
         """The folder of an upstream stage (read-only for this stage)."""

@@ -172,7 +172,7 @@ class FilterStage(Stage):
                 result = draw_and_select(trained, chunk.take(torch.arange(len(ids)).repeat_interleave(s1)), mode, rules, config.max_tries, draws)
                 fallbacks += int(result["fallbacks"]) + p1.decoded.fallbacks + p2.decoded.fallbacks
                 _add_rows(per_slot, points, ids.numpy(), s1, result, p1.loss.cpu().numpy(), p2.loss.cpu().numpy(), times)
-                n_accepted = int(sum(part.sum() for part in per_slot.parts["accepted"]))
+                n_accepted += int(per_slot.parts["accepted"][-1].sum())
                 bar.advance(len(ids), status=f"accepted {n_accepted}/{(start + len(ids)) * s1}")
 
         windows_table = per_slot.table(WINDOWS_SCHEMA)

@@ -65,7 +65,7 @@ class IngestStage(Stage):
             tables.append(table.add_column(0, "recording", pa.array([i] * table.num_rows, pa.int32())))
             described.append({
                 "source": source,
-                "sha256": source_fingerprint(source),
+                "sha256": ctx.inputs[f"source{i}"],  # hashed once, when the run was planned
                 "rows": table.num_rows,
                 "duration_s": float(odom.t[-1] - odom.t[0]),
             })

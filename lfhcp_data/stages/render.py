@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pyarrow as pa
 
 from ..config.render import RenderConfig
 from ..dataset.files import FileRow
-from ..dataset.format import DATASET_ZARR, MAX_RANGE_MM, SAMPLES_SCHEMA, STEPS
+from ..dataset.format import DATASET_ZARR, MAX_RANGE_MM, SAMPLES_FILE, SAMPLES_SCHEMA, STEPS
 from ..dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
 from ..errors import InputError
 from ..kernels.raycast import FOV_DEG, MAX_RANGE, N_BEAMS, quantise_mm, render_scans
@@ -39,7 +40,6 @@ from .base import Stage, StageContext, StageResult
 from .sample import MOTION_FIELDS, OBSTACLES_FILE, SEQUENCES_FILE
 from .window import INDEX_FILE, WINDOWS_ZARR
 
-SAMPLES_FILE = "samples.parquet"
 STEPS_AT = scan_steps()  # plan steps 0, 5, ..., 230
 if len(STEPS_AT) != STEPS:
     raise RuntimeError("scan steps disagree with dataset format v1")
@@ -62,8 +62,11 @@ class Scenes:
     def take(self, rows: np.ndarray) -> Scenes:
         return Scenes(self.poses[rows], self.goal[rows], self.cmd[rows], self.motion[rows], self.kind[rows])
 
+    @cached_property
     def obstacle_tracks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Centres and velocities (m, K, 47, 2) at the scan steps, and radii (m, K); NaN when empty."""
+        """Centres and velocities (m, K, 47, 2) at the scan steps, and radii (m, K); NaN when empty.
+
+        Computed once per block: the renderer and the shard writer both need them."""
         f = {name: self.motion[..., i] for i, name in enumerate(MOTION_FIELDS)}
         xy, v, a, j = (np.stack([f[p + "x"], f[p + "y"]], axis=-1) for p in ("", "v", "a", "j"))
         pos, vel = obstacle_states(xy, f["t0"], v, a, j, STEPS_AT)
@@ -72,7 +75,7 @@ class Scenes:
 
 def scans_of(scenes: Scenes) -> np.ndarray:
     """LiDAR ranges (m, 47, 720) uint16 mm of a block of sequences."""
-    pos, _, radius = scenes.obstacle_tracks()
+    pos, _, radius = scenes.obstacle_tracks
     m, k = radius.shape
     if m == 0:
         return np.zeros((0, STEPS, N_BEAMS), np.uint16)
@@ -90,7 +93,7 @@ def has_return(scenes: Scenes, block: int = 2048) -> np.ndarray:
     seen = np.zeros(len(scenes.poses), bool)
     for a in range(0, len(seen), block):
         part = scenes.take(np.arange(a, min(a + block, len(seen))))
-        pos, _, radius = part.obstacle_tracks()
+        pos, _, radius = part.obstacle_tracks
         sure = surely_seen(part.poses, pos, np.nan_to_num(radius, nan=0.0), FOV_DEG, MAX_RANGE)
         doubtful = np.flatnonzero(~sure & (part.kind != 0).any(axis=1))
         if len(doubtful):
@@ -160,7 +163,7 @@ class ShardTask:
 def render_shard(task: ShardTask) -> list[FileRow]:
     """Read, render and write one shard; returns the manifest rows of the files it wrote."""
     scenes = task.source.scenes(task.candidate_ids, task.window_ids)
-    pos, vel, radius = scenes.obstacle_tracks()
+    pos, vel, radius = scenes.obstacle_tracks
     return write_shard(task.zarr_path, task.index, {
         "scans": scans_of(scenes),
         "pose": scenes.poses,

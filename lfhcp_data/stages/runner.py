@@ -68,7 +68,7 @@ def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: S
     start = time.perf_counter()
     out = run.begin(stage.name, plan.fingerprint)
     config = stage.config(pipeline)
-    result = stage.run(StageContext(run=run, out=out, config=config, upstream=upstream, options=options))
+    result = stage.run(StageContext(run=run, out=out, config=config, upstream=upstream, options=options, inputs=plan.inputs))
     manifest = StageManifest(
         stage=stage.name,
         code_version=stage.code_version,
@@ -103,10 +103,11 @@ def run_stages(
         raise StageError(f"unknown stage(s) {unknown}; known: {list(STAGES)}")
     manifests = []
     with RunLock(run.root, wait_s=options.wait_s), options.pool:  # one executor for the run, opened by the first stage that asks
+        # Planned once: fingerprints follow from the configuration, and a stage changes only its own folder.
+        plans = {p.stage.name: p for p in plan_stages(run, pipeline, options)}
         for name in [s.name for s in PIPELINE if s.name in wanted]:
-            plan = next(p for p in plan_stages(run, pipeline, options) if p.stage.name == name)
             try:
-                manifests.append(_run_one(run, pipeline, options, plan))
+                manifests.append(_run_one(run, pipeline, options, plans[name]))
             except KeyboardInterrupt:
                 options.console.print(f"[yellow]interrupted[/] in {name}; finished work is kept. Re-run the same command to resume.")
                 raise

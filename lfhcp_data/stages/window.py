@@ -7,7 +7,7 @@ import pyarrow as pa
 
 from ..config.window import WindowConfig
 from ..errors import InputError
-from ..kernels.bspline import KNOT_DT, ODOM_HZ, basis_matrices
+from ..kernels.bspline import KNOT_DT, ODOM_HZ, PLAN_STEPS, basis_matrices
 from ..kernels.windowing import ENCODER_STEPS, REFERENCE_OFFSETS, cut_windows, window_bases
 from ..progress import progress_bar
 from ..store.arrays import create_array, open_new_group
@@ -22,13 +22,13 @@ INDEX_FILE = "index.parquet"
 #: Per-window arrays: name -> (trailing shape, dtype). Axis 0 is the window.
 WINDOW_ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
     "encoder": ((ENCODER_STEPS, 4), "float32"),
-    "plan_pos": ((233, 2), "float32"),
-    "plan_vel": ((233, 2), "float32"),
-    "plan_yaw": ((233,), "float32"),
-    "reference_pts": ((34, 2), "float32"),
-    "odom_pos": ((233, 3), "float32"),
-    "odom_ori": ((233, 4), "float32"),
-    "cmd": ((233, 2), "float32"),
+    "plan_pos": ((PLAN_STEPS, 2), "float32"),
+    "plan_vel": ((PLAN_STEPS, 2), "float32"),
+    "plan_yaw": ((PLAN_STEPS,), "float32"),
+    "reference_pts": ((len(REFERENCE_OFFSETS), 2), "float32"),
+    "odom_pos": ((PLAN_STEPS, 3), "float32"),
+    "odom_ori": ((PLAN_STEPS, 4), "float32"),
+    "cmd": ((PLAN_STEPS, 2), "float32"),
     "goal": ((2,), "float32"),
 }
 
