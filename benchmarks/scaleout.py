@@ -10,7 +10,8 @@ the first one's). Dask runs join a LocalCluster on 127.0.0.1 started once per wo
 long-lived cluster would be) and warmed by one untimed render; the local pool starts its processes
 inside the stage, as it does for a user's ``lfhcp-data render``. For each configuration it prints
 the medians over the repeats of the stage's wall time, of its task phases (the all-max-range screen
-and the shards, first submission to last result: the parts workers share) and of the driver's
+and the shards, first submission to last result: the parts workers share; the screen's share is
+printed too) and of the driver's
 serial rest (reading the candidate table, the dataset's metadata, writing samples.parquet and the
 two manifests from the hashes the workers return), sequences/s of both, and the scaling ratios.
 The start-up time of a ``--executor dask-local`` cluster, which that executor pays once per run,
@@ -38,13 +39,11 @@ from dataclasses import dataclass, field  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
-import dask  # noqa: E402
 from distributed import LocalCluster  # noqa: E402
 from rich.console import Console  # noqa: E402
 
 from lfhcp_data.config.pipeline import load_pipeline  # noqa: E402
 from lfhcp_data.executors import Executor, open_executor  # noqa: E402
-from lfhcp_data.executors.dask import worker_environ  # noqa: E402
 from lfhcp_data.stages.base import RunOptions  # noqa: E402
 from lfhcp_data.stages.runner import run_stages  # noqa: E402
 from lfhcp_data.store.run import RunDir  # noqa: E402
@@ -97,14 +96,15 @@ def build(root: Path, args: argparse.Namespace) -> tuple[RunDir, Any]:
     return run, config
 
 
-def render_once(run: RunDir, config: Any, options: TimedOptions) -> tuple[float, float, int, bytes]:
-    """Stage ``render`` into a fresh folder: wall s, task-phase s (screen and shards), sequences, manifest.parquet bytes."""
+def render_once(run: RunDir, config: Any, options: TimedOptions) -> tuple[float, float, float, int, bytes]:
+    """Stage ``render`` into a fresh folder: wall s, screen s, shards s, sequences, manifest.parquet bytes."""
     shutil.rmtree(run.stage_dir("render"), ignore_errors=True)
     phases = len(options.task_seconds)
     start = time.perf_counter()
     (manifest,) = run_stages(run, config, options, ["render"])
     wall = time.perf_counter() - start
-    return wall, sum(options.task_seconds[phases:]), manifest.rows["sequences"], (run.stage_dir("render") / "manifest.parquet").read_bytes()
+    screen, shards = options.task_seconds[phases:]
+    return wall, screen, shards, manifest.rows["sequences"], (run.stage_dir("render") / "manifest.parquet").read_bytes()
 
 
 @dataclass
@@ -113,30 +113,35 @@ class Row:
 
     label: str
     wall_s: float
-    task_s: float
+    screen_s: float
+    shards_s: float
     sequences: int
+
+    @property
+    def task_s(self) -> float:
+        return self.screen_s + self.shards_s
 
     @property
     def rate(self) -> float:
         return self.sequences / self.task_s
 
     def line(self) -> str:
-        return (f"{self.label:<14} stage {self.wall_s:6.2f} s = tasks {self.task_s:6.2f} s + driver {self.wall_s - self.task_s:5.2f} s | "
-                f"tasks {self.rate:7.1f} seq/s, stage {self.sequences / self.wall_s:7.1f} seq/s")
+        return (f"{self.label:<14} stage {self.wall_s:6.2f} s = tasks {self.task_s:6.2f} s (screen {100 * self.screen_s / self.task_s:3.0f} %) "
+                f"+ driver {self.wall_s - self.task_s:5.2f} s | tasks {self.rate:7.1f} seq/s, stage {self.sequences / self.wall_s:7.1f} seq/s")
 
 
 def measure(run: RunDir, config: Any, configs: dict[str, TimedOptions], repeats: int) -> list[Row]:
     """Every configuration once per round, ``repeats`` rounds (so a change in background load hits all alike)."""
-    times: dict[str, list[tuple[float, float]]] = {label: [] for label in configs}
+    times: dict[str, list[tuple[float, float, float]]] = {label: [] for label in configs}
     reference, n = b"", 0
     for _ in range(repeats):
         for label, options in configs.items():
-            wall, task, n, manifest = render_once(run, config, options)
+            wall, screen, shards, n, manifest = render_once(run, config, options)
             reference = reference or manifest
             if manifest != reference:
                 raise SystemExit(f"{label}: the render manifest differs from the first run's")
-            times[label].append((wall, task))
-    return [Row(label, statistics.median(w for w, _ in t), statistics.median(k for _, k in t), n) for label, t in times.items()]
+            times[label].append((wall, screen, shards))
+    return [Row(label, *(statistics.median(column) for column in zip(*t)), n) for label, t in times.items()]
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -152,11 +157,10 @@ def main(argv: list[str] | None = None) -> None:
         run, config = build(Path(tmp), args)
         print(f"built the run through sample in {time.perf_counter() - start:.1f} s; {os.cpu_count()} cores visible")
         configs = {f"local pool x{n}": TimedOptions(console=QUIET, workers=n) for n in (1, 2)}
-        for n in (1, 2):
-            clusters.enter_context(dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ()}))  # as dask-local and docs/cluster.md
+        for label, n in (("dask x1", 1), ("dask x2", 2)):
             cluster = clusters.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"))
-            configs[f"dask x{n}"] = TimedOptions(console=QUIET, executor="dask", scheduler=cluster.scheduler_address)
-            render_once(run, config, configs[f"dask x{n}"])  # warm: workers import the package once, as on a long-lived cluster
+            configs[label] = TimedOptions(console=QUIET, executor="dask", scheduler=cluster.scheduler_address)
+            render_once(run, config, configs[label])  # warm: workers import the package once, as on a long-lived cluster
         rows = measure(run, config, configs, args.repeats)
         clusters.close()
         start = time.perf_counter()

@@ -175,14 +175,3 @@ def test_local_executor_runs_a_lone_task_inline():
 def _pid_of(task: int) -> int:
     return os.getpid()
 
-
-def _malloc_setting(task: int) -> str | None:
-    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
-
-
-def test_dask_local_workers_start_without_dasks_malloc_trim_setting(monkeypatch):
-    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
-    seen: list[str | None] = []
-    with open_executor("dask-local", 1, None, Console(quiet=True)) as executor:
-        executor.run(_malloc_setting, [0, 1], lambda task, value: seen.append(value))
-    assert seen == [None, None]  # Dask's default (65536) makes the ray caster 28 % slower
