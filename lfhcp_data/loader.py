@@ -78,7 +78,7 @@ class LfHCPDataset(Dataset):
         self.rows_per_chunk = info.rows_per_chunk
         self.cache_chunks = max(1, cache_chunks)
 
-        samples = self.dataset.samples(["sequence_id", "window_id", "recording", "base_step"])
+        samples = self.dataset.samples(["window_id", "recording", "base_step"])
         window_id = samples.column("window_id").to_numpy()
         if split == "all":
             self.sequences = np.arange(samples.num_rows, dtype=np.int64)

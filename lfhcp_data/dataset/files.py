@@ -2,31 +2,31 @@
 
 ``manifest.parquet`` lists every file of its folder except itself, ``dataset.json`` and the run
 store's markers, sorted by POSIX path relative to the folder. Hashing runs on a few threads
-(hashlib releases the GIL on large buffers), so listing a 2 GB dataset is disk-bound.
+(:func:`lfhcp_data.store.hashing.hash_files`), so listing a 2 GB dataset is disk-bound.
 """
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputError
+from ..store.hashing import hash_files
 from ..store.location import StorePath, list_files
-from ..store.paths import TMP_PREFIX
+from ..store.paths import LOCK, TMP_PREFIX
 from ..store.run import MARKERS
 from .format import DATASET_JSON, MANIFEST_FILE, MANIFEST_SCHEMA, is_data_path
 
-BLOCK = 1 << 22
-HASH_THREADS = 4
 #: Names never listed in a manifest: the manifest itself, dataset.json (it holds the manifest's
 #: hash) and the run store's own files (stage manifest, markers, lock).
-UNLISTED = frozenset({MANIFEST_FILE, DATASET_JSON, ".lock", *MARKERS})
+UNLISTED = frozenset({MANIFEST_FILE, DATASET_JSON, LOCK, *MARKERS})
+#: Suffix of the temporaries zarr's own LocalStore writes (``<key>.<uuid>.partial``) and leaves when
+#: killed. This package no longer writes a dataset through LocalStore, but a render folder of an
+#: older version, or one another zarr writer touched, may hold them: they are never data.
+ZARR_PARTIAL = ".partial"
 
 
 @dataclass(frozen=True, order=True)
@@ -41,18 +41,7 @@ class FileRow:
 def listed(rel: str) -> bool:
     """Whether a relative POSIX path belongs in a manifest (not a marker, temporary or the manifest)."""
     parts = rel.split("/")
-    return rel not in UNLISTED and not any(p.startswith(TMP_PREFIX) or p.endswith(".partial") for p in parts)
-
-
-def sha256_stream(open_file: Callable[[], Any], progress: Callable[[int], None] | None = None) -> str:
-    """Hex sha256 of a binary file object's bytes, reading 4 MiB blocks; reports bytes read."""
-    h = hashlib.sha256()
-    with open_file() as f:
-        while block := f.read(BLOCK):
-            h.update(block)
-            if progress is not None:
-                progress(len(block))
-    return h.hexdigest()
+    return rel not in UNLISTED and not any(p.startswith(TMP_PREFIX) or p.endswith(ZARR_PARTIAL) for p in parts)
 
 
 def folder_rows(folder: StorePath, progress: Callable[[int], None] | None = None,
@@ -61,18 +50,9 @@ def folder_rows(folder: StorePath, progress: Callable[[int], None] | None = None
 
     A file of ``known`` (rows its writer hashed) whose size matches is not read again.
     """
-    sizes = list_files(folder)
-    paths = sorted(p for p in sizes if listed(p))
-    known = known or {}
-
-    def row(rel: str) -> FileRow:
-        if (hashed := known.get(rel)) is not None and hashed.bytes == sizes[rel]:
-            return hashed
-        path = folder / rel
-        return FileRow(rel, sizes[rel], sha256_stream(lambda: path.open("rb"), progress))
-
-    with ThreadPoolExecutor(HASH_THREADS) as pool:
-        return list(pool.map(row, paths))
+    sizes = {rel: size for rel, size in sorted(list_files(folder).items()) if listed(rel)}
+    digests = hash_files(folder, sizes, known, progress)
+    return [FileRow(rel, size, digests[rel]) for rel, size in sizes.items()]
 
 
 def manifest_table(rows: Iterable[FileRow]) -> pa.Table:

@@ -28,8 +28,11 @@ from ..version import __version__
 from ..errors import InputError, LfhcpError, StageError
 from ..progress import progress_bar
 from ..store import atomic
+from ..store.arrays import open_group
 from ..store.hashing import files_digest, sha256_file
-from ..store.location import StorePath, is_remote, storage_options_of
+from ..store.location import StorePath, is_remote, storage_options_of, store_path
+from ..store.manifest import StageManifest
+from ..store.paths import TMP_PREFIX
 from ..store.run import RunDir
 from ..store.tables import read_parquet
 from .card import render_card
@@ -49,7 +52,7 @@ from .format import (
     VERSION_FOLDER,
 )
 from .info import DatasetInfo, DcsSummary, SourceRecording, SplitDefaults, StageLineage, counts_of
-from .reader import array_infos, is_local, open_group, parse_info, read_json_file, resolve
+from .reader import array_infos, is_local, json_object, parse_info, read_json_file, resolve
 from .verify import verify_dataset
 
 DEFAULT_LICENCE = "CC-BY-4.0"
@@ -82,18 +85,17 @@ def publish_run(
         raise InputError("--version", "version", f"{version!r} is not a semantic version", "give X.Y.Z, e.g. 1.0.0")
     store = run if isinstance(run, RunDir) else RunDir(run)
     render_dir = store.stage_dir(RENDER_STAGE)
-    if store.manifest(RENDER_STAGE) is None:
+    manifests = _stage_manifests(store)
+    if RENDER_STAGE not in manifests:
         raise StageError(f"{render_dir}: stage render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first")
     data = data_rows(parse_manifest(read_parquet(render_dir / MANIFEST_FILE), str(render_dir / MANIFEST_FILE)))
 
     url = VERSION_FOLDER.format(dest=str(dest).rstrip("/"), version=version)
-    info = _describe(store, render_dir, data, version, licence, splits or SplitDefaults(), command or shlex.join(sys.argv))
+    info = _describe(manifests, store, render_dir, data, version, licence, splits or SplitDefaults(), command or shlex.join(sys.argv))
     card = render_card(info, url).encode()
     report = store.root / REPORT_HTML
-    has_report = store.manifest("report") is not None and report.is_file()
-    listed = data + [FileRow(README_FILE, len(card), _sha(card))]
-    if has_report:
-        listed.append(FileRow(REPORT_FILE, report.stat().st_size, sha256_file(report)))
+    report_row = _report_row(manifests.get("report"), report)
+    listed = data + [FileRow(README_FILE, len(card), _sha(card))] + ([report_row] if report_row else [])
     manifest = manifest_bytes(listed)
     info = info.model_copy(update={"manifest_sha256": _sha(manifest)})
 
@@ -105,12 +107,13 @@ def publish_run(
         listing = "; ".join(f"{p.file}: {p.problem}" for p in check.problems[:5])
         raise LfhcpError(f"{render_dir}: the render output does not match its manifest ({listing}). Fix: delete {render_dir} and run render again")
     _clear_interrupted(fs, root, url)
-    _upload(fs, root, [(render_dir / r.path, r.path) for r in data] + ([(report, REPORT_FILE)] if has_report else []), console)
-    _write(fs, f"{root}/{README_FILE}", card)
-    _write(fs, f"{root}/{MANIFEST_FILE}", manifest)
+    target = store_path(url, storage_options)
+    _upload(fs, root, target, [(render_dir / r.path, r.path) for r in data] + ([(report, REPORT_FILE)] if report_row else []), console)
+    atomic.write_bytes(target / README_FILE, card)
+    atomic.write_bytes(target / MANIFEST_FILE, manifest)
     _check_sizes(fs, root, listed)
     text = info.to_json()
-    _write(fs, f"{root}/{DATASET_JSON}", text.encode())
+    atomic.write_bytes(target / DATASET_JSON, text.encode())
     return PublishResult(url, "published", DatasetInfo.model_validate_json(text))
 
 
@@ -118,18 +121,37 @@ def _sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _describe(store: RunDir, render_dir: StorePath, data: list[FileRow], version: str, licence: str | None,
-              splits: SplitDefaults, command: str) -> DatasetInfo:
+def _stage_manifests(store: RunDir) -> dict[str, StageManifest]:
+    """The manifest of every complete stage of the run, by stage name."""
+    try:
+        folders = [p.name for p in store.root.iterdir() if p.is_dir()]
+    except FileNotFoundError:
+        return {}
+    return {m.stage: m for name in folders if (m := store.manifest(name)) is not None}
+
+
+def _report_row(manifest: StageManifest | None, report: StorePath) -> FileRow | None:
+    """``report.html``'s manifest row if the report stage is complete: its sha256 as the stage
+    recorded it while the size still matches (else hashed again), None without a report."""
+    if manifest is None or not report.is_file():
+        return None
+    size = report.stat().st_size
+    recorded = next((o for o in manifest.outputs if o.path == report.name), None)
+    return FileRow(REPORT_FILE, size, recorded.sha256 if recorded is not None and recorded.bytes == size else sha256_file(report))
+
+
+def _describe(manifests: dict[str, StageManifest], store: RunDir, render_dir: StorePath, data: list[FileRow], version: str,
+              licence: str | None, splits: SplitDefaults, command: str) -> DatasetInfo:
     """DatasetInfo of the run (manifest_sha256 still to be filled in)."""
-    stages = sorted((m for p in store.root.iterdir() if p.is_dir() and (m := store.manifest(p.name))), key=lambda m: m.created_at)
+    stages = sorted(manifests.values(), key=lambda m: m.created_at)
     config = {m.stage: m.config for m in stages}
-    ingest = store.manifest("ingest")
+    ingest = manifests.get("ingest")
     samples = read_parquet(render_dir / SAMPLES_FILE)
-    group = open_group(str(render_dir), storage_options_of(render_dir))
+    group = open_group(render_dir / DATASET_ZARR)
     dcs = None
     coverage = store.root / COVERAGE_JSON
-    if store.manifest("coverage") is not None and coverage.is_file():
-        dcs = _dcs(read_json_file(*resolve(str(coverage), storage_options_of(coverage)), str(coverage)), str(coverage))
+    if "coverage" in manifests and coverage.is_file():
+        dcs = _dcs(json_object(coverage.read_bytes(), str(coverage)), str(coverage))
     return DatasetInfo(
         version=version,
         fingerprint=files_digest((r.path, r.bytes, r.sha256) for r in data),
@@ -192,19 +214,22 @@ def _clear_interrupted(fs: Any, root: str, url: str) -> None:
     """Remove an interrupted publish (a version folder without dataset.json) holding only the format's names."""
     if not fs.exists(root):
         return
-    names = {p.rstrip("/").rsplit("/", 1)[-1] for p in fs.ls(root, detail=False)}
+    # A killed publish may leave this package's temporaries (.tmp-*) next to the files: never data.
+    names = {n for p in fs.ls(root, detail=False) if not (n := p.rstrip("/").rsplit("/", 1)[-1]).startswith(TMP_PREFIX)}
     if names - DATASET_ENTRIES:
         raise InputError(url, "folder", f"exists and holds {sorted(names - DATASET_ENTRIES)[:5]}, which are not a dataset's", "choose another --to or --version, or empty the folder")
     fs.rm(root, recursive=True)
 
 
-def _upload(fs: Any, root: str, files: list[tuple[StorePath, str]], console: Console) -> None:
+def _upload(fs: Any, root: str, dest: StorePath, files: list[tuple[StorePath, str]], console: Console) -> None:
+    """Copy ``(source, path relative to the version folder)`` pairs into it (``root`` on ``fs``, the
+    same folder as ``dest``), in batches of UPLOAD_BATCH."""
     with progress_bar(console, "publish", len(files), unit="files") as bar:
         for i in range(0, len(files), UPLOAD_BATCH):
             batch = files[i:i + UPLOAD_BATCH]
             if any(is_remote(source) for source, _ in batch):  # a run on a URL: copy file by file
                 for source, rel in batch:
-                    _write(fs, f"{root}/{rel}", source.read_bytes())
+                    atomic.write_bytes(dest / rel, source.read_bytes())
             elif is_local(fs):
                 for local, rel in batch:
                     target = Path(root) / rel
@@ -213,15 +238,6 @@ def _upload(fs: Any, root: str, files: list[tuple[StorePath, str]], console: Con
             else:
                 fs.put([str(local) for local, _ in batch], [f"{root}/{rel}" for _, rel in batch])
             bar.advance(len(batch))
-
-
-def _write(fs: Any, path: str, data: bytes) -> None:
-    """Write one file whole: rename into place on disk, a single PUT elsewhere."""
-    if is_local(fs):
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        atomic.write_bytes(Path(path), data)
-    else:
-        fs.pipe_file(path, data)
 
 
 def _check_sizes(fs: Any, root: str, rows: list[FileRow]) -> None:

@@ -19,9 +19,10 @@ import pyarrow.parquet as pq
 import zarr
 from fsspec.implementations.local import LocalFileSystem
 from pydantic import ValidationError
-from zarr.storage import FsspecStore, LocalStore
 
 from ..errors import InputError
+from ..store import arrays
+from ..store.location import store_path
 from .files import FileRow, parse_manifest
 from .format import DATASET_ENTRIES, DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE, SEMVER, check_format
 from .info import ArrayInfo, DatasetInfo
@@ -40,9 +41,14 @@ def is_local(fs: fsspec.AbstractFileSystem) -> bool:
 
 def read_json_file(fs: fsspec.AbstractFileSystem, path: str, label: str) -> dict[str, Any]:
     """A JSON object from ``path``, or an InputError naming ``label``."""
+    with fs.open(path, "rb") as f:
+        return json_object(f.read(), label)
+
+
+def json_object(data: bytes, label: str) -> dict[str, Any]:
+    """A JSON object from a file's bytes, or an InputError naming ``label``."""
     try:
-        with fs.open(path, "rb") as f:
-            document = json.loads(f.read())
+        document = json.loads(data)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(label, "json", f"not valid JSON ({exc})", "re-publish the dataset") from None
     if not isinstance(document, dict):
@@ -122,12 +128,7 @@ class Dataset:
 
 def open_group(url: str, storage_options: dict[str, Any] | None = None) -> zarr.Group:
     """``<url>/dataset.zarr`` opened read-only: through zarr's LocalStore on disk, FsspecStore elsewhere."""
-    fs, root = resolve(url, storage_options)
-    if is_local(fs):
-        store: Any = LocalStore(f"{root}/{DATASET_ZARR}", read_only=True)
-    else:
-        store = FsspecStore.from_url(f"{str(url).rstrip('/')}/{DATASET_ZARR}", storage_options=storage_options, read_only=True)
-    return zarr.open_group(store=store, mode="r", zarr_format=3)
+    return arrays.open_group(store_path(url, storage_options) / DATASET_ZARR)
 
 
 def open_dataset(url: str, storage_options: dict[str, Any] | None = None) -> Dataset:

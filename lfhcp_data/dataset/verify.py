@@ -18,20 +18,22 @@ its own ``manifest.parquet`` and group attributes.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 from rich.console import Console
 
 from ..errors import InputError
 from ..progress import progress_bar
-from ..store.hashing import files_digest
+from ..store.hashing import HASH_THREADS, files_digest, sha256_stream
 from ..store.paths import MANIFEST as STAGE_MANIFEST
-from .files import HASH_THREADS, FileRow, data_rows, listed, parse_manifest, sha256_stream
+from .files import FileRow, data_rows, listed, parse_manifest
 from .format import (
     ARRAYS,
     CRITICAL,
@@ -124,11 +126,12 @@ def _check_manifest(report: VerifyReport, fs: Any, root: str, info: DatasetInfo 
     if not fs.isfile(path):
         report.add(MANIFEST_FILE, "missing")
         return None
-    if info is not None and sha256_stream(lambda: fs.open(path, "rb")) != info.manifest_sha256:
+    with fs.open(path, "rb") as f:
+        data = f.read()  # read once: hashed, then parsed
+    if info is not None and hashlib.sha256(data).hexdigest() != info.manifest_sha256:
         report.add(MANIFEST_FILE, "sha256 differs from dataset.json's manifest_sha256")
     try:
-        with fs.open(path, "rb") as f:
-            rows = parse_manifest(pq.read_table(f), MANIFEST_FILE)
+        rows = parse_manifest(pq.read_table(pa.BufferReader(data)), MANIFEST_FILE)
     except InputError as exc:
         report.add(MANIFEST_FILE, exc.problem)
         return None

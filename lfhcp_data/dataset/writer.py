@@ -43,8 +43,6 @@ a minute of CPU for a paper-size render (12.7 GB of raw scans); reading is faste
 from __future__ import annotations
 
 import hashlib
-import os
-import socket
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -59,8 +57,7 @@ from zarr.storage import MemoryStore
 from ..errors import InputError, LfhcpError
 from ..store import atomic
 from ..store.arrays import open_group, zarr_store
-from ..store.location import StorePath, is_remote, list_files, store_path
-from ..store.paths import TMP_PREFIX
+from ..store.location import StorePath, list_files, store_path
 from ..store.tables import write_parquet
 from .files import FileRow, folder_rows, manifest_table
 from .format import (
@@ -85,6 +82,8 @@ from .format import (
 #: Every array is written with every chunk stored, so an all-fill shard still gets its file.
 WRITE_CONFIG = {"write_empty_chunks": True}
 LAYOUT_KEYS = ("format", "n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard", "steps", "beams", "max_range_mm")
+#: The group's metadata: its own ``zarr.json`` (which holds the layout) and each array's, by key.
+METADATA_KEYS = ("zarr.json", *(f"{spec.name}/zarr.json" for spec in ARRAYS))
 
 
 def compressor() -> BloscCodec:
@@ -117,10 +116,24 @@ class Layout:
 def read_layout(path: StorePath | str) -> Layout:
     """The layout stored in a dataset group's attributes, refusing a group that is not format v1."""
     path = store_path(path)
+    return _layout(_open(path), path)
+
+
+def _open(path: StorePath) -> zarr.Group:
+    """The dataset group at ``path``, read-only, or the InputError saying there is none."""
     try:
-        attrs = open_group(path).attrs.asdict()
+        return open_group(path)
     except (FileNotFoundError, zarr.errors.GroupNotFoundError):
-        raise InputError(str(path), "zarr.json", "no Zarr group here", "call create_dataset first") from None
+        raise _no_group(path) from None
+
+
+def _no_group(path: StorePath) -> InputError:
+    return InputError(str(path), "zarr.json", "no Zarr group here", "call create_dataset first")
+
+
+def _layout(group: zarr.Group, path: StorePath) -> Layout:
+    """The layout in an opened group's attributes (``path`` names it in errors)."""
+    attrs = group.attrs.asdict()
     if attrs.get("format") != FORMAT_VERSION:
         raise InputError(str(path), "format", f"group attribute format is {attrs.get('format')!r}, not {FORMAT_VERSION}", "create it with create_dataset")
     return Layout(attrs["n_sequences"], attrs["k_slots"], attrs["rows_per_chunk"], attrs["rows_per_shard"])
@@ -160,22 +173,33 @@ def create_dataset(
             compressors=compressor(), fill_value=spec.fill_value, attributes={"unit": spec.unit, "description": spec.description},
         )
     metadata = {key: value.to_bytes() for key, value in built.items()}
+    assert sorted(metadata) == sorted(METADATA_KEYS)
     if _metadata(path) != metadata:
         atomic.remove(path)
         for key in sorted(metadata, key=lambda k: k == "zarr.json"):  # the group's last
             atomic.write_bytes(path / key, metadata[key])
-    return read_layout(path)
+    return Layout(n_sequences, k_slots, rows_per_chunk, rows_per_shard)
 
 
-def _metadata(path: StorePath) -> dict[str, bytes]:
-    """Every ``zarr.json`` under a group, by relative path."""
-    return {rel: (path / rel).read_bytes() for rel in list_files(path) if rel.rsplit("/", 1)[-1] == "zarr.json"}
+def _metadata(path: StorePath) -> dict[str, bytes] | None:
+    """The group's ``zarr.json`` files (METADATA_KEYS), by key; None if any is missing."""
+    try:
+        return {key: (path / key).read_bytes() for key in METADATA_KEYS}
+    except (FileNotFoundError, NotADirectoryError, IsADirectoryError):
+        return None
 
 
-def shard_keys(path: StorePath | str, shard_indices: list[int]) -> list[dict[str, str]]:
-    """For each shard index: array name -> key (path relative to the group) of its shard file."""
-    path = store_path(path)
-    metas = {spec.name: zarr.open_array(store=zarr_store(path / spec.name, read_only=True), mode="r", zarr_format=3).metadata for spec in ARRAYS}
+def shard_keys(path: StorePath | str | zarr.Group, shard_indices: list[int]) -> list[dict[str, str]]:
+    """For each shard index: array name -> key (path relative to the group) of its shard file.
+
+    ``path`` is the group's folder or URL, or the group already opened (its arrays' metadata is
+    then taken from the group's store).
+    """
+    if isinstance(path, zarr.Group):
+        metas = {spec.name: path[spec.name].metadata for spec in ARRAYS}
+    else:
+        path = store_path(path)
+        metas = {spec.name: zarr.open_array(store=zarr_store(path / spec.name, read_only=True), mode="r", zarr_format=3).metadata for spec in ARRAYS}
     return [
         {name: f"{name}/{meta.encode_chunk_key((i,) + (0,) * (len(meta.shape) - 1))}" for name, meta in metas.items()}
         for i in shard_indices
@@ -185,9 +209,10 @@ def shard_keys(path: StorePath | str, shard_indices: list[int]) -> list[dict[str
 def missing_shards(path: StorePath | str) -> list[int]:
     """Shard indices not yet complete: some array lacks its shard file (a resumed run writes these)."""
     path = store_path(path)
-    indices = list(range(read_layout(path).n_shards))
+    group = _open(path)
+    indices = list(range(_layout(group, path).n_shards))
     present = list_files(path)
-    return [i for i, k in zip(indices, shard_keys(path, indices)) if not all(key in present for key in k.values())]
+    return [i for i, k in zip(indices, shard_keys(group, indices)) if not all(key in present for key in k.values())]
 
 
 def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.ndarray]) -> list[FileRow]:
@@ -201,46 +226,30 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
     files, so nobody reads them back to hash them.
     """
     path = store_path(path)
-    layout = read_layout(path)
+    encoded: dict[str, Any] = {}
+    prototype = default_buffer_prototype()
+    for key in METADATA_KEYS:  # the group's metadata, read once: the layout and the shard keys come from this copy
+        try:
+            encoded[key] = prototype.buffer.from_bytes((path / key).read_bytes())
+        except (FileNotFoundError, NotADirectoryError):
+            raise _no_group(path) if key == "zarr.json" else InputError(str(path), key, "missing", "call create_dataset first") from None
+    memory = MemoryStore(encoded)
+    group = zarr.open_group(store=memory, mode="r+", zarr_format=3)
+    layout = _layout(group, path)
     start, stop = layout.shard_rows(shard_index)
     data = _checked(path, arrays, start, stop - start, layout.k_slots)
-    (keys,) = shard_keys(path, [shard_index])
-    encoded: dict[str, Any] = {}
-    memory = MemoryStore(encoded)
-    prototype = default_buffer_prototype()
-    metadata = ["zarr.json"] + [f"{spec.name}/zarr.json" for spec in ARRAYS]
-    for key in metadata:
-        encoded[key] = prototype.buffer.from_bytes((path / key).read_bytes())
+    (keys,) = shard_keys(group, [shard_index])
     for spec in ARRAYS:
         array = zarr.open_array(store=memory, path=spec.name, mode="r+", zarr_format=3).with_config(WRITE_CONFIG)
         array[start:stop] = data[spec.name]
     rows = []
     for key in keys.values():
         blob = encoded[key].to_bytes()
-        _put(path / key, blob, path.parent / f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{path.name}-{key.replace('/', '_')}")
+        # On disk the temporary lives in the dataset's parent folder, outside the Zarr store, so a
+        # killed writer never leaves a stray key inside it; write_bytes fsyncs the shard's folder.
+        atomic.write_bytes(path / key, blob, scratch=atomic.tmp_sibling(path / key, within=path.parent))
         rows.append(FileRow(f"{path.name}/{key}", len(blob), hashlib.sha256(blob).hexdigest()))
-    if not is_remote(path):
-        for folder in sorted({(path / key).parent for key in keys.values()}):
-            atomic.fsync_dir(folder)
     return rows
-
-
-def _put(target: StorePath, blob: bytes, scratch: StorePath) -> None:
-    """Write one shard file atomically. On disk through ``scratch``, a temporary outside the Zarr
-    store (so a killed writer never leaves a stray key inside it), fsynced and renamed onto
-    ``target``; on a URL as one whole-object write."""
-    if is_remote(target):
-        atomic.write_bytes(target, blob)
-        return
-    target.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        with open(scratch, "wb") as f:
-            f.write(blob)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(scratch, target)
-    finally:
-        atomic.remove(scratch)
 
 
 def _checked(path: StorePath, arrays: dict[str, np.ndarray], start: int, rows: int, k_slots: int) -> dict[str, np.ndarray]:

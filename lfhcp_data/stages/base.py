@@ -5,6 +5,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 from rich.console import Console
@@ -12,7 +13,8 @@ from rich.console import Console
 from ..config.base import StrictModel
 from ..config.pipeline import PipelineConfig
 from ..executors import Executor, ExecutorPool
-from ..store.manifest import OutputFile, StageManifest
+from ..store.hashing import Hashed
+from ..store.manifest import StageManifest
 from ..store.location import StorePath
 from ..store.run import RunDir
 
@@ -64,7 +66,7 @@ class StageResult:
     counts: dict[str, float] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
     #: output files the stage has hashed already (path relative to its folder -> row): not read again
-    hashed: dict[str, OutputFile] = field(default_factory=dict)
+    hashed: Mapping[str, Hashed] = field(default_factory=dict)
 
 
 class Stage(ABC):

@@ -34,7 +34,6 @@ from ..progress import progress_bar
 from ..store.arrays import open_group
 from ..store.atomic import clean_temporaries
 from ..store.location import StorePath
-from ..store.manifest import OutputFile
 from ..store.tables import read_parquet, read_parquet_range
 from .base import Stage, StageContext, StageResult
 from .sample import MOTION_FIELDS, OBSTACLES_FILE, SEQUENCES_FILE
@@ -251,7 +250,6 @@ class RenderStage(Stage):
             f"render: {n:,} sequences, {n * STEPS:,} scans, {stored / 1e6:,.1f} MB on disk, "
             f"scans compressed {raw / max(scans_stored, 1):.1f}x, {dropped:,} all-max-range sequences dropped, {wall:.1f} s"
         )
-        hashed = {r["path"]: OutputFile(path=r["path"], bytes=r["bytes"], sha256=r["sha256"]) for r in manifest.to_pylist()}
         return StageResult(
             rows={"sequences": n, "scans": n * STEPS},
             counts={
@@ -262,7 +260,7 @@ class RenderStage(Stage):
                 "scans_compression_ratio": raw / max(scans_stored, 1),
                 "shards": float(layout.n_shards),
             },
-            hashed=hashed,
+            hashed={row.path: row for row in written},
         )
 
     def _candidates(self, ctx: StageContext, config: RenderConfig) -> pa.Table:

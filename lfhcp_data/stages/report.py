@@ -22,8 +22,7 @@ import pyarrow.compute as pc
 
 from ..version import __version__
 from ..config.report import ReportConfig
-from ..dataset.format import CRITICAL, MM_PER_M, RANDOM, REPORT_HTML, SAMPLES_FILE
-from ..dataset.reader import open_group as open_dataset_group
+from ..dataset.format import CRITICAL, DATASET_ZARR, MM_PER_M, RANDOM, REPORT_HTML, SAMPLES_FILE
 from ..kernels.bspline import ODOM_HZ
 from ..kernels.raycast import FOV_DEG, MAX_RANGE
 from ..kernels.selection import ACCEPTED, REASONS
@@ -36,7 +35,6 @@ from ..report.scans import scans_png
 from ..report.training import loss_curves_png
 from ..store import atomic
 from ..store.arrays import open_group
-from ..store.location import storage_options_of
 from ..store.tables import read_parquet
 from .base import Stage, StageContext, StageResult
 from .coverage import COVERAGE_FILE, Coverage, load_coverage
@@ -178,7 +176,7 @@ def trajectories_section(ctx: StageContext, points: pa.Table, samples: pa.Table,
     plan = np.asarray(open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)["plan_pos"][w], np.float64)
     steps = np.clip(np.round(mine.column("t_crit_s").to_numpy() * ODOM_HZ).astype(np.int64), 0, len(plan) - 1)
     rows = np.flatnonzero((seq_window == w) & critical_seq)
-    group = open_dataset_group(str(ctx.upstream_dir("render")), storage_options_of(ctx.upstream_dir("render")))
+    group = open_group(ctx.upstream_dir("render") / DATASET_ZARR)
     kind = group["obstacle_kind"].get_orthogonal_selection((rows,))
     seq, slot = np.nonzero(kind == CRITICAL)
     if not len(seq):
@@ -271,7 +269,7 @@ def scans_section(ctx: StageContext, samples: pa.Table, config: ReportConfig) ->
     if not len(critical):
         return html.Section("scans", "Example LiDAR scans", html.missing("the dataset has no critical sequences."))
     rows = np.unique(critical[np.linspace(0, len(critical) - 1, min(config.example_scans, len(critical))).round().astype(np.int64)])
-    group = open_dataset_group(str(ctx.upstream_dir("render")), storage_options_of(ctx.upstream_dir("render")))
+    group = open_group(ctx.upstream_dir("render") / DATASET_ZARR)
     step = config.scan_step
     ranges = group["scans"].get_orthogonal_selection((rows, step)).astype(np.float64) / MM_PER_M  # (n, 720)
     pose = group["pose"].get_orthogonal_selection((rows, step)).astype(np.float64)  # (n, 3)

@@ -22,9 +22,14 @@ from .location import OBJECT_STORES, StorePath, is_remote, list_files
 from .paths import TMP_PREFIX
 
 
-def tmp_sibling(path: StorePath) -> StorePath:
-    """A hidden temporary name next to ``path``, unique to this host and process (a shared store has many)."""
-    return path.with_name(f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{path.name}")
+def tmp_sibling(path: StorePath, within: StorePath | None = None) -> StorePath:
+    """A hidden temporary name for ``path``, unique to this host and process (a shared store has many).
+
+    Next to ``path`` by default; directly inside ``within`` (a folder above ``path``) if given, named
+    after ``path``'s place below it (``a/b/c`` -> ``.tmp-<host>-<pid>-a_b_c``).
+    """
+    label = path.name if within is None else path.relative_to(within).as_posix().replace("/", "_")
+    return (path.parent if within is None else within) / f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{label}"
 
 
 def fsync_dir(folder: Path) -> None:
@@ -47,23 +52,32 @@ def remove(path: StorePath) -> None:
         path.unlink()
 
 
-def write_bytes(path: StorePath, data: bytes) -> None:
-    """Atomically replace ``path`` with ``data`` (on disk: fsynced before the rename; parents created)."""
+def write_bytes(path: StorePath, data: bytes, scratch: StorePath | None = None) -> None:
+    """Atomically replace ``path`` with ``data`` (on disk: fsynced before the rename; parents created).
+
+    ``scratch`` is the temporary the bytes go to before the rename (default ``tmp_sibling(path)``;
+    on the same filesystem as ``path``). An object store needs none: there the object is written
+    straight to its key.
+    """
     if is_remote(path):
         if path.protocol in OBJECT_STORES:
             path.fs.pipe_file(path.path, data)
         else:
-            tmp = tmp_sibling(path)
+            tmp = scratch or tmp_sibling(path)
             path.fs.pipe_file(tmp.path, data)
             path.fs.mv(tmp.path, path.path)
         return
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = tmp_sibling(path)
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    tmp = scratch or tmp_sibling(path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        remove(tmp)
+        raise
     fsync_dir(path.parent)
 
 

@@ -5,7 +5,7 @@ same interface over an fsspec filesystem and carries its ``storage_options`` (an
 credentials) into every path derived from it and into every Dask task it is pickled into. The
 store's modules take either (``StorePath``) and branch only where the two really differ: renames,
 fsyncs and empty folders exist on disk, not on an object store, where one whole-object write is
-already atomic. ``file://`` URLs are local folders.
+already atomic. ``file://`` (and ``local://``) URLs are local folders.
 """
 
 from __future__ import annotations
@@ -22,20 +22,29 @@ from ..errors import InputError
 StorePath: TypeAlias = Path | UPath
 #: Filesystems on which a single write of a whole object is atomic (readers see all of it or none).
 OBJECT_STORES = frozenset({"s3", "s3a", "gs", "gcs", "az", "abfs", "abfss", "memory"})
+#: fsspec protocols of the local disk: paths with these are plain ``Path`` objects.
+LOCAL_PROTOCOLS = frozenset({"", "file", "local"})
 
 
 def store_path(where: str | os.PathLike[str] | StorePath, storage_options: Mapping[str, Any] | None = None) -> StorePath:
-    """A local path or fsspec URL as a StorePath: ``Path`` on disk, ``UPath`` elsewhere."""
-    if isinstance(where, UPath) and is_remote(where):
-        return where
-    text = os.fspath(where) if not isinstance(where, str) else where
+    """A local path or fsspec URL as a StorePath: ``Path`` on disk, ``UPath`` elsewhere.
+
+    ``file://`` and ``local://`` URLs, given as text or as a ``UPath``, are local folders.
+    ``storage_options`` go to the URL's filesystem; given with a ``UPath`` they are added to (and
+    override) the ones it carries. A local path has none, so there they are ignored.
+    """
+    if isinstance(where, UPath) and is_remote(where):  # a local UPath (PosixUPath) is a Path already
+        if where.protocol in LOCAL_PROTOCOLS:
+            return Path(where.path)
+        return UPath(where, **storage_options) if storage_options else where
+    text = os.fspath(where)
     if "://" not in text or text.startswith("file://"):
         return Path(text.removeprefix("file://"))
     try:
         path = UPath(text, **dict(storage_options or {}))
     except (ValueError, ImportError) as exc:
         raise InputError(text, "url", f"no fsspec filesystem for it ({exc})", "give a folder, or a URL whose fsspec package is installed (s3://: pip install 'lfhcp-data[s3]')") from None
-    return path
+    return Path(path.path) if path.protocol in LOCAL_PROTOCOLS else path
 
 
 def is_remote(path: StorePath) -> bool:

@@ -20,7 +20,7 @@ from os import PathLike
 from typing import Any
 
 from . import atomic
-from .hashing import sha256_file
+from .hashing import Hashed, hash_files
 from .location import StorePath, is_remote, list_files, make_dirs, store_path
 from .manifest import OutputFile, StageManifest
 from .paths import BUILDING, COMPLETE, MANIFEST, TMP_PREFIX
@@ -87,21 +87,17 @@ class RunDir:
             atomic.write_text(building, fingerprint)
         return folder
 
-    def list_outputs(self, stage: str, known: Mapping[str, OutputFile] | None = None) -> list[OutputFile]:
+    def list_outputs(self, stage: str, known: Mapping[str, Hashed] | None = None) -> list[OutputFile]:
         """Every file in the stage folder except markers and temporaries, sorted, with size and sha256.
 
         ``known`` holds files the stage has just hashed itself (render: every shard, hashed by the
         worker that wrote it); one whose size still matches is not read again.
         """
-        folder, known = self.stage_dir(stage), known or {}
-        files = []
-        for rel, size in sorted(list_files(folder).items()):
-            if rel in MARKERS or any(part.startswith(TMP_PREFIX) for part in rel.split("/")):
-                continue
-            hashed = known.get(rel)
-            digest = hashed.sha256 if hashed is not None and hashed.bytes == size else sha256_file(folder / rel)
-            files.append(OutputFile(path=rel, bytes=size, sha256=digest))
-        return files
+        folder = self.stage_dir(stage)
+        sizes = {rel: size for rel, size in sorted(list_files(folder).items())
+                 if rel not in MARKERS and not any(part.startswith(TMP_PREFIX) for part in rel.split("/"))}
+        digests = hash_files(folder, sizes, known)
+        return [OutputFile(path=rel, bytes=size, sha256=digests[rel]) for rel, size in sizes.items()]
 
     def commit(self, manifest: StageManifest) -> None:
         """Write the manifest, then the completion marker (last), then drop the building marker."""

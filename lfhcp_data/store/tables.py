@@ -12,6 +12,13 @@ from ..errors import InputError
 from .atomic import staged_path
 from .location import StorePath
 
+#: What opening a path that is no file raises (no existence check first: on an object store that is one more request).
+NOT_A_FILE = (FileNotFoundError, IsADirectoryError, NotADirectoryError)
+
+
+def _missing(path: StorePath) -> InputError:
+    return InputError(str(path), "file", "missing", "re-run the stage that writes it (lfhcp-data generate)")
+
 
 def write_parquet(table: pa.Table, path: StorePath) -> None:
     """Write ``table`` to ``path`` atomically (zstd-compressed, deterministic bytes for equal tables)."""
@@ -21,11 +28,11 @@ def write_parquet(table: pa.Table, path: StorePath) -> None:
 
 def read_parquet(path: StorePath, columns: list[str] | None = None) -> pa.Table:
     """Read a Parquet table, turning a missing or corrupt file into an InputError naming it."""
-    if not path.is_file():
-        raise InputError(str(path), "file", "missing", "re-run the stage that writes it (lfhcp-data generate)")
     try:
         with path.open("rb") as f:
             return pq.read_table(f, columns=columns)
+    except NOT_A_FILE:
+        raise _missing(path) from None
     except (pa.ArrowInvalid, OSError) as exc:
         raise InputError(str(path), "file", f"unreadable Parquet ({exc})", "delete it and re-run the stage") from None
 
@@ -56,8 +63,6 @@ def write_parquet_stream(tables: Iterable[pa.Table], schema: pa.Schema, path: St
 def read_parquet_range(path: StorePath, column: str, lo: int, hi: int, columns: list[str] | None = None) -> pa.Table:
     """The rows of a Parquet table whose integer ``column`` lies in ``[lo, hi]``, reading only the
     row groups whose statistics say they may hold some (the file must be sorted by ``column``)."""
-    if not path.is_file():
-        raise InputError(str(path), "file", "missing", "re-run the stage that writes it (lfhcp-data generate)")
     try:
         with path.open("rb") as f:
             parquet = pq.ParquetFile(f)
@@ -69,6 +74,8 @@ def read_parquet_range(path: StorePath, column: str, lo: int, hi: int, columns: 
                     groups.append(g)
             wanted = None if columns is None else list(dict.fromkeys([*columns, column]))
             table = parquet.read_row_groups(groups, columns=wanted) if groups else parquet.schema_arrow.empty_table()
+    except NOT_A_FILE:
+        raise _missing(path) from None
     except (pa.ArrowInvalid, OSError) as exc:
         raise InputError(str(path), "file", f"unreadable Parquet ({exc})", "delete it and re-run the stage") from None
     values = table.column(column)

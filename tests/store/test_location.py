@@ -14,8 +14,7 @@ import pytest
 from upath import UPath
 
 from lfhcp_data.errors import StageError
-from lfhcp_data.store import arrays, atomic
-from lfhcp_data.store import run as run_module
+from lfhcp_data.store import arrays, atomic, hashing
 from lfhcp_data.store.location import (
     is_remote,
     list_files,
@@ -61,6 +60,23 @@ def test_local_paths_and_file_urls_are_plain_paths(where, expected):
     assert not is_remote(path) and storage_options_of(path) == {}
 
 
+@pytest.mark.parametrize("where", [UPath("file:///x/y"), UPath("local:///x/y"), UPath("/x/y"), "local:///x/y"])
+def test_a_local_upath_or_local_url_is_a_plain_path(where):
+    path = store_path(where)
+    assert type(path) is type(Path()) and path == Path("/x/y")
+    assert not is_remote(path) and storage_options_of(path) == {}
+
+
+def test_storage_options_given_with_a_upath_are_added_to_its_own():
+    name = f"lfhcp-test-{uuid4().hex}"
+    carried = UPath(f"memory://{name}/run", flavour="test")
+    path = store_path(carried, {"colour": "blue"})
+    assert is_remote(path) and str(path) == f"memory://{name}/run"
+    assert storage_options_of(path) == {"flavour": "test", "colour": "blue"}
+    assert storage_options_of(store_path(carried, {"flavour": "other"})) == {"flavour": "other"}  # given ones win
+    assert store_path(carried, {}) is carried and storage_options_of(carried) == {"flavour": "test"}  # never modified
+
+
 def test_a_memory_url_is_a_upath_whose_storage_options_reach_every_derived_path():
     name = f"lfhcp-test-{uuid4().hex}"
     path = store_path(f"memory://{name}/run", {"flavour": "test"})
@@ -99,6 +115,23 @@ def test_write_bytes_remove_and_list_files_round_trip_on_memory(mem):
     atomic.remove(mem / "top")
     atomic.remove(mem / "never-written")  # absent: nothing to do
     assert list_files(mem) == {"a/one.bin": 2}
+
+
+def test_write_bytes_through_a_scratch_elsewhere_leaves_no_temporary_even_when_the_rename_fails(tmp_path, monkeypatch):
+    target = tmp_path / "g.zarr" / "x" / "c" / "0"
+    scratch = atomic.tmp_sibling(target, within=tmp_path)
+    assert scratch.parent == tmp_path and scratch.name.endswith("-g.zarr_x_c_0") and scratch.name.startswith(TMP_PREFIX)
+    atomic.write_bytes(target, b"whole", scratch=scratch)
+    assert target.read_bytes() == b"whole" and list_files(tmp_path) == {"g.zarr/x/c/0": 5}
+
+    def failing_replace(src, dst):
+        assert Path(src) == scratch and Path(src).read_bytes() == b"other"  # the bytes went to the scratch
+        raise OSError("disk gone")
+
+    monkeypatch.setattr(atomic.os, "replace", failing_replace)
+    with pytest.raises(OSError, match="disk gone"):
+        atomic.write_bytes(target, b"other", scratch=scratch)
+    assert target.read_bytes() == b"whole" and list_files(tmp_path) == {"g.zarr/x/c/0": 5}
 
 
 # --- staged_path ---------------------------------------------------------------------------------
@@ -245,8 +278,8 @@ def test_list_outputs_trusts_a_known_sha256_only_when_the_size_matches(mem, monk
     real = hashlib.sha256(b"aaaa").hexdigest()
     fake = "f" * 64  # not the hash of anything written: if it shows up, the file was not read
     hashed: list[str] = []
-    real_sha256_file = run_module.sha256_file
-    monkeypatch.setattr(run_module, "sha256_file", lambda path: hashed.append(path.name) or real_sha256_file(path))
+    real_sha256_file = hashing.sha256_file  # what RunDir.list_outputs reads files with (through hashing.hash_files)
+    monkeypatch.setattr(hashing, "sha256_file", lambda path, progress=None: hashed.append(path.name) or real_sha256_file(path, progress))
 
     trusted = run.list_outputs("s", known={"a.bin": OutputFile(path="a.bin", bytes=4, sha256=fake)})
     assert trusted[0] == OutputFile(path="a.bin", bytes=4, sha256=fake)
