@@ -1,23 +1,27 @@
 """DCS for all 15 component subsets over 10 million obstacle-steps, streamed in chunks (target < 5 s).
 
-Random components straddling the paper's bounds (about 60 % of points in bounds, as in a real
-recording where far obstacles fall outside r <= 2 m) with sample ids 0 ... S2 - 1 are fed to a
+Random components straddling the paper's bounds (r uniform in 0 ... 3 m and s in 0.9 ... 2.1 m/s,
+so about 51 % of points in bounds, as in a real recording where far obstacles fall outside
+r <= 2 m; the script prints the count it kept) with sample ids 0 ... S2 - 1 are fed to a
 `CoverageAccumulator` in chunks, as the coverage stage streams shards. Timed: bins + update over
-all chunks, the 15-subset table, and the samples-vs-coverage curve; optionally the step before
-(`obstacle_components` from poses, positions and velocities) and, as the peer, the authors'
-method (`np.histogramdd` per chunk, summed, then projected), whose result must agree.
+all chunks, the 15-subset table, and the samples-vs-coverage curve; then, as the peer (skip it with
+``--skip-peer``), the authors' method (`np.histogramdd` per chunk, summed, then projected), whose
+table must agree, and the ratio of its time to ours for the same work (bins, update and table);
+optionally the step before (`obstacle_components` from poses, positions and velocities). Times are
+medians of ``--repeats`` runs.
 
 With ``--stage``, the same number of critical obstacle-steps is also written as a dataset of
 format v1 (27 slots a sequence, 21 critical and 6 random, 47 steps; scans left at max range) and
 streamed by the coverage stage's pass (``dataset_coverage``: read the obstacle arrays shard by shard,
 components, every grid, merge, summary), with one and with two worker processes.
 
-    .venv/bin/python benchmarks/coverage.py [--points 10000000] [--chunk 1000000] [--peer] [--stage [--dataset DIR]]
+    .venv/bin/python benchmarks/coverage.py [--points 10000000] [--chunk 1000000] [--repeats 1] [--skip-peer] [--stage [--dataset DIR]]
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -108,7 +112,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--samples", type=int, default=50, help="sample ids 0 ... samples - 1 (S2)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--geometry", action="store_true", help="also time obstacle_components")
-    parser.add_argument("--peer", action="store_true", help="also time np.histogramdd and compare")
+    parser.add_argument("--repeats", type=int, default=1, help="timed runs of each part; medians are printed")
+    parser.add_argument("--skip-peer", action="store_true", help="do not time np.histogramdd (the peer, run by default)")
     parser.add_argument("--stage", action="store_true", help="also time the coverage stage's pass over a written dataset")
     parser.add_argument("--dataset", type=Path, help="folder for the --stage dataset (kept and reused); default a temporary one")
     args = parser.parse_args(argv)
@@ -117,23 +122,25 @@ def main(argv: list[str] | None = None) -> None:
     sizes = [min(args.chunk, args.points - start) for start in range(0, args.points, args.chunk)]
     chunks = [random_chunk(rng, n, args.samples) for n in sizes]  # generated up front, not timed
 
-    acc = CoverageAccumulator()
-    t0 = time.perf_counter()
-    for points, ids in chunks:
-        acc.update(points, ids)
-    t_update = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    table = acc.dcs_table()
-    t_table = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    curve = acc.curve(CURVE)
-    t_curve = time.perf_counter() - t0
+    if args.repeats < 1:
+        parser.error("--repeats must be at least 1")
+    runs = []
+    for _ in range(args.repeats):
+        acc = CoverageAccumulator()
+        t0 = time.perf_counter()
+        for points, ids in chunks:
+            acc.update(points, ids)
+        t1 = time.perf_counter()
+        table = acc.dcs_table()
+        t2 = time.perf_counter()
+        curve = acc.curve(CURVE)
+        runs.append((t1 - t0, t2 - t1, time.perf_counter() - t2))
+    t_update, t_table, t_curve = (statistics.median(r[i] for r in runs) for i in range(3))
 
     points = acc.points()
     print(f"{args.points:,} obstacle-steps in {len(chunks)} chunks of {args.chunk:,}; "
-          f"kept {points['kept']:,}, out of bounds {points['out_of_bounds']:,}")
+          f"kept {points['kept']:,} ({points['kept'] / args.points * 100:.1f} %), out of bounds {points['out_of_bounds']:,}; "
+          f"medians of {args.repeats} run(s)")
     print(f"bins + update      {t_update:7.3f} s  ({t_update / args.points * 1e9:.1f} ns/point)")
     print(f"15-subset table    {t_table:7.3f} s")
     print(f"curve ({len(CURVE)} points)   {t_curve:7.3f} s")
@@ -142,26 +149,33 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  DCS {','.join(subset):<16} {percent:7.3f} %")
     print("  curve " + ", ".join(f"S={s}: {p:.2f} %" for s, p in curve))
 
-    if args.geometry:
-        geometry = [random_geometry(rng, n) for n in sizes]
-        t0 = time.perf_counter()
-        for pose, pos, vel, radius in geometry:
-            np.stack(obstacle_components(pose, pos, vel, radius), axis=-1)
-        t_geometry = time.perf_counter() - t0
-        print(f"obstacle_components + stack {t_geometry:7.3f} s  (poses -> components (P, 4))")
-
-    if args.peer:
-        t0 = time.perf_counter()
-        hist = sum(np.histogramdd(p, bins=[b.edges for b in PAPER_BINS])[0] for p, _ in chunks)
-        occupied = hist > 0
-        peer = []
-        for subset, _ in table:
-            others = tuple(i for i, c in enumerate(COMPONENTS) if c not in subset)
-            peer.append(100.0 * (occupied.any(axis=others) if others else occupied).mean())
-        t_peer = time.perf_counter() - t0
+    if not args.skip_peer:
+        peer_times = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            hist = sum(np.histogramdd(p, bins=[b.edges for b in PAPER_BINS])[0] for p, _ in chunks)
+            occupied = hist > 0
+            peer = []
+            for subset, _ in table:
+                others = tuple(i for i, c in enumerate(COMPONENTS) if c not in subset)
+                peer.append(100.0 * (occupied.any(axis=others) if others else occupied).mean())
+            peer_times.append(time.perf_counter() - t0)
+        t_peer = statistics.median(peer_times)
         worst = max(abs(a - b) for a, (_, b) in zip(peer, table))
         print(f"peer np.histogramdd {t_peer:7.3f} s (table only, no curve); "
               f"largest DCS difference {worst:.2e} % (edge-tolerance cases only)")
+        print(f"peer / ours        {t_peer / (t_update + t_table):7.1f}x  (bins, update and table; ours also keeps "
+              "the smallest sample id per bin for the curve)")
+
+    if args.geometry:
+        geometry = [random_geometry(rng, n) for n in sizes]
+        geometry_times = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            for pose, pos, vel, radius in geometry:
+                np.stack(obstacle_components(pose, pos, vel, radius), axis=-1)
+            geometry_times.append(time.perf_counter() - t0)
+        print(f"obstacle_components + stack {statistics.median(geometry_times):7.3f} s  (poses -> components (P, 4))")
 
     if args.stage:
         del chunks

@@ -8,15 +8,17 @@ largest control-point difference. The cvxpylayers side (SCS with the public code
 is timed on the first ``--peer-samples`` samples and scaled per sample. Times are medians over
 ``--repeats`` runs (``--peer-repeats`` for the peer); "cpu ms" is the process time of ours, which
 a busy machine inflates less than the wall time. The last column compares the same samples
-with the oracle settings of the tests (Clarabel at 1e-12, untimed): SCS at its default tolerance,
-as the public code runs it, is itself off by centimetres.
+with the oracle settings of the tests (Clarabel at 1e-12, untimed). Where ours agrees with the
+oracle, "max |dQ| m", the gap to the timed peer, is how far SCS at its default tolerance, as the
+public code runs it, is from the exact minimiser.
 
     python benchmarks/decoder.py [--batch 128] [--obstacles 10] [--threads 2]
 
 OpenMP's idle workers spin by default; on a small machine shared with other jobs a spinning
-worker takes the core the main thread needs and every torch call waits on it (measured here:
-25 times slower with two threads under load). The script therefore sets ``OMP_WAIT_POLICY=PASSIVE``
-unless the environment already chooses, and prints the load average it ran under.
+worker takes the core the main thread needs and every torch call waits on it, which can slow this
+benchmark down many times over (seen in development; this script does not time it). The script
+therefore sets ``OMP_WAIT_POLICY=PASSIVE`` unless the environment already chooses, and prints the
+load average it ran under.
 """
 
 from __future__ import annotations

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import os
 
-# Idle OpenMP threads spin on the other cores by default; on a small or shared machine that makes
-# torch's training steps 10-30x slower (measured). Set before torch is first imported below.
+# Idle OpenMP threads spin on the other cores by default; on a small or shared machine they take
+# the cores torch's training steps need and slow them down badly. Set before torch is first imported
+# below.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from typing import Annotated  # noqa: E402

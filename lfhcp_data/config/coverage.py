@@ -12,6 +12,16 @@ from pydantic import Field, field_validator, model_validator
 from .base import StrictModel
 
 
+TABLE_I: dict[str, tuple[float, float, float]] = {
+    "r": (0.15, 2.0, 0.1),
+    "theta": (-180.0, 180.0, 5.0),
+    "s": (1.0, 2.0, 0.1),
+    "psi": (-180.0, 180.0, 5.0),
+}
+"""The paper's Table I, (low, high, resolution) per component in METHOD.md's order r, theta, s, psi:
+the defaults below and ``lfhcp_data.kernels.coverage.PAPER_BINS``."""
+
+
 class ComponentBins(StrictModel):
     """Bounds and resolution of one coverage component: values in [low, high], bins of ``resolution``."""
 
@@ -28,24 +38,36 @@ class ComponentBins(StrictModel):
         return self
 
 
+def _table_one(name: str) -> ComponentBins:
+    """Table I's bins of component ``name``."""
+    low, high, resolution = TABLE_I[name]
+    return ComponentBins(low=low, high=high, resolution=resolution)
+
+
+def _table_one_text(name: str) -> str:
+    """Table I's bins of component ``name`` as the descriptions write them: "Table I 0.15 .. 2, 0.1"."""
+    low, high, resolution = TABLE_I[name]
+    return f"Table I {low:g} .. {high:g}, {resolution:g}"
+
+
 class CoverageConfig(StrictModel):
     """Which obstacle-steps are binned how, and which extra scores are computed beside the headline."""
 
     r: ComponentBins = Field(
-        default_factory=lambda: ComponentBins(low=0.15, high=2.0, resolution=0.1),
-        description="r: centre distance minus radius (m); Table I 0.15 .. 2, 0.1.",
+        default_factory=lambda: _table_one("r"),
+        description=f"r: centre distance minus radius (m); {_table_one_text('r')}.",
     )
     theta: ComponentBins = Field(
-        default_factory=lambda: ComponentBins(low=-180.0, high=180.0, resolution=5.0),
-        description="theta: bearing of the obstacle in the robot frame (deg); Table I -180 .. 180, 5.",
+        default_factory=lambda: _table_one("theta"),
+        description=f"theta: bearing of the obstacle in the robot frame (deg); {_table_one_text('theta')}.",
     )
     s: ComponentBins = Field(
-        default_factory=lambda: ComponentBins(low=1.0, high=2.0, resolution=0.1),
-        description="s: obstacle speed (m/s); Table I 1 .. 2, 0.1.",
+        default_factory=lambda: _table_one("s"),
+        description=f"s: obstacle speed (m/s); {_table_one_text('s')}.",
     )
     psi: ComponentBins = Field(
-        default_factory=lambda: ComponentBins(low=-180.0, high=180.0, resolution=5.0),
-        description="psi: obstacle heading in the robot frame (deg); Table I -180 .. 180, 5.",
+        default_factory=lambda: _table_one("psi"),
+        description=f"psi: obstacle heading in the robot frame (deg); {_table_one_text('psi')}.",
     )
     curve_samples: list[int] = Field(
         default_factory=lambda: [1, 2, 5, 10, 20, 50],
@@ -53,7 +75,7 @@ class CoverageConfig(StrictModel):
     )
     pairs: bool = Field(True, description="Also score the (r, theta) of the two nearest critical obstacles at each step (multi-obstacle coverage).")
     random_obstacles: bool = Field(True, description="Also score the random (augmentation) obstacles, separately from the headline.")
-    authors_grid: bool = Field(True, description="Also score on the authors' notebook grid (73 x 19 x 73 x 11 bins for Table I), the grid the paper's Table II numbers were computed on.")
+    authors_grid: bool = Field(True, description="Also score on the authors' notebook grid (19 x 73 x 11 x 73 bins over r, theta, s, psi for Table I), the grid the paper's Table II numbers were computed on.")
     sequences_per_task: int | None = Field(
         None, ge=1, le=1_000_000,
         description="Sequences read per parallel task (sequences); None = one dataset shard. Never changes the result.",

@@ -7,9 +7,14 @@ spacing; the solver fields bound the batched semi-smooth Newton iteration of
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Any
+
+from pydantic import Field, field_validator
 
 from .base import StrictModel
+
+KNOT_DT_S = 0.15
+"""The knot spacing of every plan (s), ``lfhcp_data.kernels.bspline.KNOT_DT``, which this layer cannot import."""
 
 
 class DecoderConfig(StrictModel):
@@ -36,7 +41,16 @@ class DecoderConfig(StrictModel):
     clearance: float = Field(
         0.4, ge=0.0, description="Distance kept from an obstacle's surface, also widening the activation test (m)."
     )
-    knot_dt: float = Field(0.15, gt=0.0, description="Knot spacing of the cubic B-spline (s).")
+    knot_dt: float = Field(
+        KNOT_DT_S,
+        ge=KNOT_DT_S,
+        le=KNOT_DT_S,
+        description=(
+            "Knot spacing of the cubic B-spline (s). Fixed at 0.15: the window stage fits every plan "
+            "on 0.15 s knots (the reference offsets on the 50 Hz clock, METHOD.md section 2), so the "
+            "decoder must use the same spacing."
+        ),
+    )
     max_iterations: int = Field(
         50, ge=1, le=10_000, description="Newton steps before a sample falls back to the obstacle-free plan (steps)."
     )
@@ -54,3 +68,15 @@ class DecoderConfig(StrictModel):
         gt=0.0,
         description="A sample has converged once its Newton step is at most this long in every coordinate (m).",
     )
+
+    @field_validator("knot_dt", mode="before")
+    @classmethod
+    def _knot_dt_is_fixed(cls, value: Any) -> Any:
+        """Refuse any other spacing with the reason, before the bounds' generic message."""
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and value != KNOT_DT_S:
+            raise ValueError(
+                f"knot_dt is fixed at {KNOT_DT_S} s, got {value}: the window stage fits plans on "
+                f"{KNOT_DT_S} s knots (kernels.bspline.KNOT_DT, the reference offsets on the 50 Hz "
+                "odometry clock), and a decoder with another spacing would decode different plans"
+            )
+        return value

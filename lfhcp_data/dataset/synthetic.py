@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from ..kernels.frames import to_robot_frame
 from .format import (
     BEAMS,
     CRITICAL,
@@ -135,9 +136,7 @@ def _arc(v: float, omega: float, t: np.ndarray) -> np.ndarray:
 
 def _to_robot(vectors: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(..., T, 2) window-frame vectors rotated into the robot frame of each step (yaw (T,))."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    x, y = vectors[..., 0], vectors[..., 1]
-    return np.stack([c * x + s * y, -s * x + c * y], -1)
+    return np.stack(to_robot_frame(vectors[..., 0], vectors[..., 1], yaw), -1)
 
 
 def _scan(centres: np.ndarray, radius: np.ndarray) -> np.ndarray:

@@ -22,22 +22,23 @@ missing and rewritten with the same bytes. The bytes depend only on the metadata
 (deterministic codecs, chunks in grid order, ``write_empty_chunks`` on), never on worker count,
 order or store; the writer hashes what it wrote, so the manifests need not read it back.
 
-Codec, measured on one thread over 256 sequences of ``synthetic.synthetic_arrays`` (1-27 moving
-circles, 54 % max-range beams; 2.2 MB chunks in 256-sequence shards), compression ratio and MB/s
-of raw data written / read; in brackets the ratio on a sparser scene set (71 % max range):
+Codec, from ``python benchmarks/codec.py`` (one thread, 256 sequences of
+``synthetic.synthetic_arrays``, 56 % max-range beams, 2.2 MB chunks; medians of 5): compression
+ratio and MB/s of raw data written / read; in brackets the ratio with ``--open-space-every 2``
+(72 % max range):
 
     scans (uint16)                ratio          write   read
-    zstd level 1                  3.39 (4.36)    498     727
-    zstd level 3                  4.20 (5.10)    306     861
-    blosc-zstd 1 + bitshuffle     4.06 (4.97)    273     473
-    blosc-zstd 3 + bitshuffle     4.15 (5.03)    152     627
-    blosc-zstd 3 + byte shuffle   5.12 (6.39)    190     867    <- chosen, for every array
-    obstacles (float32): zstd 3 2.56, blosc-zstd 3 + byte shuffle 2.97
+    zstd level 1                  3.44 (5.43)    452     687
+    zstd level 3                  4.26 (6.53)    301     644
+    blosc-zstd 1 + bitshuffle     4.10 (6.47)    278     444
+    blosc-zstd 3 + bitshuffle     4.19 (6.60)    152     550
+    blosc-zstd 3 + byte shuffle   5.22 (8.18)    185     725    <- chosen, for every array
+    obstacles (float32): zstd 3 2.60, blosc-zstd 3 + byte shuffle 3.02
 
 Byte shuffle stores the high bytes of all ranges (a few distinct values, 0x13 for 5000 mm) before
 the low bytes, which zstd compresses well; bitshuffle gained nothing over plain zstd 3 here. At
-190 MB/s per core the codec needs about
-a minute of CPU for a paper-size render (12.7 GB of raw scans); reading is faster than that.
+about 185 MB/s per core the codec needs about 40 s of CPU for the paper pipeline's render on the
+shared recording (6.9 GB of raw scans); reading is faster than that.
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""Rigid-body frame conventions: quaternions are (x, y, z, w), world frame in, robot frame out."""
+"""Rigid-body frame conventions: quaternions are (x, y, z, w), world frame in, robot frame out.
+
+In the plane, the robot frame of a pose (x, y, yaw) has x ahead and y to the left; a vector
+(dx, dy) in the window (or world) frame is rotated by -yaw into it (:func:`to_robot_frame`).
+"""
 
 from __future__ import annotations
 
@@ -49,3 +53,19 @@ def body_to_world(vectors: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Rotate body-frame vectors (..., 3) by orientation(s) q (..., 4) into the world frame: (..., 3)."""
     r = quat_to_matrix(q)
     return np.einsum("...ij,...j->...i", r, vectors)
+
+
+def to_robot_frame(dx: np.ndarray, dy: np.ndarray, yaw: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """Plane vectors (dx, dy) rotated by -yaw into the robot frame: (ahead, left), broadcast shape.
+
+    ``ahead = cos(yaw) dx + sin(yaw) dy``, ``left = cos(yaw) dy - sin(yaw) dx``, evaluated in that
+    order, so every caller gets the same bits. For a point, pass its offset from the robot.
+    """
+    return to_robot_frame_cs(dx, dy, np.cos(yaw), np.sin(yaw))
+
+
+def to_robot_frame_cs(
+    dx: np.ndarray, dy: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`to_robot_frame` with ``cos(yaw)`` and ``sin(yaw)`` given, to rotate several vectors by one yaw."""
+    return cos_yaw * dx + sin_yaw * dy, cos_yaw * dy - sin_yaw * dx

@@ -13,16 +13,25 @@ of beam indices, plus a second run where that interval wraps past +-180 degrees 
 of the field of view. Obstacles beyond ``max_range + R`` are dropped. Only the touched
 (scan, obstacle, beam) pairs are intersected, as flat arrays built with ``np.repeat`` and reduced
 per beam with ``np.fmin.at`` (misses are NaN, which ``fmin`` skips), in blocks of scans whose
-arrays stay in the CPU cache. Measured on 27 circles per scan (benchmarks/render.py, one core):
-about 50,000 scans/s (25,000 for ellipses), against about 28,000 for the same algorithm in torch
-(repeat_interleave, scatter_reduce) and about 5,000 for the unculled dense form in numpy.
+arrays stay in the CPU cache. ``benchmarks/render.py`` times this kernel against the public code's
+per-beam loop (``lfhcp_data.peers.loop_renderer``) on 27 circles per scan, one core; the README
+lists its result (about 39,000 against about 22 scans/s per core, some 1,700 times faster).
+Ellipses cost more per intersected pair than circles. A torch version of the same algorithm and
+the unculled dense form in numpy were both slower in development; no benchmark of them is kept.
+
+Scans are returned as float32 metres (:func:`render_scans`) or, as dataset v1 stores them, as
+uint16 millimetres (:func:`render_scans_mm`, which quantises block by block, so a shard never
+exists as float ranges in memory).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from functools import lru_cache
 
 import numpy as np
+
+from .frames import to_robot_frame
 
 N_BEAMS = 720
 FOV_DEG = 270.0
@@ -31,8 +40,9 @@ MAX_RANGE = 5.0
 # Widen each beam-index window by this fraction of a beam so that rounding in asin / atan2 never
 # culls a beam that the exact intersection test hits (a tangent beam at the window's edge).
 _CULL_SLACK = 1e-6
-# Scans rendered together: with 27 obstacles each, a block's per-pair arrays (about 80,000 long)
-# stay in the L2 cache; measured fastest among 16 ... 256.
+# Scans rendered together: small enough that, with 27 obstacles each, a block's per-pair arrays
+# (tens of thousands of elements) stay in the L2 cache, large enough to amortise numpy's per-call
+# overhead. Also the unit of quantisation in ``render_scans_mm``, so it bounds that function's memory.
 _SCANS_PER_BLOCK = 64
 
 
@@ -49,10 +59,20 @@ def quantise_mm(ranges: np.ndarray, max_range: float = MAX_RANGE) -> np.ndarray:
     Rounds to the nearest millimetre (half to even) and clips to [0, max_range * 1000], so
     ``max_range`` (5000 for 5 m) means no return.
     """
-    ranges = np.asarray(ranges, dtype=np.float64)
+    return _quantise(ranges, _mm_top(max_range))
+
+
+def _mm_top(max_range: float) -> int:
+    """``max_range`` in whole millimetres, or ValueError if that does not fit a uint16."""
     top = round(max_range * 1000)
     if not 0 < top <= np.iinfo(np.uint16).max:
         raise ValueError(f"max_range must be in (0, 65.535] m for uint16 millimetres, got {max_range}")
+    return top
+
+
+def _quantise(ranges: np.ndarray, top: int) -> np.ndarray:
+    """``quantise_mm`` with the millimetre ceiling ``top`` already checked."""
+    ranges = np.asarray(ranges, dtype=np.float64)
     if np.isnan(ranges).any():
         raise ValueError("ranges contain NaN; a range is a distance in metres")
     return np.clip(np.rint(ranges * 1000), 0, top).astype(np.uint16)
@@ -81,6 +101,44 @@ def render_scans(
         0 when omitted.
     Radii, semi-axes and yaws of empty slots are never read, so they may be NaN.
     """
+    n_scans, blocks = _render_blocks(poses, centres, radii, n_beams, fov_deg, max_range, semi_axes, ellipse_yaw)
+    scans = np.empty((n_scans, n_beams), dtype=np.float32)
+    for block, ranges in blocks:
+        scans[block] = ranges
+    return scans
+
+
+def render_scans_mm(
+    poses: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray | None = None,
+    *,
+    n_beams: int = N_BEAMS,
+    fov_deg: float = FOV_DEG,
+    max_range: float = MAX_RANGE,
+    semi_axes: np.ndarray | None = None,
+    ellipse_yaw: np.ndarray | None = None,
+) -> np.ndarray:
+    """``quantise_mm(render_scans(...), max_range)`` bit for bit, (S, n_beams) uint16 mm, in less memory.
+
+    Arguments as :func:`render_scans`. Each block of scans is rounded to float32 and quantised as
+    soon as it is rendered, so besides the uint16 output only one block's arrays are ever held (not
+    the float32 ranges of every scan and their float64 temporaries).
+    """
+    n_scans, blocks = _render_blocks(poses, centres, radii, n_beams, fov_deg, max_range, semi_axes, ellipse_yaw)
+    top = _mm_top(max_range)
+    scans = np.empty((n_scans, n_beams), dtype=np.uint16)
+    for block, ranges in blocks:
+        scans[block] = _quantise(ranges.astype(np.float32), top)
+    return scans
+
+
+def _render_blocks(
+    poses: np.ndarray, centres: np.ndarray, radii: np.ndarray | None, n_beams: int, fov_deg: float,
+    max_range: float, semi_axes: np.ndarray | None, ellipse_yaw: np.ndarray | None,
+) -> tuple[int, Iterator[tuple[slice, np.ndarray]]]:
+    """Check a scene (see :func:`render_scans`) now; return its number of scans S and an iterator
+    over its blocks, each (rows, ranges): a slice of the S scans and their ranges float64."""
     _check_beams(n_beams, fov_deg)
     if not (np.isfinite(max_range) and max_range > 0):
         raise ValueError(f"max_range must be a positive number of metres, got {max_range}")
@@ -98,15 +156,20 @@ def render_scans(
         if ellipse_yaw is not None:
             yaw = _per_scan(ellipse_yaw, "ellipse_yaw", sk, (), occupied, positive=False)
         sizes = (_per_scan(semi_axes, "semi_axes", sk, (2,), occupied), yaw)
+    return len(poses), _blocks_of(poses, centres, occupied, sizes, n_beams, fov_deg, max_range)
 
-    scans = np.empty((len(poses), n_beams), dtype=np.float32)
+
+def _blocks_of(
+    poses: np.ndarray, centres: np.ndarray, occupied: np.ndarray, sizes: tuple[np.ndarray, ...],
+    n_beams: int, fov_deg: float, max_range: float,
+) -> Iterator[tuple[slice, np.ndarray]]:
+    """The blocks of :func:`_render_blocks`, rendered one at a time as they are asked for."""
     for a in range(0, len(poses), _SCANS_PER_BLOCK):
         block = slice(a, a + _SCANS_PER_BLOCK)
         sizes_block = [v[block] for v in sizes]
-        scans[block] = _render_block(
+        yield block, _render_block(
             poses[block], centres[block], occupied[block], sizes_block, n_beams, fov_deg, max_range
         )
-    return scans
 
 
 def _render_block(
@@ -121,9 +184,9 @@ def _render_block(
     # Obstacle centres in the sensor frame (x ahead, y to the left): (B, K) each.
     dx = centres[..., 0] - poses[:, None, 0]
     dy = centres[..., 1] - poses[:, None, 1]
-    cos_yaw, sin_yaw = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
-    x = np.where(occupied, cos_yaw * dx + sin_yaw * dy, 0.0)
-    y = np.where(occupied, cos_yaw * dy - sin_yaw * dx, 0.0)
+    ahead, left = to_robot_frame(dx, dy, poses[:, 2:3])
+    x = np.where(occupied, ahead, 0.0)
+    y = np.where(occupied, left, 0.0)
     dist = np.hypot(x, y)
     if len(sizes) == 1:
         (bound,) = sizes
@@ -217,8 +280,8 @@ def _circle_hits(c: np.ndarray, s: np.ndarray, x: np.ndarray, y: np.ndarray, q: 
 
     Each culled beam is within 90 degrees of its circle's bearing, so b = u . centre > 0 and the
     near root b - sqrt(b^2 + q) of t^2 - 2 b t - q = 0 is the hit, never negative since q < 0.
-    Works in place in ``c`` and ``s``, the caller's scratch gathers (20 % faster than allocating),
-    and returns ``c``.
+    Works in place in ``c`` and ``s``, the caller's scratch gathers (saving two allocations of the
+    pair arrays), and returns ``c``.
     """
     b = c
     b *= x

@@ -20,7 +20,6 @@ FIRST_OFFSET = int(REFERENCE_OFFSETS[0])  # -8
 LAST_OFFSET = int(REFERENCE_OFFSETS[-1])  # 240
 ENCODER_STEPS = LAST_OFFSET - FIRST_OFFSET + 1  # 249
 ENCODER_OFFSETS = np.arange(FIRST_OFFSET, LAST_OFFSET + 1)  # (249,)
-PLAN_OFFSETS = np.arange(PLAN_STEPS)  # (233,) 0 ... 232
 
 
 def window_bases(n_steps: int, stride: int = 1) -> np.ndarray:

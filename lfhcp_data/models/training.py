@@ -104,7 +104,7 @@ class Trainer:
         self.val_index = held_out[: config.validation_windows]
         self.val_plans = plans.take(torch.as_tensor(self.val_index))
         self.model = Hallucinator.from_config(config, config.seed).to(device)
-        self.optimizer = torch.optim.AdamW(  # fused: one kernel for all parameters, 5x faster on the CPU
+        self.optimizer = torch.optim.AdamW(  # fused: one kernel for all parameters, not one per tensor
             self.model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay, fused=True
         )
         self.generators = _generators(config.seed, device)

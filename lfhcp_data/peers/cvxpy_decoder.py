@@ -43,7 +43,8 @@ PUBLIC_CODE_SOLVER_ARGS: dict[str, Any] = {"solve_method": "SCS", "max_iters": 1
 """What ``CVX_Decoder.forward`` passes (``max_iters``), with SCS named explicitly: the diffcp of the
 public code defaulted to SCS, today's defaults to ECOS. SCS at its default tolerance (1e-4) and
 diffcp's default ``lsqr`` derivative; the benchmark times the peer with these. On these problems
-they leave the control points off by up to 0.3 m (the objective mixes weights from 0.1 to 2000)."""
+they leave the control points visibly off the exact minimiser (the objective mixes weights from 0.1
+to 2000): ``benchmarks/decoder.py`` prints the gap to ours and to the oracle."""
 
 ORACLE_SOLVER_ARGS: dict[str, Any] = {
     "solve_method": "Clarabel",
@@ -57,13 +58,14 @@ ORACLE_SOLVER_ARGS: dict[str, Any] = {
 """The oracle's settings: the interior-point solver Clarabel at 1e-12 (through diffcp, on the same
 cone program SCS gets) and diffcp's LPGD derivative (central perturbed re-solves, tau 1e-6).
 
-SCS was tried first, as the public code uses it: at eps 1e-9 its control points agree with ours to
-about 1e-7 m (``SCS_TIGHT_SOLVER_ARGS``; the oracle test checks that too), but no SCS setting gave
-gradients to 1e-3 on every sample. diffcp's default ``lsqr`` derivative is off by up to 100 % on these problems,
-its exact ``dense`` mode takes some 10 s per sample, and LPGD needs perturbations below the 1e-6 m
-by which an active velocity limit is exceeded (the limit is a stiff penalty), which SCS's accuracy
-does not support even at eps 1e-11, where one case of 24 samples took a minute. Clarabel solves to
-1e-12 in a few dozen iterations, so LPGD at tau 1e-6 agrees with the exact derivative to 1e-6.
+Why not SCS, which the public code uses: one-off observations from development, with no script
+kept. At eps 1e-9 SCS's control points agree with ours (``SCS_TIGHT_SOLVER_ARGS``; the oracle
+test checks them to 1e-4 m), but no SCS setting gave gradients to 1e-3 on every sample: diffcp's
+default ``lsqr`` derivative was far off on these problems, its exact ``dense`` mode was very slow,
+and LPGD needs perturbations below the 1e-6 m by which an active velocity limit is exceeded (the
+limit is a stiff penalty), which SCS's accuracy did not support even at eps 1e-11, where it was
+slow too. Clarabel solves to 1e-12 in a few dozen iterations, so LPGD at tau 1e-6 tracks the
+exact derivative closely (the oracle test checks gradients to 1e-3 relative).
 LPGD perturbs the problem by tau times the incoming gradient, so ``CvxpyDecoder`` hands it that
 gradient scaled to a largest entry of 1 per sample (and scales the result back): the perturbation
 stays near 1e-6 m whatever the loss."""

@@ -5,8 +5,9 @@ transforms the obstacles into the robot frame once per scan, then for every beam
 obstacle in turn computes the beam direction's cos and sin and solves the quadratic
 ``A l^2 + B l + C = 0`` of the ray meeting an axis-aligned ellipse, all with numpy scalars. This
 module keeps that structure, written afresh, so that it costs what the public code costs (about
-30 scans/s per core with 27 obstacles) and shares no code with ``lfhcp_data.kernels.raycast``: it
-is the benchmark's baseline and the kernel's independent oracle in the tests. It follows this
+22 scans/s per core with 27 obstacles, ``benchmarks/render.py`` in the README) and shares no code
+with ``lfhcp_data.kernels.raycast``: it is the benchmark's baseline and the kernel's independent
+oracle in the tests. It follows this
 project's conventions where the public code differs: ellipses may be rotated, NaN centre rows are
 empty slots, and a sensor on or inside an obstacle reads 0 (the public code returned the distance
 to where the beam leaves the obstacle).

@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..kernels.raycast import beam_angles
 from .png import OBSTACLE_COLOUR, RANDOM_COLOUR, new_figure, png_bytes
 
 
@@ -27,7 +28,7 @@ def scans_png(
     cols = min(n, 4)
     rows = -(-n // cols)
     fig = new_figure(3.0 * cols, 3.2 * rows)
-    angles = np.radians(np.linspace(-fov_deg / 2, fov_deg / 2, beams))
+    angles = beam_angles(beams, fov_deg)
     for i in range(n):
         ax = fig.add_subplot(rows, cols, i + 1, projection="polar")
         ax.set_theta_zero_location("N")  # forward up, counter-clockwise: left is to the left

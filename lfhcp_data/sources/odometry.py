@@ -38,7 +38,6 @@ _COLUMNS: tuple[tuple[str, str, str], ...] = (
 )
 
 ODOMETRY_COLUMNS: tuple[str, ...] = tuple(name for name, _, _ in _COLUMNS)
-ODOMETRY_UNITS: dict[str, str] = {name: unit for name, unit, _ in _COLUMNS}
 
 ODOMETRY_SCHEMA: pa.Schema = pa.schema(
     [
@@ -120,17 +119,25 @@ def from_table(table: pa.Table, file: str) -> Odometry:
             f"missing column{'s' if len(missing) > 1 else ''}",
             f"write all of {', '.join(ODOMETRY_COLUMNS)} (see the odometry schema)",
         )
-    values: dict[str, np.ndarray] = {}
-    for name in ODOMETRY_COLUMNS:
-        column = table.column(name)
-        if not (pa.types.is_floating(column.type) or pa.types.is_integer(column.type)):
-            raise InputError(file, name, f"column has type {column.type}, not a number", "store it as float64")
-        if column.null_count:
-            row = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
-            raise InputError(file, name, "value is null", "fill or drop the row", row=row)
-        values[name] = column.to_numpy().astype(np.float64, copy=False)
+    values = {name: numeric_column(table, name, file) for name in ODOMETRY_COLUMNS}
     fields = {
         name: values[columns[0]] if len(columns) == 1 else np.column_stack([values[c] for c in columns])
         for name, columns in FIELD_COLUMNS.items()
     }
     return Odometry(**fields)
+
+
+def numeric_column(table: pa.Table, name: str, file: str) -> np.ndarray:
+    """Column ``name`` of a table as float64 (T,), integers accepted.
+
+    Raises InputError naming ``file`` and the column when it is not numeric, or naming the first
+    row (0 = first data row) that holds a null (a Parquet null or an empty CSV cell).
+    """
+    column = table.column(name)
+    if not (pa.types.is_floating(column.type) or pa.types.is_integer(column.type)):
+        problem = f"column has type {column.type}, not a number"
+        raise InputError(file, name, problem, "store numbers (seconds, metres, ...) as float64")
+    if column.null_count:
+        row = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
+        raise InputError(file, name, "value is missing (empty cell or null)", "fill or drop the row", row=row)
+    return column.to_numpy().astype(np.float64)

@@ -21,7 +21,7 @@ import pyarrow.parquet as pq
 
 from lfhcp_data.config.ingest import IngestConfig
 from lfhcp_data.errors import InputError
-from lfhcp_data.sources.odometry import FIELD_COLUMNS, ODOMETRY_COLUMNS, Odometry
+from lfhcp_data.sources.odometry import FIELD_COLUMNS, ODOMETRY_COLUMNS, Odometry, numeric_column
 from lfhcp_data.sources.validate import Label, RawOdometry, check_file, check_present, validate
 
 COMMAND_COLUMNS: tuple[str, ...] = ("cmd_v", "cmd_w")
@@ -65,7 +65,7 @@ def _read_table(table: pa.Table, file: str, config: IngestConfig) -> Odometry:
     if len(commands) == 1:
         (other,) = set(COMMAND_COLUMNS) - set(commands)
         raise InputError(file, other, f"missing column while {commands[0]} is present", _FIX_COLUMNS)
-    values = {name: _column(table, name, file) for name in REQUIRED_COLUMNS + tuple(commands)}
+    values = {name: numeric_column(table, name, file) for name in REQUIRED_COLUMNS + tuple(commands)}
     t = values["t"]
     fields = {
         name: values[columns[0]] if len(columns) == 1 else np.column_stack([values[c] for c in columns])
@@ -84,18 +84,6 @@ def _read_table(table: pa.Table, file: str, config: IngestConfig) -> Odometry:
         },
     )
     return validate(raw, file, config)
-
-
-def _column(table: pa.Table, name: str, file: str) -> np.ndarray:
-    """One numeric column as float64 (T,); an InputError for text columns and nulls."""
-    column = table.column(name)
-    if not (pa.types.is_floating(column.type) or pa.types.is_integer(column.type)):
-        problem = f"column has type {column.type}, not a number"
-        raise InputError(file, name, problem, "store numbers (seconds, metres, ...)")
-    if column.null_count:
-        row = int(np.flatnonzero(column.is_null().to_numpy(zero_copy_only=False))[0])
-        raise InputError(file, name, "value is missing (empty cell or null)", "fill or drop the row", row=row)
-    return column.to_numpy().astype(np.float64)
 
 
 def _csv_problem(path: Path, exc: pa.ArrowInvalid) -> InputError:

@@ -28,7 +28,7 @@ from ..dataset.files import FileRow
 from ..dataset.format import DATASET_ZARR, MAX_RANGE_MM, SAMPLES_FILE, SAMPLES_SCHEMA, STEPS
 from ..dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
 from ..errors import InputError
-from ..kernels.raycast import FOV_DEG, MAX_RANGE, N_BEAMS, quantise_mm, render_scans
+from ..kernels.raycast import FOV_DEG, MAX_RANGE, N_BEAMS, render_scans_mm
 from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_steps, surely_seen
 from ..progress import progress_bar
 from ..store.arrays import open_group
@@ -79,9 +79,9 @@ def scans_of(scenes: Scenes) -> np.ndarray:
     if m == 0:
         return np.zeros((0, STEPS, N_BEAMS), np.uint16)
     centres = pos.transpose(0, 2, 1, 3).reshape(m * STEPS, k, 2)
-    radii = np.repeat(np.nan_to_num(radius, nan=1.0), STEPS, axis=0)
-    ranges = render_scans(scenes.poses.reshape(m * STEPS, 3), centres, radii, n_beams=N_BEAMS, fov_deg=FOV_DEG, max_range=MAX_RANGE)
-    return quantise_mm(ranges, MAX_RANGE).reshape(m, STEPS, N_BEAMS)
+    radii = np.repeat(radius, STEPS, axis=0)  # empty slots' NaN radii are never read
+    scans = render_scans_mm(scenes.poses.reshape(m * STEPS, 3), centres, radii, n_beams=N_BEAMS, fov_deg=FOV_DEG, max_range=MAX_RANGE)
+    return scans.reshape(m, STEPS, N_BEAMS)
 
 
 def has_return(scenes: Scenes, block: int = 2048) -> np.ndarray:
@@ -93,7 +93,7 @@ def has_return(scenes: Scenes, block: int = 2048) -> np.ndarray:
     for a in range(0, len(seen), block):
         part = scenes.take(np.arange(a, min(a + block, len(seen))))
         pos, _, radius = part.obstacle_tracks
-        sure = surely_seen(part.poses, pos, np.nan_to_num(radius, nan=0.0), FOV_DEG, MAX_RANGE)
+        sure = surely_seen(part.poses, pos, radius, FOV_DEG, MAX_RANGE, n_beams=N_BEAMS)  # NaN (empty) slots are never seen
         doubtful = np.flatnonzero(~sure & (part.kind != 0).any(axis=1))
         if len(doubtful):
             sure[doubtful] = (scans_of(part.take(doubtful)) < MAX_RANGE_MM).any(axis=(1, 2))

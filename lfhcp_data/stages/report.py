@@ -24,6 +24,7 @@ from ..version import __version__
 from ..config.report import ReportConfig
 from ..dataset.format import CRITICAL, DATASET_ZARR, MM_PER_M, RANDOM, REPORT_HTML, SAMPLES_FILE
 from ..kernels.bspline import ODOM_HZ
+from ..kernels.frames import to_robot_frame
 from ..kernels.raycast import FOV_DEG, MAX_RANGE
 from ..kernels.selection import ACCEPTED, REASONS
 from ..report import html
@@ -258,9 +259,8 @@ def outcomes_section(ctx: StageContext, filter_windows: pa.Table, config: Report
 
 def _robot_frame(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Window-frame points (k, 2) seen from a robot at pose (3,) x, y, yaw: (k, 2) x ahead, y left."""
-    c, s = np.cos(pose[2]), np.sin(pose[2])
     d = points - pose[:2]
-    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=-1)
+    return np.stack(to_robot_frame(d[:, 0], d[:, 1], pose[2]), axis=-1)
 
 
 def scans_section(ctx: StageContext, samples: pa.Table, config: ReportConfig) -> html.Section:

@@ -18,7 +18,7 @@ from pydantic import ValidationError
 
 from lfhcp_data.config.decoder import DecoderConfig
 from lfhcp_data.kernels import decoder
-from lfhcp_data.kernels.bspline import basis_matrices
+from lfhcp_data.kernels.bspline import KNOT_DT, basis_matrices
 from lfhcp_data.kernels.decoder import linalg, solve
 from lfhcp_data.kernels.decoder.synthetic import random_problems
 
@@ -378,6 +378,13 @@ def test_config_defaults_and_validation():
         DecoderConfig(colision_weight=0.1)  # a typo is an error
     with pytest.raises(ValidationError):
         cfg.clearance = 0.5  # frozen
+
+
+def test_knot_dt_is_pinned_to_the_windowing_spacing():
+    assert DecoderConfig().knot_dt == KNOT_DT
+    for other in (0.1, 0.3, 1):
+        with pytest.raises(ValidationError, match="knot_dt is fixed at 0.15 s"):
+            DecoderConfig(knot_dt=other)
 
 
 def test_dense_factorisation_path_matches_the_band_path(monkeypatch):

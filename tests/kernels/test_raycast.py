@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from lfhcp_data.kernels.raycast import beam_angles, quantise_mm, render_scans
+from lfhcp_data.kernels.raycast import beam_angles, quantise_mm, render_scans, render_scans_mm
 from lfhcp_data.peers.loop_renderer import render_scans_loop
 
 ODD = 721  # with an odd beam count over 270 degrees, the middle beam (360) is exactly 0 rad
@@ -272,3 +272,23 @@ def test_quantise_mm_rejects_nan_and_ranges_past_uint16():
         quantise_mm(np.array([np.nan]))
     with pytest.raises(ValueError, match="uint16"):
         quantise_mm(np.array([1.0]), max_range=70.0)
+
+
+@pytest.mark.parametrize("n_scans", [0, 1, 64, 65, 200])
+def test_render_scans_mm_is_quantise_mm_of_render_scans_bit_for_bit(n_scans):
+    poses, centres, radii = random_scenes(13, n_scans)
+    mm = render_scans_mm(poses, centres, radii)
+    assert mm.dtype == np.uint16 and mm.shape == (n_scans, 720)
+    np.testing.assert_array_equal(mm, quantise_mm(render_scans(poses, centres, radii)))
+    rng = np.random.default_rng(13)
+    ellipses = dict(semi_axes=rng.uniform(0.1, 0.8, (*centres.shape[:2], 2)),
+                    ellipse_yaw=rng.uniform(-np.pi, np.pi, centres.shape[:2]), n_beams=90, fov_deg=360.0, max_range=3.0)
+    np.testing.assert_array_equal(render_scans_mm(poses, centres, **ellipses),
+                                  quantise_mm(render_scans(poses, centres, **ellipses), max_range=3.0))
+
+
+def test_render_scans_mm_checks_like_render_scans_and_quantise_mm():
+    with pytest.raises(ValueError, match="poses must have shape"):
+        render_scans_mm(np.zeros((2, 2)), np.ones((2, 1, 2)), np.array([0.5]))
+    with pytest.raises(ValueError, match="uint16"):
+        render_scans_mm(np.zeros((1, 3)), np.ones((1, 1, 2)), np.array([0.5]), max_range=70.0)

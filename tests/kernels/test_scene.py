@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfhcp_data.kernels.raycast import quantise_mm, render_scans
+from lfhcp_data.kernels.raycast import beam_angles, quantise_mm, render_scans
 from lfhcp_data.kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_steps, surely_seen
 
 
@@ -68,3 +68,33 @@ def test_an_obstacle_behind_or_far_is_not_surely_seen():
     assert not surely_seen(poses, centres, np.full((2, 1), 0.5), 270.0, 5.0).any()
     ahead = np.array([[[[2.0, 0.0]]]])
     assert surely_seen(poses[:1], ahead, np.full((1, 1), 0.5), 270.0, 5.0).all()
+
+
+def test_a_small_obstacle_between_two_beams_is_not_surely_seen():
+    # 1 cm at 4.9 m straight ahead: with 720 beams over 270 degrees the nearest beams are half a
+    # step (0.19 degrees) off the centre direction and pass 1.6 cm from the centre, so every beam
+    # reads max range.
+    assert np.isclose(beam_angles()[360], -beam_angles()[359])
+    poses, centres, radii = np.zeros((1, 1, 3)), np.array([[[[4.9, 0.0]]]]), np.full((1, 1), 0.01)
+    assert (quantise_mm(render_scans(poses[0], centres[:, :, 0], radii[0])) == 5000).all()
+    assert not surely_seen(poses, centres, radii, 270.0, 5.0).any()
+    # The same obstacle centred on a beam is hit by it, and surely seen once it is large enough
+    # that half a beam step off centre still hits (and nearer than max range).
+    on_beam = 4.9 * np.array([np.cos(beam_angles()[360]), np.sin(beam_angles()[360])])
+    assert (quantise_mm(render_scans(poses[0], on_beam[None, None], radii[0])) < 5000).any()
+    assert surely_seen(poses, np.array([[[[4.9, 0.0]]]]), np.full((1, 1), 0.05), 270.0, 5.0).all()
+
+
+def test_surely_seen_small_radii_agree_with_rendering_when_it_says_yes():
+    rng = np.random.default_rng(1)
+    n, k, s = 300, 2, 4
+    poses = np.zeros((n, s, 3))
+    poses[..., 2] = rng.uniform(-np.pi, np.pi, (n, s))
+    centres = rng.uniform(-5.5, 5.5, (n, k, s, 2))
+    radii = rng.uniform(0.005, 0.05, (n, k))
+    sure = surely_seen(poses, centres, radii, 270.0, 5.0)
+    scans = quantise_mm(render_scans(poses.reshape(n * s, 3), centres.transpose(0, 2, 1, 3).reshape(n * s, k, 2),
+                                     np.repeat(radii, s, axis=0)))
+    truth = (scans.reshape(n, s, -1) < 5000).any(axis=(1, 2))
+    assert sure.any() and (truth & ~sure).any()
+    assert not (sure & ~truth).any()  # never claims a return that rendering does not find

@@ -24,6 +24,8 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from lfhcp_data.config.coverage import TABLE_I
+
 EDGE_TOLERANCE = 1e-6
 """Values this many bin widths (or fewer) below an interior edge fall in the bin above it."""
 
@@ -151,13 +153,11 @@ def flat_bins(points: np.ndarray, bins: Sequence[BinSpec]) -> Binned:
     return Binned(flat, kept, missing, np.asarray(out_of_bounds_by, dtype=np.int64))
 
 
-PAPER_BINS: tuple[BinSpec, BinSpec, BinSpec, BinSpec] = (
-    BinSpec("r", 0.15, 2.0, 0.1),
-    BinSpec("theta", -180.0, 180.0, 5.0),
-    BinSpec("s", 1.0, 2.0, 0.1),
-    BinSpec("psi", -180.0, 180.0, 5.0),
-)
-"""The paper's Table I: r (m), theta (deg), s (m/s), psi (deg); 19 x 72 x 10 x 72 = 984,960 bins."""
+PAPER_BINS: tuple[BinSpec, BinSpec, BinSpec, BinSpec] = tuple(
+    BinSpec(name, *TABLE_I[name]) for name in ("r", "theta", "s", "psi")
+)  # type: ignore[assignment]
+"""The paper's Table I (``config.coverage.TABLE_I``, also the coverage stage's defaults): r (m),
+theta (deg), s (m/s), psi (deg); 19 x 72 x 10 x 72 = 984,960 bins."""
 
 AUTHORS_BINS: tuple[BinSpec, BinSpec, BinSpec, BinSpec] = tuple(
     BinSpec(b.name, b.low, b.high, b.resolution, rule="authors") for b in PAPER_BINS

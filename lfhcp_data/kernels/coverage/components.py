@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfhcp_data.kernels.frames import to_robot_frame_cs
+
 
 def _wrap_degrees(angle: np.ndarray) -> np.ndarray:
     """Degrees from atan2 ([-180, 180]) mapped into (-180, 180]: -180 becomes 180."""
@@ -58,10 +60,10 @@ def obstacle_components(
     dx, dy = pos[..., 0] - pose[..., 0], pos[..., 1] - pose[..., 1]
     vx, vy = vel[..., 0], vel[..., 1]
     # window frame -> robot frame: rotate by -yaw
-    ahead, left = cos_yaw * dx + sin_yaw * dy, cos_yaw * dy - sin_yaw * dx
-    v_ahead, v_left = cos_yaw * vx + sin_yaw * vy, cos_yaw * vy - sin_yaw * vx
+    ahead, left = to_robot_frame_cs(dx, dy, cos_yaw, sin_yaw)
+    v_ahead, v_left = to_robot_frame_cs(vx, vy, cos_yaw, sin_yaw)
 
-    r = np.sqrt(dx * dx + dy * dy) - rad  # not np.hypot: 5x slower, and metres never overflow
+    r = np.sqrt(dx * dx + dy * dy) - rad  # not np.hypot: slower, and metres never overflow
     theta = _wrap_degrees(np.degrees(np.arctan2(left, ahead)))
     s = np.sqrt(vx * vx + vy * vy)
     psi = _wrap_degrees(np.degrees(np.arctan2(v_left, v_ahead)))

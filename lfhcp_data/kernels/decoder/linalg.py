@@ -4,8 +4,8 @@ The Hessians (B, n, n), n = 2F, are band matrices of half-bandwidth 6 (see ``obj
 in LAPACK's lower band storage column by column and flattened: ``bands[b, 7 m + r] = H_b[m + r, m]``,
 (B, 7 n). Read as a Fortran-ordered (7, n B) array that is one block-diagonal band matrix, which on
 the CPU a single call to LAPACK's band Cholesky (``dpbtrf``, ``dpbtrs`` through scipy) factorises in
-place, on the tensor's own memory: for 128 samples about 0.5 ms, where ``torch.linalg.cholesky`` on
-the dense (128, 64, 64) batch takes 2 ms, since torch loops over the batch and pays a dense
+place, on the tensor's own memory, and its cost grows with the band, not with n^3; on the CPU
+``torch.linalg.cholesky`` of the dense (B, n, n) batch loops over the batch and pays a dense
 factorisation per sample. On other devices (CUDA) the bands are expanded to dense matrices and
 factorised by ``torch.linalg.cholesky_ex``, which is batched there.
 

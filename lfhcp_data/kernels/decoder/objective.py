@@ -201,7 +201,7 @@ def excess(res: Residuals, config: DecoderConfig) -> torch.Tensor:
 def active_set(over: torch.Tensor) -> torch.Tensor:
     """Which hinges are on, as 0/1 floats (B, M), from their excess (B, M): the piece of f.
 
-    Floats, not booleans: boolean kernels are several times slower than float ones on the CPU here.
+    Floats, not booleans: boolean kernels are slower than float ones on the CPU here.
     """
     return torch.sign(torch.abs(over))
 

@@ -117,7 +117,7 @@ def obstacle_terms(
     batch, n_obstacles, n_control = presence.shape
     line = straight_line(reference_pts)
     with torch.no_grad():
-        # Components made contiguous first: broadcasting strided views is several times slower.
+        # Components made contiguous first: broadcasting strided views is slower.
         line_x, line_y = (line[..., axis].contiguous()[:, None, :] for axis in (0, 1))  # (B, 1, C)
         if centres.dim() == 4:
             centre_x, centre_y = (centres[..., axis].contiguous() for axis in (0, 1))  # (B, N, C)

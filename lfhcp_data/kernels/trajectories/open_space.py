@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scene import goal_vectors
 from .params import TrajectoryParams
 
 
@@ -29,13 +30,7 @@ def goal_directions(plan_xy: np.ndarray, plan_yaw: np.ndarray) -> np.ndarray:
         raise ValueError(f"plan_xy must have shape (T, 2), got {plan_xy.shape}")
     if plan_yaw.shape != plan_xy.shape[:1]:
         raise ValueError(f"plan_yaw must have shape ({plan_xy.shape[0]},), got {plan_yaw.shape}")
-    to_goal = plan_xy[-1] - plan_xy
-    c, s = np.cos(plan_yaw), np.sin(plan_yaw)
-    local = np.stack(
-        [c * to_goal[:, 0] + s * to_goal[:, 1], -s * to_goal[:, 0] + c * to_goal[:, 1]], axis=-1
-    )
-    norm = np.linalg.norm(local, axis=-1, keepdims=True)
-    return np.divide(local, norm, out=np.zeros_like(local), where=norm > 0)
+    return goal_vectors(plan_xy, plan_yaw, np.arange(len(plan_xy)), at_goal="zero")
 
 
 def command_directions(cmd: np.ndarray, turn_horizon_s: float = 1.0) -> np.ndarray:
