@@ -16,6 +16,7 @@ from ..executors import Executor, ExecutorPool
 from ..store.hashing import Hashed
 from ..store.manifest import StageManifest
 from ..store.location import StorePath
+from ..store.paths import SCRATCH
 from ..store.run import RunDir
 
 
@@ -52,6 +53,12 @@ class StageContext:
     upstream: dict[str, StageManifest]
     options: RunOptions
     inputs: dict[str, str] = field(default_factory=dict)  # the fingerprints of what it reads, as planned
+
+    @property
+    def scratch(self) -> StorePath:
+        """A folder for resumable work in progress: kept while the stage is partial for this
+        fingerprint, never listed as an output, removed when the stage completes."""
+        return self.out / SCRATCH
 
     def upstream_dir(self, stage: str) -> StorePath:
         """The folder of an upstream stage (read-only for this stage)."""

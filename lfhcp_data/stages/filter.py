@@ -30,7 +30,7 @@ from ..models.hallucinator import MaskMode
 from ..models.plans import Plans
 from ..models.reconstruct import critical_mask, phase_reconstructions
 from ..progress import progress_bar
-from ..store.tables import write_parquet
+from ..store.tables import described_field, write_parquet
 from .base import Stage, StageContext, StageResult
 from .hallucinate import MODEL_FILE, read_plans, resolve_device
 
@@ -38,35 +38,31 @@ WINDOWS_FILE = "windows.parquet"
 CRITICAL_POINTS_FILE = "critical_points.parquet"
 
 
-def _field(name: str, kind: pa.DataType, description: str, unit: str | None = None) -> pa.Field:
-    return pa.field(name, kind, nullable=False, metadata={"description": description, **({"unit": unit} if unit else {})})
-
-
 #: ``windows.parquet``: one row per (window, slot).
 WINDOWS_SCHEMA = pa.schema([
-    _field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
-    _field("sample", pa.int32(), "slot of the window's draws, 0 ... samples_per_window - 1"),
-    _field("baseline_loss", pa.float64(), "reconstruction loss of the obstacle-free decoded plan"),
-    _field("final_loss", pa.float64(), "reconstruction loss with the selected obstacles"),
-    _field("n_selected", pa.int32(), "obstacles kept by the greedy selection"),
-    _field("accepted", pa.bool_(), "the slot's critical points are kept"),
-    _field("reason", pa.string(), "accepted, or the first rule that rejected it: " + ", ".join(REASONS[1:])),
-    _field("tries", pa.int32(), "draws made for this slot (the accepted one, or max_tries)"),
-    _field("p1_recon_loss", pa.float64(), "the window's reconstruction loss with the phase-1 network (all obstacles, always present)"),
-    _field("p2_recon_loss", pa.float64(), "the window's reconstruction loss with the final network (all obstacles, at their critical points only)"),
+    described_field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
+    described_field("sample", pa.int32(), "slot of the window's draws, 0 ... samples_per_window - 1"),
+    described_field("baseline_loss", pa.float64(), "reconstruction loss of the obstacle-free decoded plan"),
+    described_field("final_loss", pa.float64(), "reconstruction loss with the selected obstacles"),
+    described_field("n_selected", pa.int32(), "obstacles kept by the greedy selection"),
+    described_field("accepted", pa.bool_(), "the slot's critical points are kept"),
+    described_field("reason", pa.string(), "accepted, or the first rule that rejected it: " + ", ".join(REASONS[1:])),
+    described_field("tries", pa.int32(), "draws made for this slot (the accepted one, or max_tries)"),
+    described_field("p1_recon_loss", pa.float64(), "the window's reconstruction loss with the phase-1 network (all obstacles, always present)"),
+    described_field("p2_recon_loss", pa.float64(), "the window's reconstruction loss with the final network (all obstacles, at their critical points only)"),
 ])
 
 #: ``critical_points.parquet``: one row per kept critical point of an accepted slot.
 CRITICAL_POINTS_SCHEMA = pa.schema([
-    _field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
-    _field("sample", pa.int32(), "slot of the window's draws"),
-    _field("rank", pa.int32(), "order of selection, 0 = the obstacle that helped most"),
-    _field("obstacle", pa.int32(), "index of the network head that drew it (0 ... N-1)"),
-    _field("x", pa.float64(), "centre x, robot frame of the window's base pose", "m"),
-    _field("y", pa.float64(), "centre y, robot frame of the window's base pose", "m"),
-    _field("t_crit_index", pa.int32(), "reference-time index of the critical point (0 ... 33)"),
-    _field("t_crit_s", pa.float64(), "plan time of the critical point, (t_crit_index - 1) x 0.15 s", "s"),
-    _field("loss_after", pa.float64(), "reconstruction loss once this obstacle was added"),
+    described_field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
+    described_field("sample", pa.int32(), "slot of the window's draws"),
+    described_field("rank", pa.int32(), "order of selection, 0 = the obstacle that helped most"),
+    described_field("obstacle", pa.int32(), "index of the network head that drew it (0 ... N-1)"),
+    described_field("x", pa.float64(), "centre x, robot frame of the window's base pose", "m"),
+    described_field("y", pa.float64(), "centre y, robot frame of the window's base pose", "m"),
+    described_field("t_crit_index", pa.int32(), "reference-time index of the critical point (0 ... 33)"),
+    described_field("t_crit_s", pa.float64(), "plan time of the critical point, (t_crit_index - 1) x 0.15 s", "s"),
+    described_field("loss_after", pa.float64(), "reconstruction loss once this obstacle was added"),
 ])
 
 

@@ -33,7 +33,7 @@ from ..models.training import Trainer
 from ..progress import progress_bar
 from ..store.arrays import create_array, open_group, open_new_group
 from ..store.atomic import remove, staged_path
-from ..store.tables import write_parquet
+from ..store.tables import described_field, write_parquet
 from .base import Stage, StageContext, StageResult
 from .window import WINDOWS_ZARR
 
@@ -43,30 +43,25 @@ RECONSTRUCTIONS_ZARR = "reconstructions.zarr"
 CHECKPOINT_FILE = "checkpoint.pt"
 
 
-def _field(name: str, kind: pa.DataType, description: str, unit: str | None = None, nullable: bool = False) -> pa.Field:
-    meta = {"description": description, **({"unit": unit} if unit else {})}
-    return pa.field(name, kind, nullable=nullable, metadata=meta)
-
-
 #: ``training_log.parquet``: one row per epoch; loss terms are unweighted batch means.
 TRAINING_LOG_SCHEMA = pa.schema([
-    _field("epoch", pa.int64(), "epoch, from 0"),
-    _field("phase", pa.int8(), "1: where (masks all ones); 2: when (Gumbel-softmax masks)"),
-    _field("tau", pa.float64(), "Gumbel-softmax temperature; null in phase 1", nullable=True),
-    _field("hard", pa.bool_(), "masks are one-hot (straight-through)"),
-    _field("recon_loss", pa.float64(), "reconstruction loss through the decoder, positions and velocities"),
-    _field("prior_loss", pa.float64(), "prior on the obstacle centres, unweighted"),
-    _field("obstacle_overlap_loss", pa.float64(), "obstacle-obstacle overlap weighted by co-occurrence, unweighted"),
-    _field("plan_overlap_loss", pa.float64(), "obstacle-plan overlap within the clearance, weighted by the mask, unweighted"),
-    _field("total_loss", pa.float64(), "recon + the weighted regularisers: what was minimised"),
-    _field("val_recon_loss", pa.float64(), "recon_loss of the held-out windows; null without any", nullable=True),
-    _field("prior_weight", pa.float64(), "weight of prior_loss in total_loss this epoch"),
-    _field("obstacle_overlap_weight", pa.float64(), "weight of obstacle_overlap_loss this epoch"),
-    _field("plan_overlap_weight", pa.float64(), "weight of plan_overlap_loss this epoch"),
-    _field("lr", pa.float64(), "AdamW learning rate"),
-    _field("steps", pa.int32(), "optimiser steps this epoch"),
-    _field("decoder_fallbacks", pa.int64(), "decoder samples that did not converge (given the straight line)"),
-    _field("wall_time_s", pa.float64(), "time of the epoch including validation", unit="s"),
+    described_field("epoch", pa.int64(), "epoch, from 0"),
+    described_field("phase", pa.int8(), "1: where (masks all ones); 2: when (Gumbel-softmax masks)"),
+    described_field("tau", pa.float64(), "Gumbel-softmax temperature; null in phase 1", nullable=True),
+    described_field("hard", pa.bool_(), "masks are one-hot (straight-through)"),
+    described_field("recon_loss", pa.float64(), "reconstruction loss through the decoder, positions and velocities"),
+    described_field("prior_loss", pa.float64(), "prior on the obstacle centres, unweighted"),
+    described_field("obstacle_overlap_loss", pa.float64(), "obstacle-obstacle overlap weighted by co-occurrence, unweighted"),
+    described_field("plan_overlap_loss", pa.float64(), "obstacle-plan overlap within the clearance, weighted by the mask, unweighted"),
+    described_field("total_loss", pa.float64(), "recon + the weighted regularisers: what was minimised"),
+    described_field("val_recon_loss", pa.float64(), "recon_loss of the held-out windows; null without any", nullable=True),
+    described_field("prior_weight", pa.float64(), "weight of prior_loss in total_loss this epoch"),
+    described_field("obstacle_overlap_weight", pa.float64(), "weight of obstacle_overlap_loss this epoch"),
+    described_field("plan_overlap_weight", pa.float64(), "weight of plan_overlap_loss this epoch"),
+    described_field("lr", pa.float64(), "AdamW learning rate"),
+    described_field("steps", pa.int32(), "optimiser steps this epoch"),
+    described_field("decoder_fallbacks", pa.int64(), "decoder samples that did not converge (given the straight line)"),
+    described_field("wall_time_s", pa.float64(), "time of the epoch including validation", unit="s"),
 ])
 
 #: ``reconstructions.zarr``: per-sample arrays (axis 0: the sampled window) -> description.

@@ -39,7 +39,6 @@ from ..kernels.trajectories import (
 )
 from ..progress import progress_bar
 from ..store.arrays import open_group
-from ..store.atomic import remove
 from ..store.location import StorePath, list_files, make_dirs
 from ..store.tables import read_parquet, write_parquet, write_parquet_stream
 from .base import Stage, StageContext, StageResult
@@ -48,7 +47,6 @@ from .window import INDEX_FILE, WINDOWS_ZARR
 SEQUENCES_FILE = "sequences.parquet"
 OBSTACLES_FILE = "obstacles.parquet"
 WINDOWS_FILE = "windows.parquet"
-PARTS_DIR = "parts"
 ROW_GROUP_ROWS = 65_536  # rows per Parquet row group of the three tables
 
 MOTION_FIELDS = ("x", "y", "t0", "vx", "vy", "ax", "ay", "jx", "jy", "radius")
@@ -201,7 +199,7 @@ class SampleStage(Stage):
         config: SampleConfig = ctx.config  # type: ignore[assignment]
         final = [ctx.out / name for name in (SEQUENCES_FILE, OBSTACLES_FILE, WINDOWS_FILE)]
         if not all(p.is_file() for p in final):
-            parts = ctx.out / PARTS_DIR
+            parts = ctx.scratch
             make_dirs(parts)
             n_windows = read_parquet(ctx.upstream_dir("window") / INDEX_FILE, ["window_id"]).num_rows
             step = config.windows_per_task
@@ -212,7 +210,6 @@ class SampleStage(Stage):
                 bar.advance(n_windows - sum(b - a for _, a, b in todo))
                 executor.run(sample_task, self._tasks(ctx, config, parts, todo), lambda task, windows: bar.advance(windows))
             self._concatenate(parts, len(spans), final)
-        remove(ctx.out / PARTS_DIR)  # also what a run killed after writing the tables left behind
         return self._summary(final)
 
     def _tasks(self, ctx: StageContext, config: SampleConfig, parts: StorePath, spans: list[tuple[int, int, int]]) -> Iterator[Task]:

@@ -4,6 +4,7 @@ Layout::
 
     <run>/.lock                  held by the process writing the run (see :mod:`.lock`)
     <run>/<stage>/_BUILDING      fingerprint the folder is being built for (resumable partial work)
+    <run>/<stage>/_scratch/      work in progress a stage may resume (never an output; dropped at commit)
     <run>/<stage>/...            the stage's outputs, each written to a temporary name and renamed
     <run>/<stage>/manifest.json  the StageManifest
     <run>/<stage>/_COMPLETE      the fingerprint again, written last: its presence means "complete"
@@ -23,7 +24,7 @@ from . import atomic
 from .hashing import Hashed, hash_files
 from .location import StorePath, is_remote, list_files, make_dirs, store_path
 from .manifest import OutputFile, StageManifest
-from .paths import BUILDING, COMPLETE, MANIFEST, TMP_PREFIX
+from .paths import BUILDING, COMPLETE, MANIFEST, SCRATCH, TMP_PREFIX
 
 MARKERS = frozenset({MANIFEST, COMPLETE, BUILDING})
 
@@ -95,13 +96,14 @@ class RunDir:
         """
         folder = self.stage_dir(stage)
         sizes = {rel: size for rel, size in sorted(list_files(folder).items())
-                 if rel not in MARKERS and not any(part.startswith(TMP_PREFIX) for part in rel.split("/"))}
+                 if rel not in MARKERS and rel.split("/")[0] != SCRATCH and not any(part.startswith(TMP_PREFIX) for part in rel.split("/"))}
         digests = hash_files(folder, sizes, known)
         return [OutputFile(path=rel, bytes=size, sha256=digests[rel]) for rel, size in sizes.items()]
 
     def commit(self, manifest: StageManifest) -> None:
-        """Write the manifest, then the completion marker (last), then drop the building marker."""
+        """Drop the scratch folder, write the manifest, then the completion marker (last), then drop the building marker."""
         folder = self.stage_dir(manifest.stage)
+        atomic.remove(folder / SCRATCH)
         atomic.write_text(folder / MANIFEST, manifest.model_dump_json(indent=2) + "\n")
         atomic.write_text(folder / COMPLETE, manifest.fingerprint + "\n")
         atomic.remove(folder / BUILDING)

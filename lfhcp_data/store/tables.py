@@ -20,6 +20,11 @@ def _missing(path: StorePath) -> InputError:
     return InputError(str(path), "file", "missing", "re-run the stage that writes it (lfhcp-data generate)")
 
 
+def described_field(name: str, kind: pa.DataType, description: str, unit: str | None = None, nullable: bool = False) -> pa.Field:
+    """A Parquet schema field whose metadata says what it holds (and its unit, when it has one)."""
+    return pa.field(name, kind, nullable=nullable, metadata={"description": description, **({"unit": unit} if unit else {})})
+
+
 def write_parquet(table: pa.Table, path: StorePath) -> None:
     """Write ``table`` to ``path`` atomically (zstd-compressed, deterministic bytes for equal tables)."""
     with staged_path(path) as tmp:

@@ -12,11 +12,10 @@ import pytest
 from lfhcp_data.stages import sample
 from lfhcp_data.stages.sample import (
     OBSTACLES_FILE,
-    PARTS_DIR,
     SEQUENCES_FILE,
     WINDOWS_FILE,
 )
-from lfhcp_data.store.paths import BUILDING, COMPLETE
+from lfhcp_data.store.paths import BUILDING, COMPLETE, SCRATCH
 from tests.cli.test_generate import TINY, invoke
 
 ARGS = [*TINY, "--set", "filter.max_loss_ratio=10", "--set", "sample.samples_per_window=40"]
@@ -48,7 +47,7 @@ def sample_in_copy(upstream: Path, dest: Path, *extra: str) -> Path:
     run_stage(dest, "sample", *extra)
     out = dest / "sample"
     assert (out / COMPLETE).is_file()
-    assert not (out / PARTS_DIR).exists(), "the part files were not removed after the stage completed"
+    assert not (out / SCRATCH).exists(), "the part files were not removed after the stage completed"
     return out
 
 
@@ -98,12 +97,12 @@ def test_a_run_killed_after_writing_the_tables_drops_its_parts_on_resume(upstrea
     (out / COMPLETE).unlink()  # as if killed between the tables and the commit, parts still there
     (out / "manifest.json").unlink()
     (out / BUILDING).write_text(fingerprint)
-    (out / PARTS_DIR).mkdir()
-    (out / PARTS_DIR / "task-000000-0.parquet").write_bytes(b"left over")
+    (out / SCRATCH).mkdir()
+    (out / SCRATCH / "task-000000-0.parquet").write_bytes(b"left over")
     run_stage(tmp_path / "run", "sample")
-    assert not (out / PARTS_DIR).exists() and (out / COMPLETE).is_file()
+    assert not (out / SCRATCH).exists() and (out / COMPLETE).is_file()
     assert {name: (out / name).read_bytes() for name in TABLES} == reference
-    assert all(not o["path"].startswith(PARTS_DIR) for o in json.loads((out / "manifest.json").read_text())["outputs"])
+    assert all(not o["path"].startswith(SCRATCH) for o in json.loads((out / "manifest.json").read_text())["outputs"])
 
 
 def test_with_several_filter_draws_a_window_takes_the_points_of_its_first_accepted_draw_only(upstream, tmp_path):

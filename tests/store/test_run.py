@@ -144,3 +144,19 @@ def test_a_relative_run_folder_is_made_absolute_for_tasks_on_other_machines(tmp_
     monkeypatch.chdir(tmp_path)
     store = RunDir("runs/mine")
     assert store.root == tmp_path / "runs" / "mine" and store.stage_dir("render").is_absolute()
+
+
+def test_scratch_is_kept_for_the_same_fingerprint_never_listed_and_dropped_at_commit(tmp_path):
+    from lfhcp_data.store.paths import SCRATCH
+
+    run = RunDir(tmp_path / "run")
+    out = run.begin("s", FP_A)
+    (out / SCRATCH).mkdir()
+    (out / SCRATCH / "part-0").write_bytes(b"half done")
+    (out / "data.bin").write_bytes(b"123")
+    out = run.begin("s", FP_A)  # resumed: the work in progress is still there
+    assert (out / SCRATCH / "part-0").read_bytes() == b"half done"
+    manifest = manifest_for(run, "s", FP_A)
+    assert [o.path for o in manifest.outputs] == ["data.bin"]
+    run.commit(manifest)
+    assert not (out / SCRATCH).exists() and run.state("s", FP_A) is StageState.COMPLETE
