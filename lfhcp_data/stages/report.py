@@ -59,7 +59,7 @@ class ReportStage(Stage):
 
     def run(self, ctx: StageContext) -> StageResult:
         config: ReportConfig = ctx.config  # type: ignore[assignment]
-        points = read_parquet(ctx.upstream_dir("filter") / CRITICAL_POINTS_FILE)
+        points = _sorted(read_parquet(ctx.upstream_dir("filter") / CRITICAL_POINTS_FILE))
         windows = read_parquet(ctx.upstream_dir("filter") / FILTER_WINDOWS_FILE)
         samples = read_parquet(ctx.upstream_dir("render") / SAMPLES_FILE, ["window_id", "kind"])
         coverage = load_coverage(ctx.upstream_dir("coverage") / COVERAGE_FILE)
@@ -143,36 +143,34 @@ def coverage_section(doc: Coverage, config: ReportConfig) -> html.Section:
 
 
 def _sorted(points: pa.Table) -> pa.Table:
-    """The filter's critical points (all of accepted draws), by window and rank, as sample reads them."""
+    """The filter's critical points (of every accepted draw), by window and rank."""
     return points.sort_by([("window_id", "ascending"), ("rank", "ascending")])
 
 
 def critical_map_section(points: pa.Table, config: ReportConfig) -> html.Section:
     """Every accepted critical point in the window frame, coloured by t_crit (thinned evenly when many)."""
-    kept = _sorted(points)
-    n = kept.num_rows
+    n = points.num_rows
     take = np.unique(np.linspace(0, n - 1, min(n, config.max_points)).round().astype(np.int64)) if n else np.zeros(0, np.int64)
-    xy = np.stack([kept.column("x").to_numpy()[take], kept.column("y").to_numpy()[take]], axis=-1)
-    n_windows = len(np.unique(kept.column("window_id").to_numpy()))
+    xy = np.stack([points.column("x").to_numpy()[take], points.column("y").to_numpy()[take]], axis=-1)
+    n_windows = len(np.unique(points.column("window_id").to_numpy()))
     caption = (f"{n:,} critical points of {n_windows:,} accepted windows ({n / max(n_windows, 1):.2f} per window), each the obstacle "
                f"centre at its critical time, in the frame of its window's plan start" + (f"; {len(take):,} drawn" if len(take) < n else "") + ".")
-    body = html.figure(critical_point_map_png(xy, kept.column("t_crit_s").to_numpy()[take], config.dpi), caption, "critical point map")
+    body = html.figure(critical_point_map_png(xy, points.column("t_crit_s").to_numpy()[take], config.dpi), caption, "critical point map")
     return html.Section("critical-points", "Critical-point map", body)
 
 
 def trajectories_section(ctx: StageContext, points: pa.Table, samples: pa.Table, config: ReportConfig) -> html.Section:
     """One window's plan, critical points and the obstacle trajectories generated through them."""
     title = "Generated obstacle trajectories"
-    kept = _sorted(points)
     seq_window = samples.column("window_id").to_numpy()
     critical_seq = samples.column("kind").to_numpy(zero_copy_only=False) == "critical"
     rendered = set(np.unique(seq_window[critical_seq]).tolist())
-    counts = Counter(w for w in kept.column("window_id").to_pylist() if w in rendered)
+    counts = Counter(w for w in points.column("window_id").to_pylist() if w in rendered)
     w = config.trajectory_window if config.trajectory_window is not None else (min(counts, key=lambda k: (-counts[k], k)) if counts else None)
     if w is None or w not in counts:
         what = f"window {w}" if w is not None else "no accepted window"
         return html.Section("trajectories", title, html.missing(f"{what} has no rendered critical sequences to draw (report.trajectory_window)."))
-    mine = kept.filter(pc.equal(kept.column("window_id"), w))
+    mine = points.filter(pc.equal(points.column("window_id"), w))
     centres = np.stack([mine.column("x").to_numpy(), mine.column("y").to_numpy()], axis=-1)
     plan = np.asarray(open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)["plan_pos"][w], np.float64)
     steps = np.clip(np.round(mine.column("t_crit_s").to_numpy() * ODOM_HZ).astype(np.int64), 0, len(plan) - 1)
