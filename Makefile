@@ -26,7 +26,7 @@ test-fast: setup
 	$(BIN)/python -m pytest -m "not slow"
 
 schemas: setup
-	$(BIN)/lfhcp-data schemas schemas
+	$(BIN)/lfhcp-data schemas lfhcp_data/schemas
 
 clean:
 	rm -rf $(VENV) runs

@@ -9,7 +9,7 @@ obstacles) the way ``dataset.writer`` stores an array: a zarr v3 array in memory
 ``write_empty_chunks`` on. Each codec writes the whole array and reads it back; blosc, zarr and
 numpy run on one thread. Printed per codec: compression ratio (raw bytes / stored bytes), write and
 read MB/s of raw data (medians of ``--repeats``, after one untimed run), and write / read time relative to the chosen codec,
-``writer.compressor()`` (the baseline, marked). The obstacle positions (float32) are measured with
+``writer.compressors()`` (the baseline, marked: blosc plus the per-chunk CRC-32C). The obstacle positions (float32) are measured with
 plain zstd 3 and the chosen codec. Also prints the share of scan beams at max range.
 """
 
@@ -33,7 +33,7 @@ from zarr.storage import MemoryStore  # noqa: E402
 
 from lfhcp_data.dataset.format import DEFAULT_ROWS_PER_CHUNK, MAX_RANGE_MM  # noqa: E402
 from lfhcp_data.dataset.synthetic import SyntheticSpec, synthetic_arrays  # noqa: E402
-from lfhcp_data.dataset.writer import WRITE_CONFIG, compressor  # noqa: E402
+from lfhcp_data.dataset.writer import WRITE_CONFIG, compressors  # noqa: E402
 
 MB = 1e6
 
@@ -45,7 +45,7 @@ def codecs() -> list[tuple[str, object]]:
         ("zstd level 3", ZstdCodec(level=3)),
         ("blosc-zstd 1 + bitshuffle", BloscCodec(cname="zstd", clevel=1, shuffle=BloscShuffle.bitshuffle)),
         ("blosc-zstd 3 + bitshuffle", BloscCodec(cname="zstd", clevel=3, shuffle=BloscShuffle.bitshuffle)),
-        ("blosc-zstd 3 + byte shuffle", compressor()),
+        ("blosc-zstd 3 + byte shuffle + crc32c", compressors()),
     ]
 
 
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
               f"{write / base_write:10.2f}x {read / base_read:9.2f}x{mark}")
 
     parts = []
-    for label, codec in (("zstd 3", ZstdCodec(level=3)), ("blosc-zstd 3 + byte shuffle (chosen)", compressor())):
+    for label, codec in (("zstd 3", ZstdCodec(level=3)), ("blosc-zstd 3 + byte shuffle + crc32c (chosen)", compressors())):
         ratio, _, _ = measure(obstacles, codec, 1)
         parts.append(f"{label} {ratio:.2f}")
     print(f"obstacles (float32, {np.isnan(obstacles[..., 0]).mean() * 100:.0f} % empty slots NaN) ratio: " + ", ".join(parts))

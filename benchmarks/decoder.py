@@ -27,15 +27,15 @@ import os
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its OpenMP runtime
 
-import argparse  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
+import argparse
+import statistics
+import time
 
-import torch  # noqa: E402
+import torch
 
-from lfhcp_data.kernels.bspline import basis_matrices  # noqa: E402
-from lfhcp_data.kernels.decoder import solve  # noqa: E402
-from lfhcp_data.kernels.decoder.synthetic import DecoderProblem, random_problems  # noqa: E402
+from lfhcp_data.kernels.bspline import basis_matrices
+from lfhcp_data.kernels.decoder.decode import solve
+from lfhcp_data.kernels.decoder.synthetic import DecoderProblem, random_problems
 
 
 def _target(batch: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:

@@ -35,9 +35,9 @@ from lfhcp_data.models.checkpoint import TrainedModel, load_model
 from lfhcp_data.models.reconstruct import critical_mask, phase_reconstructions
 from lfhcp_data.models.schedule import epoch_plan
 from lfhcp_data.models.training import Trainer
-from lfhcp_data.stages.base import RunOptions
 from lfhcp_data.stages.filter import draw_and_select
 from lfhcp_data.stages.hallucinate import read_plans
+from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store.run import RunDir
 
@@ -102,7 +102,7 @@ def main() -> None:
         raise SystemExit(f"recording not found: {args.recording}")
     torch.set_num_threads(args.threads)
 
-    config, _ = load_pipeline("paper")
+    config = load_pipeline("paper").config
     with tempfile.TemporaryDirectory() as tmp:
         run_stages(RunDir(tmp), config, RunOptions(sources=(str(args.recording),), console=Console(quiet=True)), ["ingest", "window"])
         plans = read_plans(Path(tmp) / "window", torch.device("cpu"))

@@ -38,7 +38,8 @@ from lfhcp_data.dataset.format import MM_PER_M
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.synthetic import SyntheticSpec, write_synthetic
 from lfhcp_data.loader import LfHCPDataset
-from lfhcp_data.store.manifest import StageManifest
+from lfhcp_data.store.code_identity import code_identity
+from lfhcp_data.store.manifest import CodeRecord, StageManifest
 from lfhcp_data.store.run import RunDir
 
 BATCH = 256
@@ -78,7 +79,7 @@ def build(folder: Path, sequences: int) -> tuple[str, Path]:
     store = RunDir(folder / "run")
     out = store.begin("render", "0" * 64)
     write_synthetic(out, spec)
-    store.commit(StageManifest(stage="render", code_version="1", fingerprint="0" * 64, config={}, inputs={}, outputs=[],
+    store.commit(StageManifest(stage="render", code=CodeRecord.of(code_identity("lfhcp_data.stages.render")), fingerprint="0" * 64, config={}, inputs={}, outputs=[],
                                wall_time_s=0.0, package_version="bench", created_at=datetime.now(UTC)))
     url = publish_run(store.root, str(folder / "published"), "1.0.0", command="benchmarks/loader.py").url
 

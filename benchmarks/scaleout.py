@@ -44,7 +44,7 @@ from rich.console import Console  # noqa: E402
 
 from lfhcp_data.config.pipeline import load_pipeline  # noqa: E402
 from lfhcp_data.executors import Executor, open_executor  # noqa: E402
-from lfhcp_data.stages.base import RunOptions  # noqa: E402
+from lfhcp_data.stages.options import RunOptions  # noqa: E402
 from lfhcp_data.stages.runner import run_stages  # noqa: E402
 from lfhcp_data.store.run import RunDir  # noqa: E402
 
@@ -90,7 +90,7 @@ def build(root: Path, args: argparse.Namespace) -> tuple[RunDir, Any]:
     """The run every configuration renders from, complete through stage ``sample``."""
     overrides = [f"ingest.synthetic.duration_s={args.duration}", *TINY_TRAINING, "filter.max_loss_ratio=10",
                  f"sample.samples_per_window={args.samples}", f"render.rows_per_shard={args.rows_per_shard}"]
-    config, _ = load_pipeline("quick", overrides)
+    config = load_pipeline("quick", overrides).config
     run = RunDir(root / "run")
     run_stages(run, config, RunOptions(console=QUIET, workers=os.cpu_count() or 1), UPSTREAM)
     return run, config

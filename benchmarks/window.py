@@ -22,7 +22,7 @@ from rich.console import Console
 from lfhcp_data.config.pipeline import load_pipeline
 from lfhcp_data.kernels.windowing import cut_windows, window_bases
 from lfhcp_data.peers.loop_windowing import window_one
-from lfhcp_data.stages.base import RunOptions
+from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store.run import RunDir
 
@@ -38,7 +38,7 @@ def main() -> None:
     if not args.recording.is_file():
         raise SystemExit(f"recording not found: {args.recording}")
 
-    config, _ = load_pipeline("paper", ["window.stride=1"])
+    config = load_pipeline("paper", ["window.stride=1"]).config
     quiet = RunOptions(sources=(str(args.recording),), console=Console(quiet=True))
     ingest_s, window_s, n = [], [], 0
     for repeat in range(args.repeats):

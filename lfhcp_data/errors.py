@@ -24,5 +24,9 @@ class InputError(LfhcpError):
         return (type(self), (self.file, self.field, self.problem, self.fix, self.row))
 
 
+class DiskError(InputError):
+    """The file system refused a read or write: full, read-only, no permission, moved away."""
+
+
 class StageError(LfhcpError):
     """A stage could not run (missing upstream output, lock held, ...)."""

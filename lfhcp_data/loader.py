@@ -32,11 +32,12 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from .dataset.format import BEAMS, MM_PER_M, SAMPLES_FILE, STEPS
+from .dataset.format import BEAMS, MM_PER_M, SEQUENCE_KINDS, STEPS
 from .dataset.info import SPLITS, SplitDefaults
-from .dataset.reader import open_dataset
+from .dataset.reader import CheckedArrays, open_dataset
 from .dataset.splits import split_windows, windows_of
 from .errors import InputError
+from .layout import SAMPLES_FILE
 
 READ_ARRAYS = ("scans", "cmd", "goal")
 
@@ -46,7 +47,9 @@ class LfHCPDataset(Dataset):
 
     ``path_or_url``: a version folder or fsspec URL (``s3://bucket/prefix/1.0.0``). ``split``: train,
     val, test or all. ``fractions`` / ``seed`` / ``block_steps`` override the dataset's split
-    defaults (``dataset.json`` ``splits``). ``storage_options`` go to fsspec. ``cache_chunks``:
+    defaults (``dataset.json`` ``splits``). ``kinds``: keep only sequences of these
+    ``samples.parquet`` kinds (critical, open_space; default all), after splitting, so the split of
+    the windows is the same whatever the kinds. ``storage_options`` go to fsspec. ``cache_chunks``:
     decoded chunks kept per process (each about 2.3 MB with the default 32 sequences a chunk).
     """
 
@@ -60,6 +63,7 @@ class LfHCPDataset(Dataset):
         fractions: dict[str, float] | None = None,
         seed: int | None = None,
         block_steps: int | None = None,
+        kinds: Sequence[str] | None = None,
         storage_options: dict[str, Any] | None = None,
         cache_chunks: int = 4,
     ):
@@ -69,6 +73,8 @@ class LfHCPDataset(Dataset):
             raise InputError("LfHCPDataset", "split", f"{split!r} is not a split", "use train, val, test or all")
         if history < 1 or horizon < 1 or history + horizon > STEPS:
             raise InputError("LfHCPDataset", "history", f"history {history} + horizon {horizon} must be >= 1 each and <= {STEPS}", "use e.g. history=5, horizon=5")
+        if kinds is not None and (not kinds or set(kinds) - set(SEQUENCE_KINDS)):
+            raise InputError("LfHCPDataset", "kinds", f"{list(kinds)} is not a non-empty list of sequence kinds", f"use some of {', '.join(SEQUENCE_KINDS)}")
         overrides = {k: v for k, v in (("fractions", fractions), ("seed", seed), ("block_steps", block_steps)) if v is not None}
         try:
             self.splits = SplitDefaults.model_validate({**info.splits.model_dump(), **overrides})
@@ -78,7 +84,7 @@ class LfHCPDataset(Dataset):
         self.rows_per_chunk = info.rows_per_chunk
         self.cache_chunks = max(1, cache_chunks)
 
-        samples = self.dataset.samples(["window_id", "recording", "base_step"])
+        samples = self.dataset.samples(["window_id", "recording", "base_step", *(["kind"] if kinds is not None else [])])
         window_id = samples.column("window_id").to_numpy()
         if split == "all":
             self.sequences = np.arange(samples.num_rows, dtype=np.int64)
@@ -86,10 +92,13 @@ class LfHCPDataset(Dataset):
             ids, rec, base = windows_of(window_id, samples.column("recording").to_numpy(), samples.column("base_step").to_numpy(), f"{self.dataset.url}/{SAMPLES_FILE}")
             chosen = split_windows(ids, rec, base, self.splits)[split]
             self.sequences = np.flatnonzero(np.isin(window_id, chosen)).astype(np.int64)
+        if kinds is not None:
+            kind = samples.column("kind").to_numpy(zero_copy_only=False)
+            self.sequences = self.sequences[np.isin(kind[self.sequences], list(kinds))]
         self.windows = np.unique(window_id[self.sequences])
         #: (S,) current steps t of the items of one sequence.
         self.steps = np.arange(history, STEPS - horizon + 1, dtype=np.int64)
-        self._arrays: dict[str, Any] | None = None
+        self._arrays: CheckedArrays | None = None
         self._cache: OrderedDict[int, dict[str, np.ndarray]] = OrderedDict()
         self._pid = -1
 
@@ -157,15 +166,14 @@ class LfHCPDataset(Dataset):
     def _chunk(self, c: int) -> dict[str, np.ndarray]:
         """Decoded scans (R, 47, 720) uint16, cmd (R, 47, 2) and goal (R, 47, 2) of chunk ``c`` (LRU cached)."""
         if self._pid != os.getpid():
-            group = self.dataset.group()
-            self._arrays = {name: group[name] for name in READ_ARRAYS}
+            self._arrays = self.dataset.arrays()  # metadata checked against format v1 in every process that reads
             self._cache.clear()
             self._pid = os.getpid()
         if c in self._cache:
             self._cache.move_to_end(c)
             return self._cache[c]
         a, b = c * self.rows_per_chunk, (c + 1) * self.rows_per_chunk
-        data = self._cache[c] = {name: array[a:b] for name, array in (self._arrays or {}).items()}
+        data = self._cache[c] = self._arrays.rows(READ_ARRAYS, a, b)
         if len(self._cache) > self.cache_chunks:
             self._cache.popitem(last=False)
         return data

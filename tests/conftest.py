@@ -1,14 +1,26 @@
-"""Shared fixtures: the real recording (skipped with a message where ../shared is absent), one torch
-thread, and a local S3-compatible server."""
+"""Shared fixtures: the real recording (skipped with a message where ../shared is absent), the tiny
+run (built once per session, copied per test), one torch thread, and a local S3-compatible server."""
 
 from __future__ import annotations
 
+import os
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as lfhcp_data sets it; tests import torch first in places
+#: Fixtures that make a test an integration test (a pipeline run or a server), whatever its module says.
+INTEGRATION_FIXTURES = frozenset({"tiny_run", "tiny_run_template", "s3_server"})
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark every test that uses an integration fixture, so ``-m "not integration"`` is the unit tier."""
+    for item in items:
+        if INTEGRATION_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.integration)
 SHARED_RECORDING = REPO.parent / "shared" / "data" / "jackal-odometry-1ms.p"
 
 
@@ -18,6 +30,20 @@ def shared_recording() -> Path:
     if not SHARED_RECORDING.is_file():
         pytest.skip(f"shared recording not found at {SHARED_RECORDING} (a fresh clone has no ../shared)")
     return SHARED_RECORDING
+
+
+@pytest.fixture(scope="session")
+def tiny_run_template(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The TINY run (tests/runs.py), every stage complete, built once per session: never modify it."""
+    from tests.runs import build_tiny_run
+
+    return build_tiny_run(tmp_path_factory.mktemp("tiny") / "run")
+
+
+@pytest.fixture
+def tiny_run(tiny_run_template: Path, tmp_path: Path) -> Path:
+    """A copy of the TINY run of this test's own, to change or damage."""
+    return Path(shutil.copytree(tiny_run_template, tmp_path / "run", symlinks=True))
 
 
 @pytest.fixture(scope="module")

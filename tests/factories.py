@@ -14,17 +14,21 @@ from pathlib import Path
 
 import numpy as np
 from rosbags.rosbag1 import Writer as Ros1Writer
-from rosbags.rosbag2 import StoragePlugin, Writer as Ros2Writer
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Ros2Writer
 from rosbags.typesys import Stores, get_typestore
 
 from lfhcp_data.kernels.frames import world_to_body
 from lfhcp_data.sources import Odometry
+from lfhcp_data.store.manifest import CodeRecord
 
 RATE_HZ = 50.0
 BAG_START_S = 1_700_000_000  # an epoch start, as in a real bag
 ODOM_TYPE = "nav_msgs/msg/Odometry"
 TWIST_TYPE = "geometry_msgs/msg/Twist"
 TWIST_STAMPED_TYPE = "geometry_msgs/msg/TwistStamped"
+#: The code record of a manifest a test writes by hand (no stage ran).
+NO_CODE = CodeRecord(sha256="0" * 64, modules={}, packages={})
 
 
 def quat_from_euler(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:

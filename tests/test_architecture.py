@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from lfhcp_data.cli.schemas import SCHEMAS_DIR, render_all
+from lfhcp_data.cli.schemas import render_all, shipped_schemas
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -24,7 +24,7 @@ def test_import_layers_hold():
 
 def test_schemas_folder_is_up_to_date():
     expected = render_all()
-    on_disk = {p.name: p.read_text() for p in SCHEMAS_DIR.glob("*.json")}
+    on_disk = {p.name: p.read_text() for p in shipped_schemas().iterdir() if p.name.endswith(".json")}
     stale = sorted(n for n in expected if on_disk.get(n) != expected[n])
     extra = sorted(set(on_disk) - set(expected))
     assert not stale and not extra, f"schemas/ is out of date ({stale} differ, {extra} unexpected): run `make schemas`"

@@ -2,8 +2,9 @@
 
 ``lfhcp-data coverage --run DIR`` runs stage ``coverage`` (skipped when complete) and prints its
 result; ``lfhcp-data coverage DATASET`` scores a published version or a render folder (path or
-fsspec URL) without touching any run; ``--against OTHER`` adds a second dataset side by side. Both
-use the pipeline's ``[coverage]`` table (``--pipeline``, ``--set coverage.pairs=false``).
+fsspec URL) without writing any run; ``--against OTHER`` adds a second dataset side by side. Both
+use the pipeline's ``[coverage]`` table (``--pipeline``, ``--set coverage.pairs=false``; by default
+the run's recorded pipeline, else quick).
 """
 
 from __future__ import annotations
@@ -15,72 +16,46 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..config.run_pipeline import RunPipeline
 from ..kernels.coverage import COMPONENTS
-from ..stages.coverage import COVERAGE_FILE, Coverage, dataset_coverage, load_coverage
+from ..layout import COVERAGE, COVERAGE_DOCUMENT, RENDER
+from ..stages.coverage import Coverage, dataset_coverage, load_coverage
 from ..stages.runner import run_stages
-from .common import (
-    DEFAULT_RUN,
-    DEFAULT_WORKERS,
-    ExecutorOpt,
-    PipelineOpt,
-    RunOpt,
-    RunOptionOpt,
-    SchedulerOpt,
-    SetOpt,
-    WaitOpt,
-    WorkersOpt,
-    console,
-    options,
-    reports_errors,
-    resolve,
-)
-from .dataset import StorageOpt, storage_options
+from .options import Execution, JsonOpt, PipelineChoice, RunStore, command, console
+
+app = typer.Typer()
 
 DatasetArg = Annotated[
     str | None,
     typer.Argument(help="A dataset: a published version or a run's render folder, path or fsspec URL. Without it: the run's stage 'coverage'.", show_default=False),
 ]
 AgainstOpt = Annotated[str | None, typer.Option("--against", help="A second dataset (folder or URL), printed side by side.")]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Print the coverage documents as JSON instead of tables.")]
 SECTION_ENDS = (0, 4, 10)  # Table II's rules: after 4, 3 and 2 components
 
 
-def register(app: typer.Typer) -> None:
-    """Add ``coverage`` to ``app``."""
-
-    @app.command(name="coverage")
-    @reports_errors
-    def coverage(
-        dataset: DatasetArg = None,
-        against: AgainstOpt = None,
-        run: RunOpt = DEFAULT_RUN,
-        run_option: RunOptionOpt = None,
-        pipeline: PipelineOpt = "quick",
-        set_: SetOpt = None,
-        wait: WaitOpt = 0.0,
-        workers: WorkersOpt = DEFAULT_WORKERS,
-        executor: ExecutorOpt = "local",
-        scheduler: SchedulerOpt = None,
-        storage_option: StorageOpt = None,
-        as_json: JsonOpt = False,
-    ) -> None:
-        """Dataset Coverage Score of all 15 component subsets (paper Table II), of DATASET or of the run."""
-        store, config = resolve(run, run_option, pipeline, set_)
-        fsspec_options = storage_options(storage_option)
-        run_options = options(wait_s=wait, workers=workers, executor=executor, scheduler=scheduler)
-        scored: list[tuple[str, Coverage]] = []
-        with run_options.pool:  # one executor (one Dask cluster) for the run's coverage and the datasets'
-            if dataset is None:
-                run_stages(store, config, run_options, ["coverage"])
-                scored.append((str(store.stage_dir("render")), load_coverage(store.stage_dir("coverage") / COVERAGE_FILE)))
-            others = [url for url in (dataset, against) if url is not None]
-            if others:
-                with run_options.open_executor() as pool:
-                    scored += [(url, dataset_coverage(url, config.coverage, fsspec_options, console=console, executor=pool)) for url in others]
-        if as_json:
-            typer.echo(json.dumps([{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2))
-            return
-        print_coverage(Console(), scored)
+@app.command(name="coverage")
+@command
+def coverage(dataset: DatasetArg = None, *, against: AgainstOpt = None, store: RunStore, choice: PipelineChoice,
+             execution: Execution, as_json: JsonOpt = False) -> None:
+    """Dataset Coverage Score of all 15 component subsets (paper Table II), of DATASET or of the run."""
+    run = store.run_dir()
+    others = [url for url in (dataset, against) if url is not None]
+    store.configure(*others)
+    run_options = execution.options()
+    scored: list[tuple[str, Coverage]] = []
+    with run_options.pool:  # one executor (one Dask cluster) for the run's coverage and the datasets'
+        if dataset is None:
+            pipeline = choice.resolve(run).pipeline
+            run_stages(run, pipeline.config, run_options, [COVERAGE], record=RunPipeline.of(pipeline))
+            scored.append((str(run.stage_dir(RENDER)), load_coverage(run.stage_dir(COVERAGE) / COVERAGE_DOCUMENT)))
+        if others:
+            config = choice.resolve(run, announce=False).pipeline.config.coverage
+            with run_options.open_executor() as pool:
+                scored += [(url, dataset_coverage(url, config, console=console, executor=pool)) for url in others]
+    if as_json:
+        typer.echo(json.dumps([{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2))
+        return
+    print_coverage(Console(), scored)
 
 
 def print_coverage(out: Console, scored: list[tuple[str, Coverage]]) -> None:

@@ -16,19 +16,11 @@ from ..dataset.publish import publish_run
 from ..dataset.reader import open_dataset
 from ..dataset.verify import verify_dataset
 from ..errors import InputError
-from ..store.run import RunDir
-from .common import DEFAULT_RUN, RunOpt, RunOptionOpt, console, key_values, reports_errors
+from .options import JsonOpt, RunStore, Storage, command, console, redacted
+
+app = typer.Typer()
 
 DestArg = Annotated[str, typer.Argument(help="A published version: folder or fsspec URL (e.g. s3://bucket/prefix/1.0.0).")]
-StorageOpt = Annotated[
-    list[str] | None,
-    typer.Option("--storage-option", help="fsspec option KEY=VALUE, e.g. endpoint_url=http://127.0.0.1:9000 (repeatable)."),
-]
-
-
-def storage_options(items: list[str] | None) -> dict[str, Any]:
-    """``--storage-option KEY=VALUE`` strings as fsspec options."""
-    return key_values(items, "--storage-option")
 
 
 def parse_splits(text: str | None, seed: int | None) -> SplitDefaults:
@@ -50,95 +42,89 @@ def parse_splits(text: str | None, seed: int | None) -> SplitDefaults:
         raise InputError("--splits", text or "", str(exc).splitlines()[-1], "give non-negative fractions summing to 1") from None
 
 
-def register(app: typer.Typer) -> None:
-    """Add ``publish``, ``verify`` and ``inspect`` to ``app``."""
+@app.command()
+@command
+def publish(
+    *,
+    to: Annotated[str, typer.Option("--to", help="Folder or fsspec URL; version X.Y.Z is written to DEST/X.Y.Z/.")],
+    version: Annotated[str, typer.Option("--version", help="Dataset version, semver X.Y.Z; immutable once published.")],
+    licence: Annotated[str | None, typer.Option("--licence", help="Licence of the data (default: config's licence, else CC-BY-4.0).")] = None,
+    splits: Annotated[str | None, typer.Option("--splits", help="Default train,val,test fractions, e.g. 0.8,0.1,0.1.")] = None,
+    split_seed: Annotated[int | None, typer.Option("--split-seed", help="Default seed of the split.")] = None,
+    store: RunStore,
+) -> None:
+    """Publish a run's render output as DEST/X.Y.Z/: data, manifest, card, report; dataset.json last."""
+    words = ["lfhcp-data", "publish", "--run", store.run, "--to", to, "--version", version]
+    for flag, value in (("--licence", licence), ("--splits", splits), ("--split-seed", split_seed)):
+        if value is not None:
+            words += [flag, str(value)]
+    words += [f"--storage-option={key}={value}" for key, value in store.storage_options.items()]
+    store.configure(to)
+    result = publish_run(store.run_dir(), to, version, licence=licence, splits=parse_splits(splits, split_seed),
+                         command=shlex.join(redacted(words)), console=console)
+    c = result.info.counts
+    if result.status == "unchanged":
+        console.print(f"[green]✓[/] {result.url}: already published with this content ({result.info.fingerprint[:12]}), nothing to do", soft_wrap=True)
+    else:
+        console.print(f"[green]✓[/] published {result.url}: {c.sequences:,} sequences, {c.scans:,} scans, fingerprint {result.info.fingerprint[:12]}", soft_wrap=True)
 
-    @app.command()
-    @reports_errors
-    def publish(
-        to: Annotated[str, typer.Option("--to", help="Folder or fsspec URL; version X.Y.Z is written to DEST/X.Y.Z/.")],
-        version: Annotated[str, typer.Option("--version", help="Dataset version, semver X.Y.Z; immutable once published.")],
-        run: RunOpt = DEFAULT_RUN,
-        run_option: RunOptionOpt = None,
-        licence: Annotated[str | None, typer.Option("--licence", help="Licence of the data (default: config's licence, else CC-BY-4.0).")] = None,
-        splits: Annotated[str | None, typer.Option("--splits", help="Default train,val,test fractions, e.g. 0.8,0.1,0.1.")] = None,
-        split_seed: Annotated[int | None, typer.Option("--split-seed", help="Default seed of the split.")] = None,
-        storage_option: StorageOpt = None,
-    ) -> None:
-        """Publish a run's render output as DEST/X.Y.Z/: data, manifest, card, report; dataset.json last."""
-        words = ["lfhcp-data", "publish", "--run", str(run), "--to", to, "--version", version]
-        for flag, value in (("--licence", licence), ("--splits", splits), ("--split-seed", split_seed)):
-            if value is not None:
-                words += [flag, str(value)]
-        result = publish_run(RunDir(run, key_values(run_option, "--run-option")), to, version, licence=licence, splits=parse_splits(splits, split_seed), command=shlex.join(words),
-                             storage_options=storage_options(storage_option), console=console)
-        c = result.info.counts
-        if result.status == "unchanged":
-            console.print(f"[green]✓[/] {result.url}: already published with this content ({result.info.fingerprint[:12]}), nothing to do", soft_wrap=True)
-        else:
-            console.print(f"[green]✓[/] published {result.url}: {c.sequences:,} sequences, {c.scans:,} scans, fingerprint {result.info.fingerprint[:12]}", soft_wrap=True)
 
-    @app.command()
-    @reports_errors
-    def verify(
-        dest: DestArg,
-        quick: Annotated[bool, typer.Option("--quick", help="Check sizes and metadata only, not sha256.")] = False,
-        storage_option: StorageOpt = None,
-    ) -> None:
-        """Check every file of a published version (or a run's render folder) against its manifest; exit 1 if any is bad."""
-        report = verify_dataset(dest, quick=quick, storage_options=storage_options(storage_option), console=console)
-        out = Console(soft_wrap=True)
-        mode = "sizes and metadata" if quick else "sha256, sizes and metadata"
-        if report.ok:
-            out.print(f"[green]✓ intact[/] {report.url} ({report.kind}): {report.files} files, {report.bytes / 1e6:,.1f} MB, {mode} checked", soft_wrap=True)
-            return
-        for p in report.problems:
-            out.print(f"[red]✗[/] {p.file}: {p.problem}", highlight=False, soft_wrap=True)
-        out.print(f"[bold red]{len(report.problems)} problem(s)[/] in {report.url} ({mode} checked)", soft_wrap=True)
-        raise typer.Exit(1)
+@app.command()
+@command
+def verify(dest: DestArg, *, quick: Annotated[bool, typer.Option("--quick", help="Check sizes and metadata only, not sha256.")] = False,
+           storage: Storage) -> None:
+    """Check every file of a published version (or a run's render folder) against its manifest; exit 1 if any is bad."""
+    storage.configure(dest)
+    report = verify_dataset(dest, quick=quick, console=console)
+    out = Console(soft_wrap=True)
+    mode = "sizes and metadata" if quick else "sha256, sizes and metadata"
+    if report.ok:
+        out.print(f"[green]✓ intact[/] {report.url} ({report.kind}): {report.files} files, {report.bytes / 1e6:,.1f} MB, {mode} checked", soft_wrap=True)
+        return
+    for p in report.problems:
+        out.print(f"[red]✗[/] {p.file}: {p.problem}", highlight=False, soft_wrap=True)
+    out.print(f"[bold red]{len(report.problems)} problem(s)[/] in {report.url} ({mode} checked)", soft_wrap=True)
+    raise typer.Exit(1)
 
-    @app.command()
-    @reports_errors
-    def inspect(
-        dest: DestArg,
-        as_json: Annotated[bool, typer.Option("--json", help="Print dataset.json plus file totals as JSON.")] = False,
-        storage_option: StorageOpt = None,
-    ) -> None:
-        """Summarise a published version: version, format, counts, shapes, bytes, DCS, lineage, command."""
-        dataset = open_dataset(dest, storage_options(storage_option))
-        info, rows = dataset.info, dataset.manifest()
-        stored = sum(r.bytes for r in rows)
-        raw = sum(_nbytes(a.dtype, a.shape) for a in info.arrays.values())
-        if as_json:
-            typer.echo(json.dumps({**info.model_dump(mode="json"), "files": len(rows), "bytes": stored, "array_bytes_uncompressed": raw}, indent=2))
-            return
-        out = Console(soft_wrap=True)
-        c = info.counts
-        out.print(f"[bold]{dataset.url}[/]  version [bold]{info.version}[/]  format {info.format}  licence {info.licence}")
-        out.print(f"fingerprint {info.fingerprint}  published {info.created_at:%Y-%m-%d %H:%M} UTC by lfhcp-data {info.package_version}")
-        out.print(f"{c.sequences:,} sequences from {c.windows:,} windows ({c.critical_sequences:,} critical, {c.open_space_sequences:,} open-space), "
-                  f"{c.scans:,} scans, {c.critical_obstacles:,} critical and {c.random_obstacles:,} random obstacles")
-        out.print(f"{len(rows)} files, {stored / 1e6:,.1f} MB stored ({raw / max(stored, 1):.1f}x smaller than the raw arrays)")
-        arrays = Table(title="dataset.zarr")
-        for col in ("array", "dtype", "shape", "chunk", "shard"):
-            arrays.add_column(col)
-        for name, a in info.arrays.items():
-            arrays.add_row(name, a.dtype, str(tuple(a.shape)), str(a.chunks[0]), str(a.shards[0]))
-        out.print(arrays)
-        if info.dcs is not None:
-            dcs = Table(title="coverage (DCS %)")
-            dcs.add_column("components")
-            dcs.add_column("DCS", justify="right")
-            for s in info.dcs.subsets:
-                dcs.add_row(", ".join(s.components), f"{s.dcs:.2f}")
-            out.print(dcs)
-        lineage = Table(title="lineage")
-        for col in ("stage", "code", "fingerprint"):
-            lineage.add_column(col)
-        for name, s in info.lineage.items():
-            lineage.add_row(name, s.code_version, s.fingerprint[:16])
-        out.print(lineage)
-        out.print(f"command: {info.command}", highlight=False)
+@app.command()
+@command
+def inspect(dest: DestArg, *, as_json: JsonOpt = False, storage: Storage) -> None:
+    """Summarise a published version: version, format, counts, shapes, bytes, DCS, lineage, command."""
+    storage.configure(dest)
+    dataset = open_dataset(dest)
+    info, rows = dataset.info, dataset.manifest()
+    stored = sum(r.bytes for r in rows)
+    raw = sum(_nbytes(a.dtype, a.shape) for a in info.arrays.values())
+    if as_json:
+        typer.echo(json.dumps({**info.model_dump(mode="json"), "files": len(rows), "bytes": stored, "array_bytes_uncompressed": raw}, indent=2))
+        return
+    out = Console(soft_wrap=True)
+    c = info.counts
+    out.print(f"[bold]{dataset.url}[/]  version [bold]{info.version}[/]  format {info.format}  licence {info.licence}")
+    out.print(f"fingerprint {info.fingerprint}  published {info.created_at:%Y-%m-%d %H:%M} UTC by lfhcp-data {info.package_version}")
+    out.print(f"{c.sequences:,} sequences from {c.windows:,} windows ({c.critical_sequences:,} critical, {c.open_space_sequences:,} open-space), "
+              f"{c.scans:,} scans, {c.critical_obstacles:,} critical and {c.random_obstacles:,} random obstacles")
+    out.print(f"{len(rows)} files, {stored / 1e6:,.1f} MB stored ({raw / max(stored, 1):.1f}x smaller than the raw arrays)")
+    arrays = Table(title="dataset.zarr")
+    for col in ("array", "dtype", "shape", "chunk", "shard"):
+        arrays.add_column(col)
+    for name, a in info.arrays.items():
+        arrays.add_row(name, a.dtype, str(tuple(a.shape)), str(a.chunks[0]), str(a.shards[0]))
+    out.print(arrays)
+    if info.dcs is not None:
+        dcs = Table(title="coverage (DCS %)")
+        dcs.add_column("components")
+        dcs.add_column("DCS", justify="right")
+        for s in info.dcs.subsets:
+            dcs.add_row(", ".join(s.components), f"{s.dcs:.2f}")
+        out.print(dcs)
+    lineage = Table(title="lineage")
+    for col in ("stage", "code", "fingerprint"):
+        lineage.add_column(col)
+    for name, s in info.lineage.items():
+        lineage.add_row(name, s.code_version[:16], s.fingerprint[:16])
+    out.print(lineage)
+    out.print(f"command: {info.command}", highlight=False)
 
 
 def _nbytes(dtype: str, shape: list[int]) -> int:

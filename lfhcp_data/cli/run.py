@@ -1,4 +1,4 @@
-"""``generate`` (every stage in order) and one command per stage."""
+"""``generate`` (every stage in order) and one command per stage, all with the same options."""
 
 from __future__ import annotations
 
@@ -6,92 +6,53 @@ from typing import Annotated
 
 import typer
 
+from ..config.run_pipeline import RunPipeline
 from ..stages.registry import PIPELINE
 from ..stages.runner import run_stages
-from .common import (
-    DEFAULT_RUN,
-    DEFAULT_WORKERS,
-    DeviceOpt,
-    ExecutorOpt,
-    PipelineOpt,
-    RunOpt,
-    RunOptionOpt,
-    SchedulerOpt,
-    SetOpt,
-    WaitOpt,
-    WorkersOpt,
-    options,
-    reports_errors,
-    resolve,
-)
+from .options import Execution, PipelineChoice, RunStore, command
+
+app = typer.Typer()
 
 SourcesArg = Annotated[
     list[str] | None,
-    typer.Argument(help="Odometry: a pickle, Parquet/CSV, ROS 1 bag, ROS 2 bag, or 'synthetic' (the default)."),
+    typer.Argument(help="Odometry: a pickle, Parquet/CSV, ROS 1 bag, ROS 2 bag, or 'synthetic' (the default).", show_default=False),
 ]
 
 
-def register(app: typer.Typer) -> None:
-    """Add ``generate``, ``ingest`` and every other stage's command to ``app``."""
-
-    @app.command()
-    @reports_errors
-    def generate(
-        sources: SourcesArg = None,
-        run: RunOpt = DEFAULT_RUN,
-        run_option: RunOptionOpt = None,
-        pipeline: PipelineOpt = "quick",
-        set_: SetOpt = None,
-        wait: WaitOpt = 0.0,
-        workers: WorkersOpt = DEFAULT_WORKERS,
-        device: DeviceOpt = "cpu",
-        executor: ExecutorOpt = "local",
-        scheduler: SchedulerOpt = None,
-    ) -> None:
-        """Run every stage in order, skipping those already complete for the current configuration.
-
-        Without SOURCE, a run reuses the recordings it was built from (a new run uses 'synthetic').
-        """
-        _execute(None, run, run_option, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait,
-                 workers=workers, device=device, executor=executor, scheduler=scheduler)
-
-    @app.command()
-    @reports_errors
-    def ingest(
-        sources: SourcesArg = None,
-        run: RunOpt = DEFAULT_RUN,
-        run_option: RunOptionOpt = None,
-        pipeline: PipelineOpt = "quick",
-        set_: SetOpt = None,
-        wait: WaitOpt = 0.0,
-    ) -> None:
-        """Read odometry recordings into the run's typed 50 Hz table (stage 'ingest')."""
-        _execute(["ingest"], run, run_option, pipeline, set_, sources=tuple(sources) if sources else None, wait_s=wait)
-
-    for stage in PIPELINE:
-        if stage.name not in ("ingest", "coverage"):  # both take a positional argument of their own
-            _register_stage(app, stage.name, (type(stage).__doc__ or "").strip().splitlines()[0])
+def execute(names: list[str] | None, store: RunStore, choice: PipelineChoice, execution: Execution, sources: list[str] | None = None) -> None:
+    """Resolve the run and its pipeline, then run the named stages (None: all), recording the pipeline in the run."""
+    run = store.run_dir()
+    options = execution.options(sources=tuple(sources) if sources else None)
+    pipeline = choice.resolve(run).pipeline
+    run_stages(run, pipeline.config, options, names, record=RunPipeline.of(pipeline))
 
 
-def _execute(names: list[str] | None, run: str, run_option: list[str] | None, pipeline: str, overrides: list[str] | None, **run_options) -> None:  # type: ignore[no-untyped-def]
-    """Resolve the run and pipeline, then run the named stages (None: all) with these RunOptions."""
-    store, config = resolve(run, run_option, pipeline, overrides)
-    run_stages(store, config, options(**run_options), names)
+@app.command()
+@command
+def generate(sources: SourcesArg = None, *, store: RunStore, choice: PipelineChoice, execution: Execution) -> None:
+    """Run every stage in order, skipping those already complete for the current configuration.
+
+    Without SOURCE, a run reuses the recordings it was built from (a new run uses 'synthetic');
+    without --pipeline, it uses the pipeline it was made with.
+    """
+    execute(None, store, choice, execution, sources)
 
 
-def _register_stage(app: typer.Typer, name: str, summary: str) -> None:
-    def command(
-        run: RunOpt = DEFAULT_RUN,
-        run_option: RunOptionOpt = None,
-        pipeline: PipelineOpt = "quick",
-        set_: SetOpt = None,
-        wait: WaitOpt = 0.0,
-        workers: WorkersOpt = DEFAULT_WORKERS,
-        device: DeviceOpt = "cpu",
-        executor: ExecutorOpt = "local",
-        scheduler: SchedulerOpt = None,
-    ) -> None:
-        _execute([name], run, run_option, pipeline, set_, wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler)
+@app.command()
+@command
+def ingest(sources: SourcesArg = None, *, store: RunStore, choice: PipelineChoice, execution: Execution) -> None:
+    """Read odometry recordings into the run's typed 50 Hz table (stage 'ingest')."""
+    execute(["ingest"], store, choice, execution, sources)
 
-    command.__doc__ = f"Run stage '{name}' alone (its upstream must be complete): {summary}"
-    app.command(name=name)(reports_errors(command))
+
+def _stage_command(name: str, summary: str) -> None:
+    def stage_command(*, store: RunStore, choice: PipelineChoice, execution: Execution) -> None:
+        execute([name], store, choice, execution)
+
+    stage_command.__doc__ = f"Run stage '{name}' alone (its upstream must be complete): {summary}"
+    app.command(name=name)(command(stage_command))
+
+
+for _stage in PIPELINE:
+    if _stage.name not in ("ingest", "coverage"):  # both take a positional argument of their own
+        _stage_command(_stage.name, (type(_stage).__doc__ or "").strip().splitlines()[0])

@@ -1,12 +1,14 @@
-"""Export the JSON Schemas of everything we write to ``schemas/``; a test keeps them in sync.
+"""The JSON Schemas of everything we write, shipped in ``lfhcp_data/schemas/``; a test keeps them in sync.
 
-Run ``lfhcp-data schemas`` (or ``make schemas``) after changing a model.
+``lfhcp-data schemas`` lists the shipped files; ``lfhcp-data schemas DIR`` writes them there (``make
+schemas`` regenerates the package's copy after a model changes).
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -21,7 +23,12 @@ from ..stages.ingest import ODOMETRY_TABLE_SCHEMA
 from ..stages.window import INDEX_SCHEMA
 from ..store.manifest import StageManifest
 
-SCHEMAS_DIR = Path(__file__).resolve().parents[2] / "schemas"
+app = typer.Typer()
+
+
+def shipped_schemas() -> Any:
+    """The folder of the schemas shipped as package data (a Traversable)."""
+    return resources.files("lfhcp_data") / "schemas"
 
 
 def arrow_schema_json(schema: pa.Schema, title: str) -> dict[str, Any]:
@@ -62,11 +69,13 @@ def write_all(folder: Path) -> list[Path]:
     return written
 
 
-def register(app: typer.Typer) -> None:
-    """Add ``schemas`` to ``app``."""
-
-    @app.command()
-    def schemas(folder: Annotated[Path, typer.Argument(help="Where to write the schemas.")] = SCHEMAS_DIR) -> None:
-        """Export the JSON Schemas of manifests, configuration and tables (keeps schemas/ current)."""
-        for path in write_all(folder):
-            typer.echo(path)
+@app.command()
+def schemas(folder: Annotated[Path | None, typer.Argument(help="Where to write every schema; without it, list the shipped ones.", show_default=False)] = None) -> None:
+    """The JSON Schemas of manifests, configuration, tables and documents: list them, or write them to FOLDER."""
+    if folder is None:
+        for entry in sorted(shipped_schemas().iterdir(), key=lambda e: e.name):
+            if entry.name.endswith(".json"):
+                typer.echo(entry)
+        return
+    for path in write_all(folder):
+        typer.echo(path)

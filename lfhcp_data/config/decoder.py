@@ -1,8 +1,9 @@
 """Parameters of the differentiable decoder d, the Ego-Planner problem of METHOD.md section 3.
 
-The defaults are the public code's ``optimization_params`` (``LfH/params.json``) and its knot
-spacing; the solver fields bound the batched semi-smooth Newton iteration of
-``lfhcp_data.kernels.decoder``.
+The defaults are the kernel's (:class:`lfhcp_data.kernels.decoder.params.DecoderParams`: the public
+code's ``optimization_params`` of ``LfH/params.json`` and its knot spacing); the solver fields bound
+the batched semi-smooth Newton iteration. This model checks every range once; :meth:`DecoderConfig.params`
+hands the kernel plain numbers.
 """
 
 from __future__ import annotations
@@ -13,33 +14,35 @@ from pydantic import Field, field_validator
 
 from .base import StrictModel
 
-KNOT_DT_S = 0.15
-"""The knot spacing of every plan (s), ``lfhcp_data.kernels.bspline.KNOT_DT``, which this layer cannot import."""
+from ..kernels.bspline import KNOT_DT as KNOT_DT_S
+from ..kernels.decoder.params import DecoderParams
+
+DEFAULT = DecoderParams()
 
 
 class DecoderConfig(StrictModel):
     """Weights, limits, clearance and knot spacing of the decoder's objective, plus solver caps."""
 
     smoothness_weight: float = Field(
-        1.0,
+        DEFAULT.smoothness_weight,
         gt=0.0,
         description="ls: weight of sum(acc^2 + jerk^2), the raw 2nd and 3rd differences of the control points (1/m^2).",
     )
     collision_weight: float = Field(
-        0.1, ge=0.0, description="lc: weight of the squared collision hinges, in m (1/m^2)."
+        DEFAULT.collision_weight, ge=0.0, description="lc: weight of the squared collision hinges, in m (1/m^2)."
     )
     feasibility_weight: float = Field(
-        1.0,
+        DEFAULT.feasibility_weight,
         ge=0.0,
         description=(
             "lf: weight of the squared velocity (m/s, divided by dt^2) and acceleration (m/s^2) limit hinges "
             "(a dimensionless multiplier, the public code's lambda_feasibility)."
         ),
     )
-    max_velocity: float = Field(2.0, ge=0.0, description="vmax: per-axis velocity limit (m/s).")
-    max_acceleration: float = Field(10.0, ge=0.0, description="amax: per-axis acceleration limit (m/s^2).")
+    max_velocity: float = Field(DEFAULT.max_velocity, ge=0.0, description="vmax: per-axis velocity limit (m/s).")
+    max_acceleration: float = Field(DEFAULT.max_acceleration, ge=0.0, description="amax: per-axis acceleration limit (m/s^2).")
     clearance: float = Field(
-        0.4, ge=0.0, description="Distance kept from an obstacle's surface, also widening the activation test (m)."
+        DEFAULT.clearance, ge=0.0, description="Distance kept from an obstacle's surface, also widening the activation test (m)."
     )
     knot_dt: float = Field(
         KNOT_DT_S,
@@ -52,10 +55,10 @@ class DecoderConfig(StrictModel):
         ),
     )
     max_iterations: int = Field(
-        50, ge=1, le=10_000, description="Newton steps before a sample falls back to the obstacle-free plan (steps)."
+        DEFAULT.max_iterations, ge=1, le=10_000, description="Newton steps before a sample falls back to the obstacle-free plan (steps)."
     )
     undamped_steps: int = Field(
-        8,
+        DEFAULT.undamped_steps,
         ge=0,
         le=10_000,
         description=(
@@ -64,10 +67,18 @@ class DecoderConfig(StrictModel):
         ),
     )
     step_tolerance: float = Field(
-        1e-10,
+        DEFAULT.step_tolerance,
         gt=0.0,
         description="A sample has converged once its Newton step is at most this long in every coordinate (m).",
     )
+
+    def params(self) -> DecoderParams:
+        """The kernel's parameters of this configuration."""
+        return DecoderParams(
+            smoothness_weight=self.smoothness_weight, collision_weight=self.collision_weight, feasibility_weight=self.feasibility_weight,
+            max_velocity=self.max_velocity, max_acceleration=self.max_acceleration, clearance=self.clearance, knot_dt=self.knot_dt,
+            max_iterations=self.max_iterations, undamped_steps=self.undamped_steps, step_tolerance=self.step_tolerance,
+        )
 
     @field_validator("knot_dt", mode="before")
     @classmethod

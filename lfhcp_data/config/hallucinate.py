@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from .base import StrictModel
+from .base import MAX_SEED, StrictModel
 from .decoder import DecoderConfig
 
 PUBLIC_LOG_VARIANCE_MIN = math.log(1e-6)
@@ -25,8 +25,8 @@ class HallucinateConfig(StrictModel):
     # The network (METHOD.md section 4).
     n_obstacles: int = Field(10, ge=1, le=64, description="N: obstacles (autoregressive heads) per window (obstacles).")
     obstacle_radius: float = Field(0.5, gt=0, le=10, description="Radius of every hallucinated circle (m).")
-    encoder_channels: tuple[int, ...] = Field((16, 32, 64), min_length=1, max_length=8, description="Output channels of the Conv1d layers (channels).")
-    encoder_kernels: tuple[int, ...] = Field((5, 5, 3), min_length=1, max_length=8, description="Kernel size of each Conv1d layer (steps).")
+    encoder_channels: tuple[int, ...] = Field((16, 32, 64), strict=False, min_length=1, max_length=8, description="Output channels of the Conv1d layers (channels).")
+    encoder_kernels: tuple[int, ...] = Field((5, 5, 3), strict=False, min_length=1, max_length=8, description="Kernel size of each Conv1d layer (steps).")
     encoder_stride: int = Field(2, ge=1, le=8, description="Stride of every Conv1d layer (steps).")
     log_variance_min: float = Field(PUBLIC_LOG_VARIANCE_MIN, ge=-50, le=0, description="Lower clamp of the predicted log-variance of a centre (log m^2; public code log 1e-6).")
 
@@ -58,7 +58,7 @@ class HallucinateConfig(StrictModel):
     validation_windows: int = Field(128, ge=1, le=1_000_000, description="Held-out windows evaluated every epoch, the same ones each time (windows).")
 
     # Reproducibility, resume and report.
-    seed: int = Field(0, ge=0, description="Seed of the initial weights, the split, the shuffles, the flips and the sampling.")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the initial weights, the split, the shuffles, the flips and the sampling.")
     deterministic: bool = Field(True, description="Use torch's deterministic algorithms, so a resumed run ends with the same weights as an uninterrupted one.")
     checkpoint_every: int = Field(25, ge=1, le=1_000_000, description="Epochs between checkpoints (epochs).")
     reconstruction_windows: int = Field(16, ge=0, le=10_000, description="Windows whose phase-1 and phase-2 reconstructions are saved for the report (windows).")

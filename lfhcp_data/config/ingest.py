@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
-from lfhcp_data.config.base import StrictModel
+from lfhcp_data.config.base import MAX_SEED, StrictModel
 
 TOPIC_PATTERN = r"^/\S*$"
 
@@ -17,7 +17,7 @@ class SyntheticConfig(StrictModel):
     first-order lag under acceleration limits.
     """
 
-    seed: int = Field(0, ge=0, description="Seed of the random goals, speeds and stops (integer).")
+    seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the random goals, speeds and stops (integer).")
     duration_s: float = Field(
         120.0, gt=0, le=86_400, description="Length of the recording, s (120 s = 6,000 steps at 50 Hz)."
     )
@@ -69,6 +69,22 @@ class SyntheticConfig(StrictModel):
                 f"cruise_speed_max ({self.cruise_speed_max}) must not exceed max_speed ({self.max_speed})"
             )
         return self
+
+
+class PhysicalLimits(StrictModel):
+    """The largest values a recording of a ground robot may hold; anything beyond is refused as corrupt.
+
+    The defaults are for the class of robot the method was made for (a Clearpath Jackal: top speed
+    2.0 m/s, yaw rate about 4 rad/s) with room for faster ground robots, and for positions in any
+    Earth-fixed frame (a UTM northing is below 1e7 m). A recording that breaks one names the field
+    and the row; raise the limit for a robot that is really faster.
+    """
+
+    max_position: float = Field(1e7, gt=0, le=1e9, description="Largest |x|, |y| or |z| of a position (m).")
+    max_speed: float = Field(10.0, gt=0, le=1e4, description="Largest norm of a linear velocity (m/s; Jackal 2.0).")
+    max_angular_rate: float = Field(20.0, gt=0, le=1e4, description="Largest norm of an angular velocity (rad/s; Jackal about 4).")
+    max_command_speed: float = Field(10.0, gt=0, le=1e4, description="Largest |commanded linear velocity| (m/s).")
+    max_command_angular_rate: float = Field(20.0, gt=0, le=1e4, description="Largest |commanded angular velocity| (rad/s).")
 
 
 class IngestConfig(StrictModel):
@@ -124,6 +140,7 @@ class IngestConfig(StrictModel):
     synthetic: SyntheticConfig = Field(
         default_factory=SyntheticConfig, description="The simulated robot of the synthetic source."
     )
+    limits: PhysicalLimits = Field(default_factory=PhysicalLimits, description="Physical bounds every recording's values must keep.")
 
     @model_validator(mode="after")
     def _gap_covers_a_period(self) -> IngestConfig:

@@ -1,9 +1,19 @@
-"""A pipeline file (TOML, one table per stage) plus ``--set stage.key=value`` overrides, validated strictly."""
+"""A pipeline: a TOML file (one table per stage) plus ``--set stage.key=value`` overrides, validated strictly.
+
+The named pipelines (``quick``, ``paper``, ...) ship inside the package (``lfhcp_data/pipelines/``,
+read with :mod:`importlib.resources`), so a wheel install has them; any other TOML file is given by
+path. Overrides apply on top of the file with every default filled in, so one nested key
+(``--set coverage.r.resolution=0.05``) changes that key alone. Every error names the file or the
+``--set`` it comes from and the key.
+"""
 
 from __future__ import annotations
 
+import math
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -20,8 +30,12 @@ from .report import ReportConfig
 from .sample import SampleConfig
 from .window import WindowConfig
 
-PIPELINES_DIR = Path(__file__).resolve().parents[2] / "pipelines"
 DEFAULT_PIPELINE = "quick"
+
+
+def shipped_pipelines() -> Any:
+    """The folder of the pipelines shipped as package data (a Traversable: a folder, or inside a zip)."""
+    return resources.files("lfhcp_data") / "pipelines"
 
 
 class PipelineConfig(StrictModel):
@@ -37,18 +51,38 @@ class PipelineConfig(StrictModel):
     report: ReportConfig = Field(default_factory=ReportConfig, description="The self-contained HTML report.")
 
 
-def resolve_pipeline_path(name_or_path: str | Path) -> Path:
-    """A pipeline given by name (``quick``, ``paper``: files in the project's ``pipelines/``) or by path."""
+@dataclass(frozen=True)
+class Pipeline:
+    """A resolved pipeline: where it came from (a name or a file, and the overrides) and the configuration."""
+
+    source: str  # the name (``quick``) or the TOML file's path, as given
+    overrides: tuple[str, ...]
+    config: PipelineConfig
+
+
+def pipeline_names() -> list[str]:
+    """The names of the pipelines shipped with the package, sorted."""
+    return sorted(entry.name.removesuffix(".toml") for entry in shipped_pipelines().iterdir() if entry.name.endswith(".toml"))
+
+
+def pipeline_text(name_or_path: str | Path) -> tuple[str, str]:
+    """The TOML text of a pipeline given by name or path, and the label its errors carry."""
     candidate = Path(name_or_path)
     if candidate.suffix == ".toml" or candidate.exists():
         if not candidate.is_file():
-            raise InputError(str(candidate), "--pipeline", "no such pipeline file", "give a path to a .toml file or a name: quick, paper")
-        return candidate
-    named = PIPELINES_DIR / f"{name_or_path}.toml"
-    if not named.is_file():
-        known = ", ".join(sorted(p.stem for p in PIPELINES_DIR.glob("*.toml"))) or "none found"
-        raise InputError(str(name_or_path), "--pipeline", "unknown pipeline name", f"use one of: {known}, or a path to a .toml file")
-    return named
+            raise InputError(str(candidate), "--pipeline", "no such pipeline file", f"give a path to a .toml file or a name: {', '.join(pipeline_names())}")
+        return _decode(candidate.read_bytes(), str(candidate)), str(candidate)
+    shipped = shipped_pipelines() / f"{name_or_path}.toml"
+    if not shipped.is_file():
+        raise InputError(str(name_or_path), "--pipeline", "unknown pipeline name", f"use one of: {', '.join(pipeline_names())}, or a path to a .toml file")
+    return _decode(shipped.read_bytes(), f"{name_or_path}.toml"), f"{name_or_path}.toml"
+
+
+def _decode(data: bytes, label: str) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(label, "encoding", f"not UTF-8 text (byte {exc.start})", "save the pipeline file as UTF-8") from None
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -61,7 +95,33 @@ def parse_override(text: str) -> tuple[list[str], Any]:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
+    if isinstance(value, float) and not math.isfinite(value):
+        raise InputError("--set", text, f"{raw.strip()} is not a finite number", "give a finite value")
     return path, value
+
+
+def load_pipeline(name_or_path: str | Path = DEFAULT_PIPELINE, overrides: Sequence[str] = ()) -> Pipeline:
+    """Read a pipeline by name or path, fill in the defaults, apply ``overrides`` and validate."""
+    text, label = pipeline_text(name_or_path)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(label, "toml", f"not valid TOML ({exc})", "fix the syntax at the line shown") from None
+    base = validate_pipeline(raw, label)
+    return Pipeline(str(name_or_path), tuple(overrides), apply_overrides(base, overrides))
+
+
+def apply_overrides(base: PipelineConfig, overrides: Sequence[str], label: str = "--set") -> PipelineConfig:
+    """``base`` with each ``stage.key=value`` of ``overrides`` applied in order (a later one wins)."""
+    if not overrides:
+        return base
+    table = base.model_dump(mode="json")
+    origins: dict[tuple[str, ...], str] = {}
+    for text in overrides:
+        key_path, value = parse_override(text)
+        _set_nested(table, key_path, value, text)
+        origins[tuple(key_path)] = f"--set {text}"
+    return validate_pipeline(table, label, origins)
 
 
 def _set_nested(table: dict[str, Any], path: list[str], value: Any, origin: str) -> None:
@@ -73,6 +133,22 @@ def _set_nested(table: dict[str, Any], path: list[str], value: Any, origin: str)
     table[path[-1]] = value
 
 
+def validate_pipeline(raw: Mapping[str, Any], label: str, origins: Mapping[tuple[str, ...], str] | None = None) -> PipelineConfig:
+    """The configuration of ``raw`` (nested dicts), or an InputError naming the file ``label`` (or,
+    for a key set by an override, that ``--set``: ``origins`` maps key paths to them) and the key."""
+    origins = origins or {}
+    try:
+        return PipelineConfig.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = [str(p) for p in err["loc"]]
+        origin = next((o for key, o in origins.items() if tuple(loc[: len(key)]) == key or tuple(key[: len(loc)]) == tuple(loc)), label)
+        if err["type"] == "extra_forbidden":
+            allowed = ", ".join(_allowed_keys(PipelineConfig, loc)) or "(none)"
+            raise InputError(origin, ".".join(loc), "unknown key", f"check the spelling; valid keys here: {allowed}") from None
+        raise InputError(origin, ".".join(loc), err["msg"], f"give a valid value (got {err.get('input')!r})") from None
+
+
 def _allowed_keys(model: type[BaseModel], loc: Sequence[str | int]) -> list[str]:
     """The field names valid at the parent of ``loc`` (for 'did you mean' style messages)."""
     current: type[BaseModel] | None = model
@@ -81,27 +157,3 @@ def _allowed_keys(model: type[BaseModel], loc: Sequence[str | int]) -> list[str]
         annotation = field.annotation if field else None
         current = annotation if isinstance(annotation, type) and issubclass(annotation, BaseModel) else None
     return sorted(current.model_fields) if current else []
-
-
-def load_pipeline(name_or_path: str | Path = DEFAULT_PIPELINE, overrides: Sequence[str] = ()) -> tuple[PipelineConfig, Path]:
-    """Read, override and validate a pipeline; errors name the file (or the --set) and the key."""
-    path = resolve_pipeline_path(name_or_path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(str(path), "toml", f"not valid TOML ({exc})", "fix the syntax at the line shown") from None
-    origins: dict[tuple[str, ...], str] = {}
-    for text in overrides:
-        key_path, value = parse_override(text)
-        _set_nested(raw, key_path, value, text)
-        origins[tuple(key_path)] = f"--set {text}"
-    try:
-        return PipelineConfig.model_validate(raw), path
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = [str(p) for p in err["loc"]]
-        origin = origins.get(tuple(loc), str(path))
-        if err["type"] == "extra_forbidden":
-            allowed = ", ".join(_allowed_keys(PipelineConfig, loc)) or "(none)"
-            raise InputError(origin, ".".join(loc), "unknown key", f"check the spelling; valid keys here: {allowed}") from None
-        raise InputError(origin, ".".join(loc), err["msg"], f"give a valid value (got {err.get('input')!r})") from None

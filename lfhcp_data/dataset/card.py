@@ -48,8 +48,8 @@ def render_card(info: DatasetInfo, url: str) -> str:
         + f", seed {info.splits.seed}, blocks of {info.splits.block_steps} steps). Check the files with "
         f"`lfhcp-data verify {url}`.",
         f"## Licence\n\n{info.licence}",
-        "## Lineage\n\n" + _table(["stage", "code version", "fingerprint"], [
-            [name, s.code_version, f"`{s.fingerprint}`"] for name, s in info.lineage.items()
+        "## Lineage\n\n" + _table(["stage", "code", "fingerprint"], [
+            [name, f"`{s.code_version[:12]}`", f"`{s.fingerprint}`"] for name, s in info.lineage.items()
         ]),
         "## Configuration\n\n```json\n" + json.dumps(info.config, indent=2, sort_keys=True) + "\n```",
         "## Identity\n\n" + _table(["", ""], [

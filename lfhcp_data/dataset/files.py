@@ -14,15 +14,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import InputError
+from ..layout import DATASET_JSON, LOCK, MANIFEST_FILE, MARKERS, PUBLISH_CLAIM, TMP_PREFIX
 from ..store.hashing import hash_files
 from ..store.location import StorePath, list_files
-from ..store.paths import LOCK, TMP_PREFIX
-from ..store.run import MARKERS
-from .format import DATASET_JSON, MANIFEST_FILE, MANIFEST_SCHEMA, is_data_path
+from .format import MANIFEST_SCHEMA, is_data_path
 
 #: Names never listed in a manifest: the manifest itself, dataset.json (it holds the manifest's
 #: hash) and the run store's own files (stage manifest, markers, lock).
-UNLISTED = frozenset({MANIFEST_FILE, DATASET_JSON, LOCK, *MARKERS})
+UNLISTED = frozenset({MANIFEST_FILE, DATASET_JSON, LOCK, PUBLISH_CLAIM, *MARKERS})
 #: Suffix of the temporaries zarr's own LocalStore writes (``<key>.<uuid>.partial``) and leaves when
 #: killed. This package no longer writes a dataset through LocalStore, but a render folder of an
 #: older version, or one another zarr writer touched, may hold them: they are never data.

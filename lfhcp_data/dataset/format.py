@@ -22,29 +22,16 @@ from dataclasses import dataclass
 import pyarrow as pa
 
 from ..errors import InputError
+from ..layout import DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, README_FILE, REPORT_FILE, SAMPLES_FILE
 
 FORMAT_NAME = "lfhcp-dataset"
 FORMAT_MAJOR = 1
 FORMAT_VERSION = f"{FORMAT_NAME}/{FORMAT_MAJOR}"
 
-# Files of a dataset folder.
-DATASET_JSON = "dataset.json"
-DATASET_ZARR = "dataset.zarr"
-SAMPLES_FILE = "samples.parquet"
-MANIFEST_FILE = "manifest.parquet"
-README_FILE = "README.md"
-REPORT_FILE = "report.html"
 #: Files whose manifest rows make the content fingerprint (the data, not the card or the report).
 DATA_PATHS = (f"{DATASET_ZARR}/", SAMPLES_FILE)
 #: Everything a publish may leave in a version folder (used to clear an interrupted publish).
 DATASET_ENTRIES = frozenset({DATASET_JSON, DATASET_ZARR, SAMPLES_FILE, MANIFEST_FILE, README_FILE, REPORT_FILE})
-
-# Where publish finds things in a run, relative to the run directory.
-RENDER_STAGE = "render"
-COVERAGE_JSON = "coverage/coverage.json"
-REPORT_HTML = "report/report.html"
-#: A published version lives at ``<DEST>/<version>/``.
-VERSION_FOLDER = "{dest}/{version}"
 
 # Geometry of a sequence (METHOD.md section 7).
 STEPS = 47  # scans per sequence: plan steps 0, 5, ..., 230 at 10 Hz
@@ -144,3 +131,25 @@ def check_format(value: object, file: str) -> int:
 def is_data_path(path: str) -> bool:
     """Whether a manifest path belongs to the data (``dataset.zarr/**`` or ``samples.parquet``)."""
     return path == SAMPLES_FILE or path.startswith(DATA_PATHS[0])
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How a dataset's sequences are split into chunks and shards (from the group's attributes)."""
+
+    n_sequences: int
+    k_slots: int
+    rows_per_chunk: int
+    rows_per_shard: int
+
+    @property
+    def n_shards(self) -> int:
+        """Number of shard files per array: ceil(n_sequences / rows_per_shard)."""
+        return -(-self.n_sequences // self.rows_per_shard)
+
+    def shard_rows(self, shard_index: int) -> tuple[int, int]:
+        """The sequences ``[start, stop)`` of one shard (the last one may be short)."""
+        if not 0 <= shard_index < self.n_shards:
+            raise InputError(DATASET_ZARR, "shard_index", f"{shard_index} is outside 0 .. {self.n_shards - 1}", "write only the shards missing_shards lists")
+        start = shard_index * self.rows_per_shard
+        return start, min(self.n_sequences, start + self.rows_per_shard)

@@ -85,7 +85,8 @@ class StageLineage(_Model):
     """Identity of one stage output the dataset descends from."""
 
     fingerprint: str = Field(pattern=SHA256)
-    code_version: str
+    code_version: str = Field(description="sha256 of the code the stage ran: its modules' sources and the versions of the packages in code_packages (lfhcp-data 0.1.0 wrote a hand-set number here).")
+    code_packages: dict[str, str] = Field(default_factory=dict, description="Third-party distributions whose output reaches the stage's bytes -> version.")
     inputs: dict[str, str] = Field(description="Upstream stage fingerprints or source hashes.")
     package_version: str
 

@@ -6,57 +6,64 @@ against the render folder's manifest), ``README.md``, ``report.html``, ``manifes
 ``dataset.json`` last, so a version without dataset.json is never a dataset (readers refuse it).
 
 Immutability: if ``dataset.json`` already exists there, the same content fingerprint makes the
-publish a no-op and any other fingerprint is refused. A version folder without dataset.json is an
-interrupted publish: its files (only the format's own names are accepted there) are replaced.
+publish a no-op and any other fingerprint is refused. Before it writes anything, a publish leaves
+a claim (``.lfhcp-publish.json``: the fingerprint and every file it will write) in the version
+folder; a non-empty folder is accepted only as the interrupted publish such a claim describes, and
+then only the files it lists are resumed (kept when whole) or replaced: a file this package did not
+write is never deleted. An empty dataset is refused.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
+import os
 import shlex
 import shutil
 import sys
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 from rich.console import Console
 
-from ..version import __version__
 from ..errors import InputError, LfhcpError, StageError
+from ..layout import (
+    COVERAGE,
+    COVERAGE_DOCUMENT,
+    DATASET_JSON,
+    DATASET_ZARR,
+    INGEST,
+    MANIFEST_FILE,
+    PUBLISH_CLAIM,
+    README_FILE,
+    RENDER,
+    REPORT,
+    REPORT_FILE,
+    REPORT_PAGE,
+    SAMPLES_FILE,
+    TMP_PREFIX,
+    VERSION_FOLDER,
+)
 from ..progress import progress_bar
 from ..store import atomic
 from ..store.arrays import open_group
 from ..store.hashing import files_digest, sha256_file
-from ..store.location import StorePath, is_remote, storage_options_of, store_path
+from ..store.location import StorePath, configure_storage, is_remote, make_dirs, store_path
 from ..store.manifest import StageManifest
-from ..store.paths import TMP_PREFIX
 from ..store.run import RunDir
 from ..store.tables import read_parquet
+from ..version import __version__
 from .card import render_card
 from .files import FileRow, data_rows, manifest_bytes, parse_manifest
-from .format import (
-    COVERAGE_JSON,
-    DATASET_ENTRIES,
-    DATASET_JSON,
-    DATASET_ZARR,
-    MANIFEST_FILE,
-    README_FILE,
-    RENDER_STAGE,
-    REPORT_FILE,
-    REPORT_HTML,
-    SAMPLES_FILE,
-    SEMVER,
-    VERSION_FOLDER,
-)
+from .folder import DatasetFolder
+from .format import SEMVER
 from .info import DatasetInfo, DcsSummary, SourceRecording, SplitDefaults, StageLineage, counts_of
-from .reader import array_infos, is_local, json_object, parse_info, read_json_file, resolve
+from .reader import MAX_INFO_BYTES, array_infos, json_object, parse_info
 from .verify import verify_dataset
 
 DEFAULT_LICENCE = "CC-BY-4.0"
-UPLOAD_BATCH = 32  # files per fsspec put call (s3fs uploads a batch concurrently)
 
 
 @dataclass(frozen=True)
@@ -69,7 +76,7 @@ class PublishResult:
 
 
 def publish_run(
-    run: RunDir | Path | str,
+    run: RunDir | str,
     dest: str,
     version: str,
     *,
@@ -84,36 +91,43 @@ def publish_run(
     if not SEMVER.match(version):
         raise InputError("--version", "version", f"{version!r} is not a semantic version", "give X.Y.Z, e.g. 1.0.0")
     store = run if isinstance(run, RunDir) else RunDir(run)
-    render_dir = store.stage_dir(RENDER_STAGE)
+    render_dir = store.stage_dir(RENDER)
     manifests = _stage_manifests(store)
-    if RENDER_STAGE not in manifests:
-        raise StageError(f"{render_dir}: stage render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first")
+    if RENDER not in manifests:
+        raise StageError(f"{render_dir}: stage: render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first")
     data = data_rows(parse_manifest(read_parquet(render_dir / MANIFEST_FILE), str(render_dir / MANIFEST_FILE)))
 
     url = VERSION_FOLDER.format(dest=str(dest).rstrip("/"), version=version)
     info = _describe(manifests, store, render_dir, data, version, licence, splits or SplitDefaults(), command or shlex.join(sys.argv))
     card = render_card(info, url).encode()
-    report = store.root / REPORT_HTML
-    report_row = _report_row(manifests.get("report"), report)
+    report = store.stage_dir(REPORT) / REPORT_PAGE
+    report_row = _report_row(manifests.get(REPORT), report)
     listed = data + [FileRow(README_FILE, len(card), _sha(card))] + ([report_row] if report_row else [])
     manifest = manifest_bytes(listed)
     info = info.model_copy(update={"manifest_sha256": _sha(manifest)})
 
-    fs, root = resolve(url, storage_options)
-    if (old := _published(fs, root, url, info)) is not None:
+    if info.counts.sequences == 0:
+        raise InputError(str(render_dir / SAMPLES_FILE), "rows", "the run rendered no sequences, so there is nothing to publish",
+                         "check the run's filter and sample counts (lfhcp-data status, the report) and generate again")
+    configure_storage(url, storage_options or {})
+    target = store_path(url)
+    existing = DatasetFolder(url).files
+    if (old := _published(target, existing, url, info)) is not None:
         return PublishResult(url, "unchanged", old)
-    check = verify_dataset(str(render_dir), storage_options=storage_options_of(render_dir), console=console)
+    check = verify_dataset(str(render_dir), console=console)
     if not check.ok:
         listing = "; ".join(f"{p.file}: {p.problem}" for p in check.problems[:5])
-        raise LfhcpError(f"{render_dir}: the render output does not match its manifest ({listing}). Fix: delete {render_dir} and run render again")
-    _clear_interrupted(fs, root, url)
-    target = store_path(url, storage_options)
-    _upload(fs, root, target, [(render_dir / r.path, r.path) for r in data] + ([(report, REPORT_FILE)] if report_row else []), console)
+        raise LfhcpError(f"{render_dir}: manifest.parquet: the render output does not match it ({listing}). Fix: delete {render_dir} and run render again")
+    ours = [r.path for r in listed] + [MANIFEST_FILE, DATASET_JSON]
+    _claim(target, existing, url, info.fingerprint, ours)
+    copies = [(render_dir / r.path, r) for r in data] + ([(report, report_row)] if report_row else [])
+    _upload(target, [(source, row) for source, row in copies if existing.get(row.path) != row.bytes], console)
     atomic.write_bytes(target / README_FILE, card)
     atomic.write_bytes(target / MANIFEST_FILE, manifest)
-    _check_sizes(fs, root, listed)
+    _check_sizes(target, url, listed)
     text = info.to_json()
     atomic.write_bytes(target / DATASET_JSON, text.encode())
+    atomic.remove(target / PUBLISH_CLAIM)
     return PublishResult(url, "published", DatasetInfo.model_validate_json(text))
 
 
@@ -145,12 +159,12 @@ def _describe(manifests: dict[str, StageManifest], store: RunDir, render_dir: St
     """DatasetInfo of the run (manifest_sha256 still to be filled in)."""
     stages = sorted(manifests.values(), key=lambda m: m.created_at)
     config = {m.stage: m.config for m in stages}
-    ingest = manifests.get("ingest")
+    ingest = manifests.get(INGEST)
     samples = read_parquet(render_dir / SAMPLES_FILE)
     group = open_group(render_dir / DATASET_ZARR)
     dcs = None
-    coverage = store.root / COVERAGE_JSON
-    if "coverage" in manifests and coverage.is_file():
+    coverage = store.stage_dir(COVERAGE) / COVERAGE_DOCUMENT
+    if COVERAGE in manifests and coverage.is_file():
         dcs = _dcs(json_object(coverage.read_bytes(), str(coverage)), str(coverage))
     return DatasetInfo(
         version=version,
@@ -167,7 +181,8 @@ def _describe(manifests: dict[str, StageManifest], store: RunDir, render_dir: St
         arrays=array_infos(group),
         sources=[SourceRecording.model_validate(s) for s in (ingest.extra.get("sources", []) if ingest else [])],
         config=config,
-        lineage={m.stage: StageLineage(fingerprint=m.fingerprint, code_version=m.code_version, inputs=m.inputs, package_version=m.package_version) for m in stages},
+        lineage={m.stage: StageLineage(fingerprint=m.fingerprint, code_version=m.code.sha256, code_packages=m.code.packages, inputs=m.inputs,
+                                       package_version=m.package_version) for m in stages},
         dcs=dcs,
         splits=splits,
     )
@@ -188,63 +203,74 @@ def _dcs(document: dict[str, Any], file: str) -> DcsSummary:
 
 def _config_licence(config: dict[str, dict[str, Any]]) -> str | None:
     """A ``licence`` (or ``license``) key of any stage's configuration, render's first."""
-    for stage in sorted(config, key=lambda s: s != RENDER_STAGE):
+    for stage in sorted(config, key=lambda s: s != RENDER):
         for key in ("licence", "license"):
             if isinstance(config[stage].get(key), str):
                 return config[stage][key]
     return None
 
 
-def _published(fs: Any, root: str, url: str, info: DatasetInfo) -> DatasetInfo | None:
+def _published(target: StorePath, existing: dict[str, int], url: str, info: DatasetInfo) -> DatasetInfo | None:
     """The info already published there if its content is this one; None if nothing is; else refuse."""
     label = f"{url}/{DATASET_JSON}"
-    if not fs.isfile(f"{root}/{DATASET_JSON}"):
+    if DATASET_JSON not in existing:
         return None
     try:
-        old = parse_info(read_json_file(fs, f"{root}/{DATASET_JSON}", label), label)
+        old = parse_info(json_object(DatasetFolder(url).read_bytes(DATASET_JSON, MAX_INFO_BYTES), label), label)
     except InputError as exc:
         raise InputError(label, exc.field, f"version {info.version} exists but its dataset.json is unreadable ({exc.problem})", "publish under a new version; versions are immutable") from None
     if old.fingerprint != info.fingerprint:
         raise InputError(label, "fingerprint", f"version {info.version} is already published with other content ({old.fingerprint[:12]}, this run: {info.fingerprint[:12]})",
                          "publish under a new version (e.g. bump X.Y.Z); a published version never changes")
+    if PUBLISH_CLAIM in existing:  # killed after dataset.json, before the claim went: the version is whole
+        atomic.remove(target / PUBLISH_CLAIM)
     return old
 
 
-def _clear_interrupted(fs: Any, root: str, url: str) -> None:
-    """Remove an interrupted publish (a version folder without dataset.json) holding only the format's names."""
-    if not fs.exists(root):
-        return
-    # A killed publish may leave this package's temporaries (.tmp-*) next to the files: never data.
-    names = {n for p in fs.ls(root, detail=False) if not (n := p.rstrip("/").rsplit("/", 1)[-1]).startswith(TMP_PREFIX)}
-    if names - DATASET_ENTRIES:
-        raise InputError(url, "folder", f"exists and holds {sorted(names - DATASET_ENTRIES)[:5]}, which are not a dataset's", "choose another --to or --version, or empty the folder")
-    fs.rm(root, recursive=True)
+def _claim(target: StorePath, existing: dict[str, int], url: str, fingerprint: str, files: list[str]) -> None:
+    """Write the claim (the fingerprint and the files this publish writes) before anything else, so an
+    interrupted publish can be told from a folder someone else filled. A non-empty folder is accepted
+    only with a claim of an earlier publish, and only if every file in it is one that claim lists;
+    nothing this package did not write is ever deleted or overwritten."""
+    theirs = sorted(rel for rel in existing if rel != PUBLISH_CLAIM and not rel.split("/")[-1].startswith(TMP_PREFIX))
+    if theirs:
+        if PUBLISH_CLAIM not in existing:
+            raise InputError(url, "folder", f"exists and holds {len(theirs)} file(s) no publish of lfhcp-data wrote ({', '.join(theirs[:3])})",
+                             "publish to an empty folder: choose another --to or --version, or empty it yourself")
+        claim = json_object(DatasetFolder(url).read_bytes(PUBLISH_CLAIM, MAX_INFO_BYTES), f"{url}/{PUBLISH_CLAIM}")
+        claimed = set(claim.get("files", []))
+        foreign = [rel for rel in theirs if rel not in claimed]
+        if foreign:
+            raise InputError(url, "folder", f"holds {len(foreign)} file(s) the interrupted publish there did not write ({', '.join(foreign[:3])})",
+                             "move them away, or publish to another --to or --version")
+        if claim.get("fingerprint") != fingerprint:  # an interrupted publish of other content: its files, and only those, go
+            for rel in theirs:
+                atomic.remove(target / rel)
+            existing.clear()
+    make_dirs(target)
+    atomic.write_bytes(target / PUBLISH_CLAIM, json.dumps({"fingerprint": fingerprint, "files": sorted(files)}, indent=1).encode())
 
 
-def _upload(fs: Any, root: str, dest: StorePath, files: list[tuple[StorePath, str]], console: Console) -> None:
-    """Copy ``(source, path relative to the version folder)`` pairs into it (``root`` on ``fs``, the
-    same folder as ``dest``), in batches of UPLOAD_BATCH."""
+def _upload(dest: StorePath, files: list[tuple[StorePath, FileRow]], console: Console) -> None:
+    """Copy each ``(source, row)`` to ``dest / row.path`` atomically (a file arrives whole or not at all)."""
     with progress_bar(console, "publish", len(files), unit="files") as bar:
-        for i in range(0, len(files), UPLOAD_BATCH):
-            batch = files[i:i + UPLOAD_BATCH]
-            if any(is_remote(source) for source, _ in batch):  # a run on a URL: copy file by file
-                for source, rel in batch:
-                    atomic.write_bytes(dest / rel, source.read_bytes())
-            elif is_local(fs):
-                for local, rel in batch:
-                    target = Path(root) / rel
-                    target.parent.mkdir(parents=True, exist_ok=True)
-                    shutil.copyfile(local, target)
+        for source, row in files:
+            target = dest / row.path
+            if is_remote(source) or is_remote(dest):
+                atomic.write_bytes(target, source.read_bytes())
             else:
-                fs.put([str(local) for local, _ in batch], [f"{root}/{rel}" for _, rel in batch])
-            bar.advance(len(batch))
+                target.parent.mkdir(parents=True, exist_ok=True)
+                tmp = atomic.tmp_sibling(target)
+                shutil.copyfile(source, tmp)
+                os.replace(tmp, target)
+            bar.advance(1)
 
 
-def _check_sizes(fs: Any, root: str, rows: list[FileRow]) -> None:
+def _check_sizes(target: StorePath, url: str, rows: list[FileRow]) -> None:
     """Refuse to write dataset.json unless every file arrived with its size."""
-    found = {name[len(root) + 1:]: int(meta["size"]) for name, meta in fs.find(root, detail=True).items()}
+    found = DatasetFolder(url).files
     wrong = [r.path for r in rows if found.get(r.path) != r.bytes]
     if wrong:
-        raise LfhcpError(f"{root}: {len(wrong)} files did not arrive intact ({wrong[:3]}). Fix: run the same publish again")
+        raise LfhcpError(f"{target}: files: {len(wrong)} did not arrive intact ({wrong[:3]}). Fix: run the same publish again")
     if DATASET_ZARR + "/zarr.json" not in found:
-        raise LfhcpError(f"{root}: dataset.zarr/zarr.json missing after upload. Fix: run the same publish again")
+        raise LfhcpError(f"{target}: dataset.zarr/zarr.json: missing after the upload. Fix: run the same publish again")

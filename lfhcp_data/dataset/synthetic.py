@@ -16,19 +16,19 @@ import numpy as np
 import pyarrow as pa
 
 from ..kernels.frames import to_robot_frame
+from ..layout import DATASET_ZARR, SAMPLES_FILE
 from .format import (
     BEAMS,
     CRITICAL,
-    DATASET_ZARR,
     DEFAULT_K_SLOTS,
     EMPTY,
     MAX_RANGE_MM,
     RANDOM,
-    SAMPLES_FILE,
     SAMPLES_SCHEMA,
     STEPS,
+    Layout,
 )
-from .writer import Layout, create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
+from .writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
 
 SCAN_DT = 0.1  # s between scans
 PLAN_END_S = 4.64  # plan step 232 at 50 Hz: where the goal points

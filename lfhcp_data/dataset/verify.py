@@ -7,10 +7,11 @@ Checks, each failure a Problem naming the file:
   recorded content fingerprint;
 - every file listed exists with the listed size (``--quick`` stops here for files) and sha256,
   and no file is there that the manifest does not list;
-- ``dataset.zarr``'s metadata agrees with dataset.json and the format (arrays, dtypes, shapes,
-  chunks, shards, K, sequence count), ``samples.parquet`` has SAMPLES_SCHEMA and the counts
-  dataset.json claims, and (full mode) every sequence's obstacle slots match its n_critical and
-  n_random.
+- ``dataset.zarr``'s metadata is format v1's for the layout dataset.json declares (arrays, dtypes,
+  shapes, chunks, shards, codecs), every shard file that layout implies exists (whatever the manifest
+  says), ``samples.parquet`` has SAMPLES_SCHEMA, values in range and the counts dataset.json
+  claims, and (full mode) every sequence's obstacle slots match its n_critical and n_random;
+- nothing in the folder is a symbolic link or a special file (readers refuse them).
 
 A render folder (no dataset.json, a ``manifest.json`` of stage render) gets the same checks against
 its own ``manifest.parquet`` and group attributes.
@@ -30,25 +31,20 @@ import pyarrow.parquet as pq
 from rich.console import Console
 
 from ..errors import InputError
+from ..layout import DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
+from ..layout import MANIFEST as STAGE_MANIFEST
 from ..progress import progress_bar
 from ..store.hashing import HASH_THREADS, files_digest, sha256_stream
-from ..store.paths import MANIFEST as STAGE_MANIFEST
+from ..store.location import configure_storage
 from .files import FileRow, data_rows, listed, parse_manifest
-from .format import (
-    ARRAYS,
-    CRITICAL,
-    DATASET_JSON,
-    DATASET_ZARR,
-    FORMAT_VERSION,
-    MANIFEST_FILE,
-    RANDOM,
-    SAMPLES_FILE,
-    SAMPLES_SCHEMA,
-)
+from .folder import DatasetFolder, empty_chunks, index_bytes, missing_chunk_error, shard_of
+from .format import ARRAYS, CRITICAL, RANDOM, Layout
 from .info import DatasetInfo, counts_of, json_checksum
-from .reader import array_infos, open_group, parse_info, read_json_file, resolve
+from .reader import MAX_INFO_BYTES, CheckedArrays, array_infos, checked_group, json_object, layout_of, parse_info, read_samples
+from .writer import shard_keys
 
 PROGRESS_MIN_BYTES = 64 << 20  # show a progress bar when hashing at least this much
+MAX_MANIFEST_BYTES = 256 << 20  # manifest.parquet: one short row per file (a million files fit)
 
 
 @dataclass(frozen=True)
@@ -83,35 +79,39 @@ class VerifyReport:
 def verify_dataset(url: str, quick: bool = False, storage_options: dict[str, Any] | None = None, console: Console | None = None) -> VerifyReport:
     """Verify a published version or a render folder at ``url``; never raises for a bad dataset."""
     url = str(url).rstrip("/") or "/"
-    fs, root = resolve(url, storage_options)
-    if not fs.isdir(root):
-        report = VerifyReport(url, "dataset", quick)
+    configure_storage(url, storage_options or {})
+    folder = DatasetFolder(url)
+    report = VerifyReport(url, "dataset", quick)
+    try:
+        files = folder.files
+    except InputError as exc:
+        report.add(exc.file.removeprefix(f"{url}/"), exc.problem)
+        return report
+    if not files and not folder.root.exists():
         report.add(url, "no such folder")
         return report
     info: DatasetInfo | None = None
-    if fs.isfile(f"{root}/{DATASET_JSON}"):
-        report = VerifyReport(url, "dataset", quick)
-        info = _check_info(report, fs, root)
+    if DATASET_JSON in files:
+        info = _check_info(report, folder)
         if info is None:
             return report
-    elif fs.isfile(f"{root}/{STAGE_MANIFEST}") and fs.isfile(f"{root}/{MANIFEST_FILE}"):
-        report = VerifyReport(url, "render", quick)
+    elif STAGE_MANIFEST in files and MANIFEST_FILE in files:
+        report.kind = "render"
     else:
-        report = VerifyReport(url, "dataset", quick)
         report.add(DATASET_JSON, "missing (a publish in progress or interrupted, or not a dataset)")
         return report
 
-    rows = _check_manifest(report, fs, root, info)
+    rows = _check_manifest(report, folder, info)
     if rows is None:
         return report
-    _check_files(report, fs, root, rows, console or Console(stderr=True, quiet=True))
-    _check_contents(report, fs, root, url, info, storage_options, quick)
+    _check_files(report, folder, rows, console or Console(stderr=True, quiet=True))
+    _check_contents(report, folder, info, quick)
     return report
 
 
-def _check_info(report: VerifyReport, fs: Any, root: str) -> DatasetInfo | None:
+def _check_info(report: VerifyReport, folder: DatasetFolder) -> DatasetInfo | None:
     try:
-        document = read_json_file(fs, f"{root}/{DATASET_JSON}", DATASET_JSON)
+        document = json_object(folder.read_bytes(DATASET_JSON, MAX_INFO_BYTES), DATASET_JSON)
         info = parse_info(document, DATASET_JSON)
     except InputError as exc:
         report.add(DATASET_JSON, f"{exc.field}: {exc.problem}")
@@ -121,13 +121,15 @@ def _check_info(report: VerifyReport, fs: Any, root: str) -> DatasetInfo | None:
     return info
 
 
-def _check_manifest(report: VerifyReport, fs: Any, root: str, info: DatasetInfo | None) -> list[FileRow] | None:
-    path = f"{root}/{MANIFEST_FILE}"
-    if not fs.isfile(path):
+def _check_manifest(report: VerifyReport, folder: DatasetFolder, info: DatasetInfo | None) -> list[FileRow] | None:
+    if MANIFEST_FILE not in folder.files:
         report.add(MANIFEST_FILE, "missing")
         return None
-    with fs.open(path, "rb") as f:
-        data = f.read()  # read once: hashed, then parsed
+    try:
+        data = folder.read_bytes(MANIFEST_FILE, MAX_MANIFEST_BYTES)  # read once: hashed, then parsed
+    except InputError as exc:
+        report.add(MANIFEST_FILE, exc.problem)
+        return None
     if info is not None and hashlib.sha256(data).hexdigest() != info.manifest_sha256:
         report.add(MANIFEST_FILE, "sha256 differs from dataset.json's manifest_sha256")
     try:
@@ -135,7 +137,7 @@ def _check_manifest(report: VerifyReport, fs: Any, root: str, info: DatasetInfo 
     except InputError as exc:
         report.add(MANIFEST_FILE, exc.problem)
         return None
-    except Exception as exc:  # noqa: BLE001 - any Arrow error means an unreadable file
+    except Exception as exc:  # any Arrow error means an unreadable file
         report.add(MANIFEST_FILE, f"unreadable Parquet ({exc})")
         return None
     if info is not None and files_digest((r.path, r.bytes, r.sha256) for r in data_rows(rows)) != info.fingerprint:
@@ -143,9 +145,8 @@ def _check_manifest(report: VerifyReport, fs: Any, root: str, info: DatasetInfo 
     return rows
 
 
-def _check_files(report: VerifyReport, fs: Any, root: str, rows: list[FileRow], console: Console) -> None:
-    found = {name[len(root) + 1:]: int(meta["size"]) for name, meta in fs.find(root, detail=True).items()}
-    found = {rel: size for rel, size in found.items() if listed(rel)}
+def _check_files(report: VerifyReport, folder: DatasetFolder, rows: list[FileRow], console: Console) -> None:
+    found = {rel: size for rel, size in folder.files.items() if listed(rel)}
     expected = {r.path: r for r in rows}
     for rel in sorted(set(expected) - set(found)):
         report.add(rel, "missing")
@@ -164,7 +165,7 @@ def _check_files(report: VerifyReport, fs: Any, root: str, rows: list[FileRow], 
     shown = console if total >= PROGRESS_MIN_BYTES else Console(quiet=True)
     with progress_bar(shown, "verify", max(1, total // (1 << 20)), unit="MiB") as bar:
         def digest(row: FileRow) -> str:
-            return sha256_stream(lambda: fs.open(f"{root}/{row.path}", "rb"), lambda n: bar.advance(n / (1 << 20)))
+            return sha256_stream(lambda: folder.open(row.path), lambda n: bar.advance(n / (1 << 20)))
 
         with ThreadPoolExecutor(HASH_THREADS) as pool:
             for row, sha in zip(same_size, pool.map(digest, same_size)):
@@ -172,76 +173,73 @@ def _check_files(report: VerifyReport, fs: Any, root: str, rows: list[FileRow], 
                     report.add(row.path, "sha256 differs from the manifest (content changed)")
 
 
-def _check_contents(report: VerifyReport, fs: Any, root: str, url: str, info: DatasetInfo | None,
-                    storage_options: dict[str, Any] | None, quick: bool) -> None:
-    """Zarr metadata and samples.parquet against dataset.json (or the group's own attributes)."""
+def _check_contents(report: VerifyReport, folder: DatasetFolder, info: DatasetInfo | None, quick: bool) -> None:
+    """Zarr metadata, every shard the layout implies, and samples.parquet's values, against dataset.json
+    (or, for a render folder, the group's own attributes)."""
     try:
-        group = open_group(url, storage_options)
-        attrs = group.attrs.asdict()
-        arrays = array_infos(group)
-    except Exception as exc:  # noqa: BLE001 - any failure to open the group is the finding
-        report.add(f"{DATASET_ZARR}/zarr.json", f"cannot open the Zarr group ({exc})")
+        layout = layout_of(folder, info)
+    except InputError as exc:
+        report.add(exc.file.removeprefix(f"{folder.label}/"), f"{exc.field}: {exc.problem}")
         return
-    n_claimed, k = (info.counts.sequences, info.k_slots) if info else (attrs.get("n_sequences"), attrs.get("k_slots"))
-    if attrs.get("format") != FORMAT_VERSION:
-        report.add(f"{DATASET_ZARR}/zarr.json", f"group attribute format is {attrs.get('format')!r}, not {FORMAT_VERSION}")
-    expected = {"n_sequences": n_claimed, "k_slots": k}
-    if info is not None:
-        expected |= {"rows_per_chunk": info.rows_per_chunk, "rows_per_shard": info.rows_per_shard}
-    for key, want in expected.items():
-        if attrs.get(key) != want:
-            report.add(f"{DATASET_ZARR}/zarr.json", f"attribute {key} is {attrs.get(key)}, dataset.json says {want}")
-    for name in sorted(set(arrays) - {s.name for s in ARRAYS}):
-        report.add(f"{DATASET_ZARR}/{name}", "array not in format v1")
-    for spec in ARRAYS:
-        file = f"{DATASET_ZARR}/{spec.name}/zarr.json"
-        got = arrays.get(spec.name)
-        if got is None:
-            report.add(file, "array missing")
-            continue
-        if isinstance(n_claimed, int) and isinstance(k, int) and (got.dtype, tuple(got.shape)) != (spec.dtype, spec.shape(n_claimed, k)):
-            report.add(file, f"{got.dtype} {tuple(got.shape)}, format v1 needs {spec.dtype} {spec.shape(n_claimed, k)}")
-        if info is not None and spec.name in info.arrays and got != info.arrays[spec.name]:
-            report.add(file, f"metadata {got.model_dump()} differs from dataset.json's {info.arrays[spec.name].model_dump()}")
-        if got.chunks[0] != attrs.get("rows_per_chunk") or got.shards[0] != attrs.get("rows_per_shard"):
-            report.add(file, "chunk or shard rows differ from the group's rows_per_chunk / rows_per_shard")
-
-    samples = _read_samples(report, fs, root)
-    if samples is None:
+    if layout.n_sequences == 0:
+        report.add(SAMPLES_FILE, "the dataset holds no sequences")
+    group = _check_arrays(report, folder, layout, info)
+    try:
+        samples = read_samples(folder, layout.n_sequences, layout.k_slots)
+    except InputError as exc:
+        if exc.problem != "missing":
+            report.add(SAMPLES_FILE, f"{exc.field}{f' row {exc.row}' if exc.row is not None else ''}: {exc.problem}")
         return
-    counts = counts_of(samples)
-    if not np.array_equal(samples.column("sequence_id").to_numpy(), np.arange(samples.num_rows)):
-        report.add(SAMPLES_FILE, "sequence_id is not 0 .. n-1")
-    if samples.num_rows != n_claimed:
-        report.add(SAMPLES_FILE, f"{samples.num_rows} rows, but the dataset has {n_claimed} sequences")
     if info is not None:
-        for key, value in counts.model_dump().items():
+        for key, value in counts_of(samples).model_dump().items():
             if getattr(info.counts, key) != value:
                 report.add(DATASET_JSON, f"counts.{key} is {getattr(info.counts, key)}, samples.parquet gives {value}")
-    if not quick and "obstacle_kind" in arrays and samples.num_rows == arrays["obstacle_kind"].shape[0]:
-        _check_slots(report, lambda: group["obstacle_kind"][:], samples)
+    if not quick and group is not None:
+        _check_slots(report, lambda: CheckedArrays(folder, layout).rows(["obstacle_kind"], 0, layout.n_sequences)["obstacle_kind"], samples)
 
 
-def _read_samples(report: VerifyReport, fs: Any, root: str) -> Any:
+def _check_arrays(report: VerifyReport, folder: DatasetFolder, layout: Layout, info: DatasetInfo | None) -> Any:
+    """The arrays' metadata against format v1 and dataset.json, and every shard the layout implies;
+    the group when its metadata holds, else None."""
     try:
-        with fs.open(f"{root}/{SAMPLES_FILE}", "rb") as f:
-            table = pq.read_table(f)
-    except FileNotFoundError:
-        return None  # already reported as missing
-    except Exception as exc:  # noqa: BLE001 - any Arrow error means an unreadable file
-        report.add(SAMPLES_FILE, f"unreadable Parquet ({exc})")
+        group = checked_group(folder, layout)
+    except InputError as exc:
+        report.add(exc.file.removeprefix(f"{folder.label}/"), f"{exc.field}: {exc.problem}")
         return None
-    if not table.schema.equals(SAMPLES_SCHEMA, check_metadata=False):
-        report.add(SAMPLES_FILE, f"schema {table.schema.names} / types differ from format v1's SAMPLES_SCHEMA")
-        return None
-    return table
+    if info is not None and array_infos(group) != info.arrays:
+        report.add(DATASET_JSON, "arrays differ from dataset.zarr's metadata")
+    for name in sorted({key.split("/", 2)[1] for key in folder.files if key.startswith(f"{DATASET_ZARR}/") and key.count("/") >= 2} - {s.name for s in ARRAYS}):
+        report.add(f"{DATASET_ZARR}/{name}", "array not in format v1")
+    reported = {p.file for p in report.problems}
+    for key in expected_shard_files(group, layout):
+        rel = f"{DATASET_ZARR}/{key}"
+        if rel not in folder.files:
+            if rel not in reported:
+                report.add(rel, "missing shard: the array's shape includes it (readers refuse it, never read fill values)")
+            continue
+        shard = shard_of(key)
+        if shard is None:
+            continue
+        try:
+            gaps = empty_chunks(folder.read_tail(rel, index_bytes(layout)), layout, shard)
+        except InputError as exc:
+            report.add(rel, exc.problem)
+            continue
+        for chunk in gaps:
+            report.add(rel, missing_chunk_error(rel, layout, shard, int(chunk)).problem)
+    return group
+
+
+def expected_shard_files(group: Any, layout: Layout) -> list[str]:
+    """Every shard file (key relative to the group) of every array of format v1 for ``layout``."""
+    return [key for keys in shard_keys(group, list(range(layout.n_shards))) for key in keys.values()]
 
 
 def _check_slots(report: VerifyReport, read_kind: Callable[[], np.ndarray], samples: Any) -> None:
     try:
         kind = read_kind()
-    except Exception as exc:  # noqa: BLE001 - a corrupt shard fails to decode
-        report.add(f"{DATASET_ZARR}/obstacle_kind", f"cannot be decoded ({exc})")
+    except InputError as exc:  # a corrupt or missing shard fails to decode
+        report.add(exc.file.split("/dataset.zarr/", 1)[-1] if "/dataset.zarr/" in exc.file else exc.file, f"cannot be decoded ({exc.problem})")
         return
     for value, column in ((CRITICAL, "n_critical"), (RANDOM, "n_random")):
         bad = np.flatnonzero((kind == value).sum(axis=1) != samples.column(column).to_numpy())

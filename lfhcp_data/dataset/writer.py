@@ -38,24 +38,26 @@ ratio and MB/s of raw data written / read; in brackets the ratio with ``--open-s
 Byte shuffle stores the high bytes of all ranges (a few distinct values, 0x13 for 5000 mm) before
 the low bytes, which zstd compresses well; bitshuffle gained nothing over plain zstd 3 here. At
 about 185 MB/s per core the codec needs about 40 s of CPU for the paper pipeline's render on the
-shared recording (6.9 GB of raw scans); reading is faster than that.
+shared recording (6.9 GB of raw scans); reading is faster than that. Each chunk also carries a
+CRC-32C of its compressed bytes (Zarr v3's ``crc32c`` codec; ``benchmarks/loader.py`` measures what
+checking it costs the loader).
 """
 
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import zarr
-from zarr.codecs import BloscCodec, BloscShuffle
+from zarr.codecs import BloscCodec, BloscShuffle, Crc32cCodec
 from zarr.core.buffer import default_buffer_prototype
 from zarr.storage import MemoryStore
 
 from ..errors import InputError, LfhcpError
+from ..layout import DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
 from ..store import atomic
 from ..store.arrays import open_group, zarr_store
 from ..store.location import StorePath, list_files, store_path
@@ -65,19 +67,17 @@ from .format import (
     ARRAY_SPECS,
     ARRAYS,
     BEAMS,
-    DATASET_ZARR,
     DEFAULT_K_SLOTS,
     DEFAULT_ROWS_PER_CHUNK,
     DEFAULT_ROWS_PER_SHARD,
     EMPTY,
     FORMAT_VERSION,
-    MANIFEST_FILE,
     MAX_RANGE_MM,
     OBSTACLE_KINDS,
-    SAMPLES_FILE,
     SAMPLES_SCHEMA,
     SEQUENCE_KINDS,
     STEPS,
+    Layout,
 )
 
 #: Every array is written with every chunk stored, so an all-fill shard still gets its file.
@@ -87,31 +87,10 @@ LAYOUT_KEYS = ("format", "n_sequences", "k_slots", "rows_per_chunk", "rows_per_s
 METADATA_KEYS = ("zarr.json", *(f"{spec.name}/zarr.json" for spec in ARRAYS))
 
 
-def compressor() -> BloscCodec:
-    """The codec of every array: blosc with zstd level 3 and byte shuffle (see the module notes)."""
-    return BloscCodec(cname="zstd", clevel=3, shuffle=BloscShuffle.shuffle)
-
-
-@dataclass(frozen=True)
-class Layout:
-    """How a dataset's sequences are split into chunks and shards (from the group's attributes)."""
-
-    n_sequences: int
-    k_slots: int
-    rows_per_chunk: int
-    rows_per_shard: int
-
-    @property
-    def n_shards(self) -> int:
-        """Number of shard files per array: ceil(n_sequences / rows_per_shard)."""
-        return -(-self.n_sequences // self.rows_per_shard)
-
-    def shard_rows(self, shard_index: int) -> tuple[int, int]:
-        """The sequences ``[start, stop)`` of one shard (the last one may be short)."""
-        if not 0 <= shard_index < self.n_shards:
-            raise InputError(DATASET_ZARR, "shard_index", f"{shard_index} is outside 0 .. {self.n_shards - 1}", "write only the shards missing_shards lists")
-        start = shard_index * self.rows_per_shard
-        return start, min(self.n_sequences, start + self.rows_per_shard)
+def compressors() -> tuple[BloscCodec, Crc32cCodec]:
+    """The bytes codecs of every chunk: blosc with zstd level 3 and byte shuffle (see the module notes),
+    then a CRC-32C checksum, so a corrupted chunk fails when it is read instead of serving wrong values."""
+    return BloscCodec(cname="zstd", clevel=3, shuffle=BloscShuffle.shuffle), Crc32cCodec()
 
 
 def read_layout(path: StorePath | str) -> Layout:
@@ -171,7 +150,7 @@ def create_dataset(
         shape = spec.shape(n_sequences, k_slots)
         group.create_array(
             spec.name, shape=shape, dtype=spec.dtype, chunks=(rows_per_chunk, *shape[1:]), shards=(rows_per_shard, *shape[1:]),
-            compressors=compressor(), fill_value=spec.fill_value, attributes={"unit": spec.unit, "description": spec.description},
+            compressors=compressors(), fill_value=spec.fill_value, attributes={"unit": spec.unit, "description": spec.description},
         )
     metadata = {key: value.to_bytes() for key, value in built.items()}
     assert sorted(metadata) == sorted(METADATA_KEYS)
@@ -216,7 +195,7 @@ def missing_shards(path: StorePath | str) -> list[int]:
     return [i for i, k in zip(indices, shard_keys(group, indices)) if not all(key in present for key in k.values())]
 
 
-def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.ndarray]) -> list[FileRow]:
+def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.ndarray], guard: Callable[[], None] | None = None) -> list[FileRow]:
     """Write all sequences of one shard, for every array, atomically per file (see the module notes).
 
     ``arrays`` holds every array of ARRAYS with axis 0 = the shard's sequences ``[start, stop)``:
@@ -224,7 +203,8 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
     obstacle_velocity (m, K, 47, 2) NaN in empty slots, obstacle_kind (m, K) int8, obstacle_radius
     (m, K). Values are cast to the format's dtypes when that loses no kind (floats stay floats).
     Returns the manifest rows (path relative to the dataset's folder, bytes, sha256) of the shard's
-    files, so nobody reads them back to hash them.
+    files, so nobody reads them back to hash them. ``guard`` (if given) is called before each file
+    is renamed into place and raises to stop a writer that no longer owns the dataset.
     """
     path = store_path(path)
     encoded: dict[str, Any] = {}
@@ -248,6 +228,8 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
         blob = encoded[key].to_bytes()
         # On disk the temporary lives in the dataset's parent folder, outside the Zarr store, so a
         # killed writer never leaves a stray key inside it; write_bytes fsyncs the shard's folder.
+        if guard is not None:
+            guard()
         atomic.write_bytes(path / key, blob, scratch=atomic.tmp_sibling(path / key, within=path.parent))
         rows.append(FileRow(f"{path.name}/{key}", len(blob), hashlib.sha256(blob).hexdigest()))
     return rows

@@ -45,6 +45,7 @@ IN_FLIGHT_PER_THREAD = 2  # tasks submitted per worker thread: enough to keep wo
 THREADS_REFRESH_S = 1.0  # how often the bound re-reads the cluster's size (workers come and go)
 LOCAL_DASHBOARD = "127.0.0.1:8787"  # dask-local's dashboard, never on a public interface
 INSTALL = "pip install 'lfhcp-data[dask]'"
+PRELOAD = "lfhcp_data.executors.dask_preload"  # run in every dask-local worker: it dies with the driver
 
 
 def distributed_module() -> ModuleType:
@@ -152,13 +153,13 @@ def local_cluster(workers: int, console: Console) -> Iterator[DaskExecutor]:
 
     Processes, not threads: the kernels are numpy code that holds the GIL. The scheduler, the
     workers and the scheduler's HTTP server (the dashboard, with bokeh installed) listen on
-    127.0.0.1 only.
+    127.0.0.1 only. The workers die with this process (:mod:`.dask_preload`).
     """
     distributed = distributed_module()
     bokeh = importlib.util.find_spec("bokeh") is not None
     with (
         distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                 dashboard_address=LOCAL_DASHBOARD if bokeh else None) as cluster,
+                                 dashboard_address=LOCAL_DASHBOARD if bokeh else None, preload=[PRELOAD]) as cluster,
         distributed.Client(cluster, set_as_default=False) as client,
     ):
         announce(client, console, f"dashboard {client.dashboard_link}" if bokeh else "no dashboard (pip install bokeh for one)")

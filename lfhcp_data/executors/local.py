@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from itertools import chain, islice
 from typing import Any, TypeVar
 
 from .base import ExecutorError
+from .lifetime import die_with_parent
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -21,7 +23,8 @@ class LocalExecutor:
     broken. The pool starts with the first ``run`` that needs it and serves every later one (the
     stages of a run, render's two phases) until :meth:`close`: a child that imports the package
     takes seconds to start. The in-flight bound keeps memory at a few tasks' worth however many
-    tasks there are. With one worker, or fewer than two tasks, everything runs inline.
+    tasks there are. With one worker, or fewer than two tasks, everything runs inline. Workers die
+    with the driver (:func:`.lifetime.die_with_parent`), so a killed run leaves no orphan writing.
     """
 
     def __init__(self, workers: int = 1):
@@ -39,7 +42,8 @@ class LocalExecutor:
                 on_result(task, fn(task))
             return
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                             initializer=die_with_parent, initargs=(os.getpid(),))
         pending: dict[Future, T] = {}
         try:
             for task in chain(head, tasks):

@@ -32,10 +32,7 @@ from functools import lru_cache
 import numpy as np
 
 from .frames import to_robot_frame
-
-N_BEAMS = 720
-FOV_DEG = 270.0
-MAX_RANGE = 5.0
+from .sensor import FOV_DEG, MAX_RANGE, N_BEAMS
 
 # Widen each beam-index window by this fraction of a beam so that rounding in asin / atan2 never
 # culls a beam that the exact intersection test hits (a tangent beam at the window's edge).

@@ -12,7 +12,7 @@ import numpy as np
 
 from .bspline import ODOM_HZ, PLAN_STEPS
 from .frames import to_robot_frame
-from .raycast import N_BEAMS
+from .sensor import N_BEAMS
 
 
 def scan_steps(scan_every: int = 5, plan_steps: int = PLAN_STEPS) -> np.ndarray:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import torch
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
-from lfhcp_data.kernels.decoder import DecoderResult
+from lfhcp_data.kernels.decoder.decode import DecoderResult
 from lfhcp_data.kernels.selection import reconstruction_error
 
 from .hallucinator import Hallucination

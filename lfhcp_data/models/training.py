@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
-from lfhcp_data.kernels.decoder import DecoderResult, solve
+from lfhcp_data.kernels.decoder.decode import DecoderResult, solve
 
 from .checkpoint import TrainingState, load_checkpoint, save_checkpoint
 from .hallucinator import Hallucination, Hallucinator, MaskMode
@@ -68,7 +68,7 @@ def split_windows(n_windows: int, fraction: float, seed: int) -> tuple[np.ndarra
 
 def decode(drawn: Hallucination, plans: Plans, config: HallucinateConfig) -> DecoderResult:
     """The plans the decoder makes from the drawn obstacles (radius ``config.obstacle_radius``)."""
-    return solve(plans.reference_pts, drawn.centres, config.obstacle_radius, drawn.presence, config.decoder)
+    return solve(plans.reference_pts, drawn.centres, config.obstacle_radius, drawn.presence, config.decoder.params())
 
 
 @contextmanager

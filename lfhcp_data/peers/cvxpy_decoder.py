@@ -33,7 +33,7 @@ except ImportError as exc:  # pragma: no cover - exercised only where the extra 
         "lfhcp_data.peers.cvxpy_decoder needs cvxpy and cvxpylayers: pip install 'lfhcp-data[oracle]'"
     ) from exc
 
-from lfhcp_data.config.decoder import DecoderConfig
+from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels.bspline import N_CONTROL
 
 EPS = 1e-6
@@ -164,12 +164,12 @@ class CvxpyDecoder:
     def __init__(
         self,
         n_obstacles: int,
-        config: DecoderConfig | None = None,
+        config: DecoderParams | None = None,
         solver_args: dict[str, Any] | None = None,
     ) -> None:
         if n_obstacles < 1:
             raise ValueError(f"n_obstacles must be at least 1, got {n_obstacles}")
-        self.config = config if config is not None else DecoderConfig()
+        self.config = config if config is not None else DecoderParams()
         self.n_obstacles = n_obstacles
         self.solver_args = dict(ORACLE_SOLVER_ARGS if solver_args is None else solver_args)
         cfg = self.config

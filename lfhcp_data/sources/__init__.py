@@ -15,7 +15,7 @@ from lfhcp_data.sources.rosbag import ROS1_SUFFIX, ROS2_SUFFIXES, is_ros2_direct
 from lfhcp_data.sources.synthetic import SYNTHETIC_SOURCE, read_synthetic
 from lfhcp_data.sources.tabular import read_csv, read_parquet
 
-__all__ = ["ODOMETRY_COLUMNS", "ODOMETRY_SCHEMA", "ACCEPTED_KINDS", "Odometry", "from_table", "read_source", "to_table"]
+__all__ = ["ACCEPTED_KINDS", "ODOMETRY_COLUMNS", "ODOMETRY_SCHEMA", "Odometry", "from_table", "read_source", "to_table"]
 
 PICKLE_SUFFIXES: tuple[str, ...] = (".p", ".pkl", ".pickle")
 ACCEPTED_KINDS = (

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lfhcp_data.config.ingest import IngestConfig
+from lfhcp_data.config.ingest import IngestConfig, PhysicalLimits
 from lfhcp_data.errors import InputError
 from lfhcp_data.kernels.frames import body_to_world
 from lfhcp_data.sources import resample
@@ -98,8 +98,8 @@ def validate(raw: RawOdometry, file: str, config: IngestConfig) -> Odometry:
 
     Returns the :class:`Odometry` (float64, unit quaternions, world-frame twist, N >= min_steps
     rows). Raises InputError at the first problem found, in this order: shapes and dtypes,
-    emptiness, lengths, NaN or inf (earliest row), timestamp order, gaps, quaternion norms,
-    command stamp order, length after resampling.
+    emptiness, lengths, NaN or inf (earliest row), physical limits (``config.limits``), timestamp
+    order, gaps, quaternion norms, command stamp order, length after resampling.
     """
     fields = {**ODOMETRY_FIELDS, **COMMAND_FIELDS}
     arrays = {name: _as_float_array(raw, name, columns, file) for name, columns in fields.items()}
@@ -109,6 +109,7 @@ def validate(raw: RawOdometry, file: str, config: IngestConfig) -> Odometry:
     _check_lengths(raw, arrays, ODOMETRY_FIELDS, file)
     _check_lengths(raw, arrays, COMMAND_FIELDS, file)
     _check_finite(raw, arrays, file)
+    _check_limits(raw, arrays, file, config.limits)
     _check_increasing(raw.labels["t"].whole, arrays["t"], file, strict=True)
     _check_gaps(raw.labels["t"].whole, arrays["t"], file, config.max_gap_s)
     ori = _unit_quaternions(raw.labels["ori"].whole, arrays["ori"], file, config.quat_tolerance)
@@ -171,6 +172,29 @@ def _check_finite(raw: RawOdometry, arrays: dict[str, np.ndarray], file: str) ->
     if worst is not None:
         row, label, number = worst
         raise InputError(file, label, f"value is {number}", "drop or repair the row (values must be finite)", row=row)
+
+
+def _check_limits(raw: RawOdometry, arrays: dict[str, np.ndarray], file: str, limits: PhysicalLimits) -> None:
+    """Refuse values no robot of the class can have, naming the earliest bad row of each field in turn
+    and the column that breaks the bound (for a vector bound: its largest component)."""
+    bounds = (
+        ("pos", limits.max_position, False, "ingest.limits.max_position", "m"),
+        ("vel", limits.max_speed, True, "ingest.limits.max_speed", "m/s"),
+        ("ang_vel", limits.max_angular_rate, True, "ingest.limits.max_angular_rate", "rad/s"),
+        ("cmd_v", limits.max_command_speed, False, "ingest.limits.max_command_speed", "m/s"),
+        ("cmd_w", limits.max_command_angular_rate, False, "ingest.limits.max_command_angular_rate", "rad/s"),
+    )
+    for name, bound, as_norm, key, unit in bounds:
+        value = arrays[name] if arrays[name].ndim == 2 else arrays[name][:, None]
+        with np.errstate(over="ignore"):
+            size = np.linalg.norm(value, axis=1) if as_norm else np.abs(value).max(axis=1)
+        bad = np.flatnonzero(size > bound)
+        if bad.size:
+            row = int(bad[0])
+            column = int(np.argmax(np.abs(value[row])))
+            what = f"{'speed' if name == 'vel' else 'rate'} {size[row]:.6g} {unit}" if as_norm else f"value {value[row, column]:.6g} {unit}"
+            raise InputError(file, raw.labels[name].columns[column], f"{what} is beyond {key} = {bound:g}",
+                             f"repair the row, or raise {key} for a robot that really goes there", row=row)
 
 
 def _check_increasing(label: str, t: np.ndarray, file: str, strict: bool) -> None:

@@ -1,58 +1,50 @@
-"""What a stage is: a name, a code version, its upstream stages and a ``run`` over a context."""
+"""What a stage is: a name, its upstream stages, its configuration type and a ``run`` over a context.
+
+A stage's code identity (:mod:`lfhcp_data.store.code_identity`) is derived from its module and
+everything that module imports, so this module imports (outside type checking) only what every
+stage needs: a change here re-runs every stage, and a stage's own imports decide what else it
+depends on.
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from contextlib import AbstractContextManager
-from dataclasses import dataclass, field
 from collections.abc import Mapping
-from typing import Any, ClassVar
-
-from rich.console import Console
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
 from ..config.base import StrictModel
-from ..config.pipeline import PipelineConfig
-from ..executors import Executor, ExecutorPool
-from ..store.hashing import Hashed
-from ..store.manifest import StageManifest
-from ..store.location import StorePath
-from ..store.paths import SCRATCH
-from ..store.run import RunDir
+from ..layout import SCRATCH
+from ..store.guard import BuildGuard
 
+if TYPE_CHECKING:
+    from ..config.pipeline import PipelineConfig
+    from ..store.hashing import Hashed
+    from ..store.location import StorePath
+    from ..store.manifest import StageManifest
+    from ..store.run import RunDir
+    from .options import RunOptions
 
-@dataclass(frozen=True)
-class RunOptions:
-    """How to run (not what to compute): never part of a fingerprint, never changes output bytes."""
-
-    sources: tuple[str, ...] | None = None  # ingest sources; None = reuse the run's, else synthetic
-    workers: int = 1
-    device: str = "cpu"
-    wait_s: float = 0.0  # how long to wait for another process's lock on the run
-    console: Console = field(default_factory=lambda: Console(stderr=True))
-    executor: str = "local"  # where parallel tasks run: local (processes), dask (a running cluster) or dask-local
-    scheduler: str | None = None  # the Dask scheduler of executor "dask": tcp://HOST:PORT or a scheduler file
-    #: the executor shared by the stages of one run (``run_stages`` holds its scope); new for every RunOptions
-    pool: ExecutorPool = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "pool", ExecutorPool(self.executor, self.workers, self.scheduler, self.console))
-
-    def open_executor(self) -> AbstractContextManager[Executor]:
-        """The executor of these options for one stage's tasks: the run's shared one inside ``run_stages``
-        (a Dask cluster is started or joined once per run), else one opened for this block alone."""
-        return self.pool.lease()
+ConfigT = TypeVar("ConfigT", bound=StrictModel)
 
 
 @dataclass
-class StageContext:
+class StageContext(Generic[ConfigT]):
     """Everything a running stage may touch."""
 
     run: RunDir
     out: StorePath  # the stage's own folder (on disk or at a URL): the only place it writes
-    config: StrictModel  # the stage's table of the pipeline
+    config: ConfigT  # the stage's table of the pipeline
     upstream: dict[str, StageManifest]
     options: RunOptions
     inputs: dict[str, str] = field(default_factory=dict)  # the fingerprints of what it reads, as planned
+    fingerprint: str = ""  # the fingerprint the folder is being built for
+    previous: StageManifest | None = None  # what the folder held when the run was planned (a stale stage's old manifest)
+
+    @property
+    def guard(self) -> BuildGuard:
+        """The guard a task writing into ``out`` checks before each commit (see BuildGuard)."""
+        return BuildGuard(self.out, self.fingerprint)
 
     @property
     def scratch(self) -> StorePath:
@@ -76,23 +68,28 @@ class StageResult:
     hashed: Mapping[str, Hashed] = field(default_factory=dict)
 
 
-class Stage(ABC):
-    """One step of the pipeline. Subclasses set the class variables and implement :meth:`run`."""
+class Stage(ABC, Generic[ConfigT]):
+    """One step of the pipeline, configured by its table of the pipeline (of type ``ConfigT``).
+
+    Subclasses set ``name`` (also its folder and its pipeline table), ``upstream``, and implement
+    :meth:`run`. The runner identifies the stage's code by its module and everything that imports
+    (:func:`lfhcp_data.store.code_identity.code_identity`); ``code_salt`` is an optional extra, never
+    needed to make a change re-run.
+    """
 
     name: ClassVar[str]
-    code_version: ClassVar[str]  # bump whenever the stage's output bytes would change
     upstream: ClassVar[tuple[str, ...]] = ()
+    code_salt: ClassVar[str] = ""
 
-    def config(self, pipeline: PipelineConfig) -> StrictModel:
+    def config(self, pipeline: PipelineConfig) -> ConfigT:
         """This stage's table of the pipeline configuration."""
-        return getattr(pipeline, self.name)
+        table: ConfigT = getattr(pipeline, self.name)
+        return table
 
-    def input_fingerprints(
-        self, run: RunDir, upstream_fingerprints: dict[str, str], options: RunOptions
-    ) -> dict[str, str] | None:
+    def input_fingerprints(self, run: RunDir, upstream_fingerprints: dict[str, str], options: RunOptions) -> dict[str, str] | None:
         """Fingerprints of what the stage reads; None when they cannot be known yet."""
         return dict(upstream_fingerprints)
 
     @abstractmethod
-    def run(self, ctx: StageContext) -> StageResult:
+    def run(self, ctx: StageContext[ConfigT]) -> StageResult:
         """Compute the stage's outputs into ``ctx.out``, each file written atomically."""

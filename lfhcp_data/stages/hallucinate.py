@@ -24,24 +24,18 @@ import torch
 from rich.console import Console
 
 from ..config.hallucinate import HallucinateConfig
-from ..errors import StageError
+from ..errors import InputError
+from ..layout import HALLUCINATE, HALLUCINATE_CHECKPOINT, HALLUCINATE_LOG, HALLUCINATOR_MODEL, RECONSTRUCTIONS, WINDOW, WINDOW_ARRAYS
 from ..models.checkpoint import save_model
+from ..models.hallucinator import Hallucinator
 from ..models.plans import Plans
 from ..models.reconstruct import phase_reconstructions
-from ..models.hallucinator import Hallucinator
 from ..models.training import Trainer
 from ..progress import progress_bar
 from ..store.arrays import create_array, open_group, open_new_group
 from ..store.atomic import remove, staged_path
 from ..store.tables import described_field, write_parquet
 from .base import Stage, StageContext, StageResult
-from .window import WINDOWS_ZARR
-
-MODEL_FILE = "model.pt"
-TRAINING_LOG_FILE = "training_log.parquet"
-RECONSTRUCTIONS_ZARR = "reconstructions.zarr"
-CHECKPOINT_FILE = "checkpoint.pt"
-
 
 #: ``training_log.parquet``: one row per epoch; loss terms are unweighted batch means.
 TRAINING_LOG_SCHEMA = pa.schema([
@@ -88,7 +82,7 @@ def resolve_device(requested: str, console: Console) -> torch.device:
     try:
         device = torch.device(requested)
     except RuntimeError:
-        raise StageError(f"--device {requested!r} is not a torch device; use cpu or cuda") from None
+        raise InputError("--device", requested, "not a torch device", "use cpu, cuda or cuda:N") from None
     if device.type == "cuda" and not torch.cuda.is_available():
         console.print(f"[yellow]warning:[/] --device {requested} asked for, but CUDA is not available; using cpu")
         return torch.device("cpu")
@@ -96,9 +90,16 @@ def resolve_device(requested: str, console: Console) -> torch.device:
 
 
 def read_plans(window_dir: Path, device: torch.device) -> Plans:
-    """Every window of the ``window`` stage (row i = window_id i) as ``Plans`` on ``device``."""
-    group = open_group(window_dir / WINDOWS_ZARR)
-    return Plans.from_arrays({name: group[name][:] for name in ("encoder", "plan_pos", "plan_vel", "reference_pts")}, device)
+    """Every window of the ``window`` stage (row i = window_id i) as ``Plans`` on ``device``; a value that
+    is NaN or inf is refused naming the array and the window, before it reaches training or the decoder."""
+    group = open_group(window_dir / WINDOW_ARRAYS)
+    arrays = {name: group[name][:] for name in ("encoder", "plan_pos", "plan_vel", "reference_pts")}
+    for name, values in arrays.items():
+        bad = ~np.isfinite(values.reshape(len(values), -1)).all(axis=1)
+        if bad.any():
+            raise InputError(str(window_dir / WINDOW_ARRAYS), name, "holds NaN or inf", "re-run the window stage from a clean ingest",
+                             row=int(np.flatnonzero(bad)[0]))
+    return Plans.from_arrays(arrays, device)
 
 
 def _status(row: dict, total: int) -> str:
@@ -152,26 +153,25 @@ def _write_reconstructions(path: Path, trainer: Trainer, result_phase1: dict, co
     return {"reconstruction_p1_loss_mean": float(p1.loss.mean()), "reconstruction_p2_loss_mean": float(p2.loss.mean())}
 
 
-class HallucinateStage(Stage):
+class HallucinateStage(Stage[HallucinateConfig]):
     """Train the hallucination network h_psi (phase 1 where, phase 2 when) on the windows."""
 
-    name = "hallucinate"
-    code_version = "1"
-    upstream = ("window",)
+    name = HALLUCINATE
+    upstream = (WINDOW,)
 
-    def run(self, ctx: StageContext) -> StageResult:
-        config: HallucinateConfig = ctx.config  # type: ignore[assignment]
+    def run(self, ctx: StageContext[HallucinateConfig]) -> StageResult:
+        config = ctx.config
         device = resolve_device(ctx.options.device, ctx.options.console)
-        plans = read_plans(ctx.upstream_dir("window"), device)
-        checkpoint = ctx.out / CHECKPOINT_FILE
+        plans = read_plans(ctx.upstream_dir(WINDOW), device)
+        checkpoint = ctx.out / HALLUCINATE_CHECKPOINT
         trainer = Trainer(config, plans, device, checkpoint)
         total = config.total_epochs
         with progress_bar(ctx.options.console, "hallucinate", total, unit="epochs") as bar:
             bar.advance(trainer.next_epoch, status=f"resumed at epoch {trainer.next_epoch}" if trainer.next_epoch else "")
             result = trainer.run(lambda row: bar.advance(1, status=_status(row, total)))
-        save_model(ctx.out / MODEL_FILE, config, result.model.state_dict(), result.phase1_state)
-        write_parquet(_log_table(result.log), ctx.out / TRAINING_LOG_FILE)
-        report = _write_reconstructions(ctx.out / RECONSTRUCTIONS_ZARR, trainer, result.phase1_state, config)
+        save_model(ctx.out / HALLUCINATOR_MODEL, config, result.model.state_dict(), result.phase1_state)
+        write_parquet(_log_table(result.log), ctx.out / HALLUCINATE_LOG)
+        report = _write_reconstructions(ctx.out / RECONSTRUCTIONS, trainer, result.phase1_state, config)
         remove(checkpoint)
         last = result.log[-1]
         finals = {f"final_{key}": last[key] for key in ("recon_loss", "val_recon_loss", "total_loss") if not math.isnan(last[key])}

@@ -3,19 +3,24 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pyarrow as pa
 
 from ..config.ingest import IngestConfig
 from ..errors import InputError
+from ..layout import INGEST, ODOMETRY_TABLE
 from ..sources import read_source
 from ..sources.odometry import ODOMETRY_SCHEMA, to_table
 from ..store.hashing import sha256_tree
 from ..store.run import RunDir
 from ..store.tables import write_parquet
-from .base import RunOptions, Stage, StageContext, StageResult
+from .base import Stage, StageContext, StageResult
 
-ODOMETRY_FILE = "odometry.parquet"
+if TYPE_CHECKING:
+    from ..store.manifest import StageManifest
+    from .options import RunOptions
+
 SYNTHETIC = "synthetic"
 #: ``odometry.parquet``: the recording number (order of the sources), then the 16 odometry columns.
 ODOMETRY_TABLE_SCHEMA = pa.schema(
@@ -34,32 +39,54 @@ def source_fingerprint(source: str) -> str:
     return sha256_tree(path)
 
 
-class IngestStage(Stage):
+def source_stat(source: str) -> dict[str, int]:
+    """Size (bytes) and newest modification time (ns) of a source's files; empty for synthetic or a missing source."""
+    path = Path(source)
+    if source == SYNTHETIC or not path.exists():
+        return {}
+    files = [path] if path.is_file() else [p for p in path.rglob("*") if p.is_file()]
+    stats = [p.stat() for p in files]
+    return {"bytes": sum(st.st_size for st in stats), "mtime_ns": max((st.st_mtime_ns for st in stats), default=0)}
+
+
+def recorded_fingerprint(recorded: dict) -> str:
+    """The fingerprint of a source a run was built from, as it is now: its recorded hash while its size
+    and modification time are unchanged (or it cannot be read any more), else its content hashed again."""
+    source = recorded["source"]
+    now = source_stat(source)
+    if not now or (now.get("bytes"), now.get("mtime_ns")) == (recorded.get("bytes"), recorded.get("mtime_ns")):
+        return str(recorded["sha256"])
+    return source_fingerprint(source)
+
+
+class IngestStage(Stage[IngestConfig]):
     """Sources -> ``odometry.parquet`` (column ``recording`` + the 16 odometry columns)."""
 
-    name = "ingest"
-    code_version = "1"
+    name = INGEST
     upstream = ()
 
-    def sources(self, run: RunDir, options: RunOptions) -> tuple[str, ...]:
-        """The sources to read: those given, else the ones this run was built from, else synthetic."""
+    @staticmethod
+    def sources(options: RunOptions, built: StageManifest | None) -> tuple[str, ...]:
+        """The sources to read: those given, else the ones the run was built from (``built``: the
+        stage's manifest as planned, stale or not), else synthetic."""
         if options.sources:
             return options.sources
-        manifest = run.manifest(self.name)
-        if manifest is not None:
-            return tuple(s["source"] for s in manifest.extra["sources"])
+        if built is not None:
+            return tuple(s["source"] for s in built.extra["sources"])
         return (SYNTHETIC,)
 
     def input_fingerprints(self, run: RunDir, upstream_fingerprints: dict[str, str], options: RunOptions) -> dict[str, str]:
+        """The sources' content hashes; a run's recorded sources are checked again (re-hashed when their
+        size or modification time changed), so an edited recording makes ingest stale."""
         manifest = run.manifest(self.name)
         if not options.sources and manifest is not None:
-            return dict(manifest.inputs)  # the run's recorded sources, without re-hashing them
-        return {f"source{i}": source_fingerprint(s) for i, s in enumerate(self.sources(run, options))}
+            return {f"source{i}": recorded_fingerprint(s) for i, s in enumerate(manifest.extra["sources"])}
+        return {f"source{i}": source_fingerprint(s) for i, s in enumerate(self.sources(options, manifest))}
 
-    def run(self, ctx: StageContext) -> StageResult:
-        config: IngestConfig = ctx.config  # type: ignore[assignment]
+    def run(self, ctx: StageContext[IngestConfig]) -> StageResult:
+        config = ctx.config
         tables, described = [], []
-        for i, source in enumerate(self.sources(ctx.run, ctx.options)):
+        for i, source in enumerate(self.sources(ctx.options, ctx.previous)):
             odom = read_source(source, config)
             table = to_table(odom)
             tables.append(table.add_column(0, "recording", pa.array([i] * table.num_rows, pa.int32())))
@@ -68,7 +95,8 @@ class IngestStage(Stage):
                 "sha256": ctx.inputs[f"source{i}"],  # hashed once, when the run was planned
                 "rows": table.num_rows,
                 "duration_s": float(odom.t[-1] - odom.t[0]),
+                **source_stat(source),  # how a later plan sees, without hashing, that it is unchanged
             })
         table = pa.concat_tables(tables).cast(ODOMETRY_TABLE_SCHEMA)
-        write_parquet(table, ctx.out / ODOMETRY_FILE)
+        write_parquet(table, ctx.out / ODOMETRY_TABLE)
         return StageResult(rows={"odometry": table.num_rows}, counts={"recordings": len(tables)}, extra={"sources": described})

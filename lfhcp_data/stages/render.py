@@ -25,19 +25,21 @@ import pyarrow as pa
 
 from ..config.render import RenderConfig
 from ..dataset.files import FileRow
-from ..dataset.format import DATASET_ZARR, MAX_RANGE_MM, SAMPLES_FILE, SAMPLES_SCHEMA, STEPS
+from ..dataset.format import MAX_RANGE_MM, SAMPLES_SCHEMA, STEPS
 from ..dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
 from ..errors import InputError
-from ..kernels.raycast import FOV_DEG, MAX_RANGE, N_BEAMS, render_scans_mm
+from ..kernels.raycast import render_scans_mm
 from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_steps, surely_seen
+from ..kernels.sensor import FOV_DEG, MAX_RANGE, N_BEAMS
+from ..layout import DATASET_ZARR, RENDER, SAMPLE, SAMPLE_OBSTACLES, SAMPLE_SEQUENCES, SAMPLES_FILE, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
 from ..progress import progress_bar
 from ..store.arrays import open_group
 from ..store.atomic import clean_temporaries
+from ..store.guard import BuildGuard
 from ..store.location import StorePath
 from ..store.tables import read_parquet, read_parquet_range
 from .base import Stage, StageContext, StageResult
-from .sample import MOTION_FIELDS, OBSTACLES_FILE, SEQUENCES_FILE
-from .window import INDEX_FILE, WINDOWS_ZARR
+from .sample import MOTION_FIELDS
 
 STEPS_AT = scan_steps()  # plan steps 0, 5, ..., 230
 if len(STEPS_AT) != STEPS:
@@ -117,7 +119,7 @@ class SceneSource:
         if m == 0:
             empty = np.zeros((0, STEPS, 2))
             return Scenes(np.zeros((0, STEPS, 3)), empty, empty.astype(np.float32), motion, kind)
-        obstacles = read_parquet_range(self.sample_dir / OBSTACLES_FILE, "candidate_id", int(candidate_ids[0]), int(candidate_ids[-1]))
+        obstacles = read_parquet_range(self.sample_dir / SAMPLE_OBSTACLES, "candidate_id", int(candidate_ids[0]), int(candidate_ids[-1]))
         owner = obstacles.column("candidate_id").to_numpy()
         rows = np.searchsorted(candidate_ids, owner)
         mine = candidate_ids[np.minimum(rows, m - 1)] == owner
@@ -125,7 +127,7 @@ class SceneSource:
         motion[rows[mine], slots] = np.stack([obstacles.column(name).to_numpy()[mine] for name in MOTION_FIELDS], axis=-1)
         kind[rows[mine], slots] = obstacles.column("kind").to_numpy()[mine]
 
-        group = open_group(self.window_dir / WINDOWS_ZARR)
+        group = open_group(self.window_dir / WINDOW_ARRAYS)
         used, inverse = np.unique(window_ids, return_inverse=True)
         plan_pos = np.asarray(group["plan_pos"].get_orthogonal_selection((used,)), np.float64)[inverse]
         plan_yaw = np.asarray(group["plan_yaw"].get_orthogonal_selection((used,)), np.float64)[inverse]
@@ -157,13 +159,14 @@ class ShardTask:
     source: SceneSource
     candidate_ids: np.ndarray
     window_ids: np.ndarray
+    guard: BuildGuard  # the stage folder and fingerprint the task was started for
 
 
 def render_shard(task: ShardTask) -> list[FileRow]:
     """Read, render and write one shard; returns the manifest rows of the files it wrote."""
     scenes = task.source.scenes(task.candidate_ids, task.window_ids)
     pos, vel, radius = scenes.obstacle_tracks
-    return write_shard(task.zarr_path, task.index, {
+    return write_shard(task.zarr_path, task.index, guard=task.guard.check, arrays={
         "scans": scans_of(scenes),
         "pose": scenes.poses,
         "cmd": scenes.cmd,
@@ -175,18 +178,17 @@ def render_shard(task: ShardTask) -> list[FileRow]:
     })
 
 
-class RenderStage(Stage):
+class RenderStage(Stage[RenderConfig]):
     """Obstacle motion laws and plans -> ``dataset.zarr``, ``samples.parquet``, ``manifest.parquet``."""
 
-    name = "render"
-    code_version = "1"
-    upstream = ("window", "sample")
+    name = RENDER
+    upstream = (WINDOW, SAMPLE)
 
-    def run(self, ctx: StageContext) -> StageResult:
-        config: RenderConfig = ctx.config  # type: ignore[assignment]
+    def run(self, ctx: StageContext[RenderConfig]) -> StageResult:
+        config = ctx.config
         console, start = ctx.options.console, time.perf_counter()
         candidates = self._candidates(ctx, config)
-        source = SceneSource(ctx.upstream_dir("sample"), ctx.upstream_dir("window"), config.obstacle_slots)
+        source = SceneSource(ctx.upstream_dir(SAMPLE), ctx.upstream_dir(WINDOW), config.obstacle_slots)
         window_ids = candidates.column("window_id").to_numpy()
         block = config.rows_per_shard
         visible = np.zeros(len(candidates), bool)
@@ -207,7 +209,7 @@ class RenderStage(Stage):
 
             def shard(i: int) -> ShardTask:
                 rows = keep[slice(*layout.shard_rows(i))]
-                return ShardTask(zarr_path, i, source, rows.astype(np.int64), window_ids[rows])
+                return ShardTask(zarr_path, i, source, rows.astype(np.int64), window_ids[rows], ctx.guard)
 
             done_rows = n - sum(np.subtract(*layout.shard_rows(i)[::-1]) for i in todo)
             written: list[FileRow] = []  # every shard file this run wrote, hashed by its writer
@@ -224,7 +226,7 @@ class RenderStage(Stage):
                 executor.run(render_shard, (shard(i) for i in todo), finished)
         clean_temporaries(ctx.out)  # what attempts on workers that died left behind (their tasks ran again elsewhere)
 
-        seed = ctx.upstream["sample"].config["seed"]
+        seed = ctx.upstream[SAMPLE].config["seed"]
         samples = pa.Table.from_pydict({
             "sequence_id": np.arange(n, dtype=np.int64),
             "window_id": kept.column("window_id"),
@@ -263,18 +265,18 @@ class RenderStage(Stage):
             hashed={row.path: row for row in written},
         )
 
-    def _candidates(self, ctx: StageContext, config: RenderConfig) -> pa.Table:
+    def _candidates(self, ctx: StageContext[RenderConfig], config: RenderConfig) -> pa.Table:
         """The candidate sequences, with their recording and base_step; refuses more obstacles than slots."""
-        sample_dir, window_dir = ctx.upstream_dir("sample"), ctx.upstream_dir("window")
-        candidates = read_parquet(sample_dir / SEQUENCES_FILE)
-        slots = read_parquet(sample_dir / OBSTACLES_FILE, ["slot"]).column(0).to_numpy()
+        sample_dir, window_dir = ctx.upstream_dir(SAMPLE), ctx.upstream_dir(WINDOW)
+        candidates = read_parquet(sample_dir / SAMPLE_SEQUENCES)
+        slots = read_parquet(sample_dir / SAMPLE_OBSTACLES, ["slot"]).column(0).to_numpy()
         k = config.obstacle_slots
         if len(slots) and slots.max() >= k:
-            raise InputError(str(sample_dir / OBSTACLES_FILE), "slot", f"a sequence has {slots.max() + 1} obstacles but render.obstacle_slots is {k}",
+            raise InputError(str(sample_dir / SAMPLE_OBSTACLES), "slot", f"a sequence has {slots.max() + 1} obstacles but render.obstacle_slots is {k}",
                              f"raise render.obstacle_slots to at least {slots.max() + 1}")
         if not np.array_equal(candidates.column("candidate_id").to_numpy(), np.arange(len(candidates))):
-            raise InputError(str(sample_dir / SEQUENCES_FILE), "candidate_id", "not 0 .. n-1 in order", "re-run stage sample")
-        index = read_parquet(window_dir / INDEX_FILE, ["recording", "base_step"])
+            raise InputError(str(sample_dir / SAMPLE_SEQUENCES), "candidate_id", "not 0 .. n-1 in order", "re-run stage sample")
+        index = read_parquet(window_dir / WINDOW_INDEX, ["recording", "base_step"])
         window_id = pa.array(candidates.column("window_id").to_numpy())
         candidates = candidates.append_column("recording", index.column("recording").take(window_id))
         return candidates.append_column("base_step", index.column("base_step").take(window_id))

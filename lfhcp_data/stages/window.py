@@ -9,18 +9,15 @@ from ..config.window import WindowConfig
 from ..errors import InputError
 from ..kernels.bspline import KNOT_DT, ODOM_HZ, PLAN_STEPS, basis_matrices
 from ..kernels.windowing import ENCODER_STEPS, REFERENCE_OFFSETS, cut_windows, window_bases
+from ..layout import INGEST, ODOMETRY_TABLE, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
 from ..progress import progress_bar
 from ..store.arrays import create_array, open_new_group
 from ..store.atomic import staged_path
 from ..store.tables import read_parquet, write_parquet
 from .base import Stage, StageContext, StageResult
-from .ingest import ODOMETRY_FILE
-
-WINDOWS_ZARR = "windows.zarr"
-INDEX_FILE = "index.parquet"
 
 #: Per-window arrays: name -> (trailing shape, dtype). Axis 0 is the window.
-WINDOW_ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
+PLAN_ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
     "encoder": ((ENCODER_STEPS, 4), "float32"),
     "plan_pos": ((PLAN_STEPS, 2), "float32"),
     "plan_vel": ((PLAN_STEPS, 2), "float32"),
@@ -45,19 +42,18 @@ INDEX_SCHEMA = pa.schema([
 ])
 
 
-class WindowStage(Stage):
+class WindowStage(Stage[WindowConfig]):
     """``odometry.parquet`` -> ``windows.zarr`` (arrays above + ``basis/``) and ``index.parquet``."""
 
-    name = "window"
-    code_version = "1"
-    upstream = ("ingest",)
+    name = WINDOW
+    upstream = (INGEST,)
 
-    def run(self, ctx: StageContext) -> StageResult:
-        config: WindowConfig = ctx.config  # type: ignore[assignment]
-        odom_path = ctx.upstream_dir("ingest") / ODOMETRY_FILE
+    def run(self, ctx: StageContext[WindowConfig]) -> StageResult:
+        config = ctx.config
+        odom_path = ctx.upstream_dir(INGEST) / ODOMETRY_TABLE
         table = read_parquet(odom_path)
         recording = table.column("recording").to_numpy()
-        sources = [s["source"] for s in ctx.upstream["ingest"].extra["sources"]]
+        sources = [s["source"] for s in ctx.upstream[INGEST].extra["sources"]]
         cols = {name: table.column(name).to_numpy() for name in table.column_names if name != "recording"}
         pos = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
         ori = np.stack([cols["qx"], cols["qy"], cols["qz"], cols["qw"]], axis=1)
@@ -75,14 +71,14 @@ class WindowStage(Stage):
         rec_start = starts[np.searchsorted(starts, base_rows, side="right") - 1]
 
         stats = {k: np.empty(n) for k in ("path_length", "mean_speed", "heading_change")}
-        with staged_path(ctx.out / WINDOWS_ZARR) as tmp:
+        with staged_path(ctx.out / WINDOW_ARRAYS) as tmp:
             group = open_new_group(tmp, attributes={
                 "reference_offsets": REFERENCE_OFFSETS.tolist(), "knot_dt": KNOT_DT, "odom_hz": ODOM_HZ,
                 "stride": config.stride, "frame": "robot frame of the base pose; plan starts at the origin",
             })
             arrays = {
                 name: create_array(group, name, (n, *shape), dtype, config.chunk_windows, config.zstd_level)
-                for name, (shape, dtype) in WINDOW_ARRAYS.items()
+                for name, (shape, dtype) in PLAN_ARRAYS.items()
             }
             basis = basis_matrices()
             basis_group = group.create_group("basis", attributes={"times_s": basis.times.tolist()})
@@ -94,7 +90,7 @@ class WindowStage(Stage):
                     b = min(n, a + config.chunk_windows)
                     # Global rows never cross recordings: window_bases keeps every window inside its own.
                     batch = cut_windows(pos, ori, vel, cmd, base_rows[a:b])
-                    for name in WINDOW_ARRAYS:
+                    for name in PLAN_ARRAYS:
                         arrays[name][a:b] = getattr(batch, name)
                     for k in stats:
                         stats[k][a:b] = getattr(batch, k)
@@ -108,6 +104,6 @@ class WindowStage(Stage):
             "base_time": pa.array(cols["t"][base_rows], pa.float64()),
             **{k: pa.array(v, pa.float64()) for k, v in stats.items()},
         }, schema=INDEX_SCHEMA)
-        write_parquet(index, ctx.out / INDEX_FILE)
+        write_parquet(index, ctx.out / WINDOW_INDEX)
         return StageResult(rows={"windows": n})
 

@@ -9,13 +9,13 @@ import zarr
 from zarr.codecs import ZstdCodec
 from zarr.storage import FsspecStore, LocalStore
 
-from .location import StorePath, is_remote, storage_options_of
+from .location import StorePath, is_remote
 
 
 def zarr_store(path: StorePath, read_only: bool) -> Any:
     """The Zarr store of a group or array at ``path``: a LocalStore on disk, an FsspecStore for a URL."""
     if is_remote(path):
-        return FsspecStore.from_url(str(path), storage_options=storage_options_of(path), read_only=read_only)
+        return FsspecStore.from_url(str(path), read_only=read_only)
     return LocalStore(str(path), read_only=read_only)
 
 

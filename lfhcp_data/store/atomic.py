@@ -18,8 +18,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from ..layout import TMP_PREFIX
 from .location import OBJECT_STORES, StorePath, is_remote, list_files
-from .paths import TMP_PREFIX
 
 
 def tmp_sibling(path: StorePath, within: StorePath | None = None) -> StorePath:

@@ -70,11 +70,9 @@ def canonical_json(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, default=str)
 
 
-def fingerprint(
-    stage: str, code_version: str, config: Mapping[str, Any], inputs: Mapping[str, str]
-) -> str:
-    """The identity of a stage output: sha256 of (stage, code version, resolved config, input fingerprints)."""
-    payload = {"stage": stage, "code_version": code_version, "config": dict(config), "inputs": dict(inputs)}
+def fingerprint(stage: str, code: str, config: Mapping[str, Any], inputs: Mapping[str, str]) -> str:
+    """The identity of a stage output: sha256 of (stage, its code's sha256, resolved config, input fingerprints)."""
+    payload = {"stage": stage, "code": code, "config": dict(config), "inputs": dict(inputs)}
     return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
 
 

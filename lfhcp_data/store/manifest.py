@@ -7,7 +7,25 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-MANIFEST_FORMAT = "lfhcp-stage-manifest/1"
+from .code_identity import CodeIdentity
+
+MANIFEST_FORMAT = "lfhcp-stage-manifest/2"
+
+
+class CodeRecord(BaseModel):
+    """The code that produced a stage's outputs (:class:`lfhcp_data.store.code_identity.CodeIdentity`)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    sha256: str = Field(pattern=r"^[0-9a-f]{64}$", description="sha256 over modules, packages and salt: the code's identity.")
+    modules: dict[str, str] = Field(description="Every lfhcp_data module the stage reaches through imports -> sha256 of its source.")
+    packages: dict[str, str] = Field(description="Third-party distributions whose output reaches the bytes -> version.")
+    salt: str = Field("", description="Optional hand-set extra, never the only guard.")
+
+    @classmethod
+    def of(cls, code: CodeIdentity) -> CodeRecord:
+        """The record of a computed code identity."""
+        return cls(sha256=code.sha256, modules=code.modules, packages=code.packages, salt=code.salt)
 
 
 class OutputFile(BaseModel):
@@ -27,10 +45,10 @@ class StageManifest(BaseModel):
 
     format: str = Field(default=MANIFEST_FORMAT, description="Manifest format version.")
     stage: str = Field(description="Stage name, also the name of its folder in the run.")
-    code_version: str = Field(description="Version of the stage's code; bumped when its output changes.")
+    code: CodeRecord = Field(description="The code that ran: its sources' hashes and the packages' versions.")
     fingerprint: str = Field(
         pattern=r"^[0-9a-f]{64}$",
-        description="sha256 of (stage, code_version, config, inputs): the output's identity.",
+        description="sha256 of (stage, code sha256, config, inputs): the output's identity.",
     )
     config: dict[str, Any] = Field(description="The stage's fully resolved configuration.")
     inputs: dict[str, str] = Field(

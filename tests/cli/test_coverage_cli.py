@@ -12,7 +12,8 @@ from lfhcp_data.cli import app
 from lfhcp_data.config.coverage import CoverageConfig
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.synthetic import SyntheticSpec, write_synthetic
-from lfhcp_data.stages.coverage import COVERAGE_FILE, dataset_coverage
+from lfhcp_data.layout import COVERAGE_DOCUMENT
+from lfhcp_data.stages.coverage import dataset_coverage
 from tests.dataset.conftest import build_run
 
 runner = CliRunner()
@@ -68,11 +69,11 @@ def test_run_form_runs_the_stage_then_prints_its_result(two_datasets, tmp_path: 
     a, _ = two_datasets
     called = []
 
-    def fake_run_stages(store, config, options, names):  # the runner itself is tested elsewhere
+    def fake_run_stages(store, config, options, names, record=None):  # the runner itself is tested elsewhere
         called.append(names)
         out = store.stage_dir("coverage")
         out.mkdir(parents=True)
-        (out / COVERAGE_FILE).write_text(dataset_coverage(str(a), config.coverage).model_dump_json())
+        (out / COVERAGE_DOCUMENT).write_text(dataset_coverage(str(a), config.coverage).model_dump_json())
 
     monkeypatch.setattr("lfhcp_data.cli.coverage.run_stages", fake_run_stages)
     result = invoke("coverage", "--run", str(tmp_path / "run"))

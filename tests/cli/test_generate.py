@@ -16,26 +16,14 @@ from typer.testing import CliRunner
 from lfhcp_data import __version__
 from lfhcp_data.cli import app
 from lfhcp_data.kernels import windowing
-from lfhcp_data.store.paths import BUILDING, COMPLETE
+from lfhcp_data.layout import BUILDING, COMPLETE
+from tests.runs import SMALL, STAGES, TINY
 
-SMALL = ["--set", "ingest.synthetic.duration_s=30"]
-#: The whole pipeline in seconds: a short recording and a token training schedule.
-TINY = SMALL + [
-    f"--set={key}"
-    for key in (
-        "hallucinate.phase1_epochs=2", "hallucinate.phase2_epochs=2", "hallucinate.tau_anneal_epochs=1",
-        "hallucinate.batch_size=16", "hallucinate.batches_per_epoch=1", "hallucinate.validation_windows=8",
-        "hallucinate.reconstruction_windows=2", "hallucinate.n_obstacles=3", "hallucinate.checkpoint_every=1",
-        "sample.samples_per_window=2", "render.rows_per_shard=64",
-    )
-]
-STAGES = ["ingest", "window", "hallucinate", "filter", "sample", "render", "coverage", "report"]
+pytestmark = pytest.mark.integration  # whole pipeline runs
 runner = CliRunner()
 
-
 def invoke(*args: str):
-    result = runner.invoke(app, list(args), catch_exceptions=False)
-    return result
+    return runner.invoke(app, list(args), catch_exceptions=False)
 
 
 def status(run: Path, *extra: str) -> dict:
@@ -81,7 +69,7 @@ def test_stage_commands_then_noop_then_changed_parameter_reruns_window_only(tmp_
     assert all(s3[n]["fingerprint"] != s2[n]["fingerprint"] for n in STAGES)
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 def test_generate_runs_every_stage_then_is_a_noop_and_a_render_change_reruns_only_downstream(tmp_path):
     run = tmp_path / "run"
     first = invoke("generate", "--run", str(run), "--workers", "1", *TINY)
@@ -140,7 +128,7 @@ def test_failure_mid_stage_leaves_no_marker_and_the_next_run_completes(tmp_path,
     assert status(run, "--set", "window.chunk_windows=16")["window"]["state"] == "complete"
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 def test_kill_9_mid_write_then_rerun_gives_the_same_bytes(tmp_path):
     """A real SIGKILL during the window stage: no marker, and the rerun matches an uninterrupted run."""
     args = ["--set", "ingest.synthetic.duration_s=120", "--set", "window.stride=1", "--set", "window.chunk_windows=256"]
@@ -172,7 +160,7 @@ def missing_shards_complement(zarr_root: Path) -> list[int]:
     return [i for i in range(read_layout(zarr_root).n_shards) if i not in missing]
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 def test_render_killed_mid_run_resumes_only_missing_shards_with_the_uninterrupted_bytes(tmp_path):
     """kill -9 during render, then the same command (with another worker count): the same dataset."""
     import shutil

@@ -15,8 +15,10 @@ distributed = pytest.importorskip("distributed")  # imported before any CliRunne
 s3fs = pytest.importorskip("s3fs")
 
 from lfhcp_data.cli import app  # noqa: E402
-from lfhcp_data.store.paths import TMP_PREFIX  # noqa: E402
-from tests.cli.test_generate import STAGES, TINY  # noqa: E402
+from lfhcp_data.layout import TMP_PREFIX  # noqa: E402
+from tests.runs import STAGES, TINY  # noqa: E402
+
+pytestmark = pytest.mark.integration  # an S3 server and a whole run
 
 #: TINY with a filter loose enough to keep critical obstacles, several sample tasks and render shards.
 ARGS = [*TINY, "--set=filter.max_loss_ratio=10", "--set=sample.windows_per_task=16",
@@ -38,7 +40,7 @@ def isolated(monkeypatch, tmp_path):
 
 
 def run_options(s3_server: dict) -> list[str]:
-    return [f"--run-option={key}={value}" for key, value in s3_server.items()]
+    return [f"--storage-option={key}={value}" for key, value in s3_server.items()]
 
 
 def comparable(results: dict[str, dict]) -> dict[str, dict]:

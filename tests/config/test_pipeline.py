@@ -4,20 +4,21 @@ from __future__ import annotations
 
 import pytest
 
-from lfhcp_data.config.pipeline import PIPELINES_DIR, PipelineConfig, load_pipeline, parse_override
+from lfhcp_data.config.pipeline import PipelineConfig, load_pipeline, parse_override
 from lfhcp_data.errors import InputError
 
 
 def test_both_shipped_pipelines_load():
-    quick, path = load_pipeline("quick")
-    paper, _ = load_pipeline("paper")
-    assert path == PIPELINES_DIR / "quick.toml"
+    loaded = load_pipeline("quick")
+    quick = loaded.config
+    paper = load_pipeline("paper").config
+    assert loaded.source == "quick" and loaded.overrides == ()
     assert paper.window.stride == 4
     assert isinstance(quick, PipelineConfig)
 
 
 def test_override_types_and_nesting():
-    cfg, _ = load_pipeline("quick", ["window.stride=1", "window.zstd_level=3"])
+    cfg = load_pipeline("quick", ["window.stride=1", "window.zstd_level=3"]).config
     assert cfg.window.stride == 1 and cfg.window.zstd_level == 3
     assert parse_override("ingest.odom_topic=/odom") == (["ingest", "odom_topic"], "/odom")
     assert parse_override('a.b="x y"') == (["a", "b"], "x y")
@@ -54,3 +55,45 @@ def test_malformed_override_and_unknown_pipeline(tmp_path):
     broken.write_text("[window\n")
     with pytest.raises(InputError, match="not valid TOML"):
         load_pipeline(broken)
+
+
+def test_one_nested_override_changes_that_key_alone():
+    cfg = load_pipeline("quick", ["coverage.r.resolution=0.05"]).config
+    assert cfg.coverage.r.resolution == 0.05 and (cfg.coverage.r.low, cfg.coverage.r.high) == (0.15, 2.0)
+    assert cfg.coverage.theta == load_pipeline("quick").config.coverage.theta
+
+
+@pytest.mark.parametrize(("override", "key"), [("window.stride=true", "window.stride"), ("window.stride=1.5", "window.stride"),
+                                               ("sample.random_obstacles=1", "sample.random_obstacles"),
+                                               ("sample.seed=9223372036854775808", "sample.seed")])
+def test_values_of_the_wrong_type_or_beyond_64_bits_are_refused_naming_the_override(override, key):
+    with pytest.raises(InputError) as err:
+        load_pipeline("quick", [override])
+    assert err.value.file == f"--set {override}" and err.value.field == key
+
+
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan"])
+def test_non_finite_numbers_are_refused_in_an_override_and_in_a_file(value, tmp_path):
+    with pytest.raises(InputError, match="not a finite number"):
+        load_pipeline("quick", [f"sample.speed_max={value}"])
+    file = tmp_path / "p.toml"
+    file.write_text(f"[sample]\nspeed_max = {value}\n")
+    with pytest.raises(InputError) as err:
+        load_pipeline(file)
+    assert err.value.file == str(file) and err.value.field == "sample.speed_max" and "finite" in err.value.problem
+
+
+def test_a_pipeline_file_that_is_not_utf8_is_refused_naming_it(tmp_path):
+    file = tmp_path / "latin1.toml"
+    file.write_bytes("# caf\xe9\n[window]\nstride = 2\n".encode("latin-1"))
+    with pytest.raises(InputError) as err:
+        load_pipeline(file)
+    assert err.value.file == str(file) and err.value.field == "encoding"
+
+
+def test_shipped_pipelines_are_package_data():
+    from lfhcp_data.config.pipeline import pipeline_names, pipeline_text
+
+    assert {"quick", "paper"} <= set(pipeline_names())
+    text, label = pipeline_text("paper")
+    assert label == "paper.toml" and "[hallucinate]" in text

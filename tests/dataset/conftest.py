@@ -16,6 +16,7 @@ from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.synthetic import SyntheticSpec, write_synthetic
 from lfhcp_data.store.manifest import StageManifest
 from lfhcp_data.store.run import RunDir
+from tests.factories import NO_CODE
 
 SMALL = SyntheticSpec(windows=12, samples_per_window=4, recordings=2, stride=60)
 CHUNK, SHARD = 8, 16  # 48 sequences: 3 shards of 2 chunks each
@@ -34,7 +35,7 @@ def _stage(store: RunDir, stage: str, config: dict, inputs: dict[str, str], writ
     if write is not None:
         write(out)
     store.commit(StageManifest(
-        stage=stage, code_version="1", fingerprint=fp, config=config, inputs=inputs, outputs=store.list_outputs(stage),
+        stage=stage, code=NO_CODE, fingerprint=fp, config=config, inputs=inputs, outputs=store.list_outputs(stage),
         extra=extra or {}, wall_time_s=0.1, package_version="test", created_at=datetime.now(UTC),
     ))
     return fp

@@ -1,17 +1,14 @@
-"""``publish``, ``verify`` and ``inspect`` through Typer's CliRunner on an app that registers them."""
+"""``publish``, ``verify`` and ``inspect`` through Typer's CliRunner on their command group alone."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-import typer
 from typer.testing import CliRunner
 
-from lfhcp_data.cli.dataset import register
+from lfhcp_data.cli.dataset import app
 
-app = typer.Typer()
-register(app)
 runner = CliRunner()
 
 

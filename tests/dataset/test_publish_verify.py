@@ -15,6 +15,7 @@ import zarr
 from lfhcp_data.dataset.files import manifest_table, parse_manifest
 from lfhcp_data.dataset.format import FormatTooNewError, FormatTooOldError
 from lfhcp_data.dataset.info import json_checksum
+from lfhcp_data.dataset import publish
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.reader import open_dataset
 from lfhcp_data.dataset.synthetic import SyntheticSpec
@@ -163,12 +164,12 @@ def test_zarr_metadata_and_schema_disagreeing_with_dataset_json_are_named(publis
     meta.write_text(json.dumps(document))
     found = [p.problem for p in verify_dataset(published, quick=True).problems if p.file == "dataset.zarr/pose/zarr.json"]
     assert any("rewritten" in p for p in found)  # its size no longer matches the manifest
-    assert any("float64 (48, 47, 3), format v1 needs float32" in p for p in found)
+    assert any("data_type: is 'float64', format v1 has 'float32'" in p for p in found)
 
     samples = Path(published) / "samples.parquet"
     table = pq.read_table(samples)
     pq.write_table(table.set_column(table.schema.get_field_index("seed"), "seed", pa.array(table.column("seed").to_numpy().astype(np.int64))), samples)
-    assert "SAMPLES_SCHEMA" in problems(published, quick=True)["samples.parquet"]
+    assert "schema: columns" in problems(published, quick=True)["samples.parquet"]
 
 
 def test_render_folder_verifies_against_its_own_manifest(make_run):
@@ -182,7 +183,7 @@ def test_render_folder_verifies_against_its_own_manifest(make_run):
 def test_publish_refuses_a_corrupt_render_folder(make_run, tmp_path):
     run = make_run()
     a_shard(str(run / "render")).unlink()
-    with pytest.raises(LfhcpError, match="does not match its manifest"):
+    with pytest.raises(LfhcpError, match="the render output does not match it"):
         publish_run(run, str(tmp_path / "dest"), "1.0.0")
     assert not (tmp_path / "dest").exists()
 
@@ -206,14 +207,33 @@ def test_same_version_other_content_is_refused_and_a_new_version_is_not(make_run
     assert newer.status == "published" and verify_dataset(newer.url).ok and verify_dataset(published).ok
 
 
-def test_interrupted_publish_is_refused_by_readers_then_completed(make_run, published):
-    (Path(published) / "dataset.json").unlink()  # as if killed before the last write
+def test_interrupted_publish_is_refused_by_readers_then_completed(make_run, tmp_path, monkeypatch):
+    dest = tmp_path / "dest"
+
+    def killed(*args, **kwargs):  # the publish dies after the data, before manifest.parquet and dataset.json
+        raise KeyboardInterrupt
+
+    with monkeypatch.context() as patch:
+        patch.setattr(publish, "_check_sizes", killed)
+        with pytest.raises(KeyboardInterrupt):
+            publish_run(make_run(), str(dest), "1.0.0")
+    version = str(dest / "1.0.0")
+    assert (dest / "1.0.0" / ".lfhcp-publish.json").is_file() and not (dest / "1.0.0" / "dataset.json").exists()
     with pytest.raises(InputError, match="incomplete"):
-        open_dataset(published)
+        open_dataset(version)
     with pytest.raises(InputError, match="incomplete"):
-        LfHCPDataset(published)
-    assert publish_run(make_run(), str(Path(published).parent), "1.0.0").status == "published"
-    assert verify_dataset(published).ok
+        LfHCPDataset(version)
+    assert publish_run(make_run(), str(dest), "1.0.0").status == "published"
+    assert verify_dataset(version).ok and not (dest / "1.0.0" / ".lfhcp-publish.json").exists()
+
+
+def test_publish_never_deletes_a_file_it_did_not_write(make_run, published):
+    (Path(published) / "dataset.json").unlink()  # not an interrupted publish: nothing claims the folder
+    mine = Path(published) / "dataset.zarr" / "mydata.bin"
+    mine.write_bytes(b"a user's file")
+    with pytest.raises(InputError, match="no publish of lfhcp-data wrote"):
+        publish_run(make_run(), str(Path(published).parent), "1.0.0")
+    assert mine.read_bytes() == b"a user's file"
 
 
 def test_publish_refuses_a_version_folder_with_foreign_files(make_run, tmp_path):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import os
 
+from lfhcp_data.layout import TMP_PREFIX
 from lfhcp_data.stages.render import ShardTask, render_shard
-from lfhcp_data.store.paths import TMP_PREFIX
 
 
 def render_dying_once(marker: str, shard: int, task: ShardTask) -> int:

@@ -21,10 +21,12 @@ distributed = pytest.importorskip("distributed")  # imported before any CliRunne
 from lfhcp_data.cli import app  # noqa: E402
 from lfhcp_data.executors import ExecutorError, LocalExecutor, check_executor, open_executor  # noqa: E402
 from lfhcp_data.executors.dask import CONNECT_TIMEOUT_S, DaskExecutor, run_on_worker  # noqa: E402
+from lfhcp_data.layout import TMP_PREFIX  # noqa: E402
 from lfhcp_data.stages import render as render_stage  # noqa: E402
-from lfhcp_data.store.paths import TMP_PREFIX  # noqa: E402
-from tests.cli.test_generate import TINY  # noqa: E402
 from tests.executors import faults  # noqa: E402
+from tests.runs import TINY  # noqa: E402
+
+pytestmark = pytest.mark.integration  # a Dask LocalCluster
 
 #: TINY, with a filter loose enough that some windows keep critical obstacles (so render draws
 #: real scans), several sample tasks and several render and coverage shards.

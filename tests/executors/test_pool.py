@@ -14,9 +14,10 @@ from lfhcp_data.cli import app
 from lfhcp_data.config.pipeline import PipelineConfig
 from lfhcp_data.executors import ExecutorPool, LocalExecutor, factory
 from lfhcp_data.stages import runner
-from lfhcp_data.stages.base import RunOptions, Stage, StageContext, StageResult
+from lfhcp_data.stages.base import Stage, StageContext, StageResult
+from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.store.run import RunDir
-from tests.cli.test_generate import TINY
+from tests.runs import TINY
 
 QUIET = Console(quiet=True)
 
@@ -104,8 +105,6 @@ def test_run_options_lease_from_their_own_pool(opens):
 
 class Parallel(Stage):
     """A stage that runs a task on the run's executor, as sample, render and coverage do."""
-
-    code_version = "1"
 
     def __init__(self, name: str, upstream: tuple[str, ...] = ()):
         self.name, self.upstream = name, upstream  # type: ignore[misc]

@@ -17,9 +17,11 @@ from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from lfhcp_data.config.decoder import DecoderConfig
+from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels import decoder
 from lfhcp_data.kernels.bspline import KNOT_DT, basis_matrices
-from lfhcp_data.kernels.decoder import linalg, solve
+from lfhcp_data.kernels.decoder import linalg
+from lfhcp_data.kernels.decoder.decode import solve
 from lfhcp_data.kernels.decoder.synthetic import random_problems
 
 C = 34
@@ -32,7 +34,7 @@ def reference_objective(
     centres: torch.Tensor,
     radii: torch.Tensor,
     presence: torch.Tensor,
-    cfg: DecoderConfig,
+    cfg: DecoderParams,
 ) -> torch.Tensor:
     """f of METHOD.md section 3 for control points (B, 34, 2), straight from its formulas: (B,)."""
     per_point = centres if centres.dim() == 4 else centres[:, :, None].expand(-1, -1, C, -1)
@@ -58,7 +60,7 @@ def reference_objective(
     return cfg.smoothness_weight * smooth + cfg.collision_weight * collision + cfg.feasibility_weight * feasible
 
 
-def stationarity(problem, result, cfg: DecoderConfig) -> tuple[torch.Tensor, torch.Tensor]:
+def stationarity(problem, result, cfg: DecoderParams) -> tuple[torch.Tensor, torch.Tensor]:
     """The reference objective and the largest entry of its gradient over the free points, per sample."""
     q = result.control_points.detach().to(F64).clone().requires_grad_(True)
     args = [t.detach().to(F64) for t in problem]
@@ -131,7 +133,7 @@ def _swerve_problem() -> tuple[torch.Tensor, torch.Tensor]:
 def test_obstacle_on_the_straight_line_pushes_the_path_clear(weight, slack):
     """Every active control point ends at least the clearance beyond the obstacle's surface along
     d (up to the penalty's slack: 4 mm at the paper's weight, none with a stiff one)."""
-    cfg = DecoderConfig(collision_weight=weight)
+    cfg = DecoderParams(collision_weight=weight)
     ref, centre = _swerve_problem()
     result = solve(ref, centre, 0.5, torch.ones(1, 1, C, dtype=F64), cfg)
     assert result.converged.all()
@@ -151,7 +153,7 @@ def test_obstacle_on_the_straight_line_pushes_the_path_clear(weight, slack):
 @pytest.mark.parametrize("kind", ["ones", "one_hot", "soft"])
 @pytest.mark.parametrize("n_obstacles, moving", [(1, False), (10, False), (10, True), (20, False)])
 def test_solution_is_the_minimiser_of_the_reference_objective(kind, n_obstacles, moving):
-    cfg = DecoderConfig()
+    cfg = DecoderParams()
     problem = random_problems(32, n_obstacles, kind, moving=moving, seed=11 + n_obstacles)
     result = solve(*problem, cfg)
     assert result.converged.all()
@@ -191,7 +193,7 @@ def test_convergence_rate_on_random_problems():
 
 
 def test_fallback_is_the_obstacle_free_plan_and_is_flagged():
-    cfg = DecoderConfig(max_iterations=1)
+    cfg = DecoderParams(max_iterations=1)
     problem = random_problems(16, 10, "ones", seed=2)
     result = solve(*problem, cfg)
     assert result.fallbacks > 0 and result.fallbacks == int((~result.converged).sum())
@@ -209,6 +211,14 @@ def _gradcheck_inputs(moving: bool, seed: int):
     return tuple(t.clone().requires_grad_(True) for t in problem)
 
 
+#: Central-difference step of the gradient checks. The objective is piecewise quadratic, so away from a
+#: hinge's kink central differences have no truncation error and the solver's answer is exact (Newton
+#: ends on the active set): what remains is rounding, about kappa * u * |Q| / eps with u = 2.2e-16.
+#: Measured on these problems: at most 1.3e-5 at eps 1e-6 (above gradcheck's atol on some CPUs) and
+#: 1.3e-6 at eps 1e-5, so eps 1e-5 with atol 1e-5 keeps an 8x margin whatever the CPU's rounding.
+GRADCHECK_EPS = 1e-5
+
+
 @pytest.mark.parametrize("moving, seed", [(False, 21), (True, 54)])
 def test_gradcheck_float64(moving, seed):
     inputs = _gradcheck_inputs(moving, seed)
@@ -219,7 +229,7 @@ def test_gradcheck_float64(moving, seed):
         out = solve(*args)
         return out.control_points, out.objective
 
-    assert torch.autograd.gradcheck(decoded, inputs, eps=1e-6, atol=1e-5, rtol=1e-4)
+    assert torch.autograd.gradcheck(decoded, inputs, eps=GRADCHECK_EPS, atol=1e-5, rtol=1e-4)
 
 
 def test_gradients_of_a_plan_loss_match_central_differences():
@@ -378,6 +388,8 @@ def test_config_defaults_and_validation():
         DecoderConfig(colision_weight=0.1)  # a typo is an error
     with pytest.raises(ValidationError):
         cfg.clearance = 0.5  # frozen
+    assert cfg.params() == DecoderParams()  # the configuration's defaults are the kernel's
+    assert DecoderConfig(collision_weight=0.3, max_iterations=7).params() == DecoderParams(collision_weight=0.3, max_iterations=7)
 
 
 def test_knot_dt_is_pinned_to_the_windowing_spacing():

@@ -184,7 +184,7 @@ def test_ellipse_holding_the_sensor_in_its_bounding_circle_but_not_itself():
     args = dict(semi_axes=np.array([[2.0, 0.2], [0.3, 0.3]]), ellipse_yaw=np.array([0.3, 0.0]))
     poses, centres = np.zeros((1, 3)), np.array([[[0.0, 0.5], [-1.0, -1.0]]])
     scan = render_scans(poses, centres, **args)[0]
-    assert 0 < scan.min() and (scan < 5.0).sum() > 100
+    assert scan.min() > 0 and (scan < 5.0).sum() > 100
     np.testing.assert_allclose(scan, render_scans_loop(poses, centres, **args)[0], atol=1e-6)
 
 

@@ -14,12 +14,12 @@ import torch
 
 pytest.importorskip("cvxpylayers", reason="the oracle needs cvxpy and cvxpylayers: pip install 'lfhcp-data[oracle]'")
 
-from lfhcp_data.kernels.bspline import basis_matrices  # noqa: E402
-from lfhcp_data.kernels.decoder import solve  # noqa: E402
-from lfhcp_data.kernels.decoder.synthetic import random_problems  # noqa: E402
-from lfhcp_data.peers.cvxpy_decoder import SCS_TIGHT_SOLVER_ARGS, CvxpyDecoder, public_code_terms  # noqa: E402
+from lfhcp_data.kernels.bspline import basis_matrices
+from lfhcp_data.kernels.decoder.decode import solve
+from lfhcp_data.kernels.decoder.synthetic import random_problems
+from lfhcp_data.peers.cvxpy_decoder import SCS_TIGHT_SOLVER_ARGS, CvxpyDecoder, public_code_terms
 
-pytestmark = [pytest.mark.oracle, pytest.mark.filterwarnings("ignore::DeprecationWarning")]
+pytestmark = [pytest.mark.integration, pytest.mark.filterwarnings("ignore::DeprecationWarning")]
 
 CASES = [
     # (N, presence, moving, batch, seed)

@@ -4,19 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 import pyarrow.parquet as pq
+import pytest
 import zarr
 from rich.console import Console
 
 from lfhcp_data.config.pipeline import load_pipeline
 from lfhcp_data.peers.loop_windowing import window_one
 from lfhcp_data.sources.pickle import load_restricted
-from lfhcp_data.stages.base import RunOptions
+from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store.run import RunDir
 
+pytestmark = pytest.mark.integration  # the shared recording's 25,001 windows
+
 
 def test_shared_recording_gives_25001_windows_matching_the_public_code(shared_recording, tmp_path):
-    config, _ = load_pipeline("paper", ["window.stride=1"])
+    config = load_pipeline("paper", ["window.stride=1"]).config
     run = RunDir(tmp_path)
     options = RunOptions(sources=(str(shared_recording),), console=Console(quiet=True))
     manifests = run_stages(run, config, options, ["ingest", "window"])

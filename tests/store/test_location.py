@@ -3,29 +3,36 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import os
+import pickle
+import socket
+import subprocess
+import sys
+import time
 from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 from uuid import uuid4
 
+import fsspec.config
 import numpy as np
 import pytest
 from upath import UPath
 
 from lfhcp_data.errors import StageError
+from lfhcp_data.layout import BUILDING, COMPLETE, LOCK, MANIFEST, TMP_PREFIX
 from lfhcp_data.store import arrays, atomic, hashing
 from lfhcp_data.store.location import (
     is_remote,
     list_files,
     make_dirs,
-    storage_options_of,
     store_path,
 )
-from lfhcp_data.store.lock import RunLock, lock_file
+from lfhcp_data.store.lock import RunLock
 from lfhcp_data.store.manifest import OutputFile, StageManifest
-from lfhcp_data.store.paths import BUILDING, COMPLETE, LOCK, MANIFEST, TMP_PREFIX
 from lfhcp_data.store.run import RunDir, StageState
+from tests.factories import NO_CODE
 
 FP_A, FP_B = "a" * 64, "b" * 64
 
@@ -43,7 +50,7 @@ def mem() -> Iterator[UPath]:
 
 def manifest_for(run: RunDir, stage: str, fp: str, outputs: list[OutputFile] | None = None) -> StageManifest:
     return StageManifest(
-        stage=stage, code_version="1", fingerprint=fp, config={}, inputs={},
+        stage=stage, code=NO_CODE, fingerprint=fp, config={}, inputs={},
         outputs=run.list_outputs(stage) if outputs is None else outputs,
         wall_time_s=0.0, package_version="test", created_at=datetime.now(UTC),
     )
@@ -57,35 +64,45 @@ def manifest_for(run: RunDir, stage: str, fp: str, outputs: list[OutputFile] | N
 def test_local_paths_and_file_urls_are_plain_paths(where, expected):
     path = store_path(where)
     assert type(path) is type(Path()) and path == expected
-    assert not is_remote(path) and storage_options_of(path) == {}
+    assert not is_remote(path)
 
 
 @pytest.mark.parametrize("where", [UPath("file:///x/y"), UPath("local:///x/y"), UPath("/x/y"), "local:///x/y"])
 def test_a_local_upath_or_local_url_is_a_plain_path(where):
     path = store_path(where)
     assert type(path) is type(Path()) and path == Path("/x/y")
-    assert not is_remote(path) and storage_options_of(path) == {}
+    assert not is_remote(path)
 
 
-def test_storage_options_given_with_a_upath_are_added_to_its_own():
+@pytest.fixture
+def fsspec_conf(monkeypatch):
+    """fsspec's global configuration and FSSPEC_* variables, restored after the test."""
+    monkeypatch.setattr(fsspec.config, "conf", {k: dict(v) for k, v in fsspec.config.conf.items()})
+    for key in [k for k in os.environ if k.startswith("FSSPEC_")]:
+        monkeypatch.delenv(key)
+    monkeypatch.setenv("FSSPEC_MEMORY", "{}")  # restored (removed) after the test
+    return fsspec.config.conf
+
+
+def test_storage_options_go_to_fsspec_configuration_never_into_the_path(fsspec_conf):
     name = f"lfhcp-test-{uuid4().hex}"
-    carried = UPath(f"memory://{name}/run", flavour="test")
-    path = store_path(carried, {"colour": "blue"})
-    assert is_remote(path) and str(path) == f"memory://{name}/run"
-    assert storage_options_of(path) == {"flavour": "test", "colour": "blue"}
-    assert storage_options_of(store_path(carried, {"flavour": "other"})) == {"flavour": "other"}  # given ones win
-    assert store_path(carried, {}) is carried and storage_options_of(carried) == {"flavour": "test"}  # never modified
-
-
-def test_a_memory_url_is_a_upath_whose_storage_options_reach_every_derived_path():
-    name = f"lfhcp-test-{uuid4().hex}"
-    path = store_path(f"memory://{name}/run", {"flavour": "test"})
+    path = store_path(f"memory://{name}/run", {"secret": "s3cr3t-value", "colour": "blue"})
     assert isinstance(path, UPath) and is_remote(path) and not isinstance(path, Path)
     assert path.protocol == "memory" and str(path) == f"memory://{name}/run"
-    assert storage_options_of(path) == {"flavour": "test"}
-    for derived in (path / "sample" / "x.parquet", (path / "a").with_name("b"), path.parent, atomic.tmp_sibling(path / "f")):
-        assert is_remote(derived) and storage_options_of(derived) == {"flavour": "test"}
+    assert dict(path.storage_options) == {}
+    assert b"s3cr3t-value" not in pickle.dumps(path) and b"s3cr3t-value" not in pickle.dumps(path / "sample" / "x.parquet")
+    assert fsspec_conf["memory"] == {"secret": "s3cr3t-value", "colour": "blue"}
+    assert json.loads(os.environ["FSSPEC_MEMORY"]) == {"secret": "s3cr3t-value", "colour": "blue"}  # what spawned workers read
+    store_path(f"memory://{name}/other", {"colour": "red"})
+    assert fsspec_conf["memory"] == {"secret": "s3cr3t-value", "colour": "red"}  # merged, the new value wins
     assert store_path(path) is path  # already a URL path: kept as it is
+
+
+def test_a_child_process_reads_the_configured_options(fsspec_conf, tmp_path):
+    store_path("memory://lfhcp-child/run", {"colour": "green"})
+    out = subprocess.run([sys.executable, "-c", "import fsspec.config; print(fsspec.config.conf['memory']['colour'])"],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "green"
 
 
 def test_tmp_sibling_names_host_and_process(tmp_path):
@@ -178,21 +195,18 @@ def test_staged_path_replaces_a_folder_without_leaving_old_files(mem):
 
 def test_staged_path_on_memory_leaves_nothing_when_the_block_fails(mem):
     target, folder = mem / "fail.txt", mem / "fail.zarr"
-    with pytest.raises(RuntimeError, match="boom"):
-        with atomic.staged_path(target) as tmp:
-            tmp.write_text("half")
-            raise RuntimeError("boom")
-    with pytest.raises(RuntimeError, match="boom"):
-        with atomic.staged_path(folder) as tmp_dir:
-            arrays.create_array(arrays.open_new_group(tmp_dir), "x", (4,), "int32", chunk_rows=2, zstd_level=0)[:] = 1
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), atomic.staged_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), atomic.staged_path(folder) as tmp_dir:
+        arrays.create_array(arrays.open_new_group(tmp_dir), "x", (4,), "int32", chunk_rows=2, zstd_level=0)[:] = 1
+        raise RuntimeError("boom")
     assert list_files(mem) == {}
     assert not tmp.exists() and not tmp_dir.exists()
     atomic.write_text(target, "kept")  # an existing target is untouched by a failed replacement
-    with pytest.raises(RuntimeError):
-        with atomic.staged_path(target) as tmp:
-            tmp.write_text("half")
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), atomic.staged_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("boom")
     assert list_files(mem) == {"fail.txt": 4} and target.read_text() == "kept"
 
 
@@ -295,21 +309,36 @@ def test_list_outputs_trusts_a_known_sha256_only_when_the_size_matches(mem, monk
 # --- RunLock on a URL ---------------------------------------------------------------------------
 
 
-def test_run_lock_on_a_url_is_a_local_file_in_the_cache_and_excludes_a_second_holder(mem, tmp_path, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+def test_run_lock_on_a_url_is_a_lease_object_that_excludes_a_second_holder(mem):
     url = str(mem / "run")
-    expected = lock_file(store_path(url))
-    assert expected.parent == tmp_path / "cache" / "lfhcp-data" / "locks" and expected.name.endswith(LOCK)
-    assert lock_file(store_path(str(mem / "other"))) != expected
     with RunLock(url) as held:
-        assert held.path == expected and expected.read_text() == str(os.getpid())
-        assert list_files(mem) == {}  # nothing written to the object store
-        # flock belongs to an open file description: a second open, even in this process, conflicts
-        with pytest.raises(StageError, match=f"{url}: run directory is in use by process {os.getpid()}"):
-            with RunLock(url):
-                pass
+        lease = json.loads((mem / "run" / LOCK).read_bytes())
+        assert (lease["host"], lease["pid"]) == (socket.gethostname(), os.getpid()) and lease["expires_at"] > time.time()
+        # another writer (here: another lease holder in this process) is refused, naming the holder
+        with pytest.raises(StageError, match=f"{url}: lock: run is in use by host {socket.gethostname()} process {os.getpid()}"), RunLock(url):
+            pass
         with RunLock(str(mem / "other")):  # another run is not blocked
             pass
-    with RunLock(url):  # free again once released
-        assert expected.read_text() == str(os.getpid())
-    assert expected.read_text() == ""
+        held.check()
+    assert not (mem / "run" / LOCK).exists()  # released
+    with RunLock(url):  # free again
+        pass
+
+
+def test_a_killed_writers_expired_lease_is_taken_over_and_a_live_one_is_renewed(mem):
+    url = str(mem / "run")
+    (mem / "run" / LOCK).write_bytes(json.dumps({"host": "elsewhere", "pid": 1, "token": "t", "expires_at": time.time() + 0.6}).encode())
+    with pytest.raises(StageError, match="run is in use by host elsewhere process 1"), RunLock(url):
+        pass
+    time.sleep(0.7)  # the killed writer's lease expires
+    with RunLock(url, lease_s=0.6) as held:
+        first = json.loads((mem / "run" / LOCK).read_bytes())
+        assert first["host"] == socket.gethostname()
+        time.sleep(0.5)  # a renewal (every lease_s / 3) moved the expiry on
+        assert json.loads((mem / "run" / LOCK).read_bytes())["expires_at"] > first["expires_at"]
+        # someone overwrites the lease: the holder notices and refuses to go on
+        (mem / "run" / LOCK).write_bytes(json.dumps({"host": "thief", "pid": 2, "token": "x", "expires_at": time.time() + 60}).encode())
+        time.sleep(0.5)
+        with pytest.raises(StageError, match="lost its lease"):
+            held.check()
+    assert json.loads((mem / "run" / LOCK).read_bytes())["host"] == "thief"  # never deleted another's lease

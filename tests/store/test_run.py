@@ -10,19 +10,20 @@ from datetime import UTC, datetime
 import pytest
 
 from lfhcp_data.errors import StageError
+from lfhcp_data.layout import BUILDING, COMPLETE, MANIFEST
 from lfhcp_data.store import atomic
 from lfhcp_data.store.hashing import canonical_json, fingerprint, sha256_file, sha256_tree
 from lfhcp_data.store.lock import RunLock
 from lfhcp_data.store.manifest import StageManifest
-from lfhcp_data.store.paths import BUILDING, COMPLETE, MANIFEST
 from lfhcp_data.store.run import RunDir, StageState
+from tests.factories import NO_CODE
 
 FP_A, FP_B = "a" * 64, "b" * 64
 
 
 def manifest_for(run: RunDir, stage: str, fp: str) -> StageManifest:
     return StageManifest(
-        stage=stage, code_version="1", fingerprint=fp, config={}, inputs={}, outputs=run.list_outputs(stage),
+        stage=stage, code=NO_CODE, fingerprint=fp, config={}, inputs={}, outputs=run.list_outputs(stage),
         wall_time_s=0.0, package_version="test", created_at=datetime.now(UTC),
     )
 
@@ -93,10 +94,9 @@ def test_a_marker_that_disagrees_with_the_manifest_is_not_complete(tmp_path):
 
 def test_staged_path_leaves_nothing_on_failure(tmp_path):
     target = tmp_path / "out.txt"
-    with pytest.raises(RuntimeError):
-        with atomic.staged_path(target) as tmp:
-            tmp.write_text("half")
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), atomic.staged_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []
     with atomic.staged_path(target) as tmp:
         tmp.write_text("whole")
@@ -116,13 +116,11 @@ def test_second_process_on_a_run_fails_clearly_or_waits(tmp_path):
     holder.start()
     try:
         assert ready.wait(20)
-        with pytest.raises(StageError, match=f"in use by process {holder.pid}"):
-            with RunLock(tmp_path):
-                pass
+        with pytest.raises(StageError, match=f"in use by process {holder.pid}"), RunLock(tmp_path):
+            pass
         start = time.monotonic()
-        with pytest.raises(StageError):
-            with RunLock(tmp_path, wait_s=0.5):
-                pass
+        with pytest.raises(StageError), RunLock(tmp_path, wait_s=0.5):
+            pass
         assert time.monotonic() - start >= 0.5
     finally:
         release.set()
@@ -147,7 +145,7 @@ def test_a_relative_run_folder_is_made_absolute_for_tasks_on_other_machines(tmp_
 
 
 def test_scratch_is_kept_for_the_same_fingerprint_never_listed_and_dropped_at_commit(tmp_path):
-    from lfhcp_data.store.paths import SCRATCH
+    from lfhcp_data.layout import SCRATCH
 
     run = RunDir(tmp_path / "run")
     out = run.begin("s", FP_A)

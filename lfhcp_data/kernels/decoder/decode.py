@@ -7,7 +7,7 @@ from functools import lru_cache
 
 import torch
 
-from lfhcp_data.config.decoder import DecoderConfig
+from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels.bspline import N_CONTROL, basis_matrices
 
 from .implicit import NewtonCorrection
@@ -137,7 +137,7 @@ def solve(
     obstacle_centres: torch.Tensor,
     obstacle_radii: torch.Tensor | float,
     presence: torch.Tensor,
-    config: DecoderConfig | None = None,
+    config: DecoderParams | None = None,
 ) -> DecoderResult:
     """Decode a batch of hallucinated obstacles into the plan the Ego-Planner problem gives.
 
@@ -150,7 +150,7 @@ def solve(
     to all four inputs come from implicit differentiation at the solution. A sample that does not
     converge within ``config.max_iterations`` gets the obstacle-free solution and is flagged.
     """
-    cfg = config if config is not None else DecoderConfig()
+    cfg = config if config is not None else DecoderParams()
     ref, centres, radii, mask = parse_inputs(reference_pts, obstacle_centres, obstacle_radii, presence)
     out_dtype, device = reference_pts.dtype, reference_pts.device
 

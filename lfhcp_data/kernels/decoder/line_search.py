@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 import torch
 
-from lfhcp_data.config.decoder import DecoderConfig
+from lfhcp_data.kernels.decoder.params import DecoderParams
 
 from .objective import Residuals, Slots, hinge_bands, residuals
 
@@ -38,7 +38,7 @@ class StepLength(NamedTuple):
 
 
 def exact_step(
-    at: Residuals, active: torch.Tensor, step_pts: torch.Tensor, slot: Slots, config: DecoderConfig
+    at: Residuals, active: torch.Tensor, step_pts: torch.Tensor, slot: Slots, config: DecoderParams
 ) -> StepLength:
     """The exact minimiser of phi(alpha) = f(x + alpha p) over alpha > 0.
 

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import torch
 
-from lfhcp_data.config.decoder import DecoderConfig
+from lfhcp_data.kernels.decoder.params import DecoderParams
 
 from . import linalg
 from .line_search import exact_step
@@ -42,7 +42,7 @@ class NewtonResult(NamedTuple):
     converged: torch.Tensor
 
 
-def _factors(active: torch.Tensor, slot: Slots, config: DecoderConfig, ops: Operators) -> tuple[torch.Tensor, torch.Tensor]:
+def _factors(active: torch.Tensor, slot: Slots, config: DecoderParams, ops: Operators) -> tuple[torch.Tensor, torch.Tensor]:
     """The factor of each sample's piece: the smoothness factor where no hinge is active, a fresh
     factorisation elsewhere. active (k, M) 0/1 floats; slot of the k samples. Returns the factors
     and ok (k,), False where a factorisation failed."""
@@ -59,7 +59,7 @@ def _factors(active: torch.Tensor, slot: Slots, config: DecoderConfig, ops: Oper
     return factor, ok
 
 
-def minimise(line_values: torch.Tensor, slot: Slots, config: DecoderConfig, ops: Operators) -> NewtonResult:
+def minimise(line_values: torch.Tensor, slot: Slots, config: DecoderParams, ops: Operators) -> NewtonResult:
     """Minimise f for every sample, starting from the straight line between the pinned ends.
 
     The iterate is the deviation from that line (zero at the ends). line_values (B, M): the hinge

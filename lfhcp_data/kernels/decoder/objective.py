@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
-from lfhcp_data.config.decoder import DecoderConfig
+from lfhcp_data.kernels.decoder.params import DecoderParams
 
 from . import linalg
 from .linalg import BANDS
@@ -102,12 +102,12 @@ class Operators(NamedTuple):
     smooth_factor: torch.Tensor
 
 
-def limit_weight(config: DecoderConfig) -> float:
+def limit_weight(config: DecoderParams) -> float:
     """lf / dt^4: the weight of both limit hinges in raw differences (1/m^2 of objective)."""
     return config.feasibility_weight / config.knot_dt**4
 
 
-def limits(config: DecoderConfig) -> tuple[float, float]:
+def limits(config: DecoderParams) -> tuple[float, float]:
     """The limits in raw differences: vmax dt and amax dt^2 (m)."""
     return config.max_velocity * config.knot_dt, config.max_acceleration * config.knot_dt**2
 
@@ -122,7 +122,7 @@ def _to_bands(hessian: np.ndarray) -> np.ndarray:
 
 
 @lru_cache(maxsize=16)
-def operators(n_control: int, config: DecoderConfig, dtype: torch.dtype, device: torch.device) -> Operators:
+def operators(n_control: int, config: DecoderParams, dtype: torch.dtype, device: torch.device) -> Operators:
     """Build, and cache, the ``Operators`` of n_control points."""
     eye = np.eye(n_control)
     d1, d2, d3 = (np.diff(eye, n, axis=0) for n in (1, 2, 3))
@@ -144,7 +144,7 @@ def operators(n_control: int, config: DecoderConfig, dtype: torch.dtype, device:
 
 @lru_cache(maxsize=64)
 def hinge_bands(
-    n_slots: int, n_control: int, config: DecoderConfig, dtype: torch.dtype, device: torch.device
+    n_slots: int, n_control: int, config: DecoderParams, dtype: torch.dtype, device: torch.device
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Per hinge, the band [lower, upper] inside which it is off, and its weight w: three (M,) tensors."""
     v_lim, a_lim = limits(config)
@@ -166,7 +166,7 @@ def apply_rows(matrix: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     return rows.reshape(batch, width, matrix.shape[0]).transpose(1, 2)
 
 
-def _bands_of(res: Residuals, config: DecoderConfig) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+def _bands_of(res: Residuals, config: DecoderParams) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """``hinge_bands`` for the hinges of res."""
     n_slots = res.values.shape[1] - res.vel.shape[1] - res.acc.shape[1]
     return hinge_bands(n_slots, res.vel.shape[1] // 2 + 1, config, res.values.dtype, res.values.device)
@@ -192,7 +192,7 @@ def hinge_shift(slot: Slots, n_control: int) -> torch.Tensor:
     return torch.nn.functional.pad(slot.offset, (0, 4 * n_control - 6))
 
 
-def excess(res: Residuals, config: DecoderConfig) -> torch.Tensor:
+def excess(res: Residuals, config: DecoderParams) -> torch.Tensor:
     """How far each hinge's value lies beyond its band (signed; 0 where the hinge is off): (B, M)."""
     lower, upper, _ = _bands_of(res, config)
     return res.values - torch.clamp(res.values, lower, upper)
@@ -206,7 +206,7 @@ def active_set(over: torch.Tensor) -> torch.Tensor:
     return torch.sign(torch.abs(over))
 
 
-def objective(res: Residuals, config: DecoderConfig) -> torch.Tensor:
+def objective(res: Residuals, config: DecoderParams) -> torch.Tensor:
     """f at the control points res was computed from: shape (B,)."""
     _, _, weight = _bands_of(res, config)
     smooth = torch.sum(res.acc**2, dim=1) + torch.sum(res.jerk**2, dim=1)
@@ -214,7 +214,7 @@ def objective(res: Residuals, config: DecoderConfig) -> torch.Tensor:
 
 
 def gradient(
-    deviation: torch.Tensor, over: torch.Tensor, slot: Slots, config: DecoderConfig, ops: Operators
+    deviation: torch.Tensor, over: torch.Tensor, slot: Slots, config: DecoderParams, ops: Operators
 ) -> torch.Tensor:
     """df/dx of the free variables (B, 2F), from the points' deviation from the straight line
     between their ends (B, 2C) and the hinges' excess (B, M). Differentiable in all its inputs
@@ -226,7 +226,7 @@ def gradient(
     return linear - (2.0 * config.collision_weight) * push[:, 2:-2]
 
 
-def hessian_bands(active: torch.Tensor, slot: Slots, config: DecoderConfig, ops: Operators) -> torch.Tensor:
+def hessian_bands(active: torch.Tensor, slot: Slots, config: DecoderParams, ops: Operators) -> torch.Tensor:
     """The Hessian of f over the free points on the piece ``active`` (B, M), in flattened band
     storage (B, 7 * 2F): the smoothness bands, plus 2 lf/dt^4 a a^T for every active limit hinge
     with difference row a (per axis tri- and pentadiagonal, so bands 0, 2 and 4), plus 2 lc d d^T
