@@ -63,3 +63,10 @@ REPORT_FILE = REPORT_PAGE  # the run's report, copied beside the data
 #: A published version lives at ``<DEST>/<version>/``.
 VERSION_FOLDER = "{dest}/{version}"
 PUBLISH_CLAIM = ".lfhcp-publish.json"  # a publish in progress: its fingerprint and every file it writes
+
+# An evaluation folder (lfhcp-data evaluate): an artefact folder of its own.
+EVALUATION_EPISODES = "episodes.parquet"  # one row per episode
+EVALUATION_TRAJECTORIES = "trajectories.parquet"  # every episode's robot state at the control rate
+EVALUATION_SUMMARY = "summary.json"  # rates and means per planner and tier
+EVALUATION_WORLDS = "worlds.json"  # the worlds evaluated, in the worlds format
+EVALUATION_PAGE = "page.html"  # the self-contained page

@@ -16,6 +16,10 @@ import pyarrow as pa
 import typer
 
 from ..config.pipeline import PipelineConfig
+from ..evaluate.results import EPISODES_SCHEMA, TRAJECTORIES_SCHEMA
+from ..evaluate.summary import EvaluationSummary
+from ..evaluate.worlds import WorldsFile
+from ..layout import EVALUATION_EPISODES, EVALUATION_TRAJECTORIES
 from ..dataset.format import MANIFEST_SCHEMA, SAMPLES_SCHEMA
 from ..dataset.info import DatasetInfo
 from ..stages.coverage.document import COVERAGE_SCHEMA, Coverage
@@ -51,6 +55,10 @@ def _exports() -> dict[str, Callable[[], dict[str, Any]]]:
         "dataset-manifest.schema.json": lambda: arrow_schema_json(MANIFEST_SCHEMA, "manifest.parquet"),
         "coverage.schema.json": lambda: Coverage.model_json_schema(),
         "coverage-table.schema.json": lambda: arrow_schema_json(COVERAGE_SCHEMA, "coverage/coverage.parquet"),
+        "worlds.schema.json": lambda: WorldsFile.model_json_schema(),
+        "evaluation-summary.schema.json": lambda: EvaluationSummary.model_json_schema(),
+        "evaluation-episodes.schema.json": lambda: arrow_schema_json(EPISODES_SCHEMA, EVALUATION_EPISODES),
+        "evaluation-trajectories.schema.json": lambda: arrow_schema_json(TRAJECTORIES_SCHEMA, EVALUATION_TRAJECTORIES),
     }
 
 

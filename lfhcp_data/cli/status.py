@@ -11,7 +11,7 @@ from rich.table import Table
 from ..stages.options import RunOptions
 from ..stages.runner import plan_stages
 from ..stages.staleness import config_changes
-from ..store.run import StageState
+from ..store.artefact import StageState
 from .options import JsonOpt, PipelineChoice, RunStore, command, console
 
 app = typer.Typer()

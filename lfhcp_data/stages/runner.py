@@ -16,7 +16,8 @@ from ..store.code_identity import CodeIdentity, code_identity
 from ..store.hashing import fingerprint
 from ..store.lock import RunLock
 from ..store.manifest import CodeRecord, StageManifest
-from ..store.run import RunDir, StageState
+from ..store.artefact import StageState
+from ..store.run import RunDir
 from ..version import __version__
 from .base import Stage, StageContext
 from .options import RunOptions

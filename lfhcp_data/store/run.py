@@ -17,7 +17,6 @@ Dask worker can write its shards to.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from enum import StrEnum
 from os import PathLike
 from typing import Any
 
@@ -25,20 +24,12 @@ from pydantic import ValidationError
 
 from ..config.run_pipeline import RunPipeline
 from ..errors import InputError
-from ..layout import BUILDING, COMPLETE, MANIFEST, MARKERS, RUN_PIPELINE, SCRATCH, TMP_PREFIX
+from ..layout import RUN_PIPELINE
 from . import atomic
-from .hashing import Hashed, hash_files
+from .artefact import ArtefactFolder, StageState
+from .hashing import Hashed
 from .location import StorePath, is_remote, list_files, make_dirs, store_path
 from .manifest import OutputFile, StageManifest
-
-
-class StageState(StrEnum):
-    """Where a stage folder stands relative to the fingerprint the current configuration asks for."""
-
-    COMPLETE = "complete"  # marker present, fingerprint matches
-    STALE = "stale"  # complete, but for another fingerprint (config, code or inputs changed)
-    PARTIAL = "partial"  # started, never completed (killed or failed): resumable if same fingerprint
-    MISSING = "missing"  # never started
 
 
 class RunDir:
@@ -73,80 +64,34 @@ class RunDir:
         """The folder a stage writes into (and nowhere else)."""
         return self.root / stage
 
+    def folder(self, stage: str) -> ArtefactFolder:
+        """The stage's folder as an artefact folder (its markers, manifest and outputs)."""
+        return ArtefactFolder(self.stage_dir(stage))
+
     def manifest(self, stage: str) -> StageManifest | None:
         """The manifest of a complete stage, or None if the stage is not complete."""
-        folder = self.stage_dir(stage)
-        marker, manifest_path = folder / COMPLETE, folder / MANIFEST
-        if not (marker.is_file() and manifest_path.is_file()):
-            return None
-        try:
-            manifest = StageManifest.model_validate_json(manifest_path.read_text())
-        except ValidationError:  # another manifest format (an older lfhcp-data): stale, never reused
-            return None
-        if marker.read_text().strip() != manifest.fingerprint:
-            return None
-        return manifest
+        return self.folder(stage).manifest()
 
     def state(self, stage: str, expected: str | None) -> StageState:
-        """The stage's state given the fingerprint the current configuration expects (None: unknown).
-
-        A folder marked complete whose manifest this version cannot read (an older format) is stale.
-        """
-        manifest = self.manifest(stage)
-        if manifest is not None:
-            return StageState.COMPLETE if manifest.fingerprint == expected else StageState.STALE
-        folder = self.stage_dir(stage)
-        if (folder / COMPLETE).is_file():
-            return StageState.STALE
-        return StageState.PARTIAL if folder.exists() else StageState.MISSING
+        """The stage's state given the fingerprint the current configuration expects (None: unknown)."""
+        return self.folder(stage).state(expected)
 
     def begin(self, stage: str, fingerprint: str) -> StorePath:
-        """Prepare the stage folder for building ``fingerprint`` and return it.
-
-        Partial work for the same fingerprint is kept (the stage may resume it); anything else in the
-        folder (another fingerprint's outputs, a completed stale run) is removed first. The old
-        completion marker goes first, so a crash here never leaves a folder that looks complete.
-        """
-        folder = self.stage_dir(stage)
-        building = folder / BUILDING
-        same = building.is_file() and building.read_text().strip() == fingerprint
-        if not same and folder.exists():
-            atomic.remove(folder / COMPLETE)
-            atomic.remove(folder)
-        make_dirs(folder)
-        atomic.remove(folder / COMPLETE)
-        atomic.clean_temporaries(folder)
-        if not same:
-            atomic.write_text(building, fingerprint)
-        return folder
+        """Prepare the stage folder for building ``fingerprint`` and return it (see ArtefactFolder.begin)."""
+        return self.folder(stage).begin(fingerprint)
 
     def check_plain(self, stage: str) -> None:
         """Refuse a stage folder holding a symbolic link or a special file (InputError naming it)."""
         list_files(self.stage_dir(stage))
 
     def discard_if_empty(self, stage: str) -> None:
-        """Remove a stage folder that holds nothing but its building marker (a stage refused before it
-        wrote anything), so a refused command leaves no partial stage behind."""
-        folder = self.stage_dir(stage)
-        if set(list_files(folder)) <= {BUILDING}:
-            atomic.remove(folder)
+        """Remove a stage folder that holds nothing but its building marker (see ArtefactFolder)."""
+        self.folder(stage).discard_if_empty()
 
     def list_outputs(self, stage: str, known: Mapping[str, Hashed] | None = None) -> list[OutputFile]:
-        """Every file in the stage folder except markers and temporaries, sorted, with size and sha256.
-
-        ``known`` holds files the stage has just hashed itself (render: every shard, hashed by the
-        worker that wrote it); one whose size still matches is not read again.
-        """
-        folder = self.stage_dir(stage)
-        sizes = {rel: size for rel, size in sorted(list_files(folder).items())
-                 if rel not in MARKERS and rel.split("/")[0] != SCRATCH and not any(part.startswith(TMP_PREFIX) for part in rel.split("/"))}
-        digests = hash_files(folder, sizes, known)
-        return [OutputFile(path=rel, bytes=size, sha256=digests[rel]) for rel, size in sizes.items()]
+        """Every output of the stage folder with size and sha256 (see ArtefactFolder.list_outputs)."""
+        return self.folder(stage).list_outputs(known)
 
     def commit(self, manifest: StageManifest) -> None:
-        """Drop the scratch folder, write the manifest, then the completion marker (last), then drop the building marker."""
-        folder = self.stage_dir(manifest.stage)
-        atomic.remove(folder / SCRATCH)
-        atomic.write_text(folder / MANIFEST, manifest.model_dump_json(indent=2) + "\n")
-        atomic.write_text(folder / COMPLETE, manifest.fingerprint + "\n")
-        atomic.remove(folder / BUILDING)
+        """Write the stage's manifest and completion marker (see ArtefactFolder.commit)."""
+        self.folder(manifest.stage).commit(manifest)

@@ -15,7 +15,8 @@ from lfhcp_data.layout import HALLUCINATE_CHECKPOINT, HALLUCINATE_LOG, HALLUCINA
 from lfhcp_data.models import training
 from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import plan_stages, run_stages
-from lfhcp_data.store.run import RunDir, StageState
+from lfhcp_data.store.artefact import StageState
+from lfhcp_data.store.run import RunDir
 
 TINY = [
     "ingest.synthetic.duration_s=30", "hallucinate.n_obstacles=4", "hallucinate.phase1_epochs=2",

@@ -31,7 +31,8 @@ from lfhcp_data.store.location import (
 )
 from lfhcp_data.store.lock import RunLock
 from lfhcp_data.store.manifest import OutputFile, StageManifest
-from lfhcp_data.store.run import RunDir, StageState
+from lfhcp_data.store.artefact import StageState
+from lfhcp_data.store.run import RunDir
 from tests.factories import NO_CODE
 
 FP_A, FP_B = "a" * 64, "b" * 64

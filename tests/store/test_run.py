@@ -15,7 +15,8 @@ from lfhcp_data.store import atomic
 from lfhcp_data.store.hashing import canonical_json, fingerprint, sha256_file, sha256_tree
 from lfhcp_data.store.lock import RunLock
 from lfhcp_data.store.manifest import StageManifest
-from lfhcp_data.store.run import RunDir, StageState
+from lfhcp_data.store.artefact import StageState
+from lfhcp_data.store.run import RunDir
 from tests.factories import NO_CODE
 
 FP_A, FP_B = "a" * 64, "b" * 64

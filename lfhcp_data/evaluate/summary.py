@@ -1,0 +1,116 @@
+"""Rates and means per planner and tier with 95 % intervals: ``summary.json``'s model.
+
+Rates (success, collision, timeout) carry the Wilson score interval, which stays inside [0, 1]
+and behaves at 0 and 1 successes, unlike the normal approximation. Means (time of the successful
+episodes, BARN score of all episodes) carry Student's t interval, mean +- t(0.975, n - 1) s / sqrt(n),
+clipped to the values' range (times >= 0, scores in [0, 0.5]); with fewer than two values the
+bounds are absent. Trials of one world are not independent, so
+the intervals are a guide, not an exact statement.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from statistics import NormalDist
+
+import numpy as np
+from pydantic import Field
+
+from ..config.base import StrictModel
+
+SUMMARY_FORMAT = "lfhcp-evaluation/1"
+Z_95 = NormalDist().inv_cdf(0.975)
+ALL = "all"
+MAX_SCORE = 0.5  # the BARN score's best: T_opt / (2 T_opt)
+
+
+class Rate(StrictModel):
+    """A share of episodes with its 95 % Wilson score interval."""
+
+    count: int = Field(ge=0, description="Episodes with this outcome.")
+    rate: float = Field(ge=0, le=1, description="count / episodes.")
+    low: float = Field(ge=0, le=1, description="Lower end of the 95 % Wilson interval.")
+    high: float = Field(ge=0, le=1, description="Upper end of the 95 % Wilson interval.")
+
+
+class Mean(StrictModel):
+    """A mean with its 95 % Student t interval (bounds absent below two values)."""
+
+    n: int = Field(ge=0, description="Values averaged.")
+    mean: float | None = Field(description="Their mean (absent without values).")
+    low: float | None = Field(description="Lower end of the 95 % t interval.")
+    high: float | None = Field(description="Upper end of the 95 % t interval.")
+
+
+class GroupSummary(StrictModel):
+    """One planner's results over one tier, or over every episode (group ``all``)."""
+
+    group: str = Field(description="Tier name, or 'all'.")
+    episodes: int = Field(ge=0, description="Episodes in the group (worlds x trials).")
+    success: Rate
+    collision: Rate
+    timeout: Rate
+    time_s: Mean = Field(description="Time of the successful episodes, from the clock start (s).")
+    score: Mean = Field(description="BARN score of all episodes (0 for a failure; at most 0.5).")
+
+
+class PlannerSummary(StrictModel):
+    """One planner's rows."""
+
+    planner: str = Field(description="The planner as named on the command line.")
+    kind: str = Field(description="straight, dwa or learned.")
+    safety: bool = Field(description="Whether the deployment's safety check was on (learned planners only).")
+    groups: list[GroupSummary] = Field(description="Per tier in the worlds' order, then 'all'.")
+
+
+class EvaluationSummary(StrictModel):
+    """What ``summary.json`` holds: every planner's rates and means per tier and overall."""
+
+    format: str = Field(SUMMARY_FORMAT, description="Format name and major version.")
+    worlds: int = Field(ge=1, description="Worlds evaluated.")
+    trials: int = Field(ge=1, description="Trials per world and planner.")
+    seed: int = Field(ge=0, description="Seed of the trials' start times (and of generated worlds).")
+    worlds_source: str = Field(description="Where the worlds came from (worlds.json holds them).")
+    intervals: str = Field(description="How the 95 % intervals are computed.")
+    planners: list[PlannerSummary]
+
+
+INTERVALS = "rates: Wilson score 95 %; means: Student t 95 % (mean +- t(0.975, n-1) s / sqrt(n)), clipped to the values' range"
+
+
+def wilson(count: int, n: int, z: float = Z_95) -> Rate:
+    """The rate count / n with its Wilson score interval (0 episodes: rate 0 in [0, 1])."""
+    if n == 0:
+        return Rate(count=0, rate=0.0, low=0.0, high=1.0)
+    p = count / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    low = 0.0 if count == 0 else max(0.0, centre - half)  # exactly the ends where the formula is, but for rounding
+    high = 1.0 if count == n else min(1.0, centre + half)
+    return Rate(count=count, rate=p, low=low, high=high)
+
+
+def t_mean(values: Sequence[float], low: float = -math.inf, high: float = math.inf) -> Mean:
+    """The mean of ``values`` with its Student t 95 % interval, clipped to the values' range [low, high]."""
+    x = np.asarray(values, dtype=np.float64)
+    if len(x) == 0:
+        return Mean(n=0, mean=None, low=None, high=None)
+    mean = float(x.mean())
+    if len(x) < 2:
+        return Mean(n=1, mean=mean, low=None, high=None)
+    from scipy.special import stdtrit  # here, not at the top: worker processes never need it
+
+    half = float(stdtrit(len(x) - 1, 0.975) * x.std(ddof=1) / math.sqrt(len(x)))
+    return Mean(n=len(x), mean=mean, low=max(low, mean - half), high=min(high, mean + half))
+
+
+def group_summary(group: str, outcomes: Sequence[str], times: Sequence[float], scores: Sequence[float]) -> GroupSummary:
+    """The rows of one group from its episodes' outcomes, times (s) and scores, in one order."""
+    n = len(outcomes)
+    count = {o: sum(1 for x in outcomes if x == o) for o in ("success", "collision", "timeout")}
+    success_times = [t for o, t in zip(outcomes, times) if o == "success"]
+    return GroupSummary(
+        group=group, episodes=n, success=wilson(count["success"], n), collision=wilson(count["collision"], n),
+        timeout=wilson(count["timeout"], n), time_s=t_mean(success_times, low=0.0), score=t_mean(scores, low=0.0, high=MAX_SCORE),
+    )

@@ -1,0 +1,177 @@
+"""The worlds file: what a closed-loop evaluation runs in, as data (``lfhcp-worlds/1``).
+
+A JSON document ``{"format": "lfhcp-worlds/1", "source": ..., "worlds": [...]}``; each world
+has a name and a tier (a free label, e.g. ``easy``), the robot's start pose and goal, the
+protocol's numbers (goal tolerance, timeout, the distance that starts the clock, the optimal path
+length of the BARN score), walls as axis-aligned boxes and obstacles as circles moving through
+keyframes ``[t, x, y]`` that loop (``lfhcp_data.kernels.sim.keyframes``). Defaults are
+DynaBARN's protocol (METHOD.md section 11; ``Daffan/the-barn-challenge`` ``run.py``: start
+(11, 0) facing -x, goal 20 m ahead, success within 1 m, 100 s counted from the moment the robot
+has moved 0.1 m). Any file in this format can be evaluated, and every evaluation writes the worlds
+it ran beside its results, so a result can be replayed. The JSON Schema is
+``WorldsFile.model_json_schema()``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from itertools import pairwise
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, ValidationError, field_validator, model_validator
+
+from ..config.base import StrictModel
+from ..errors import InputError
+from ..kernels.sim.keyframes import Tracks, make_tracks
+
+WORLDS_FORMAT: Literal["lfhcp-worlds/1"] = "lfhcp-worlds/1"
+
+Keyframe = Annotated[tuple[float, float, float], Field(strict=False)]
+"""[t (s), x (m), y (m)]; not strict, so a JSON array fills it."""
+
+
+class Pose(StrictModel):
+    """A robot pose in the world frame."""
+
+    x: float = Field(description="x (m).")
+    y: float = Field(description="y (m).")
+    yaw: float = Field(0.0, description="Heading, counter-clockwise from +x (rad).")
+
+
+class Point(StrictModel):
+    """A point in the world frame."""
+
+    x: float = Field(description="x (m).")
+    y: float = Field(description="y (m).")
+
+
+class Wall(StrictModel):
+    """An axis-aligned solid box (DynaBARN's walls are 0.5 m thick boxes; base_boilerplate.world)."""
+
+    x_min: float = Field(description="Left edge (m).")
+    y_min: float = Field(description="Bottom edge (m).")
+    x_max: float = Field(description="Right edge (m).")
+    y_max: float = Field(description="Top edge (m).")
+
+    @model_validator(mode="after")
+    def _positive_size(self) -> Wall:
+        if not (self.x_min < self.x_max and self.y_min < self.y_max):
+            raise ValueError("a wall needs x_min < x_max and y_min < y_max")
+        return self
+
+
+class Obstacle(StrictModel):
+    """A cylinder moving through keyframes, linearly in time, repeating every ``loop_s`` seconds."""
+
+    radius: float = Field(0.5, gt=0, le=100, description="Radius (m); DynaBARN's cylinders: 0.5 (create_plugin_polynomial.py).")
+    loop_s: float = Field(gt=0, le=1e6, description="Loop duration (s), at least the last keyframe time; equal to it, the obstacle jumps back to its first keyframe (a looping Gazebo animation), longer, it returns there linearly.")
+    keyframes: list[Keyframe] = Field(min_length=1, description="Keyframes [t (s), x (m), y (m)], the first at t = 0, times strictly increasing. One keyframe: a static obstacle.")
+
+    @field_validator("keyframes")
+    @classmethod
+    def _timed(cls, frames: list[Keyframe]) -> list[Keyframe]:
+        if frames[0][0] != 0:
+            raise ValueError(f"the first keyframe must be at t = 0, got t = {frames[0][0]}")
+        for a, b in pairwise(frames):
+            if not b[0] > a[0]:
+                raise ValueError(f"keyframe times must increase strictly, got {a[0]} then {b[0]}")
+        return frames
+
+    @model_validator(mode="after")
+    def _loop_covers_keyframes(self) -> Obstacle:
+        if self.keyframes[-1][0] > self.loop_s:
+            raise ValueError(f"loop_s ({self.loop_s}) is shorter than the last keyframe time ({self.keyframes[-1][0]})")
+        return self
+
+
+class World(StrictModel):
+    """One world: robot start and goal, the protocol's numbers, walls and moving obstacles."""
+
+    name: str = Field(min_length=1, description="A name unique in its file (e.g. world_0).")
+    tier: str = Field("default", min_length=1, description="Difficulty label results are grouped by (paper Table III: easy, medium, hard).")
+    start: Pose = Field(Pose(x=11.0, y=0.0, yaw=math.pi), description="Robot start pose; DynaBARN: (11, 0) facing -x (the-barn-challenge run.py INIT_POSITION [11, 0, 3.14]).")
+    goal: Point = Field(Point(x=-9.0, y=0.0), description="Goal; DynaBARN: 20 m ahead of the start, (-9, 0) (run.py GOAL_POSITION [-20, 0] relative).")
+    goal_tolerance_m: float = Field(1.0, gt=0, le=100, description="Success when the robot's centre is this close to the goal (m; run.py: 1).")
+    timeout_s: float = Field(100.0, gt=0, le=10_000, description="Timeout counted from the clock start (s; run.py: 100).")
+    start_distance_m: float = Field(0.1, ge=0, le=10, description="The clock starts once the robot is this far from its start (m; run.py: 0.1).")
+    path_length_m: float | None = Field(None, gt=0, le=1e6, description="Optimal path length of the BARN score, T_opt = path length / 2 m/s (m); default the straight start-goal distance (20 m in DynaBARN).")
+    walls: list[Wall] = Field(default_factory=list, description="Solid axis-aligned boxes.")
+    obstacles: list[Obstacle] = Field(default_factory=list, description="Moving (or static) cylinders.")
+
+    def optimal_path_m(self) -> float:
+        """The path length of the BARN score's optimal time (m)."""
+        if self.path_length_m is not None:
+            return self.path_length_m
+        return math.hypot(self.goal.x - self.start.x, self.goal.y - self.start.y)
+
+    def tracks(self) -> Tracks:
+        """The obstacles' keyframe tracks (K obstacles)."""
+        return make_tracks([np.array(o.keyframes) for o in self.obstacles], [o.loop_s for o in self.obstacles])
+
+    def radii(self) -> np.ndarray:
+        """Obstacle radii (K,) m."""
+        return np.array([o.radius for o in self.obstacles], dtype=np.float64)
+
+    def wall_boxes(self) -> np.ndarray:
+        """Walls (W, 4) m: x_min, y_min, x_max, y_max."""
+        return np.array([[w.x_min, w.y_min, w.x_max, w.y_max] for w in self.walls], dtype=np.float64).reshape(-1, 4)
+
+
+class WorldsFile(StrictModel):
+    """A set of worlds to evaluate in (the format an evaluation reads and writes beside its results)."""
+
+    format: Literal["lfhcp-worlds/1"] = Field(WORLDS_FORMAT, description="Format name and major version.")
+    source: str = Field("", description="Where the worlds come from (generator and seed, or a conversion).")
+    worlds: list[World] = Field(min_length=1, description="The worlds, in evaluation order.")
+
+    @field_validator("worlds")
+    @classmethod
+    def _unique_names(cls, worlds: list[World]) -> list[World]:
+        seen: set[str] = set()
+        for w in worlds:
+            if w.name in seen:
+                raise ValueError(f"world name {w.name!r} appears twice; names must be unique")
+            seen.add(w.name)
+        return worlds
+
+
+def field_path(location: tuple[int | str, ...]) -> str:
+    """A pydantic error location as a readable path: ``worlds[3].obstacles[0].keyframes``."""
+    out = ""
+    for part in location:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "file"
+
+
+def parse_worlds(text: str, file: str) -> WorldsFile:
+    """The worlds of a JSON document, or an InputError naming ``file`` and the offending field."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(file, "file", f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})", "write the worlds as a JSON document in the lfhcp-worlds/1 format") from None
+    if not isinstance(data, dict):
+        raise InputError(file, "file", "the document is not a JSON object", 'write {"format": "lfhcp-worlds/1", "worlds": [...]}')
+    if data.get("format") != WORLDS_FORMAT:
+        raise InputError(file, "format", f"unknown worlds format {data.get('format')!r}", f'set "format": "{WORLDS_FORMAT}"')
+    try:
+        return WorldsFile.model_validate(data)
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        raise InputError(file, field_path(tuple(error["loc"])), error["msg"], "correct that field (see the worlds JSON Schema)") from None
+
+
+def read_worlds(path: Path) -> WorldsFile:
+    """The worlds file at ``path`` (see :func:`parse_worlds`)."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(str(path), "file", f"cannot be read ({exc.__class__.__name__}: {exc})", "give the path of a readable worlds JSON file") from None
+    return parse_worlds(text, str(path))
+
+
+def worlds_json(worlds: WorldsFile) -> str:
+    """The worlds as the JSON text an evaluation writes (stable: the same worlds give the same bytes)."""
+    return json.dumps(worlds.model_dump(mode="json")) + "\n"

@@ -1,0 +1,151 @@
+"""Episodes against hand-computed outcomes: success, contact with obstacles and walls, timeouts,
+the clock start, the BARN score, and scans bit-identical to the render kernel's."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lfhcp_data.evaluate.episode import EpisodeSpec, barn_score, run_episodes
+from lfhcp_data.evaluate.planners.base import Observation
+from lfhcp_data.evaluate.planners.straight import StraightPlanner
+from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.kernels.raycast import render_scans_mm
+from lfhcp_data.kernels.sim.lidar import scan_metres
+
+from .helpers import mover, static, world
+
+SETTINGS = EvaluationSettings()
+HALF_LENGTH = SETTINGS.footprint_length / 2
+SUB = 0.01  # s: one physics step, the resolution of every end time (1 cm of travel at 1 m/s)
+TOL = 1.5 * SUB  # an event exactly on a step edge may land on either side of it
+
+
+class Parked:
+    """A planner that never moves and keeps every observation."""
+
+    def __init__(self):
+        self.seen: list[Observation] = []
+
+    def reset(self, n_episodes: int) -> None:
+        self.n = n_episodes
+
+    def act(self, observation: Observation) -> np.ndarray:
+        self.seen.append(observation)
+        return np.zeros((len(observation.pose), 2))
+
+    def interventions(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=np.int64)
+
+
+def run(w, planner=None, offset: float = 0.0, settings: EvaluationSettings = SETTINGS):
+    return run_episodes([EpisodeSpec(w, 0, 0, offset)], planner or StraightPlanner(), settings)[0]
+
+
+def test_straight_reaches_the_goal_of_an_empty_world():
+    result = run(world())
+    assert result.outcome == "success"
+    # 1 m/s after a 0.05 s ramp (20 m/s^2): 2 m to come within 1 m of the goal, the clock started
+    # once 0.1 m was driven (at 0.12 s).
+    assert result.path_length_m == pytest.approx(2.0, abs=TOL)
+    assert result.sim_time_s == pytest.approx(2.02, abs=TOL)
+    assert result.time_s == pytest.approx(1.90, abs=2 * TOL)
+    assert result.min_clearance_m == np.inf
+    assert result.score == pytest.approx(0.5)  # T = 1.9 s is under 2 T_opt = 3 s: the best score
+
+
+def test_straight_collides_with_an_obstacle_on_its_line():
+    # The obstacle's surface is at x = 2; the footprint's front touches it when the centre is at
+    # x = 2 + half length, 0.746 m from the start.
+    result = run(world(obstacles=[static(1.5, 0.0)]))
+    assert result.outcome == "collision" and result.score == 0.0
+    assert result.min_clearance_m == 0.0
+    travelled = 3.0 - 2.0 - HALF_LENGTH
+    assert result.path_length_m == pytest.approx(travelled, abs=TOL)
+    assert result.sim_time_s == pytest.approx(0.05 + travelled - 0.03, abs=TOL)
+    assert result.trajectory[-1, 1] == pytest.approx(2.0 + HALF_LENGTH, abs=TOL)
+
+
+def test_driving_into_a_wall_is_a_collision():
+    result = run(world(walls=[(1.5, -5.0, 1.8, 5.0)]))
+    assert result.outcome == "collision"
+    assert result.trajectory[-1, 1] == pytest.approx(1.8 + HALF_LENGTH, abs=TOL)
+
+
+def test_a_robot_that_never_moves_times_out_from_the_start_wait():
+    settings = SETTINGS.model_copy(update={"start_wait_s": 1.0})
+    result = run(world(timeout=2.0), Parked(), settings=settings)
+    assert result.outcome == "timeout"
+    assert result.sim_time_s == pytest.approx(3.0, abs=TOL) and result.time_s == pytest.approx(2.0, abs=TOL)
+    assert result.path_length_m == 0.0 and result.score == 0.0
+
+
+def test_an_obstacle_hits_a_parked_robot_before_the_clock_starts():
+    # From x = 6 towards the robot at 1 m/s: contact when its centre is at 3 + half length + 0.5.
+    w = world(obstacles=[mover([(0, 6, 0), (3, 3, 0)], 10.0)])
+    result = run(w, Parked())
+    assert result.outcome == "collision" and result.time_s == 0.0
+    assert result.sim_time_s == pytest.approx(6 - (3 + HALF_LENGTH + 0.5), abs=TOL)
+    # The same world started 1 s later in the obstacles' loop: the hit comes 1 s earlier.
+    assert run(w, Parked(), offset=1.0).sim_time_s == pytest.approx(result.sim_time_s - 1.0, abs=TOL)
+
+
+def test_trajectory_rows_are_the_control_steps_then_the_end():
+    result = run(world())
+    t = result.trajectory[:, 0]
+    np.testing.assert_allclose(t[:-1], np.arange(len(t) - 1) * 0.05, atol=1e-12)
+    assert t[-1] == pytest.approx(result.sim_time_s)
+    assert result.trajectory[0, 1:4].tolist() == [3.0, 0.0, pytest.approx(np.pi)]
+    assert result.trajectory[5, 4] == pytest.approx(1.0)  # v held at the cruise speed
+
+
+def test_the_planner_gets_scans_bit_identical_to_the_render_kernel_every_second_step():
+    obstacles = [static(1.0, 1.5, 0.4), mover([(0, -2, -2), (4, 2, -2)], 4.0)]
+    parked = Parked()
+    w = world(obstacles=obstacles, timeout=0.5)
+    run(w, parked, offset=1.3, settings=SETTINGS.model_copy(update={"start_wait_s": 0.1}))
+    first, second, third = parked.seen[:3]
+    assert first.scan_is_new and not second.scan_is_new and third.scan_is_new
+    centres = w.tracks().positions(1.3)[None]
+    np.testing.assert_allclose(centres, [[[1.0, 1.5], [-0.7, -2.0]]], atol=1e-12)  # the mover 1.3 s along at 1 m/s
+    expected = scan_metres(render_scans_mm(first.pose, centres, np.array([0.4, 0.5])))
+    assert first.scan.dtype == np.float32 and first.scan.tobytes() == expected.tobytes()
+    assert second.scan.tobytes() == first.scan.tobytes()
+
+
+def test_observations_carry_no_obstacle_state():
+    assert [f.name for f in dataclasses.fields(Observation)] == ["t", "scan", "scan_is_new", "pose", "velocity", "goal", "active"]
+
+
+def test_lockstep_episodes_match_the_same_episodes_alone():
+    worlds = [world("a"), world("b", obstacles=[static(1.5, 0.0)]), world("c", obstacles=[mover([(0, 0, 3), (5, 0, -3)], 5.0)])]
+    together = run_episodes([EpisodeSpec(w, i, 0, 0.3) for i, w in enumerate(worlds)], StraightPlanner(), SETTINGS)
+    for i, w in enumerate(worlds):
+        alone = run_episodes([EpisodeSpec(w, i, 0, 0.3)], StraightPlanner(), SETTINGS)[0]
+        assert alone.outcome == together[i].outcome
+        np.testing.assert_array_equal(alone.trajectory, together[i].trajectory)
+
+
+@pytest.mark.parametrize(
+    ("success", "time_s", "path_m", "score"),
+    [(True, 25.0, 20.0, 10 / 25), (True, 10.0, 20.0, 0.5), (True, 100.0, 20.0, 10 / 80), (False, 25.0, 20.0, 0.0), (True, 6.0, 4.0, 2 / 6)],
+)
+def test_barn_score_hand_cases(success, time_s, path_m, score):
+    assert barn_score(success, time_s, path_m) == pytest.approx(score)
+
+
+def test_the_simulator_and_the_baselines_never_import_torch():
+    code = (
+        "import sys; from lfhcp_data.evaluate.run import run_task, EpisodeTask; "
+        "from lfhcp_data.evaluate.planners import planner_spec; from lfhcp_data.evaluate.settings import EvaluationSettings; "
+        "from lfhcp_data.evaluate.worlds import World; from lfhcp_data.evaluate.episode import EpisodeSpec; "
+        "w = World(name='w', start={'x': 2.0, 'y': 0.0, 'yaw': 3.14159}, goal={'x': 0.0, 'y': 0.0}, timeout_s=2.0); "
+        "[run_task(EpisodeTask(0, planner_spec(n, safety=True), (EpisodeSpec(w, 0, 0, 0.0),), EvaluationSettings())) for n in ('straight', 'dwa')]; "
+        "print('torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
