@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast schemas bench clean
+.PHONY: setup demo test test-fast test-wheel lint schemas bench clean
 
 setup: $(STAMP)
 
@@ -19,11 +19,22 @@ $(STAMP): pyproject.toml Makefile
 demo: setup
 	$(BIN)/lfhcp-data generate synthetic --run runs/default
 
-test: setup
+# Everything: lint and types, unit and integration tests, the interop checks with real clients,
+# and the wheel installed on its own.
+test: setup lint
 	$(BIN)/python -m pytest
+	bash .ci/check-wheel
 
+# Unit tests only: no whole pipeline, no Dask cluster, no S3 server, no cvxpy oracle, no training.
 test-fast: setup
-	$(BIN)/python -m pytest -m "not slow"
+	$(BIN)/python -m pytest -m "not integration and not interop"
+
+test-wheel: setup
+	bash .ci/check-wheel
+
+lint: setup
+	$(BIN)/ruff check lfhcp_data tests benchmarks
+	$(BIN)/mypy
 
 schemas: setup
 	$(BIN)/lfhcp-data schemas lfhcp_data/schemas

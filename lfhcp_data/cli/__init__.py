@@ -1,20 +1,17 @@
-"""The ``lfhcp-data`` command line: a thin Typer layer over the stages and the store."""
+"""The ``lfhcp-data`` command line: a thin Typer layer over the stages, the store and the datasets.
+
+One module per command group, each a ``typer.Typer()`` merged here with ``add_typer``; the options
+several commands share are declared once in :mod:`.options`.
+"""
 
 from __future__ import annotations
 
-import os
-
-# Idle OpenMP threads spin on the other cores by default; on a small or shared machine they take
-# the cores torch's training steps need and slow them down badly. Set before torch is first imported
-# below.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-from typing import Annotated  # noqa: E402
+from typing import Annotated
 
 import typer
 
-from ..version import __version__
-from . import coverage, dataset, run, schemas, status
+from .. import version as _version_module
+from . import coverage, dataset, evaluate, export, pipelines, run, schemas, status
 
 app = typer.Typer(
     name="lfhcp-data",
@@ -28,7 +25,7 @@ app = typer.Typer(
 
 def _version(value: bool) -> None:
     if value:
-        typer.echo(f"lfhcp-data {__version__}")
+        typer.echo(f"lfhcp-data {_version_module.__version__}")
         raise typer.Exit()
 
 
@@ -39,11 +36,8 @@ def root(
     """lfhcp-data: Learning from Hallucinating Critical Points, as a resumable, versioned pipeline."""
 
 
-run.register(app)
-coverage.register(app)
-dataset.register(app)
-status.register(app)
-schemas.register(app)
+for group in (run, status, coverage, dataset, export, evaluate, pipelines, schemas):
+    app.add_typer(group.app)
 
 
 def main() -> None:

@@ -264,7 +264,7 @@ def _under_upstream(run: Path, file: str) -> bool:
     return any(file.startswith(str(run / stage)) for stage in ("ingest", "window", "hallucinate", "filter", "sample"))
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 def test_renaming_the_run_before_a_shard_task_reads_is_an_error_about_the_run(tiny_run, monkeypatch):
     """The run folder is renamed as render's first shard task starts. Today the task reports its
     input ``sample/obstacles.parquet`` as missing and says to re-run the stage that writes it."""
@@ -287,7 +287,7 @@ def test_renaming_the_run_before_a_shard_task_reads_is_an_error_about_the_run(ti
     assert not run.exists(), f"files recreated at the old path: {sorted(p.relative_to(run).as_posix() for p in run.rglob('*'))[:10]}"
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 def test_renaming_the_run_as_a_shard_is_written_recreates_nothing_at_the_old_path(tiny_run, monkeypatch):
     """The run folder is renamed just before the first shard file is written. Today the atomic
     write creates the missing parents, so shard files appear at the old path."""
@@ -316,7 +316,7 @@ def test_renaming_the_run_as_a_shard_is_written_recreates_nothing_at_the_old_pat
 FIRST_BAD_WINDOW = 17
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 @pytest.mark.parametrize("value", [np.nan, np.inf], ids=["nan", "inf"])
 def test_non_finite_windows_are_refused_before_training_naming_the_file_and_row(tiny_run, value):
     """Windows 17.. holding NaN or inf (a window stage of another version, or a damaged run) reach

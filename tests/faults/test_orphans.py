@@ -84,7 +84,7 @@ def test_pool_workers_die_with_their_parent_and_write_nothing_after(tmp_path, si
     assert not new, f"orphaned workers wrote {new} after their parent died"
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "sigterm"])
 def test_generate_workers_die_with_it_and_write_no_part_after(tiny_run, tmp_path, sig):
     """``generate --workers 2`` killed while sample's tasks are paused in both workers: no worker
@@ -102,7 +102,7 @@ def _sample_tables(run: Path) -> dict[str, str]:
     return {name: sha256(run / "sample" / name) for name in ("sequences.parquet", "obstacles.parquet", "windows.parquet")}
 
 
-@pytest.mark.slow
+@pytest.mark.integration
 def test_a_task_of_another_fingerprint_never_commits_into_the_stage_being_built(tiny_run, monkeypatch):
     """Tasks built for sample.seed=0 (fingerprint A) run after the sample folder was begun for
     seed=1 (fingerprint B), as orphans of a killed run do: the seed-1 run must not take their parts.

@@ -1,0 +1,97 @@
+"""Headless Chromium driven over its DevTools protocol (a websocket, through aiohttp), for the viewer's page tests."""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+import json
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+INSTALL = "apt-get install -y chromium"
+FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--window-size=1500,900", "--remote-debugging-port=0")
+
+
+def chromium() -> str:
+    """The Chromium binary; a skip naming the install command (a failure under CI=true) when it is missing."""
+    found = next((p for name in ("chromium", "chromium-browser", "google-chrome") if (p := shutil.which(name))), None)
+    if found is None:
+        message = f"headless Chromium is not installed (as root: {INSTALL})"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message)
+        pytest.skip(message)
+    return found
+
+
+class Browser:
+    """One Chromium process with a fresh profile, and its first page over CDP."""
+
+    def __init__(self, binary: str, profile: Path):
+        self.process = subprocess.Popen([binary, *FLAGS, f"--user-data-dir={profile}", "about:blank"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        active = profile / "DevToolsActivePort"
+        deadline = time.monotonic() + 30
+        while not (active.is_file() and len(active.read_text().split()) >= 2):
+            if time.monotonic() > deadline or self.process.poll() is not None:
+                self.close()
+                raise RuntimeError("Chromium did not open its DevTools port")
+            time.sleep(0.1)
+        self.port = int(active.read_text().split()[0])
+        self._ids = itertools.count(1)
+
+    async def __aenter__(self) -> Browser:
+        import aiohttp
+
+        self.session = aiohttp.ClientSession()
+        async with self.session.get(f"http://127.0.0.1:{self.port}/json/list") as response:
+            targets = await response.json(content_type=None)
+        page = next(t for t in targets if t["type"] == "page")
+        self.ws = await self.session.ws_connect(page["webSocketDebuggerUrl"], max_msg_size=0)
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.ws.close()
+        await self.session.close()
+
+    async def send(self, method: str, **params: Any) -> dict[str, Any]:
+        """One CDP command's result (events in between are skipped)."""
+        ident = next(self._ids)
+        await self.ws.send_str(json.dumps({"id": ident, "method": method, "params": params}))
+        while True:
+            message = json.loads((await self.ws.receive()).data)
+            if message.get("id") == ident:
+                if "error" in message:
+                    raise RuntimeError(f"{method}: {message['error']}")
+                return message["result"]
+
+    async def evaluate(self, expression: str) -> Any:
+        """The value of a JavaScript expression in the page (promises awaited)."""
+        result = await self.send("Runtime.evaluate", expression=expression, returnByValue=True, awaitPromise=True)
+        if "exceptionDetails" in result:
+            raise RuntimeError(result["exceptionDetails"])
+        return result["result"].get("value")
+
+    async def wait_for(self, expression: str, timeout: float = 30) -> Any:
+        """Poll an expression until it is truthy (an exception, e.g. while the page loads, counts as false); its value."""
+        deadline = time.monotonic() + timeout
+        guarded = f"(() => {{ try {{ return {expression}; }} catch (e) {{ return false; }} }})()"
+        while time.monotonic() < deadline:
+            if value := await self.evaluate(guarded):
+                return value
+            await asyncio.sleep(0.05)
+        raise TimeoutError(f"never true: {expression}")
+
+    def close(self) -> None:
+        """End the Chromium process this object started."""
+        self.process.terminate()
+        try:
+            self.process.wait(10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait(10)
