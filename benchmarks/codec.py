@@ -53,7 +53,7 @@ def measure(data: np.ndarray, codec: object, repeats: int) -> tuple[float, float
     """(ratio, write s, read s) of ``data`` stored with ``codec``; times are medians of ``repeats``."""
     chunks = (DEFAULT_ROWS_PER_CHUNK, *data.shape[1:])
     writes, reads, stored = [], [], 0
-    for attempt in range(repeats + 1):  # the first run warms up and is not timed
+    for _attempt in range(repeats + 1):  # the first run warms up and is not timed
         store: dict = {}
         array = zarr.create_array(
             store=MemoryStore(store), shape=data.shape, dtype=data.dtype, chunks=chunks, shards=data.shape,

@@ -19,7 +19,7 @@ class InputError(LfhcpError):
         where = f"{self.field} row {row}" if row is not None else self.field
         super().__init__(f"{self.file}: {where}: {problem}. Fix: {fix}")
 
-    def __reduce__(self):  # type: ignore[no-untyped-def]
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str, str, str, int | None]]:
         """Rebuild from the constructor's arguments, so the error survives a worker process boundary."""
         return (type(self), (self.file, self.field, self.problem, self.fix, self.row))
 

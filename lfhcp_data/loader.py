@@ -173,7 +173,10 @@ class LfHCPDataset(Dataset):
             self._cache.move_to_end(c)
             return self._cache[c]
         a, b = c * self.rows_per_chunk, (c + 1) * self.rows_per_chunk
-        data = self._cache[c] = self._arrays.rows(READ_ARRAYS, a, b)
+        arrays = self._arrays
+        if arrays is None:  # set above for this process
+            raise RuntimeError("the loader's arrays are not open")
+        data = self._cache[c] = arrays.rows(READ_ARRAYS, a, b)
         if len(self._cache) > self.cache_chunks:
             self._cache.popitem(last=False)
         return data

@@ -10,11 +10,14 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
+    Task,
+    TaskID,
     TaskProgressColumn,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
+from rich.text import Text
 
 
 class _RateColumn(TextColumn):
@@ -23,14 +26,14 @@ class _RateColumn(TextColumn):
     def __init__(self) -> None:
         super().__init__("")
 
-    def render(self, task):  # type: ignore[no-untyped-def]
+    def render(self, task: Task) -> Text:
         speed = task.finished_speed or task.speed
         unit = task.fields.get("unit", "it")
-        return f"{speed:,.0f} {unit}/s" if speed else f"- {unit}/s"
+        return Text(f"{speed:,.0f} {unit}/s" if speed else f"- {unit}/s")
 
 
 @contextmanager
-def progress_bar(console: Console, description: str, total: int, unit: str = "it") -> Iterator[Progress]:
+def progress_bar(console: Console, description: str, total: int, unit: str = "it") -> Iterator[Bar]:
     """A progress bar with count, rate, elapsed and ETA; yields a bar whose ``.advance(n, status)`` moves it.
 
     Usage::
@@ -52,15 +55,19 @@ def progress_bar(console: Console, description: str, total: int, unit: str = "it
     )
     task = progress.add_task(description, total=total, unit=unit, status="")
     with progress:
-        yield _Bar(progress, task)
+        yield Bar(progress, task)
 
 
-class _Bar:
-    def __init__(self, progress: Progress, task: int):
+class Bar:
+    """One running progress bar: :meth:`advance` moves it."""
+
+    def __init__(self, progress: Progress, task: TaskID):
         self._progress, self._task = progress, task
 
-    def advance(self, n: int = 1, status: str | None = None) -> None:
+    def advance(self, n: float = 1, status: str | None = None) -> None:
         """Add ``n`` finished items (and optionally replace the status text)."""
-        kwargs = {} if status is None else {"status": status}
-        self._progress.update(self._task, advance=n, **kwargs)
+        if status is None:
+            self._progress.update(self._task, advance=n)
+        else:
+            self._progress.update(self._task, advance=n, status=status)
 

@@ -121,8 +121,8 @@ def inspect(dest: DestArg, *, as_json: JsonOpt = False, storage: Storage) -> Non
     lineage = Table(title="lineage")
     for col in ("stage", "code", "fingerprint"):
         lineage.add_column(col)
-    for name, s in info.lineage.items():
-        lineage.add_row(name, s.code_version[:16], s.fingerprint[:16])
+    for name, stage in info.lineage.items():
+        lineage.add_row(name, stage.code_version[:16], stage.fingerprint[:16])
     out.print(lineage)
     out.print(f"command: {info.command}", highlight=False)
 

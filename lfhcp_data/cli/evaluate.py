@@ -22,6 +22,7 @@ from ..evaluate.settings import EvaluationSettings
 from ..evaluate.summary import EvaluationSummary
 from ..layout import EVALUATION_SUMMARY
 from ..store.artefact import ArtefactFolder, Built, build_artefact
+from ..store.location import StorePath
 from .options import Execution, command, console
 
 app = typer.Typer()
@@ -48,7 +49,7 @@ def evaluate_command(
     config = {"planners": planners, "worlds": worlds, "trials": trials, "seed": seed, "safety": safety, "settings": settings.model_dump(mode="json")}
     options = execution.options()
 
-    def build(folder: Path) -> Built:
+    def build(folder: StorePath) -> Built:
         with options.pool, options.open_executor() as pool:
             summary = evaluate(planners, worlds, folder, trials=trials, seed=seed, safety=safety, executor=pool, console=console, settings=settings)
         every = {p.planner: next(g for g in p.groups if g.group == "all") for p in summary.planners}

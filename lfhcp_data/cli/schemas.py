@@ -16,12 +16,12 @@ import pyarrow as pa
 import typer
 
 from ..config.pipeline import PipelineConfig
+from ..dataset.format import MANIFEST_SCHEMA, SAMPLES_SCHEMA
+from ..dataset.info import DatasetInfo
 from ..evaluate.results import EPISODES_SCHEMA, TRAJECTORIES_SCHEMA
 from ..evaluate.summary import EvaluationSummary
 from ..evaluate.worlds import WorldsFile
 from ..layout import EVALUATION_EPISODES, EVALUATION_TRAJECTORIES
-from ..dataset.format import MANIFEST_SCHEMA, SAMPLES_SCHEMA
-from ..dataset.info import DatasetInfo
 from ..stages.coverage.document import COVERAGE_SCHEMA, Coverage
 from ..stages.ingest import ODOMETRY_TABLE_SCHEMA
 from ..stages.window import INDEX_SCHEMA
@@ -46,17 +46,17 @@ def arrow_schema_json(schema: pa.Schema, title: str) -> dict[str, Any]:
 
 def _exports() -> dict[str, Callable[[], dict[str, Any]]]:
     return {
-        "stage-manifest.schema.json": lambda: StageManifest.model_json_schema(),
-        "pipeline.schema.json": lambda: PipelineConfig.model_json_schema(),
+        "stage-manifest.schema.json": StageManifest.model_json_schema,
+        "pipeline.schema.json": PipelineConfig.model_json_schema,
         "odometry.schema.json": lambda: arrow_schema_json(ODOMETRY_TABLE_SCHEMA, "ingest/odometry.parquet"),
         "window-index.schema.json": lambda: arrow_schema_json(INDEX_SCHEMA, "window/index.parquet"),
-        "dataset.schema.json": lambda: DatasetInfo.model_json_schema(),
+        "dataset.schema.json": DatasetInfo.model_json_schema,
         "dataset-samples.schema.json": lambda: arrow_schema_json(SAMPLES_SCHEMA, "samples.parquet"),
         "dataset-manifest.schema.json": lambda: arrow_schema_json(MANIFEST_SCHEMA, "manifest.parquet"),
-        "coverage.schema.json": lambda: Coverage.model_json_schema(),
+        "coverage.schema.json": Coverage.model_json_schema,
         "coverage-table.schema.json": lambda: arrow_schema_json(COVERAGE_SCHEMA, "coverage/coverage.parquet"),
-        "worlds.schema.json": lambda: WorldsFile.model_json_schema(),
-        "evaluation-summary.schema.json": lambda: EvaluationSummary.model_json_schema(),
+        "worlds.schema.json": WorldsFile.model_json_schema,
+        "evaluation-summary.schema.json": EvaluationSummary.model_json_schema,
         "evaluation-episodes.schema.json": lambda: arrow_schema_json(EPISODES_SCHEMA, EVALUATION_EPISODES),
         "evaluation-trajectories.schema.json": lambda: arrow_schema_json(TRAJECTORIES_SCHEMA, EVALUATION_TRAJECTORIES),
     }

@@ -55,9 +55,11 @@ def status(*, store: RunStore, choice: PipelineChoice, as_json: JsonOpt = False)
     table = Table(title=f"run {run.root} (pipeline {chosen.pipeline.source}{''.join(' --set ' + o for o in chosen.pipeline.overrides)})")
     for col in ("stage", "state", "fingerprint", "rows", "time", "why"):
         table.add_column(col)
-    for p, s in zip(plans, stages):
-        rows = ", ".join(f"{k} {v:,}" for k, v in s["rows"].items())
-        time_s = f"{s['wall_time_s']:.1f} s" if s["wall_time_s"] is not None else ""
-        why = "\n".join(p.reasons.lines()[:6] + ([f"... {len(p.reasons.lines()) - 6} more"] if len(p.reasons.lines()) > 6 else [])) if p.reasons else ""
-        table.add_row(s["name"], f"[{STATE_STYLE[p.state]}]{s['state']}[/]", (p.fingerprint or "?")[:12], rows, time_s, why)
+    for p in plans:
+        m = p.manifest
+        rows = ", ".join(f"{k} {v:,}" for k, v in m.rows.items()) if m else ""
+        time_s = f"{m.wall_time_s:.1f} s" if m else ""
+        lines = p.reasons.lines() if p.reasons else []
+        why = "\n".join(lines[:6] + ([f"... {len(lines) - 6} more"] if len(lines) > 6 else []))
+        table.add_row(p.stage.name, f"[{STATE_STYLE[p.state]}]{p.state.value}[/]", (p.fingerprint or "?")[:12], rows, time_s, why)
     Console().print(table)

@@ -12,10 +12,9 @@ from typing import Any
 
 from pydantic import Field, field_validator
 
-from .base import StrictModel
-
 from ..kernels.bspline import KNOT_DT as KNOT_DT_S
 from ..kernels.decoder.params import DecoderParams
+from .base import StrictModel
 
 DEFAULT = DecoderParams()
 

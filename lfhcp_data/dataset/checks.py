@@ -75,7 +75,7 @@ def check_array_metadata(name: str, document: dict[str, Any], n_sequences: int, 
 
 
 def _names(codecs: Any) -> list[str]:
-    return [c.get("name") if isinstance(c, dict) else repr(c) for c in codecs] if isinstance(codecs, list) else [repr(codecs)]
+    return [str(c.get("name")) if isinstance(c, dict) else repr(c) for c in codecs] if isinstance(codecs, list) else [repr(codecs)]
 
 
 def check_samples(table: pa.Table, n_sequences: int, k_slots: int, label: str) -> None:

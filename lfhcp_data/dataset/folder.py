@@ -31,9 +31,9 @@ from zarr.storage import WrapperStore
 
 from ..errors import InputError
 from ..layout import DATASET_ZARR
-from .format import Layout
 from ..store.arrays import zarr_store
 from ..store.location import StorePath, is_remote, list_files, store_path
+from .format import Layout
 
 MAX_METADATA_BYTES = 1 << 20  # a zarr.json of format v1 is a few kB
 EMPTY_ENTRY = np.uint64(2**64 - 1)  # a sharding index entry (offset, size) of a chunk that was never written

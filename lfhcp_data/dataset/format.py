@@ -65,7 +65,7 @@ class ArraySpec:
 
     def shape(self, n_sequences: int, k_slots: int) -> tuple[int, ...]:
         """The full shape ``(n_sequences, *trailing)`` with K replaced by ``k_slots``."""
-        return (n_sequences, *(k_slots if d == "K" else d for d in self.trailing))
+        return (n_sequences, *(k_slots if d == "K" else int(d) for d in self.trailing))
 
 
 NAN = float("nan")

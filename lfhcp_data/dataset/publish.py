@@ -255,10 +255,10 @@ def _upload(dest: StorePath, files: list[tuple[StorePath, FileRow]], console: Co
     """Copy each ``(source, row)`` to ``dest / row.path`` atomically (a file arrives whole or not at all)."""
     with progress_bar(console, "publish", len(files), unit="files") as bar:
         for source, row in files:
-            target = dest / row.path
             if is_remote(source) or is_remote(dest):
-                atomic.write_bytes(target, source.read_bytes())
+                atomic.write_bytes(dest / row.path, source.read_bytes())
             else:
+                target = dest / row.path
                 target.parent.mkdir(parents=True, exist_ok=True)
                 tmp = atomic.tmp_sibling(target)
                 shutil.copyfile(source, tmp)

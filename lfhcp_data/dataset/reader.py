@@ -24,6 +24,7 @@ from pydantic import ValidationError
 
 from ..errors import InputError
 from ..layout import DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
+from ..store.arrays import read
 from ..store.location import configure_storage, is_remote
 from .checks import check_array_metadata, check_layout, check_samples
 from .files import FileRow, parse_manifest
@@ -121,10 +122,11 @@ def layout_of(folder: DatasetFolder, info: DatasetInfo | None) -> Layout:
         raise InputError(label, "attributes", "missing", "point at a dataset of format v1 (a published version or a run's render folder)")
     check_format(attributes.get("format"), label)
     values = [attributes.get(key) for key in ("n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard")]
-    if not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+    n, k, chunk, shard = (v if isinstance(v, int) and not isinstance(v, bool) else None for v in values)
+    if n is None or k is None or chunk is None or shard is None:
         raise InputError(label, "attributes", f"layout {values} is not four integers", "re-render the dataset")
-    check_layout(*values, label)
-    return Layout(*values)
+    check_layout(n, k, chunk, shard, label)
+    return Layout(n, k, chunk, shard)
 
 
 def checked_group(folder: DatasetFolder, layout: Layout) -> zarr.Group:
@@ -157,7 +159,7 @@ class CheckedArrays:
         for name in names:
             self._check_present(name, start, stop)
             try:
-                out[name] = self.group[name][start:stop]
+                out[name] = read(self.group, name, slice(start, stop))
             except InputError:
                 raise
             except Exception as exc:  # zarr and its codecs raise many kinds for a corrupt chunk

@@ -67,8 +67,8 @@ def _counts(spec: SyntheticSpec, w: int, j: int) -> tuple[np.random.Generator, i
     rng = np.random.default_rng([spec.seed, w, j])
     if spec.is_open_space(w):
         return rng, 0, 0
-    n_crit = int(min(rng.integers(1, 8), spec.k_slots))
-    return rng, n_crit, int(min(rng.integers(0, 21), spec.k_slots - n_crit))
+    n_crit = min(int(rng.integers(1, 8)), spec.k_slots)
+    return rng, n_crit, min(int(rng.integers(0, 21)), spec.k_slots - n_crit)
 
 
 def synthetic_samples(spec: SyntheticSpec) -> pa.Table:
@@ -89,7 +89,7 @@ def synthetic_samples(spec: SyntheticSpec) -> pa.Table:
 def synthetic_arrays(spec: SyntheticSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     """Every array of the format for sequences ``[start, stop)`` (axis 0 of length stop - start)."""
     m, k = stop - start, spec.k_slots
-    out = {
+    out: dict[str, np.ndarray] = {
         "scans": np.full((m, STEPS, BEAMS), MAX_RANGE_MM, np.uint16),
         "pose": np.empty((m, STEPS, 3), np.float32), "cmd": np.empty((m, STEPS, 2), np.float32),
         "goal": np.empty((m, STEPS, 2), np.float32),

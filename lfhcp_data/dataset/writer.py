@@ -53,13 +53,14 @@ import numpy as np
 import pyarrow as pa
 import zarr
 from zarr.codecs import BloscCodec, BloscShuffle, Crc32cCodec
+from zarr.core.array_spec import ArrayConfigParams
 from zarr.core.buffer import default_buffer_prototype
 from zarr.storage import MemoryStore
 
 from ..errors import InputError, LfhcpError
 from ..layout import DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
 from ..store import atomic
-from ..store.arrays import open_group, zarr_store
+from ..store.arrays import array, open_group, zarr_store
 from ..store.location import StorePath, list_files, store_path
 from ..store.tables import write_parquet
 from .files import FileRow, folder_rows, manifest_table
@@ -81,7 +82,7 @@ from .format import (
 )
 
 #: Every array is written with every chunk stored, so an all-fill shard still gets its file.
-WRITE_CONFIG = {"write_empty_chunks": True}
+WRITE_CONFIG: ArrayConfigParams = {"write_empty_chunks": True}
 LAYOUT_KEYS = ("format", "n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard", "steps", "beams", "max_range_mm")
 #: The group's metadata: its own ``zarr.json`` (which holds the layout) and each array's, by key.
 METADATA_KEYS = ("zarr.json", *(f"{spec.name}/zarr.json" for spec in ARRAYS))
@@ -116,7 +117,11 @@ def _layout(group: zarr.Group, path: StorePath) -> Layout:
     attrs = group.attrs.asdict()
     if attrs.get("format") != FORMAT_VERSION:
         raise InputError(str(path), "format", f"group attribute format is {attrs.get('format')!r}, not {FORMAT_VERSION}", "create it with create_dataset")
-    return Layout(attrs["n_sequences"], attrs["k_slots"], attrs["rows_per_chunk"], attrs["rows_per_shard"])
+    sizes = [attrs.get(key) for key in ("n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard")]
+    ints = [size for size in sizes if isinstance(size, int) and not isinstance(size, bool)]
+    if len(ints) != len(sizes):
+        raise InputError(str(path), "n_sequences", f"layout sizes {sizes} are not all integers", "create it with create_dataset")
+    return Layout(*ints)
 
 
 def create_dataset(
@@ -142,7 +147,7 @@ def create_dataset(
     clash = sorted(set(attributes or {}) & set(LAYOUT_KEYS))
     if clash:
         raise InputError(str(path), "attributes", f"keys {clash} are reserved by the format", "rename them")
-    layout = {"format": FORMAT_VERSION, "n_sequences": n_sequences, "k_slots": k_slots, "rows_per_chunk": rows_per_chunk,
+    layout: dict[str, Any] = {"format": FORMAT_VERSION, "n_sequences": n_sequences, "k_slots": k_slots, "rows_per_chunk": rows_per_chunk,
               "rows_per_shard": rows_per_shard, "steps": STEPS, "beams": BEAMS, "max_range_mm": MAX_RANGE_MM}
     built: dict[str, Any] = {}
     group = zarr.open_group(store=MemoryStore(built), mode="w-", zarr_format=3, attributes={**(attributes or {}), **layout})
@@ -176,7 +181,7 @@ def shard_keys(path: StorePath | str | zarr.Group, shard_indices: list[int]) -> 
     then taken from the group's store).
     """
     if isinstance(path, zarr.Group):
-        metas = {spec.name: path[spec.name].metadata for spec in ARRAYS}
+        metas = {spec.name: array(path, spec.name).metadata for spec in ARRAYS}
     else:
         path = store_path(path)
         metas = {spec.name: zarr.open_array(store=zarr_store(path / spec.name, read_only=True), mode="r", zarr_format=3).metadata for spec in ARRAYS}
@@ -221,8 +226,8 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
     data = _checked(path, arrays, start, stop - start, layout.k_slots)
     (keys,) = shard_keys(group, [shard_index])
     for spec in ARRAYS:
-        array = zarr.open_array(store=memory, path=spec.name, mode="r+", zarr_format=3).with_config(WRITE_CONFIG)
-        array[start:stop] = data[spec.name]
+        target = zarr.open_array(store=memory, path=spec.name, mode="r+", zarr_format=3).with_config(WRITE_CONFIG)
+        target[start:stop] = data[spec.name]
     rows = []
     for key in keys.values():
         blob = encoded[key].to_bytes()

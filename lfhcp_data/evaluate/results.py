@@ -11,20 +11,19 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 
 from ..layout import EVALUATION_EPISODES, EVALUATION_PAGE, EVALUATION_SUMMARY, EVALUATION_TRAJECTORIES, EVALUATION_WORLDS
 from ..store.atomic import write_text
+from ..store.location import StorePath
 from ..store.tables import described_field, write_parquet
 from .episode import EpisodeResult
 from .page import evaluation_page
 from .planners import PlannerSpec
 from .summary import ALL, INTERVALS, EvaluationSummary, PlannerSummary, group_summary
 from .worlds import WorldsFile, worlds_json
-
 
 EPISODES_SCHEMA = pa.schema([
     described_field("planner", pa.string(), "The planner as named on the command line."),
@@ -107,7 +106,7 @@ def summarise(results: Sequence[PlannerResults], worlds: WorldsFile, trials: int
     return EvaluationSummary(worlds=len(worlds.worlds), trials=trials, seed=seed, worlds_source=worlds.source, intervals=INTERVALS, planners=planners)
 
 
-def write_results(out: Path, results: Sequence[PlannerResults], worlds: WorldsFile, summary: EvaluationSummary) -> list[Path]:
+def write_results(out: StorePath, results: Sequence[PlannerResults], worlds: WorldsFile, summary: EvaluationSummary) -> list[StorePath]:
     """Write the five files into ``out`` (created if needed); returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
     write_parquet(episodes_table(results, worlds), out / EVALUATION_EPISODES)

@@ -20,6 +20,7 @@ from ..errors import InputError
 from ..executors import Executor, LocalExecutor
 from ..kernels.sim.footprint import box_circle_gaps
 from ..progress import progress_bar
+from ..store.location import StorePath
 from .dynabarn import DynabarnConfig, generate_worlds
 from .episode import EpisodeResult, EpisodeSpec, run_episodes
 from .planners import PlannerSpec, open_planner, planner_spec
@@ -81,7 +82,7 @@ def trial_offsets(world: World, world_index: int, trials: int, seed: int, settin
 def evaluate(
     planners: Sequence[str],
     worlds: str,
-    out: Path,
+    out: StorePath,
     *,
     trials: int = 2,
     seed: int = 0,
@@ -106,13 +107,13 @@ def evaluate(
     if len(set(planners)) != len(planners):
         raise InputError("evaluate", "planners", "a planner is named twice", "name each planner once")
     specs = [planner_spec(name, safety=safety) for name in planners]
-    return run_evaluation(specs, load_worlds(worlds, seed), Path(out), trials=trials, seed=seed, workers=workers, executor=executor, console=console, settings=settings)
+    return run_evaluation(specs, load_worlds(worlds, seed), out, trials=trials, seed=seed, workers=workers, executor=executor, console=console, settings=settings)
 
 
 def run_evaluation(
     specs: Sequence[PlannerSpec],
     worlds: WorldsFile,
-    out: Path,
+    out: StorePath,
     *,
     trials: int,
     seed: int,

@@ -82,7 +82,7 @@ class DaskExecutor:
         def top_up() -> None:
             if time.monotonic() - threads["asked"] >= THREADS_REFRESH_S:  # a scheduler round trip: not after every task
                 threads.update(count=sum(self.client.nthreads().values()), asked=time.monotonic())
-            room = max(IN_FLIGHT_PER_THREAD * threads["count"], IN_FLIGHT_PER_THREAD) - len(pending)
+            room = max(IN_FLIGHT_PER_THREAD * int(threads["count"]), IN_FLIGHT_PER_THREAD) - len(pending)
             for task in islice(tasks, max(room, 0)):
                 future = self.client.submit(call, task, key=f"{name}-{uuid.uuid4().hex}", retries=self.retries)
                 pending[future] = task
@@ -106,7 +106,7 @@ class DaskExecutor:
             raise ExecutorError(f"Dask gave up on task {future.key}: {exc} Fix: read that worker's log (out of memory is the usual cause: "
                                 "give workers more memory or lower render.rows_per_shard), then re-run the same command; finished work is kept") from None
         except distributed.client.FutureCancelledError as exc:
-            raise ExecutorError(f"Dask cancelled task {future.key} ({exc}). Fix: check that the scheduler at {self.client.scheduler.address} is up, "
+            raise ExecutorError(f"Dask cancelled task {future.key} ({exc}). Fix: check that the scheduler at {scheduler_address(self.client)} is up, "
                                 "then re-run the same command; finished work is kept") from None
 
 
@@ -166,8 +166,14 @@ def local_cluster(workers: int, console: Console) -> Iterator[DaskExecutor]:
         yield DaskExecutor(client)
 
 
+def scheduler_address(client: Client) -> str:
+    """The address of the client's scheduler, or "unknown" once the client has lost it."""
+    address = client.scheduler.address if client.scheduler is not None else None
+    return address or "unknown"
+
+
 def announce(client: Client, console: Console, dashboard: str) -> None:
     """One line: the cluster's workers and threads, its scheduler, and the dashboard (its link when one is up)."""
     threads = client.nthreads()
-    console.print(f"dask: {len(threads)} workers, {sum(threads.values())} threads, scheduler {client.scheduler.address}, {dashboard}",
+    console.print(f"dask: {len(threads)} workers, {sum(threads.values())} threads, scheduler {scheduler_address(client)}, {dashboard}",
                   highlight=False, soft_wrap=True)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..dataset.reader import Dataset
+from ..store.arrays import array
 
 
 class ChunkReader:
@@ -17,7 +18,7 @@ class ChunkReader:
 
     def __init__(self, dataset: Dataset, names: tuple[str, ...]):
         self._checked = dataset.arrays()  # every chunk checked present and intact as it is read
-        self._arrays = {name: self._checked.group[name] for name in names}
+        self._arrays = {name: array(self._checked.group, name) for name in names}
         self._rows_per_chunk = dataset.info.rows_per_chunk
         self._chunk_index = -1
         self._chunk: dict[str, np.ndarray] = {}

@@ -14,7 +14,7 @@ from .lerobot import export_lerobot
 from .options import HfOptions, LeRobotOptions
 from .summary import ExportSummary
 
-FORMATS = {"lerobot": LeRobotOptions, "hf": HfOptions}
+FORMATS: dict[str, type[LeRobotOptions] | type[HfOptions]] = {"lerobot": LeRobotOptions, "hf": HfOptions}
 
 
 def export_dataset(

@@ -56,7 +56,7 @@ class StatsAggregate:
         mean = (counts * stats["mean"]).sum(axis=0) / n
         m2 = (counts * (stats["std"] ** 2 + (stats["mean"] - mean) ** 2)).sum(axis=0)
         low, high = stats["min"].min(axis=0), stats["max"].max(axis=0)
-        if self.mean is None:
+        if self.mean is None or self.m2 is None or self.low is None or self.high is None:  # the first batch
             self.low, self.high, self.mean, self.m2 = low, high, mean, m2
         else:
             total = self.count + n

@@ -26,7 +26,7 @@ exists as float ranges in memory).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from functools import lru_cache
 
 import numpy as np
@@ -142,17 +142,18 @@ def _render_blocks(
     poses, centres = _check_scene(poses, centres)
     occupied = ~np.isnan(centres).any(axis=2)
     sk = centres.shape[:2]
-    if (radii is None) == (semi_axes is None):
-        raise ValueError("give exactly one of radii (circles) and semi_axes (ellipses)")
-    if radii is not None:
+    sizes: tuple[np.ndarray, ...]
+    if radii is not None and semi_axes is None:
         if ellipse_yaw is not None:
             raise ValueError("ellipse_yaw applies to ellipses: give semi_axes instead of radii")
         sizes = (_per_scan(radii, "radii", sk, (), occupied),)
-    else:
+    elif semi_axes is not None and radii is None:
         yaw = np.zeros(sk)
         if ellipse_yaw is not None:
             yaw = _per_scan(ellipse_yaw, "ellipse_yaw", sk, (), occupied, positive=False)
         sizes = (_per_scan(semi_axes, "semi_axes", sk, (2,), occupied), yaw)
+    else:
+        raise ValueError("give exactly one of radii (circles) and semi_axes (ellipses)")
     return len(poses), _blocks_of(poses, centres, occupied, sizes, n_beams, fov_deg, max_range)
 
 
@@ -185,6 +186,7 @@ def _render_block(
     x = np.where(occupied, ahead, 0.0)
     y = np.where(occupied, left, 0.0)
     dist = np.hypot(x, y)
+    hit: Callable[..., np.ndarray]
     if len(sizes) == 1:
         (bound,) = sizes
         fields, inside = _circle_fields(x, y, dist, bound)
@@ -204,9 +206,9 @@ def _render_block(
     # The gathers are fresh arrays, so the hit functions may overwrite them.
     t = hit(cos_beam[beam], sin_beam[beam], *np.repeat(fields[:, scan, slot], n, axis=1))
     beam += np.repeat(scan * n_beams, n)
-    ranges = np.full(len(poses) * n_beams, max_range)
-    np.fmin.at(ranges, beam, t)
-    ranges = ranges.reshape(len(poses), n_beams)
+    flat = np.full(len(poses) * n_beams, max_range)
+    np.fmin.at(flat, beam, t)
+    ranges = flat.reshape(len(poses), n_beams)
     ranges[(occupied & inside).any(axis=1)] = 0.0
     return ranges
 

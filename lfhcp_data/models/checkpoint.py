@@ -10,7 +10,6 @@ from __future__ import annotations
 import io
 import pickle
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import torch
@@ -18,6 +17,7 @@ import torch
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.errors import InputError
 from lfhcp_data.store.atomic import write_bytes
+from lfhcp_data.store.location import StorePath
 
 from .hallucinator import Hallucinator
 
@@ -52,13 +52,13 @@ class TrainedModel:
     phase1: Hallucinator
 
 
-def _save(path: Path, payload: dict[str, Any]) -> None:
+def _save(path: StorePath, payload: dict[str, Any]) -> None:
     buffer = io.BytesIO()
     torch.save(payload, buffer)
     write_bytes(path, buffer.getvalue())
 
 
-def _load(path: Path, kind: str, expected_format: str) -> dict[str, Any]:
+def _load(path: StorePath, kind: str, expected_format: str) -> dict[str, Any]:
     try:
         payload = torch.load(io.BytesIO(path.read_bytes()), map_location="cpu", weights_only=True)
     except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
@@ -69,12 +69,12 @@ def _load(path: Path, kind: str, expected_format: str) -> dict[str, Any]:
     return payload
 
 
-def save_checkpoint(path: Path, state: TrainingState) -> None:
+def save_checkpoint(path: StorePath, state: TrainingState) -> None:
     """Write ``state`` to ``path`` atomically."""
     _save(path, {"format": CHECKPOINT_FORMAT, **state.__dict__})
 
 
-def load_checkpoint(path: Path) -> TrainingState | None:
+def load_checkpoint(path: StorePath) -> TrainingState | None:
     """The state saved at ``path``, or None when there is no checkpoint yet."""
     if not path.is_file():
         return None
@@ -82,13 +82,13 @@ def load_checkpoint(path: Path) -> TrainingState | None:
     return TrainingState(**{k: v for k, v in payload.items() if k != "format"})
 
 
-def save_model(path: Path, config: HallucinateConfig, final: dict[str, torch.Tensor], phase1: dict[str, torch.Tensor]) -> None:
+def save_model(path: StorePath, config: HallucinateConfig, final: dict[str, torch.Tensor], phase1: dict[str, torch.Tensor]) -> None:
     """Write the model file: the configuration (JSON types) and both state dicts."""
     cpu = {name: {k: v.detach().cpu() for k, v in state.items()} for name, state in (("state_dict", final), ("phase1_state_dict", phase1))}
     _save(path, {"format": MODEL_FORMAT, "config": config.model_dump(mode="json"), **cpu})
 
 
-def load_model(path: Path, device: torch.device | str = "cpu") -> TrainedModel:
+def load_model(path: StorePath, device: torch.device | str = "cpu") -> TrainedModel:
     """Read a model file onto ``device``, both networks in eval mode."""
     payload = _load(path, "model", MODEL_FORMAT)
     config = HallucinateConfig.model_validate(payload["config"])

@@ -22,7 +22,7 @@ left out.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import torch
 import torch.nn.functional as F
@@ -147,6 +147,11 @@ class Hallucinator(nn.Module):
             nn.Linear(self.feature_dim + per_sample * i, _LOCATION + N_TIMES) for i in range(n_obstacles)
         )
 
+    @property
+    def linear_heads(self) -> list[nn.Linear]:
+        """The heads as the linear maps they are (``nn.ModuleList`` is typed as holding any Module)."""
+        return cast(list[nn.Linear], list(self.heads))
+
     @classmethod
     def from_config(cls, config: HallucinateConfig, seed: int = 0) -> Hallucinator:
         """The network a ``HallucinateConfig`` describes, initialised as torch does after
@@ -170,12 +175,13 @@ class Hallucinator(nn.Module):
         # Every head's feature columns in one matrix product (one large GEMM instead of N thin
         # ones); each head then adds its columns over the earlier samples. The same affine maps.
         n_features = self.feature_dim
-        stacked = torch.cat([head.weight[:, :n_features] for head in self.heads])  # (N * 38, F)
-        biases = torch.cat([head.bias for head in self.heads])
-        from_features = F.linear(features, stacked, biases).view(len(windows), len(self.heads), -1)
+        heads = self.linear_heads
+        stacked = torch.cat([head.weight[:, :n_features] for head in heads])  # (N * 38, F)
+        biases = torch.cat([head.bias for head in heads])
+        from_features = F.linear(features, stacked, biases).view(len(windows), len(heads), -1)
         previous: list[torch.Tensor] = []
         outputs: dict[str, list[torch.Tensor]] = {k: [] for k in ("mu", "log_var", "centres", "logits", "weights", "presence")}
-        for i, head in enumerate(self.heads):
+        for i, head in enumerate(heads):
             out = from_features[:, i]
             if previous:
                 out = out + F.linear(torch.cat(previous, dim=-1), head.weight[:, n_features:])

@@ -80,6 +80,6 @@ def epoch_plan(epoch: int, config: HallucinateConfig) -> EpochPlan:
     if epoch < config.phase1_epochs:
         return EpochPlan(epoch, 1, ONES, weights)
     in_phase2 = epoch - config.phase1_epochs
-    kind = "soft" if in_phase2 < config.tau_anneal_epochs else "hard"
-    return EpochPlan(epoch, 2, MaskMode(kind, gumbel_tau(in_phase2, config)), weights)
+    tau = gumbel_tau(in_phase2, config)
+    return EpochPlan(epoch, 2, MaskMode("soft", tau) if in_phase2 < config.tau_anneal_epochs else MaskMode("hard", tau), weights)
 

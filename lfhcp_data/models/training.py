@@ -21,13 +21,14 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.kernels.decoder.decode import DecoderResult, solve
+from lfhcp_data.store.location import StorePath
 
 from .checkpoint import TrainingState, load_checkpoint, save_checkpoint
 from .hallucinator import Hallucination, Hallucinator, MaskMode
@@ -58,7 +59,7 @@ def split_windows(n_windows: int, fraction: float, seed: int) -> tuple[np.ndarra
     """
     if n_windows < 1:
         raise ValueError("training needs at least one window")
-    n_val = int(round(fraction * n_windows))
+    n_val = round(fraction * n_windows)
     if fraction > 0 and n_windows >= 2:
         n_val = max(n_val, 1)
     n_val = min(n_val, n_windows - 1)
@@ -98,7 +99,7 @@ class Trainer:
     resumed and new ones are written there.
     """
 
-    def __init__(self, config: HallucinateConfig, plans: Plans, device: torch.device, checkpoint: Path | None = None):
+    def __init__(self, config: HallucinateConfig, plans: Plans, device: torch.device, checkpoint: StorePath | None = None):
         self.config, self.plans, self.device, self.checkpoint = config, plans, device, checkpoint
         self.train_index, held_out = split_windows(len(plans), config.validation_fraction, config.seed)
         self.val_index = held_out[: config.validation_windows]
@@ -108,7 +109,9 @@ class Trainer:
             self.model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay, fused=True
         )
         self.generators = _generators(config.seed, device)
-        self.next_epoch, self.phase1_state, self.log = 0, None, []
+        self.next_epoch = 0
+        self.phase1_state: dict[str, torch.Tensor] | None = None
+        self.log: list[dict[str, Any]] = []
         state = load_checkpoint(checkpoint) if checkpoint is not None else None
         if state is not None:
             self._restore(state)
@@ -213,4 +216,6 @@ class Trainer:
                     self._save()
                 if on_epoch is not None:
                     on_epoch(row)
+        if self.phase1_state is None:  # phase 1 ends at or before the last epoch, so this cannot happen
+            raise RuntimeError("training ended without a phase-1 model")
         return TrainingResult(self.model, self.phase1_state, self.log)

@@ -33,8 +33,8 @@ except ImportError as exc:  # pragma: no cover - exercised only where the extra 
         "lfhcp_data.peers.cvxpy_decoder needs cvxpy and cvxpylayers: pip install 'lfhcp-data[oracle]'"
     ) from exc
 
-from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels.bspline import N_CONTROL
+from lfhcp_data.kernels.decoder.params import DecoderParams
 
 EPS = 1e-6
 """The public code's clamp on norms and inverse radii (``solver.EPS``)."""

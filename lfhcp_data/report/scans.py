@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
+from matplotlib.projections.polar import PolarAxes
 
 from ..kernels.raycast import beam_angles
 from .png import OBSTACLE_COLOUR, RANDOM_COLOUR, new_figure, png_bytes
@@ -30,7 +32,7 @@ def scans_png(
     fig = new_figure(3.0 * cols, 3.2 * rows)
     angles = beam_angles(beams, fov_deg)
     for i in range(n):
-        ax = fig.add_subplot(rows, cols, i + 1, projection="polar")
+        ax = cast(PolarAxes, fig.add_subplot(rows, cols, i + 1, projection="polar"))
         ax.set_theta_zero_location("N")  # forward up, counter-clockwise: left is to the left
         hit = ranges_m[i] < max_range_m
         ax.scatter(angles[~hit], ranges_m[i, ~hit], s=0.5, color="0.85")

@@ -41,9 +41,9 @@ def _numpy_globals() -> dict[tuple[str, str], Callable[..., object]]:
     The objects are taken from numpy's own reductions, so they are right for the installed numpy;
     both the numpy 1 (``numpy.core``) and numpy 2 (``numpy._core``) module names map to them.
     """
-    reconstruct = np.zeros(1).__reduce__()[0]  # multiarray._reconstruct: empty array of a given dtype
-    scalar = np.float32(0).__reduce__()[0]  # multiarray.scalar: a numpy scalar from dtype and bytes
-    frombuffer = np.zeros(1).__reduce_ex__(5)[0]  # numeric._frombuffer: protocol 5 arrays
+    reconstruct = _reducer(np.zeros(1), 2)  # multiarray._reconstruct: empty array of a given dtype
+    scalar = _reducer(np.float32(0), 2)  # multiarray.scalar: a numpy scalar from dtype and bytes
+    frombuffer = _reducer(np.zeros(1), 5)  # numeric._frombuffer: protocol 5 arrays
     admitted: dict[tuple[str, str], Callable[..., object]] = {
         ("numpy", "ndarray"): np.ndarray,
         ("numpy", "dtype"): np.dtype,
@@ -54,6 +54,14 @@ def _numpy_globals() -> dict[tuple[str, str], Callable[..., object]]:
         admitted[(f"{core}.multiarray", "scalar")] = scalar
         admitted[(f"{core}.numeric", "_frombuffer")] = frombuffer
     return admitted
+
+
+def _reducer(obj: object, protocol: int) -> Callable[..., object]:
+    """The callable that pickles ``obj`` at ``protocol`` name to rebuild it."""
+    rebuild = obj.__reduce_ex__(protocol)[0]
+    if not callable(rebuild):
+        raise TypeError(f"numpy's reduction of {type(obj).__name__} is not a callable: {rebuild!r}")
+    return rebuild
 
 
 ADMITTED_GLOBALS = _numpy_globals()

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -118,14 +119,14 @@ def _choose_topic(
     return candidates[0] if candidates else None
 
 
-def _messages(reader: AnyReader, topic: str) -> Iterator[tuple[int, object]]:
+def _messages(reader: AnyReader, topic: str) -> Iterator[tuple[int, Any]]:
     """(record time ns, decoded message) of one topic, in record order."""
     connections: list[Connection] = [c for c in reader.connections if c.topic == topic]
     for connection, timestamp, data in reader.messages(connections=connections):
         yield timestamp, reader.deserialize(data, connection.msgtype)
 
 
-def _odometry_arrays(messages: Iterator[tuple[int, object]]) -> dict[str, np.ndarray]:
+def _odometry_arrays(messages: Iterator[tuple[int, Any]]) -> dict[str, np.ndarray]:
     """Odometry messages -> t (T,) s from header stamps, pos (T, 3), ori (T, 4), body twist (T, 3) x2."""
     t, pos, ori, vel, ang_vel = [], [], [], [], []
     for _, msg in messages:
@@ -144,13 +145,13 @@ def _odometry_arrays(messages: Iterator[tuple[int, object]]) -> dict[str, np.nda
     }
 
 
-def _command_arrays(messages: Iterator[tuple[int, object]]) -> dict[str, np.ndarray]:
+def _command_arrays(messages: Iterator[tuple[int, Any]]) -> dict[str, np.ndarray]:
     """Twist or TwistStamped messages -> cmd_t (C,) s, cmd_v (C,) m/s, cmd_w (C,) rad/s."""
     t, v, w = [], [], []
     for timestamp, msg in messages:
         if hasattr(msg, "header"):  # TwistStamped
             t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-            msg = msg.twist
+            msg = msg.twist  # noqa: PLW2901 - the twist is the message from here on
         else:
             t.append(timestamp * 1e-9)
         v.append(msg.linear.x)

@@ -41,7 +41,7 @@ def simulate(config: SyntheticConfig, rate_hz: float) -> dict[str, np.ndarray]:
     """
     rng = np.random.default_rng(config.seed)
     dt = 1.0 / rate_hz
-    steps = int(round(config.duration_s * rate_hz))
+    steps = round(config.duration_s * rate_hz)
     out = np.zeros((steps, 7))  # x, y, yaw, v, w, cmd_v, cmd_w
     x = y = yaw = v = w = 0.0
     leg = _next_leg(rng, config, x, y, yaw)
@@ -91,7 +91,10 @@ def read_synthetic(config: IngestConfig) -> Odometry:
     names = {"t": "t", "pos": "x, y, z", "ori": "qx, qy, qz, qw", "vel": "vx, vy, vz", "ang_vel": "wx, wy, wz"}
     labels = {name: Label(text, tuple(text.split(", "))) for name, text in names.items()}
     labels.update(cmd_t=Label.single("t"), cmd_v=Label.single("cmd_v"), cmd_w=Label.single("cmd_w"))
-    raw = RawOdometry(**arrays, cmd_t=arrays["t"], labels=labels)
+    raw = RawOdometry(
+        t=arrays["t"], pos=arrays["pos"], ori=arrays["ori"], vel=arrays["vel"], ang_vel=arrays["ang_vel"],
+        cmd_t=arrays["t"], cmd_v=arrays["cmd_v"], cmd_w=arrays["cmd_w"], labels=labels,
+    )
     return validate(raw, SYNTHETIC_SOURCE, config)
 
 

@@ -74,7 +74,7 @@ def _read_table(table: pa.Table, file: str, config: IngestConfig) -> Odometry:
     }
     empty = np.zeros(0, dtype=np.float64)
     raw = RawOdometry(
-        **fields,
+        t=fields["t"], pos=fields["pos"], ori=fields["ori"], vel=fields["vel"], ang_vel=fields["ang_vel"],
         cmd_t=t if commands else empty,
         cmd_v=values["cmd_v"] if commands else empty,
         cmd_w=values["cmd_w"] if commands else empty,

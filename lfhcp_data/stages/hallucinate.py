@@ -16,7 +16,6 @@ the outputs are written.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -32,8 +31,9 @@ from ..models.plans import Plans
 from ..models.reconstruct import phase_reconstructions
 from ..models.training import Trainer
 from ..progress import progress_bar
-from ..store.arrays import create_array, open_group, open_new_group
+from ..store.arrays import create_array, open_group, open_new_group, read
 from ..store.atomic import remove, staged_path
+from ..store.location import StorePath
 from ..store.tables import described_field, write_parquet
 from .base import Stage, StageContext, StageResult
 
@@ -89,11 +89,11 @@ def resolve_device(requested: str, console: Console) -> torch.device:
     return device
 
 
-def read_plans(window_dir: Path, device: torch.device) -> Plans:
+def read_plans(window_dir: StorePath, device: torch.device) -> Plans:
     """Every window of the ``window`` stage (row i = window_id i) as ``Plans`` on ``device``; a value that
     is NaN or inf is refused naming the array and the window, before it reaches training or the decoder."""
     group = open_group(window_dir / WINDOW_ARRAYS)
-    arrays = {name: group[name][:] for name in ("encoder", "plan_pos", "plan_vel", "reference_pts")}
+    arrays = {name: read(group, name) for name in ("encoder", "plan_pos", "plan_vel", "reference_pts")}
     for name, values in arrays.items():
         bad = ~np.isfinite(values.reshape(len(values), -1)).all(axis=1)
         if bad.any():
@@ -123,7 +123,7 @@ def _sample_windows(trainer: Trainer, count: int) -> np.ndarray:
     return np.concatenate([trainer.val_index, trainer.train_index])[:count]
 
 
-def _write_reconstructions(path: Path, trainer: Trainer, result_phase1: dict, config: HallucinateConfig) -> dict[str, float]:
+def _write_reconstructions(path: StorePath, trainer: Trainer, result_phase1: dict[str, torch.Tensor], config: HallucinateConfig) -> dict[str, float]:
     """Write ``reconstructions.zarr``; return the mean P1 and P2 losses of its windows."""
     ids = _sample_windows(trainer, config.reconstruction_windows)
     if not len(ids):  # nothing asked for: an empty group, so readers find the file
@@ -135,7 +135,7 @@ def _write_reconstructions(path: Path, trainer: Trainer, result_phase1: dict, co
     plans = trainer.plans.take(torch.as_tensor(ids))
     generator = torch.Generator(device=trainer.device).manual_seed(config.seed + 3)
     p1, p2 = phase_reconstructions(phase1.eval(), trainer.model.eval(), plans, config, generator)
-    arrays = {
+    arrays: dict[str, np.ndarray | torch.Tensor] = {
         "window_id": ids.astype(np.int64), "plan_pos": plans.plan_pos, "plan_vel": plans.plan_vel,
         "reference_pts": plans.reference_pts,
         "p1_positions": p1.decoded.positions, "p1_velocities": p1.decoded.velocities, "p1_centres": p1.drawn.centres, "p1_loss": p1.loss,

@@ -33,7 +33,7 @@ from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_step
 from ..kernels.sensor import FOV_DEG, MAX_RANGE, N_BEAMS
 from ..layout import DATASET_ZARR, RENDER, SAMPLE, SAMPLE_OBSTACLES, SAMPLE_SEQUENCES, SAMPLES_FILE, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
 from ..progress import progress_bar
-from ..store.arrays import open_group
+from ..store.arrays import array, open_group
 from ..store.atomic import clean_temporaries
 from ..store.guard import BuildGuard
 from ..store.location import StorePath
@@ -129,9 +129,9 @@ class SceneSource:
 
         group = open_group(self.window_dir / WINDOW_ARRAYS)
         used, inverse = np.unique(window_ids, return_inverse=True)
-        plan_pos = np.asarray(group["plan_pos"].get_orthogonal_selection((used,)), np.float64)[inverse]
-        plan_yaw = np.asarray(group["plan_yaw"].get_orthogonal_selection((used,)), np.float64)[inverse]
-        cmd = np.asarray(group["cmd"].get_orthogonal_selection((used, STEPS_AT)), np.float32)[inverse]
+        plan_pos = np.asarray(array(group, "plan_pos").get_orthogonal_selection((used,)), np.float64)[inverse]
+        plan_yaw = np.asarray(array(group, "plan_yaw").get_orthogonal_selection((used,)), np.float64)[inverse]
+        cmd = np.asarray(array(group, "cmd").get_orthogonal_selection((used, STEPS_AT)), np.float32)[inverse]
         return Scenes(scan_poses(plan_pos, plan_yaw, STEPS_AT), goal_vectors(plan_pos, plan_yaw, STEPS_AT), cmd, motion, kind)
 
 

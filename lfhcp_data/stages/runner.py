@@ -12,11 +12,11 @@ from typing import Any
 from ..config.pipeline import PipelineConfig
 from ..config.run_pipeline import RunPipeline
 from ..errors import DiskError, InputError, LfhcpError, StageError
+from ..store.artefact import StageState
 from ..store.code_identity import CodeIdentity, code_identity
 from ..store.hashing import fingerprint
 from ..store.lock import RunLock
 from ..store.manifest import CodeRecord, StageManifest
-from ..store.artefact import StageState
 from ..store.run import RunDir
 from ..version import __version__
 from .base import Stage, StageContext
@@ -63,7 +63,7 @@ def plan_stages(run: RunDir, pipeline: PipelineConfig, options: RunOptions) -> l
 def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: StagePlan, lock: RunLock) -> StageManifest:
     stage, console = plan.stage, options.console
     if plan.state is StageState.COMPLETE and plan.manifest is not None:
-        console.print(f"[green]✓[/] {stage.name}: complete ({plan.fingerprint[:12]}), skipped")
+        console.print(f"[green]✓[/] {stage.name}: complete ({plan.manifest.fingerprint[:12]}), skipped")
         return plan.manifest
     upstream = {}
     for name in stage.upstream:

@@ -92,8 +92,8 @@ class WindowStage(Stage[WindowConfig]):
                     batch = cut_windows(pos, ori, vel, cmd, base_rows[a:b])
                     for name in PLAN_ARRAYS:
                         arrays[name][a:b] = getattr(batch, name)
-                    for k in stats:
-                        stats[k][a:b] = getattr(batch, k)
+                    for k, column in stats.items():
+                        column[a:b] = getattr(batch, k)
                     bar.advance(b - a)
 
         index = pa.Table.from_pydict({

@@ -9,6 +9,7 @@ import zarr
 from zarr.codecs import ZstdCodec
 from zarr.storage import FsspecStore, LocalStore
 
+from ..errors import InputError
 from .location import StorePath, is_remote
 
 
@@ -50,6 +51,19 @@ def create_array(
         compressors=ZstdCodec(level=zstd_level) if zstd_level > 0 else None,
         fill_value=fill_value,
     )
+
+
+def array(group: zarr.Group, name: str) -> zarr.Array:
+    """The array ``name`` of ``group``; an InputError naming it when it is missing or is a group."""
+    node = group.get(name)
+    if not isinstance(node, zarr.Array):
+        raise InputError(f"{group.store_path}/{name}", "array", "missing, or a group rather than an array", "re-run the stage that writes it")
+    return node
+
+
+def read(group: zarr.Group, name: str, selection: Any = slice(None)) -> np.ndarray:
+    """``group[name][selection]`` as a numpy array (the array checked to be one)."""
+    return np.asarray(array(group, name)[selection])
 
 
 def open_group(path: StorePath) -> zarr.Group:

@@ -16,20 +16,32 @@ import socket
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
+from pathlib import Path, PurePosixPath
+from typing import overload
+
+from upath import UPath
 
 from ..layout import TMP_PREFIX
 from .location import OBJECT_STORES, StorePath, is_remote, list_files
 
 
+@overload
+def tmp_sibling(path: Path, within: Path | None = None) -> Path: ...
+@overload
+def tmp_sibling(path: UPath, within: UPath | None = None) -> UPath: ...
+@overload
+def tmp_sibling(path: StorePath, within: StorePath | None = None) -> StorePath: ...
 def tmp_sibling(path: StorePath, within: StorePath | None = None) -> StorePath:
     """A hidden temporary name for ``path``, unique to this host and process (a shared store has many).
 
     Next to ``path`` by default; directly inside ``within`` (a folder above ``path``) if given, named
     after ``path``'s place below it (``a/b/c`` -> ``.tmp-<host>-<pid>-a_b_c``).
     """
-    label = path.name if within is None else path.relative_to(within).as_posix().replace("/", "_")
-    return (path.parent if within is None else within) / f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-{label}"
+    prefix = f"{TMP_PREFIX}{socket.gethostname()}-{os.getpid()}-"
+    if within is None:
+        return path.with_name(prefix + path.name)
+    below = PurePosixPath(path.as_posix()).relative_to(PurePosixPath(within.as_posix()))
+    return within / (prefix + below.as_posix().replace("/", "_"))
 
 
 def fsync_dir(folder: Path) -> None:
@@ -63,12 +75,12 @@ def write_bytes(path: StorePath, data: bytes, scratch: StorePath | None = None) 
         if path.protocol in OBJECT_STORES:
             path.fs.pipe_file(path.path, data)
         else:
-            tmp = scratch or tmp_sibling(path)
-            path.fs.pipe_file(tmp.path, data)
-            path.fs.mv(tmp.path, path.path)
+            remote_tmp = scratch if scratch is not None and is_remote(scratch) else tmp_sibling(path)
+            path.fs.pipe_file(remote_tmp.path, data)
+            path.fs.mv(remote_tmp.path, path.path)
         return
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = scratch or tmp_sibling(path)
+    tmp = scratch if scratch is not None and not is_remote(scratch) else tmp_sibling(path)
     try:
         with open(tmp, "wb") as f:
             f.write(data)

@@ -158,10 +158,10 @@ def _import_nodes(tree: ast.Module) -> Iterator[ast.Import | ast.ImportFrom]:
     """Every import statement of a module except those under ``if TYPE_CHECKING:`` and inside a
     module-level ``__getattr__``."""
     todo: list[ast.AST] = []
-    for node in tree.body:
-        if isinstance(node, ast.FunctionDef) and node.name == "__getattr__":
+    for statement in tree.body:
+        if isinstance(statement, ast.FunctionDef) and statement.name == "__getattr__":
             continue
-        todo.append(node)
+        todo.append(statement)
     while todo:
         node = todo.pop()
         if isinstance(node, ast.If) and _is_type_checking(node.test):
@@ -183,8 +183,8 @@ def _distributions(imported: frozenset[str]) -> set[str]:
     providers = importlib.metadata.packages_distributions()
     found: set[str] = set()
     for name in imported:
-        for dist in providers.get(name, [name]):
-            dist = dist.lower()
+        for provider in providers.get(name, [name]):
+            dist = provider.lower()
             if dist in BYTES_PACKAGES:
                 found.add(dist)
                 found.update(IMPLIED_PACKAGES.get(dist, ()))

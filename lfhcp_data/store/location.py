@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 import fsspec.config
+from typing_extensions import TypeIs
 from upath import UPath
 
 from ..errors import InputError
@@ -72,7 +73,7 @@ def configure_storage(url: str, storage_options: Mapping[str, Any]) -> None:
     os.environ[f"FSSPEC_{protocol.upper()}"] = json.dumps(merged)
 
 
-def is_remote(path: StorePath) -> bool:
+def is_remote(path: StorePath) -> TypeIs[UPath]:
     """Whether ``path`` is on an fsspec filesystem other than the local disk."""
     return not isinstance(path, Path)
 

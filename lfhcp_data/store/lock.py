@@ -48,11 +48,12 @@ class RunLock:
 
     def __enter__(self) -> RunLock:
         self._created = not self.run_dir.exists()
-        if is_remote(self.run_dir):
-            self._lease = _Lease(self.path, self.lease_s)
-            self._lease.acquire(self.wait_s, str(self.run_dir))
+        run_dir = self.run_dir
+        if is_remote(run_dir):
+            self._lease = _Lease(run_dir / LOCK, self.lease_s)
+            self._lease.acquire(self.wait_s, str(run_dir))
         else:
-            self._fd = _flock(Path(self.path), self.wait_s, str(self.run_dir))
+            self._fd = _flock(run_dir / LOCK, self.wait_s, str(run_dir))
         return self
 
     def check(self) -> None:
@@ -65,10 +66,11 @@ class RunLock:
         if self._lease is not None:
             self._lease.release()
             self._lease = None
-        if self._fd is not None:
+        run_dir = self.run_dir
+        if self._fd is not None and not is_remote(run_dir):
             os.ftruncate(self._fd, 0)
-            if self._created and {p.name for p in Path(self.run_dir).iterdir()} <= {LOCK, RUN_PIPELINE}:
-                shutil.rmtree(self.run_dir)  # a run this command created and wrote nothing into: leave no .lock-only folder
+            if self._created and {p.name for p in run_dir.iterdir()} <= {LOCK, RUN_PIPELINE}:
+                shutil.rmtree(run_dir)  # a run this command created and wrote nothing into: leave no .lock-only folder
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None

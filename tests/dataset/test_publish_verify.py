@@ -12,10 +12,10 @@ import pyarrow.parquet as pq
 import pytest
 import zarr
 
+from lfhcp_data.dataset import publish
 from lfhcp_data.dataset.files import manifest_table, parse_manifest
 from lfhcp_data.dataset.format import FormatTooNewError, FormatTooOldError
 from lfhcp_data.dataset.info import json_checksum
-from lfhcp_data.dataset import publish
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.reader import open_dataset
 from lfhcp_data.dataset.synthetic import SyntheticSpec

@@ -17,11 +17,11 @@ from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from lfhcp_data.config.decoder import DecoderConfig
-from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels import decoder
 from lfhcp_data.kernels.bspline import KNOT_DT, basis_matrices
 from lfhcp_data.kernels.decoder import linalg
 from lfhcp_data.kernels.decoder.decode import solve
+from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels.decoder.synthetic import random_problems
 
 C = 34

@@ -39,7 +39,7 @@ def test_shapes_and_masks_of_each_kind(plans: Plans):
 
 def test_hard_masks_are_one_hot_with_straight_through_gradients():
     logits = torch.randn(3, 5, 34, generator=torch.Generator().manual_seed(0)).requires_grad_()
-    weights, presence = time_masks(logits, MaskMode("hard", 0.1), torch.Generator().manual_seed(1))
+    _, presence = time_masks(logits, MaskMode("hard", 0.1), torch.Generator().manual_seed(1))
     assert torch.equal(presence.detach().sum(dim=-1), torch.ones(3, 5))
     assert set(presence.detach().unique().tolist()) == {0.0, 1.0}
     (presence * torch.arange(34.0)).sum().backward()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
@@ -28,7 +30,7 @@ def test_tau_hits_2048_then_0_1_then_one_hot_at_the_right_epochs():
 
 def test_tau_decays_exponentially():
     taus = [gumbel_tau(e, PAPER) for e in range(1000)]
-    ratios = [b / a for a, b in zip(taus, taus[1:])]
+    ratios = [b / a for a, b in itertools.pairwise(taus)]
     assert max(ratios) == pytest.approx(min(ratios))  # a constant factor per epoch
     assert ratios[0] == pytest.approx((0.1 / 2048) ** (1 / 999))
     assert gumbel_tau(300, PAPER) * gumbel_tau(699, PAPER) == pytest.approx(2048 * 0.1)  # geometric

@@ -98,7 +98,7 @@ def test_a_killed_run_resumes_from_its_checkpoint_and_ends_with_the_same_weights
 
 
 def test_a_changed_schedule_retrains_only_hallucinate(clean_run):
-    root, manifest = clean_run
+    root, _ = clean_run
     config = load_pipeline("quick", [*TINY, "hallucinate.phase2_epochs=4"]).config
     states = {p.stage.name: p.state for p in plan_stages(RunDir(root), config, options())}
     assert states["window"] is StageState.COMPLETE and states["hallucinate"] is StageState.STALE

@@ -23,6 +23,7 @@ from upath import UPath
 from lfhcp_data.errors import StageError
 from lfhcp_data.layout import BUILDING, COMPLETE, LOCK, MANIFEST, TMP_PREFIX
 from lfhcp_data.store import arrays, atomic, hashing
+from lfhcp_data.store.artefact import StageState
 from lfhcp_data.store.location import (
     is_remote,
     list_files,
@@ -31,7 +32,6 @@ from lfhcp_data.store.location import (
 )
 from lfhcp_data.store.lock import RunLock
 from lfhcp_data.store.manifest import OutputFile, StageManifest
-from lfhcp_data.store.artefact import StageState
 from lfhcp_data.store.run import RunDir
 from tests.factories import NO_CODE
 

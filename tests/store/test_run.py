@@ -12,10 +12,10 @@ import pytest
 from lfhcp_data.errors import StageError
 from lfhcp_data.layout import BUILDING, COMPLETE, MANIFEST
 from lfhcp_data.store import atomic
+from lfhcp_data.store.artefact import StageState
 from lfhcp_data.store.hashing import canonical_json, fingerprint, sha256_file, sha256_tree
 from lfhcp_data.store.lock import RunLock
 from lfhcp_data.store.manifest import StageManifest
-from lfhcp_data.store.artefact import StageState
 from lfhcp_data.store.run import RunDir
 from tests.factories import NO_CODE
 

@@ -7,8 +7,8 @@ from functools import lru_cache
 
 import torch
 
-from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels.bspline import N_CONTROL, basis_matrices
+from lfhcp_data.kernels.decoder.params import DecoderParams
 
 from .implicit import NewtonCorrection
 from .newton import minimise

@@ -114,7 +114,7 @@ def obstacle_terms(
     reference_pts, centres, radii and presence; the on/off switch is a step function and carries no
     gradient.
     """
-    batch, n_obstacles, n_control = presence.shape
+    n_control = presence.shape[2]
     line = straight_line(reference_pts)
     with torch.no_grad():
         # Components made contiguous first: broadcasting strided views is slower.
