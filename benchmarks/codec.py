@@ -2,7 +2,7 @@
 
     python benchmarks/codec.py [--sequences 256] [--repeats 5] [--open-space-every 5] [--seed 0]
 
-Encodes ``--sequences`` sequences of ``lfhcp_data.dataset.synthetic.synthetic_arrays`` (1-7
+Encodes ``--sequences`` sequences of ``lfhcp_data.testing.synthetic_dataset.synthetic_arrays`` (1-7
 critical and 0-20 random moving circles a sample, every ``--open-space-every``-th window without
 obstacles) the way ``dataset.writer`` stores an array: a zarr v3 array in memory with chunks of
 ``DEFAULT_ROWS_PER_CHUNK`` sequences (2.2 MB of scans) inside one shard of all the sequences,
@@ -32,8 +32,8 @@ from zarr.codecs import BloscCodec, BloscShuffle, ZstdCodec  # noqa: E402
 from zarr.storage import MemoryStore  # noqa: E402
 
 from lfhcp_data.dataset.format import DEFAULT_ROWS_PER_CHUNK, MAX_RANGE_MM  # noqa: E402
-from lfhcp_data.dataset.synthetic import SyntheticSpec, synthetic_arrays  # noqa: E402
 from lfhcp_data.dataset.writer import WRITE_CONFIG, compressors  # noqa: E402
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, synthetic_arrays  # noqa: E402
 
 MB = 1e6
 

@@ -1,7 +1,7 @@
 """Benchmark the decoder d against the public code's cvxpylayers formulation, in one process.
 
 For one-hot and soft presence it builds a random batch (by default B = 128 samples, N = 10
-obstacles, ``lfhcp_data.kernels.decoder.synthetic``), runs forward + backward of a training-like
+obstacles, ``lfhcp_data.testing.decoder_problems``), runs forward + backward of a training-like
 loss (squared error of the decoded plan's positions and velocities against a target plan, gradients
 to the obstacle centres and presence), and prints per-sample times of both, their ratio, and the
 largest control-point difference. The cvxpylayers side (SCS with the public code's ``max_iters``)
@@ -35,7 +35,7 @@ import torch
 
 from lfhcp_data.kernels.bspline import basis_matrices
 from lfhcp_data.kernels.decoder.decode import solve
-from lfhcp_data.kernels.decoder.synthetic import DecoderProblem, random_problems
+from lfhcp_data.testing.decoder_problems import DecoderProblem, random_problems
 
 
 def _target(batch: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -89,7 +89,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     layer = oracle = None
     if not args.skip_peer:
-        from lfhcp_data.peers.cvxpy_decoder import PUBLIC_CODE_SOLVER_ARGS, CvxpyDecoder
+        from lfhcp_data.testing.peers.cvxpy_decoder import PUBLIC_CODE_SOLVER_ARGS, CvxpyDecoder
 
         layer = CvxpyDecoder(args.obstacles, solver_args=PUBLIC_CODE_SOLVER_ARGS)
         oracle = CvxpyDecoder(args.obstacles)

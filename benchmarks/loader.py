@@ -36,11 +36,11 @@ from torch.utils.data import DataLoader, Dataset
 
 from lfhcp_data.dataset.format import MM_PER_M
 from lfhcp_data.dataset.publish import publish_run
-from lfhcp_data.dataset.synthetic import SyntheticSpec, write_synthetic
 from lfhcp_data.loader import LfHCPDataset
 from lfhcp_data.store.code_identity import code_identity
 from lfhcp_data.store.manifest import CodeRecord, StageManifest
 from lfhcp_data.store.run import RunDir
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, write_synthetic
 
 BATCH = 256
 HISTORY = HORIZON = 5

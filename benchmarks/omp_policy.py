@@ -29,7 +29,7 @@ SNIPPET = """
 import json, sys, time
 {imports}
 from lfhcp_data.kernels.decoder.decode import solve
-from lfhcp_data.kernels.decoder.synthetic import random_problems
+from lfhcp_data.testing.decoder_problems import random_problems
 problem = random_problems(128, 10, "soft", seed=0, dtype=torch.float32)
 inputs = [t.clone().requires_grad_(True) for t in problem]
 times = []

@@ -26,7 +26,7 @@ from collections.abc import Callable  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lfhcp_data.kernels.raycast import quantise_mm, render_scans  # noqa: E402
-from lfhcp_data.peers.loop_renderer import render_scans_loop  # noqa: E402
+from lfhcp_data.testing.peers.loop_renderer import render_scans_loop  # noqa: E402
 
 RADIUS = 0.5
 TARGET_RATIO = 1000

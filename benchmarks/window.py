@@ -21,10 +21,10 @@ from rich.console import Console
 
 from lfhcp_data.config.pipeline import load_pipeline
 from lfhcp_data.kernels.windowing import cut_windows, window_bases
-from lfhcp_data.peers.loop_windowing import window_one
 from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store.run import RunDir
+from lfhcp_data.testing.peers.loop_windowing import window_one
 
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "jackal-odometry-1ms.p"
 

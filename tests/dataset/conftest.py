@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from lfhcp_data.dataset.publish import publish_run
-from lfhcp_data.dataset.synthetic import SyntheticSpec, write_synthetic
 from lfhcp_data.store.manifest import StageManifest
 from lfhcp_data.store.run import RunDir
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, write_synthetic
 from tests.factories import NO_CODE
 
 SMALL = SyntheticSpec(windows=12, samples_per_window=4, recordings=2, stride=60)

@@ -17,9 +17,9 @@ from lfhcp_data.dataset.info import SplitDefaults
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.reader import open_dataset
 from lfhcp_data.dataset.splits import split_windows
-from lfhcp_data.dataset.synthetic import SyntheticSpec
 from lfhcp_data.errors import InputError
 from lfhcp_data.loader import ChunkBatchSampler, LfHCPDataset
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 
 from .conftest import build_run
 

@@ -18,10 +18,10 @@ from lfhcp_data.dataset.format import FormatTooNewError, FormatTooOldError
 from lfhcp_data.dataset.info import json_checksum
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.reader import open_dataset
-from lfhcp_data.dataset.synthetic import SyntheticSpec
 from lfhcp_data.dataset.verify import verify_dataset
 from lfhcp_data.errors import InputError, LfhcpError, StageError
 from lfhcp_data.loader import LfHCPDataset
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 
 from .conftest import COVERAGE, SMALL
 

@@ -9,10 +9,10 @@ import torch
 
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.reader import open_dataset
-from lfhcp_data.dataset.synthetic import SyntheticSpec
 from lfhcp_data.dataset.verify import verify_dataset
 from lfhcp_data.errors import InputError
 from lfhcp_data.loader import LfHCPDataset
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 
 
 @pytest.fixture(autouse=True)

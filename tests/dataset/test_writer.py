@@ -16,9 +16,9 @@ import zarr
 
 from lfhcp_data.dataset.files import folder_rows
 from lfhcp_data.dataset.format import ARRAYS, DEFAULT_K_SLOTS, FORMAT_VERSION
-from lfhcp_data.dataset.synthetic import SyntheticSpec, synthetic_arrays, synthetic_samples, write_synthetic
 from lfhcp_data.dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
 from lfhcp_data.errors import InputError, LfhcpError
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, synthetic_arrays, synthetic_samples, write_synthetic
 
 SPEC = SyntheticSpec(windows=10, samples_per_window=4)  # 40 sequences
 CHUNK, SHARD = 4, 16  # shards 0, 1 of 16 and shard 2 of 8 sequences

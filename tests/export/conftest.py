@@ -9,7 +9,7 @@ import pytest
 
 from lfhcp_data.dataset.info import SplitDefaults
 from lfhcp_data.dataset.publish import publish_run
-from lfhcp_data.dataset.synthetic import SyntheticSpec
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 from tests.dataset.conftest import build_run
 
 #: 160 sequences of 40 windows in 2 recordings; blocks of 2 windows, so train, val, test and the gap all hold some.

@@ -12,7 +12,7 @@ import pytest
 
 from lfhcp_data.dataset.info import SplitDefaults
 from lfhcp_data.dataset.reader import open_dataset
-from lfhcp_data.dataset.synthetic import SyntheticSpec
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 from lfhcp_data.export import HfOptions, export_dataset
 from lfhcp_data.export.options import MIB
 from lfhcp_data.loader import LfHCPDataset

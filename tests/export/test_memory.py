@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from lfhcp_data.dataset.synthetic import SyntheticSpec
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 from tests.export.conftest import publish
 
 REPO = Path(__file__).resolve().parents[2]

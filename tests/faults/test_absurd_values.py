@@ -104,7 +104,7 @@ def test_the_real_recording_is_still_accepted(shared_recording):
 @pytest.fixture
 def empty_run(tmp_path: Path) -> Path:
     """A run whose render stage is complete with 0 sequences (what 1e30 positions gave today)."""
-    from lfhcp_data.dataset.synthetic import SyntheticSpec
+    from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 
     return build_run(tmp_path / "empty-run", SyntheticSpec(windows=0))
 

@@ -22,7 +22,7 @@ from lfhcp_data.kernels.bspline import KNOT_DT, basis_matrices
 from lfhcp_data.kernels.decoder import linalg
 from lfhcp_data.kernels.decoder.decode import solve
 from lfhcp_data.kernels.decoder.params import DecoderParams
-from lfhcp_data.kernels.decoder.synthetic import random_problems
+from lfhcp_data.testing.decoder_problems import random_problems
 
 C = 34
 F64 = torch.float64

@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from lfhcp_data.kernels.raycast import beam_angles, quantise_mm, render_scans, render_scans_mm
-from lfhcp_data.peers.loop_renderer import render_scans_loop
+from lfhcp_data.testing.peers.loop_renderer import render_scans_loop
 
 ODD = 721  # with an odd beam count over 270 degrees, the middle beam (360) is exactly 0 rad
 

@@ -1,4 +1,4 @@
-"""The decoder against the public code's cvxpylayers formulation (lfhcp_data.peers.cvxpy_decoder).
+"""The decoder against the public code's cvxpylayers formulation (lfhcp_data.testing.peers.cvxpy_decoder).
 
 208 random problems across N = 1, 10 and 20 obstacles, soft, one-hot and all-ones presence,
 static and moving obstacles; the generator places obstacles near, far from and overlapping the
@@ -16,8 +16,8 @@ pytest.importorskip("cvxpylayers", reason="the oracle needs cvxpy and cvxpylayer
 
 from lfhcp_data.kernels.bspline import basis_matrices
 from lfhcp_data.kernels.decoder.decode import solve
-from lfhcp_data.kernels.decoder.synthetic import random_problems
-from lfhcp_data.peers.cvxpy_decoder import SCS_TIGHT_SOLVER_ARGS, CvxpyDecoder, public_code_terms
+from lfhcp_data.testing.decoder_problems import random_problems
+from lfhcp_data.testing.peers.cvxpy_decoder import SCS_TIGHT_SOLVER_ARGS, CvxpyDecoder, public_code_terms
 
 pytestmark = [pytest.mark.integration, pytest.mark.filterwarnings("ignore::DeprecationWarning")]
 

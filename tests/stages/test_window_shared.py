@@ -9,11 +9,11 @@ import zarr
 from rich.console import Console
 
 from lfhcp_data.config.pipeline import load_pipeline
-from lfhcp_data.peers.loop_windowing import window_one
 from lfhcp_data.sources.pickle import load_restricted
 from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store.run import RunDir
+from lfhcp_data.testing.peers.loop_windowing import window_one
 
 pytestmark = pytest.mark.integration  # the shared recording's 25,001 windows
 

@@ -30,7 +30,7 @@ try:
     from cvxpylayers.torch import CvxpyLayer
 except ImportError as exc:  # pragma: no cover - exercised only where the extra is absent
     raise ImportError(
-        "lfhcp_data.peers.cvxpy_decoder needs cvxpy and cvxpylayers: pip install 'lfhcp-data[oracle]'"
+        "lfhcp_data.testing.peers.cvxpy_decoder needs cvxpy and cvxpylayers: pip install 'lfhcp-data[oracle]'"
     ) from exc
 
 from lfhcp_data.kernels.bspline import N_CONTROL

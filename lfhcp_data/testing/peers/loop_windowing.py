@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..kernels.bspline import reference_offsets
+from lfhcp_data.kernels.bspline import reference_offsets
 
 
 def window_one(pos: np.ndarray, ori: np.ndarray, vel: np.ndarray, base: int) -> dict[str, np.ndarray]:

@@ -2,7 +2,7 @@
 
 Each window is a robot driving an arc (constant v, omega) for 47 scans at 10 Hz; each sample adds
 1-7 "critical" and 0-20 random circles moving at constant velocity (open-space windows get none),
-and the scans are exact ray-circle ranges. It is not the LfH-CP method (no hallucination, no
+and the scans come from the pipeline's own ray caster (``kernels.raycast``). It is not the LfH-CP method (no hallucination, no
 clearance rules): only data with the format's shapes, dtypes and statistics roughly like it.
 Every sequence depends only on (seed, window, sample), so any shard can be made on its own.
 """
@@ -15,9 +15,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ..kernels.frames import to_robot_frame
-from ..layout import DATASET_ZARR, SAMPLES_FILE
-from .format import (
+from ..dataset.format import (
     BEAMS,
     CRITICAL,
     DEFAULT_K_SLOTS,
@@ -28,12 +26,13 @@ from .format import (
     STEPS,
     Layout,
 )
-from .writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
+from ..dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
+from ..kernels.frames import to_robot_frame
+from ..kernels.raycast import render_scans_mm
+from ..layout import DATASET_ZARR, SAMPLES_FILE
 
 SCAN_DT = 0.1  # s between scans
 PLAN_END_S = 4.64  # plan step 232 at 50 Hz: where the goal points
-ANGLES = np.linspace(-0.75 * np.pi, 0.75 * np.pi, BEAMS)
-DIRECTIONS = np.stack([np.cos(ANGLES), np.sin(ANGLES)], axis=1)  # (720, 2) beam unit vectors, robot frame
 
 
 @dataclass(frozen=True)
@@ -122,7 +121,7 @@ def synthetic_arrays(spec: SyntheticSpec, start: int, stop: int) -> dict[str, np
         out["obstacle_velocity"][i, :n] = np.broadcast_to(vel[:, None], (n, STEPS, 2))
         out["obstacle_kind"][i, :n] = np.where(np.arange(n) < n_crit, CRITICAL, RANDOM)
         out["obstacle_radius"][i, :n] = radius
-        out["scans"][i] = _scan(_to_robot(track - pose[None, :, :2], pose[:, 2]), radius)
+        out["scans"][i] = render_scans_mm(pose, track.transpose(1, 0, 2), radius, n_beams=BEAMS, max_range=MAX_RANGE_MM / 1000)
     return out
 
 
@@ -137,16 +136,6 @@ def _arc(v: float, omega: float, t: np.ndarray) -> np.ndarray:
 def _to_robot(vectors: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(..., T, 2) window-frame vectors rotated into the robot frame of each step (yaw (T,))."""
     return np.stack(to_robot_frame(vectors[..., 0], vectors[..., 1], yaw), -1)
-
-
-def _scan(centres: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """(47, 720) uint16 mm ranges to circles at ``centres`` (n, 47, 2) robot frame, radii (n,)."""
-    b = np.einsum("bd,ntd->tbn", DIRECTIONS, centres)  # distance along each beam to the closest approach
-    disc = b**2 - np.einsum("ntd,ntd->tn", centres, centres)[:, None, :] + radius**2
-    root = np.sqrt(np.maximum(disc, 0))
-    near, far = b - root, b + root
-    hit = np.where(disc < 0, np.inf, np.where(near > 0, near, np.where(far > 0, far, np.inf)))
-    return np.round(np.minimum(hit.min(axis=2), MAX_RANGE_MM / 1000) * 1000).astype(np.uint16)
 
 
 def write_synthetic(folder: Path | str, spec: SyntheticSpec, rows_per_chunk: int = 32, rows_per_shard: int = 2048) -> Layout:
