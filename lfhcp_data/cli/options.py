@@ -22,7 +22,7 @@ import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Annotated, Any, TypeVar, get_type_hints
+from typing import Annotated, Any, TypeVar, cast, get_type_hints
 
 import typer
 from rich.console import Console
@@ -208,6 +208,7 @@ def command(func: F) -> F:
             raise typer.Exit(130) from None
 
     params.sort(key=lambda p: p.kind)  # Typer's arguments (positional) first, then the options
-    wrapper.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
-    wrapper.__annotations__ = {p.name: p.annotation for p in params}
-    return wrapper  # type: ignore[return-value]
+    typed = cast(F, wrapper)  # functools.wraps keeps func's type at run time; mypy cannot see that
+    typed.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
+    typed.__annotations__ = {p.name: p.annotation for p in params}
+    return typed

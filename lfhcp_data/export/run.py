@@ -45,9 +45,9 @@ def export_dataset(
     console = console or Console(stderr=True, quiet=True)
     target = store_path(dest, dest_options)
     _refuse_inside(store_path(dataset.url), target, dest)
-    if fmt == "lerobot":
-        return export_lerobot(dataset, target, options, console)  # type: ignore[arg-type]
-    return export_hf(dataset, target, options, console)  # type: ignore[arg-type]
+    if isinstance(options, LeRobotOptions):  # the format's own options: checked above
+        return export_lerobot(dataset, target, options, console)
+    return export_hf(dataset, target, options, console)
 
 
 def _refuse_inside(source: StorePath, dest: StorePath, label: str) -> None:

@@ -46,10 +46,10 @@ def plan_stages(run: RunDir, pipeline: PipelineConfig, options: RunOptions) -> l
     expected: dict[str, str | None] = {}
     plans = []
     for stage in PIPELINE:
-        ups = {name: expected.get(name) for name in stage.upstream}
+        ups = {name: fp for name in stage.upstream if (fp := expected.get(name)) is not None}
         inputs = None
-        if all(fp is not None for fp in ups.values()):
-            inputs = stage.input_fingerprints(run, ups, options)  # type: ignore[arg-type]
+        if len(ups) == len(stage.upstream):  # every upstream's fingerprint is known
+            inputs = stage.input_fingerprints(run, ups, options)
         config = stage.config(pipeline).model_dump(mode="json")
         code = code_identity(type(stage).__module__, stage.code_salt)
         fp = None if inputs is None else fingerprint(stage.name, code.sha256, config, inputs)

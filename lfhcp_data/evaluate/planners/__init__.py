@@ -46,8 +46,10 @@ def planner_spec(name: str, *, safety: bool) -> PlannerSpec:
     The safety switch applies to learned planners, as in the public deployment; the baselines run
     without it.
     """
-    if name in BUILTIN:
-        return PlannerSpec(label=name, kind=name)  # type: ignore[arg-type]
+    if name == "straight":
+        return PlannerSpec(label=name, kind="straight")
+    if name == "dwa":
+        return PlannerSpec(label=name, kind="dwa")
     folder = Path(name)
     if not folder.is_dir():
         raise InputError(name, "planner", "neither a built-in planner nor a folder", f"give one of {', '.join(BUILTIN)} or the folder train-planner wrote")

@@ -46,7 +46,7 @@ class DecoderResult:
 def _basis(knot_dt: float, dtype: torch.dtype, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
     """The (233, 34) position and velocity basis matrices as tensors, cached per dtype and device."""
     mats = basis_matrices(knot_dt)
-    return tuple(torch.tensor(m, dtype=dtype, device=device) for m in (mats.position, mats.velocity))  # type: ignore[return-value]
+    return torch.tensor(mats.position, dtype=dtype, device=device), torch.tensor(mats.velocity, dtype=dtype, device=device)
 
 
 def _check_finite(name: str, tensor: torch.Tensor) -> None:
@@ -129,7 +129,7 @@ def parse_inputs(
         ("presence", presence),
     ):
         _check_finite(name, tensor)
-    return tuple(t.to(_COMPUTE_DTYPE) for t in (reference_pts, centres, radii, presence))  # type: ignore[return-value]
+    return reference_pts.to(_COMPUTE_DTYPE), centres.to(_COMPUTE_DTYPE), radii.to(_COMPUTE_DTYPE), presence.to(_COMPUTE_DTYPE)
 
 
 def solve(

@@ -152,7 +152,10 @@ def hinge_bands(
     lower = np.concatenate((np.full(n_slots, -np.inf), -limit))
     upper = np.concatenate((np.zeros(n_slots), limit))
     weight = np.concatenate((np.full(n_slots, config.collision_weight), np.full(limit.shape, limit_weight(config))))
-    return tuple(torch.as_tensor(x, dtype=dtype, device=device) for x in (lower, upper, weight))  # type: ignore[return-value]
+    def tensor(values: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(values, dtype=dtype, device=device)
+
+    return tensor(lower), tensor(upper), tensor(weight)
 
 
 def apply_rows(matrix: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
