@@ -179,7 +179,7 @@ GROUPS: dict[type, tuple[list[inspect.Parameter], Callable[..., Any]]] = {
         _param("executor", Annotated[ExecutorKind, typer.Option("--executor", help="Where sample, render and coverage run their tasks: local processes, "
                                                                  "a running Dask cluster (with --scheduler), or a Dask LocalCluster of --workers workers on 127.0.0.1.")], "local"),
         _param("scheduler", Annotated[str | None, typer.Option("--scheduler", help="The Dask scheduler of --executor dask: tcp://HOST:PORT, or a scheduler file.")], None),
-    ], lambda wait, workers, device, executor, scheduler: Execution(wait, workers, device, executor, scheduler)),
+    ], lambda wait, workers, device, executor, scheduler: Execution(wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler)),
 }
 
 F = TypeVar("F", bound=Callable[..., Any])
