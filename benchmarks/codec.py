@@ -45,6 +45,7 @@ def codecs() -> list[tuple[str, object]]:
         ("zstd level 3", ZstdCodec(level=3)),
         ("blosc-zstd 1 + bitshuffle", BloscCodec(cname="zstd", clevel=1, shuffle=BloscShuffle.bitshuffle)),
         ("blosc-zstd 3 + bitshuffle", BloscCodec(cname="zstd", clevel=3, shuffle=BloscShuffle.bitshuffle)),
+        ("blosc-zstd 3 + byte shuffle", compressors()[0]),  # the choice without its checksum: what crc32c costs
         ("blosc-zstd 3 + byte shuffle + crc32c", compressors()),
     ]
 
@@ -95,10 +96,10 @@ def main(argv: list[str] | None = None) -> None:
 
     results = [(label, *measure(scans, codec, args.repeats)) for label, codec in codecs()]
     *_, (_, _, base_write, base_read) = results
-    print(f"{'scans (uint16)':<30} {'ratio':>6} {'write MB/s':>11} {'read MB/s':>10} {'write time':>11} {'read time':>10}")
+    print(f"{'scans (uint16)':<38} {'ratio':>6} {'write MB/s':>11} {'read MB/s':>10} {'write time':>11} {'read time':>10}")
     for i, (label, ratio, write, read) in enumerate(results):
         mark = "   <- chosen (writer.compressor), baseline" if i == len(results) - 1 else ""
-        print(f"{label:<30} {ratio:6.2f} {scans.nbytes / MB / write:11.0f} {scans.nbytes / MB / read:10.0f} "
+        print(f"{label:<38} {ratio:6.2f} {scans.nbytes / MB / write:11.0f} {scans.nbytes / MB / read:10.0f} "
               f"{write / base_write:10.2f}x {read / base_read:9.2f}x{mark}")
 
     parts = []
