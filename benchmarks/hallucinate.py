@@ -18,8 +18,11 @@ phase-1 / phase-2 reconstructions) in its default batches. Target: the paper sch
 
 from __future__ import annotations
 
-import argparse
 import os
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its OpenMP runtime
+
+import argparse
 import statistics
 import tempfile
 import time

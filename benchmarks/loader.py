@@ -21,6 +21,10 @@ is excluded) for both, and the ratio. Files are freshly written, so both read fr
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its OpenMP runtime
+
 import argparse
 import statistics
 import tempfile
