@@ -28,20 +28,19 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from tests.runs import SMALL
+from tests.runs import TINY as TINY_RUN
+
 REPO = Path(__file__).resolve().parents[2]
 CLI = [sys.executable, "-m", "lfhcp_data.cli"]
 #: One torch thread, passive OpenMP waits, the repository importable (workers import this module).
 CHILD_ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE", "PYTHONPATH": str(REPO)}
 
-SMALL = ["--set", "ingest.synthetic.duration_s=30"]
-#: The whole quick pipeline in seconds (the overrides of tests/cli/test_generate.py), with some
-#: windows accepted by the filter so that sample and render have critical sequences to work on.
-TINY = SMALL + [
+#: The suite's TINY run (tests/runs.py) with some windows accepted by the filter and small shards,
+#: so that sample and render have critical sequences and several shards to work on (a later --set wins).
+TINY = TINY_RUN + [
     f"--set={key}"
     for key in (
-        "hallucinate.phase1_epochs=2", "hallucinate.phase2_epochs=2", "hallucinate.tau_anneal_epochs=1",
-        "hallucinate.batch_size=16", "hallucinate.batches_per_epoch=1", "hallucinate.validation_windows=8",
-        "hallucinate.reconstruction_windows=2", "hallucinate.n_obstacles=3", "hallucinate.checkpoint_every=1",
         "filter.max_loss_ratio=10", "sample.samples_per_window=4", "sample.windows_per_task=8",
         "render.rows_per_chunk=8", "render.rows_per_shard=16",
     )
