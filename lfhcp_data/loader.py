@@ -34,7 +34,8 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from .dataset.format import BEAMS, MM_PER_M, SEQUENCE_KINDS, STEPS
 from .dataset.info import SPLITS, SplitDefaults
-from .dataset.reader import CheckedArrays, open_dataset
+from .dataset.reader import CheckedArrays, as_dataset
+from .dataset.reader import Dataset as OpenedDataset
 from .dataset.splits import split_windows, windows_of
 from .errors import InputError
 from .layout import SAMPLES_FILE
@@ -45,7 +46,8 @@ READ_ARRAYS = ("scans", "cmd", "goal")
 class LfHCPDataset(Dataset):
     """Planner training items of one split of a published lfhcp dataset (see the module docstring).
 
-    ``path_or_url``: a version folder or fsspec URL (``s3://bucket/prefix/1.0.0``). ``split``: train,
+    ``path_or_url``: a version folder or fsspec URL (``s3://bucket/prefix/1.0.0``), or an opened
+    ``Dataset`` (``lfhcp_data.dataset.publish.run_dataset`` opens a run's render output). ``split``: train,
     val, test or all. ``fractions`` / ``seed`` / ``block_steps`` override the dataset's split
     defaults (``dataset.json`` ``splits``). ``kinds``: keep only sequences of these
     ``samples.parquet`` kinds (critical, open_space; default all), after splitting, so the split of
@@ -55,7 +57,7 @@ class LfHCPDataset(Dataset):
 
     def __init__(
         self,
-        path_or_url: str | os.PathLike[str],
+        path_or_url: str | os.PathLike[str] | OpenedDataset,
         split: str = "train",
         history: int = 5,
         horizon: int = 5,
@@ -67,7 +69,7 @@ class LfHCPDataset(Dataset):
         storage_options: dict[str, Any] | None = None,
         cache_chunks: int = 4,
     ):
-        self.dataset = open_dataset(str(path_or_url), storage_options)
+        self.dataset = as_dataset(path_or_url, storage_options)
         info = self.dataset.info
         if split not in (*SPLITS, "all"):
             raise InputError("LfHCPDataset", "split", f"{split!r} is not a split", "use train, val, test or all")

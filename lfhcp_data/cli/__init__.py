@@ -11,7 +11,7 @@ from typing import Annotated
 import typer
 
 from .. import version as _version_module
-from . import coverage, dataset, evaluate, export, pipelines, run, schemas, status
+from . import coverage, dataset, evaluate, export, pipelines, planner, run, schemas, status
 
 app = typer.Typer(
     name="lfhcp-data",
@@ -36,7 +36,7 @@ def root(
     """lfhcp-data: Learning from Hallucinating Critical Points, as a resumable, versioned pipeline."""
 
 
-for group in (run, status, coverage, dataset, export, evaluate, pipelines, schemas):
+for group in (run, status, coverage, dataset, export, planner, evaluate, pipelines, schemas):
     app.add_typer(group.app)
 
 

@@ -25,6 +25,7 @@ from .coverage import CoverageConfig
 from .filter import FilterConfig
 from .hallucinate import HallucinateConfig
 from .ingest import IngestConfig
+from .planner import PlannerConfig
 from .render import RenderConfig
 from .report import ReportConfig
 from .sample import SampleConfig
@@ -49,6 +50,7 @@ class PipelineConfig(StrictModel):
     render: RenderConfig = Field(default_factory=RenderConfig, description="LiDAR rendering into dataset format v1.")
     coverage: CoverageConfig = Field(default_factory=CoverageConfig, description="Dataset Coverage Score: bins, curve and extra scores.")
     report: ReportConfig = Field(default_factory=ReportConfig, description="The self-contained HTML report.")
+    planner: PlannerConfig = Field(default_factory=PlannerConfig, description="train-planner: the transformer planner trained on a dataset (not a stage of the run; no stage's fingerprint covers it).")
 
 
 @dataclass(frozen=True)

@@ -60,10 +60,12 @@ from .files import FileRow, data_rows, manifest_bytes, parse_manifest
 from .folder import DatasetFolder
 from .format import SEMVER
 from .info import DatasetInfo, DcsSummary, SourceRecording, SplitDefaults, StageLineage, counts_of
-from .reader import MAX_INFO_BYTES, array_infos, json_object, parse_info
+from .reader import MAX_INFO_BYTES, Dataset, array_infos, json_object, parse_info
 from .verify import verify_dataset
 
 DEFAULT_LICENCE = "CC-BY-4.0"
+#: The version a run's unpublished render output reads as (run_dataset): a pre-release of 0.0.0.
+RUN_VERSION = "0.0.0-run"
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,21 @@ def publish_run(
     atomic.write_bytes(target / DATASET_JSON, text.encode())
     atomic.remove(target / PUBLISH_CLAIM)
     return PublishResult(url, "published", DatasetInfo.model_validate_json(text))
+
+
+def run_dataset(run: RunDir | str) -> Dataset:
+    """The complete render output of ``run`` opened as a dataset, described as ``publish_run`` would
+    describe it (the same content fingerprint, version ``0.0.0-run``), without copying anything."""
+    store = run if isinstance(run, RunDir) else RunDir(run)
+    render_dir = store.stage_dir(RENDER)
+    manifests = _stage_manifests(store)
+    if RENDER not in manifests:
+        raise StageError(f"{render_dir}: stage: render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first")
+    store.check_plain(RENDER)
+    data = data_rows(parse_manifest(read_parquet(render_dir / MANIFEST_FILE), str(render_dir / MANIFEST_FILE)))
+    info = _describe(manifests, store, render_dir, data, RUN_VERSION, None, SplitDefaults(), shlex.join(sys.argv))
+    url = str(render_dir) if is_remote(render_dir) else str(render_dir.absolute())
+    return Dataset(url, info, DatasetFolder(url))
 
 
 def _sha(data: bytes) -> str:

@@ -12,6 +12,7 @@ is cheap to pickle into DataLoader workers and reopen there.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -219,6 +220,12 @@ def open_dataset(url: str, storage_options: dict[str, Any] | None = None) -> Dat
     info = parse_info(json_object(folder.read_bytes(DATASET_JSON, MAX_INFO_BYTES), label), label)
     # A local folder is kept as an absolute path, so workers started elsewhere find it.
     return Dataset(folder.label if is_remote(folder.root) else str(folder.root.absolute()), info, folder)
+
+
+def as_dataset(source: str | os.PathLike[str] | Dataset, storage_options: dict[str, Any] | None = None) -> Dataset:
+    """``source`` itself when it is already an opened Dataset (e.g. a run's render output,
+    ``publish.run_dataset``), else the published version at that path or URL (:func:`open_dataset`)."""
+    return source if isinstance(source, Dataset) else open_dataset(str(source), storage_options)
 
 
 def array_infos(group: zarr.Group) -> dict[str, ArrayInfo]:

@@ -14,7 +14,9 @@ Checks, each failure a Problem naming the file:
 - nothing in the folder is a symbolic link or a special file (readers refuse them).
 
 A render folder (no dataset.json, a ``manifest.json`` of stage render) gets the same checks against
-its own ``manifest.parquet`` and group attributes.
+its own ``manifest.parquet`` and group attributes. Any other artefact folder with a ``manifest.json``
+and a ``manifest.parquet`` (a planner folder of ``train-planner``) gets the file checks: every listed
+file present with its size and sha256, nothing unlisted.
 """
 
 from __future__ import annotations
@@ -60,7 +62,7 @@ class VerifyReport:
     """The outcome of verifying one folder."""
 
     url: str
-    kind: str  # "dataset" (a published version) or "render" (a run's render folder)
+    kind: str  # "dataset" (a published version), "render" (a run's render folder) or "artefact" (e.g. a planner folder)
     quick: bool
     files: int = 0
     bytes: int = 0
@@ -77,7 +79,7 @@ class VerifyReport:
 
 
 def verify_dataset(url: str, quick: bool = False, storage_options: dict[str, Any] | None = None, console: Console | None = None) -> VerifyReport:
-    """Verify a published version or a render folder at ``url``; never raises for a bad dataset."""
+    """Verify a published version, a render folder or another artefact folder at ``url``; never raises for a bad one."""
     url = str(url).rstrip("/") or "/"
     configure_storage(url, storage_options or {})
     folder = DatasetFolder(url)
@@ -96,7 +98,7 @@ def verify_dataset(url: str, quick: bool = False, storage_options: dict[str, Any
         if info is None:
             return report
     elif STAGE_MANIFEST in files and MANIFEST_FILE in files:
-        report.kind = "render"
+        report.kind = "render" if any(rel.startswith(f"{DATASET_ZARR}/") for rel in files) else "artefact"
     else:
         report.add(DATASET_JSON, "missing (a publish in progress or interrupted, or not a dataset)")
         return report
@@ -105,7 +107,8 @@ def verify_dataset(url: str, quick: bool = False, storage_options: dict[str, Any
     if rows is None:
         return report
     _check_files(report, folder, rows, console or Console(stderr=True, quiet=True))
-    _check_contents(report, folder, info, quick)
+    if report.kind != "artefact":
+        _check_contents(report, folder, info, quick)
     return report
 
 

@@ -98,12 +98,13 @@ class ArtefactFolder:
             atomic.write_text(building, fingerprint)
         return folder
 
-    def discard_if_empty(self) -> None:
-        """Remove a stage folder that holds nothing but its building marker (a stage refused before it
-        wrote anything), so a refused command leaves no partial stage behind."""
+    def discard_if_empty(self, keep_folder: bool = False) -> None:
+        """Remove a folder that holds nothing but its building marker (a build refused before it wrote
+        anything), so a refused command leaves no partial artefact behind; with ``keep_folder`` (the
+        user made the folder) only the marker goes."""
         folder = self.path
         if set(list_files(folder)) <= {BUILDING}:
-            atomic.remove(folder)
+            atomic.remove(folder / BUILDING if keep_folder else folder)
 
     def list_outputs(self, known: Mapping[str, Hashed] | None = None) -> list[OutputFile]:
         """Every file in the stage folder except markers and temporaries, sorted, with size and sha256.
@@ -152,8 +153,13 @@ def build_artefact(path: StorePath | str, name: str, module: str, config: Mappin
     if done is not None and done.fingerprint == expected:
         return done, False
     start = time.perf_counter()
+    existed = folder.path.exists()
     out = folder.begin(expected, owned_only=True)
-    built = build(out)
+    try:
+        built = build(out)
+    except BaseException:
+        folder.discard_if_empty(keep_folder=existed)  # a build refused before writing anything leaves nothing behind
+        raise
     manifest = StageManifest(
         stage=name, code=CodeRecord.of(code), fingerprint=expected, config=dict(config), inputs=dict(inputs),
         outputs=folder.list_outputs(), rows=built.rows, counts=built.counts, extra=built.extra,

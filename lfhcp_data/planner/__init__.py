@@ -1,0 +1,10 @@
+"""The paper's transformer motion planner trained on lfhcp datasets (issue 16, METHOD.md section 10).
+
+``train_planner`` trains, evaluates and writes a model folder; ``load_planner`` reads one back.
+"""
+
+from .folder import LoadedPlanner, load_planner
+from .model import MotionPlannerTransformer
+from .run import TrainingSummary, train_planner
+
+__all__ = ["LoadedPlanner", "MotionPlannerTransformer", "TrainingSummary", "load_planner", "train_planner"]
