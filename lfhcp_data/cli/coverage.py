@@ -17,9 +17,8 @@ from rich.console import Console
 from rich.table import Table
 
 from ..config.run_pipeline import RunPipeline
-from ..kernels.coverage import COMPONENTS
 from ..layout import COVERAGE, COVERAGE_DOCUMENT, RENDER
-from ..stages.coverage import Coverage, dataset_coverage, load_coverage
+from ..stages.coverage import Coverage, dataset_coverage, headline, load_coverage
 from ..stages.runner import run_stages
 from .options import Execution, JsonOpt, PipelineChoice, RunStore, command, console
 
@@ -67,41 +66,47 @@ def print_coverage(out: Console, scored: list[tuple[str, Coverage]]) -> None:
     out.print(subset_table(labels, [doc for _, doc in scored]))
     out.print(curve_table(labels, [doc for _, doc in scored]))
     for label, (_, doc) in zip(labels, scored):
-        notes = []
-        if doc.authors_grid is not None and doc.authors_grid.subsets[0].paper is not None:
-            notes.append(f"on the authors' grid {doc.authors_grid.subsets[0].dcs:.2f} % over {', '.join(COMPONENTS)} vs paper {doc.authors_grid.subsets[0].paper:.2f} %")
+        notes = [headline(doc)]
+        if doc.authors_frame is None and doc.authors_frame_unavailable is not None:
+            notes.append(f"authors' frame diagnostic not computed: {doc.authors_frame_unavailable}")
         if doc.pairs is not None:
             notes.append(f"two nearest obstacles (r1, theta1, r2, theta2) {doc.pairs.dcs:.2f} %")
         if doc.random is not None:
             notes.append(f"random obstacles alone (not in the headline) {doc.random.subsets[0].dcs:.2f} %")
-        if notes:
-            out.print(f"{label}: " + "; ".join(notes), highlight=False, soft_wrap=True)
+        out.print(f"{label}: " + "; ".join(notes), highlight=False, soft_wrap=True)
 
 
 def subset_table(labels: list[str], docs: list[Coverage]) -> Table:
-    """DCS (%) per subset in Table II order: the datasets' columns, then a difference or the paper's."""
+    """DCS (%) per subset in Table II order: the datasets' columns, then a difference, or (one dataset) the
+    authors'-grid and authors'-frame columns, with the paper's beside the latter only when it was computed
+    the paper's way."""
     table = Table(title="Dataset Coverage Score (%), critical obstacles")
     table.add_column("components")
     for label in labels:
         table.add_column(label, justify="right")
     one = len(docs) == 1
-    authors = docs[0].authors_grid if one else None
+    grid = docs[0].authors_grid if one else None
+    frame = docs[0].authors_frame if one else None
+    comparable = frame is not None and frame.subsets[0].paper is not None
     if len(docs) == 2:
         table.add_column(f"{labels[1]} - {labels[0]}", justify="right")
-    if authors is not None:
-        table.add_column("authors' grid", justify="right")
-        if authors.subsets[0].paper is not None:
-            table.add_column("paper LfH-CP", justify="right")
-            table.add_column("paper Dyna-LfLH", justify="right")
+    if grid is not None:
+        table.add_column("authors' grid (robot frame)", justify="right")
+    if frame is not None:
+        table.add_column("authors' frame (diagnostic)", justify="right")
+    if comparable:
+        table.add_column("paper LfH-CP", justify="right")
+        table.add_column("paper Dyna-LfLH (speeds 0-1 m/s)", justify="right")
     for i, subset in enumerate(docs[0].subsets):
         row = [", ".join(subset.components)] + [f"{doc.subsets[i].dcs:.2f}" for doc in docs]
         if len(docs) == 2:
             row.append(f"{docs[1].subsets[i].dcs - docs[0].subsets[i].dcs:+.2f}")
-        if authors is not None:
-            paper = authors.subsets[i]
-            row.append(f"{paper.dcs:.2f}")
-            if paper.paper is not None:
-                row += [f"{paper.paper:.2f}", f"{paper.paper_dyna_lflh:.2f}"]
+        if grid is not None:
+            row.append(f"{grid.subsets[i].dcs:.2f}")
+        if frame is not None:
+            row.append(f"{frame.subsets[i].dcs:.2f}")
+            if comparable:
+                row += [f"{frame.subsets[i].paper:.2f}", f"{frame.subsets[i].paper_dyna_lflh:.2f}"]
         table.add_row(*row, end_section=i in SECTION_ENDS)
     return table
 

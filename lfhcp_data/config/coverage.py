@@ -9,17 +9,8 @@ from __future__ import annotations
 
 from pydantic import Field, field_validator, model_validator
 
+from ..kernels.coverage.bins import TABLE_I
 from .base import StrictModel
-
-
-TABLE_I: dict[str, tuple[float, float, float]] = {
-    "r": (0.15, 2.0, 0.1),
-    "theta": (-180.0, 180.0, 5.0),
-    "s": (1.0, 2.0, 0.1),
-    "psi": (-180.0, 180.0, 5.0),
-}
-"""The paper's Table I, (low, high, resolution) per component in METHOD.md's order r, theta, s, psi:
-the defaults below and ``lfhcp_data.kernels.coverage.PAPER_BINS``."""
 
 
 class ComponentBins(StrictModel):
@@ -75,7 +66,12 @@ class CoverageConfig(StrictModel):
     )
     pairs: bool = Field(True, description="Also score the (r, theta) of the two nearest critical obstacles at each step (multi-obstacle coverage).")
     random_obstacles: bool = Field(True, description="Also score the random (augmentation) obstacles, separately from the headline.")
-    authors_grid: bool = Field(True, description="Also score on the authors' notebook grid (19 x 73 x 11 x 73 bins over r, theta, s, psi for Table I), the grid the paper's Table II numbers were computed on.")
+    authors_grid: bool = Field(True, description="Also score on the authors' notebook grid (19 x 73 x 11 x 73 bins over r, theta, s, psi for Table I; visualization/coverage_metric.ipynb), in the robot frame.")
+    authors_frame: bool = Field(True, description=(
+        "Also score the authors'-frame diagnostic, the likeliest way the paper's Table II was computed (the public DCS function is unpublished): theta and psi turned by each window's world "
+        "base yaw, as the public renderer's coverage inputs were (sd_psi saved before the base yaw is removed, LfD_2D/render_demo_2D_mpi.py:317-321), "
+        "on the authors' grid, over every 4th accepted window (render_demo_2D_mpi.py:32, 899) and sample ids below 50 (the paper's S2). Not a "
+        "robot-frame DCS. Needs the run's window and filter stages: a published dataset reports it as null, with the reason."))
     sequences_per_task: int | None = Field(
         None, ge=1, le=1_000_000,
         description="Sequences read per parallel task (sequences); None = one dataset shard. Never changes the result.",

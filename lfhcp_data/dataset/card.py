@@ -63,7 +63,9 @@ def render_card(info: DatasetInfo, url: str) -> str:
 def _coverage(info: DatasetInfo) -> str:
     if info.dcs is None:
         return "The run has no coverage stage."
-    text = (f"All four components (r, theta, s, psi): **{info.dcs.dcs:.2f} %** (paper: 62.21 %).\n\n" if info.dcs.dcs is not None else "")
+    text = (f"All four components (r, theta, s, psi): **{info.dcs.dcs:.2f} %** in the robot frame on Table I's grid. The paper's 62.21 % "
+            "is not comparable: it was most likely computed in the world-aligned frame of the authors' code (the run's "
+            "`coverage.json`, `authors_frame`, has that diagnostic).\n\n" if info.dcs.dcs is not None else "")
     text += _table(["components", "DCS (%)"], [[", ".join(s.components), f"{s.dcs:.2f}"] for s in info.dcs.subsets])
     if info.dcs.curve:
         text += "\n\nAgainst samples per window:\n\n" + _table(["samples", "DCS (%)"], [[p.samples, f"{p.dcs:.2f}"] for p in info.dcs.curve])

@@ -67,7 +67,7 @@ class DcsCurvePoint(_Model):
 class DcsSummary(_Model):
     """The coverage stage's result, when the run has one."""
 
-    dcs: float | None = Field(description="DCS over all four components, percent (paper: 62.21).")
+    dcs: float | None = Field(description="DCS over all four components, percent, robot frame, Table I grid.")
     subsets: list[DcsSubset] = Field(description="All 15 non-empty subsets.")
     curve: list[DcsCurvePoint] = Field(default_factory=list, description="DCS against samples per window.")
 

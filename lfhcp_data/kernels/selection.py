@@ -16,29 +16,40 @@ is rejected
 1. ``no_useful_obstacle``: no obstacle passed round 0;
 2. ``too_close_at_t_crit``: a chosen obstacle's centre lies within radius + ``t_crit_clearance``
    of the reference point at its own t_crit (public: radius + 0.5 x 0.4 m);
-3. ``loss_ratio``: its final loss is above ``max_loss_ratio`` times the baseline, unless the
-   public code's absolute rule is on (``absolute_loss_keep``) and the final loss is at most that.
+3. ``loss_ratio``: its ratio is above ``max_loss_ratio``, unless the public code's absolute rule
+   is on (``absolute_loss_keep``) and the final loss is at most that.
 
-Two deliberate differences from the public code: round 0 must beat the obstacle-free baseline by
-``min_improvement`` (the public code always keeps its first obstacle), and the baseline is the
-decoder's obstacle-free plan scored with the training loss (the public code compares a
-positions-only loss, averaged over the axes, to a straight line of positions summed over them).
+The paper's reading is the default; two rules of the public code are options:
+
+- ``keep_first_obstacle``: round 0 always adds its best obstacle, even one that makes the loss
+  worse; the ``min_improvement`` test starts at round 1 (``eval.py:76-84``: ``if round > 0``).
+  Off, round 0 must beat the obstacle-free baseline by ``min_improvement`` like every round.
+- ``loss_ratio``: "paper" divides the final loss (positions and velocities, the training loss) by
+  the loss of the decoder's obstacle-free plan. "public" divides the positions-only loss (squared
+  position errors summed over the 233 steps, averaged over x and y; ``eval.py:74``) by the
+  squared distance of the plan to the chord from its first to its last position at uniform
+  speed, summed over steps and over x and y (``eval.py:122-127``); ``eval.py:130`` drops a window
+  above 0.1. The chord is close to the decoder's obstacle-free plan, so the public rule is about
+  the paper's on positions alone at twice the threshold, blind to velocities.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import torch
 import torch.nn.functional as F
 
-from lfhcp_data.config.decoder import DecoderConfig
 from lfhcp_data.kernels.bspline import N_CONTROL
-from lfhcp_data.kernels.decoder import solve
+from lfhcp_data.kernels.decoder.decode import solve
+from lfhcp_data.kernels.decoder.params import DecoderParams
 
 ROUNDING = 1e-12
 """A round must gain more than this share of the window's baseline loss: smaller gains are float64
 rounding of an already exact reconstruction, not an improvement."""
+
+LossRatio = Literal["paper", "public"]
 
 REASONS = ("accepted", "no_useful_obstacle", "too_close_at_t_crit", "loss_ratio")
 """Stable names of a window's outcome; ``Selection.reason`` indexes this tuple."""
@@ -58,6 +69,27 @@ def reconstruction_error(
     return squared.mean(dim=-1)
 
 
+def position_error(plan_pos: torch.Tensor, positions: torch.Tensor) -> torch.Tensor:
+    """The public code's positions-only loss of each plan (B,) (``LfH/eval.py:74``).
+
+    plan_pos, positions (B, T, 2) m: squared position errors summed over the T steps, averaged over
+    the two axes (m^2).
+    """
+    return ((plan_pos - positions) ** 2).sum(dim=1).mean(dim=-1)
+
+
+def chord_error(plan_pos: torch.Tensor) -> torch.Tensor:
+    """The public code's straight-line loss of each plan (B,) (``LfH/eval.py:122-127``).
+
+    plan_pos (B, T, 2) m. The chord from the first to the last position, traversed at uniform speed
+    over the T steps (``linspace(0, 1, T)``), against the plan: squared distances summed over the
+    steps and over x and y (m^2).
+    """
+    fraction = torch.linspace(0, 1, plan_pos.shape[1], dtype=plan_pos.dtype, device=plan_pos.device)[None, :, None]
+    chord = plan_pos[:, :1] + fraction * (plan_pos[:, -1:] - plan_pos[:, :1])
+    return ((chord - plan_pos) ** 2).sum(dim=(1, 2))
+
+
 @dataclass(frozen=True)
 class SelectionRules:
     """The thresholds of selection and acceptance (FilterConfig's, as plain numbers)."""
@@ -67,6 +99,8 @@ class SelectionRules:
     max_loss_ratio: float = 0.10
     t_crit_clearance: float = 0.2
     absolute_loss_keep: float | None = None
+    loss_ratio: LossRatio = "paper"
+    keep_first_obstacle: bool = False
 
     def __post_init__(self) -> None:
         if self.max_obstacles < 1:
@@ -79,6 +113,8 @@ class SelectionRules:
             raise ValueError(f"t_crit_clearance must be non-negative, got {self.t_crit_clearance}")
         if self.absolute_loss_keep is not None and not self.absolute_loss_keep > 0:
             raise ValueError(f"absolute_loss_keep must be positive or None, got {self.absolute_loss_keep}")
+        if self.loss_ratio not in ("paper", "public"):
+            raise ValueError(f"loss_ratio must be 'paper' or 'public', got {self.loss_ratio!r}")
 
 
 @dataclass(frozen=True)
@@ -87,8 +123,10 @@ class Selection:
 
     order (W, M) int64: indices (0 ... N-1) of the chosen obstacles in the order chosen, -1 after
     the last; loss_after (W, M) float64: the loss once that obstacle was added, NaN after the last;
-    n_selected (W,) int64; baseline_loss, final_loss (W,) float64; reason (W,) int64 into
-    ``REASONS``; fallbacks: decoder samples that did not converge (given the straight line).
+    n_selected (W,) int64; baseline_loss, final_loss (W,) float64: the training loss of the
+    obstacle-free decoded plan and with the chosen obstacles; ratio (W,) float64: the ratio the
+    ``loss_ratio`` rule tests (NaN where numerator and denominator are both 0); reason (W,) int64
+    into ``REASONS``; fallbacks: decoder samples that did not converge (given the straight line).
     """
 
     order: torch.Tensor
@@ -96,6 +134,7 @@ class Selection:
     n_selected: torch.Tensor
     baseline_loss: torch.Tensor
     final_loss: torch.Tensor
+    ratio: torch.Tensor
     reason: torch.Tensor
     fallbacks: int
 
@@ -110,14 +149,15 @@ def one_hot_presence(t_crit: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
     return F.one_hot(t_crit, N_CONTROL).to(dtype)
 
 
-def _decoded_error(
+def _decoded_errors(
     reference_pts: torch.Tensor, plan_pos: torch.Tensor, plan_vel: torch.Tensor,
-    centres: torch.Tensor, presence: torch.Tensor, radius: float, config: DecoderConfig,
-) -> tuple[torch.Tensor, int]:
-    """Reconstruction error (B,) of the plans decoded with centres (B, M, 2) and presence (B, M, 34),
-    all float64, and the decoder's fallback count."""
+    centres: torch.Tensor, presence: torch.Tensor, radius: float, config: DecoderParams,
+) -> tuple[torch.Tensor, torch.Tensor, int]:
+    """Training loss (B,) and positions-only loss (B,) of the plans decoded with centres (B, M, 2)
+    and presence (B, M, 34), all float64, and the decoder's fallback count."""
     result = solve(reference_pts, centres, radius, presence, config)
-    return reconstruction_error(plan_pos, plan_vel, result.positions, result.velocities), result.fallbacks
+    full = reconstruction_error(plan_pos, plan_vel, result.positions, result.velocities)
+    return full, position_error(plan_pos, result.positions), result.fallbacks
 
 
 def select(
@@ -127,7 +167,7 @@ def select(
     centres: torch.Tensor,
     t_crit: torch.Tensor,
     radius: float,
-    decoder: DecoderConfig,
+    decoder: DecoderParams,
     rules: SelectionRules = SelectionRules(),
 ) -> Selection:
     """Select and judge the critical points of W windows at once.
@@ -151,7 +191,7 @@ def select(
 
     with torch.no_grad():
         absent = torch.zeros(n_windows, 1, N_CONTROL, dtype=dtype, device=device)
-        baseline, fallbacks = _decoded_error(reference_pts, plan_pos, plan_vel, centres[:, :1], absent, radius, decoder)
+        baseline, previous_pos, fallbacks = _decoded_errors(reference_pts, plan_pos, plan_vel, centres[:, :1], absent, radius, decoder)
         previous = baseline.clone()
         remaining = torch.ones(n_windows, n_obstacles, dtype=torch.bool, device=device)
         active = torch.arange(n_windows, device=device)
@@ -163,7 +203,7 @@ def select(
             chosen = order[active, :r][:, None].expand(-1, n_left, -1)  # (A, n_left, r)
             obstacles = torch.cat((chosen, candidates[..., None]), dim=2).reshape(n_active * n_left, r + 1)
             window = active.repeat_interleave(n_left)  # (A * n_left,)
-            error, failed = _decoded_error(
+            error, error_pos, failed = _decoded_errors(
                 reference_pts[window], plan_pos[window], plan_vel[window],
                 centres[window[:, None], obstacles], one_hot_presence(t_crit[window[:, None], obstacles], dtype),
                 radius, decoder,
@@ -172,24 +212,31 @@ def select(
             best, pick = error.view(n_active, n_left).min(dim=1)
             gain = previous[active] - best
             improved = (gain > ROUNDING * baseline[active]) & (gain >= rules.min_improvement * previous[active])
+            if r == 0 and rules.keep_first_obstacle:
+                improved = torch.ones_like(improved)
             keep = active[improved]
             new = candidates[improved, pick[improved]]
             order[keep, r] = new
             loss_after[keep, r] = best[improved]
             previous[keep] = best[improved]
+            previous_pos[keep] = error_pos.view(n_active, n_left)[improved, pick[improved]]
             remaining[keep, new] = False
             active = keep
 
     n_selected = (order >= 0).sum(dim=1)
-    reason = _judge(reference_pts, centres, t_crit, order, n_selected, baseline, previous, radius, rules)
-    return Selection(order, loss_after, n_selected, baseline, previous, reason, fallbacks)
+    numerator, denominator = (previous, baseline) if rules.loss_ratio == "paper" else (previous_pos, chord_error(plan_pos))
+    reason = _judge(reference_pts, centres, t_crit, order, n_selected, previous, numerator, denominator, radius, rules)
+    return Selection(order, loss_after, n_selected, baseline, previous, numerator / denominator, reason, fallbacks)
 
 
 def _judge(
-    reference_pts: torch.Tensor, centres: torch.Tensor, t_crit: torch.Tensor, order: torch.Tensor,
-    n_selected: torch.Tensor, baseline: torch.Tensor, final: torch.Tensor, radius: float, rules: SelectionRules,
+    reference_pts: torch.Tensor, centres: torch.Tensor, t_crit: torch.Tensor, order: torch.Tensor, n_selected: torch.Tensor,
+    final: torch.Tensor, numerator: torch.Tensor, denominator: torch.Tensor, radius: float, rules: SelectionRules,
 ) -> torch.Tensor:
-    """The reason (W,) int64 of each window, by the rules in the module docstring, in that order."""
+    """The reason (W,) int64 of each window, by the rules in the module docstring, in that order.
+
+    final (W,): the training loss with the chosen obstacles; numerator, denominator (W,): the two
+    sides of the ratio rule (``numerator <= max_loss_ratio * denominator`` keeps a window)."""
     chosen = order.clamp(min=0)  # (W, M); slots past n_selected are masked below
     valid = order >= 0
     centre = centres.gather(1, chosen[..., None].expand(-1, -1, 2))  # (W, M, 2)
@@ -197,7 +244,7 @@ def _judge(
     reference = reference_pts.gather(1, when[..., None].expand(-1, -1, 2))  # (W, M, 2)
     distance = torch.linalg.vector_norm(centre - reference, dim=-1)
     too_close = (valid & (distance <= radius + rules.t_crit_clearance)).any(dim=1)
-    good_loss = final <= rules.max_loss_ratio * baseline
+    good_loss = numerator <= rules.max_loss_ratio * denominator
     if rules.absolute_loss_keep is not None:
         good_loss |= final <= rules.absolute_loss_keep
     reason = torch.full_like(n_selected, ACCEPTED)

@@ -13,7 +13,8 @@ from .png import new_figure, png_bytes
 def dcs_curve_png(curves: Mapping[str, Sequence[tuple[int, float]]], dpi: int) -> bytes:
     """DCS (%) over all four components against S, one line per named curve of (S, DCS) points.
 
-    A curve named with "paper" is drawn dashed: the authors' figure, read off by eye.
+    A curve named with "paper" is drawn dashed (the authors' figure), one named with "pool" dotted
+    (the sample stage's pool, before render).
     """
     fig = new_figure(6.0, 3.6)
     ax = fig.add_subplot()
@@ -21,7 +22,7 @@ def dcs_curve_png(curves: Mapping[str, Sequence[tuple[int, float]]], dpi: int) -
         if not points:
             continue
         s, dcs = np.array([p[0] for p in points]), np.array([p[1] for p in points])
-        ax.plot(s, dcs, "--" if "paper" in name else "-", marker="o", label=name)
+        ax.plot(s, dcs, "--" if "paper" in name else ":" if "pool" in name else "-", marker="o", label=name)
     ax.set_xscale("log")
     ax.set_xlabel("samples per window S (sample ids below S)")
     ax.set_ylabel("DCS, r, theta, s, psi (%)")

@@ -1,17 +1,20 @@
 """Stage ``filter``: sample critical points from h_psi for every window, select and keep them.
 
-For each window, ``samples_per_window`` independent draws (slots) of the N obstacles are made by
-the final network with one-hot masks (t_crit = argmax of the mask); each slot goes through the
-greedy forward selection and the acceptance rules of ``kernels.selection``, and a rejected slot
-is drawn again up to ``max_tries`` times. Windows are processed ``batch_windows`` at a time, each
-selection round one decoder batch.
+For each evaluated window (every one, or every ``window_stride``-th by window_id, as the public
+code evaluates every 4th of the stride-1 windows h_psi trained on), ``samples_per_window``
+independent draws (slots) of the N obstacles are made by the final network with one-hot masks
+(t_crit = argmax of the mask); each slot goes through the greedy forward selection and the
+acceptance rules of ``kernels.selection``, and a rejected slot is drawn again up to ``max_tries``
+times. Windows are processed ``batch_windows`` at a time, each selection round one decoder batch.
 
-Outputs: ``windows.parquet`` (one row per window and slot: the losses, how many obstacles were
-kept, accepted or why not) and ``critical_points.parquet`` (the kept critical points of the
-accepted slots, in selection order, window frame). Both name each window by its ``window_id``, its
-row in ``window/windows.zarr``. The manifest counts the acceptance rate, the mean number of
-critical points per accepted slot, every drop reason, and the mean phase-1 and phase-2
-reconstruction losses of all windows (the same windows, one draw each).
+Outputs: ``windows.parquet`` (one row per evaluated window and slot: the losses, the ratio the
+acceptance rule tested, how many obstacles were kept, accepted or why not) and
+``critical_points.parquet`` (the kept critical points of the accepted slots, in selection order,
+window frame). Both name each window by its ``window_id``, its row in ``window/windows.zarr``; a
+window that is not evaluated has no row. The manifest counts the acceptance rate, the mean number
+of critical points per accepted slot, every drop reason, the slots whose ratio lies within 1 % and
+5 % of ``max_loss_ratio`` (how many verdicts a small change of the losses could flip), and the
+mean phase-1 and phase-2 reconstruction losses of the evaluated windows (one draw each).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import torch
 from ..config.filter import FilterConfig
 from ..kernels.bspline import reference_times
 from ..kernels.selection import ACCEPTED, REASONS, SelectionRules, select
+from ..layout import CRITICAL_POINTS, FILTER, FILTER_DRAWS, HALLUCINATE, HALLUCINATOR_MODEL, WINDOW
 from ..models.checkpoint import TrainedModel, load_model
 from ..models.hallucinator import MaskMode
 from ..models.plans import Plans
@@ -32,18 +36,15 @@ from ..models.reconstruct import critical_mask, phase_reconstructions
 from ..progress import progress_bar
 from ..store.tables import described_field, write_parquet
 from .base import Stage, StageContext, StageResult
-from .hallucinate import MODEL_FILE, read_plans, resolve_device
+from .hallucinate import read_plans, resolve_device
 
-WINDOWS_FILE = "windows.parquet"
-CRITICAL_POINTS_FILE = "critical_points.parquet"
-
-
-#: ``windows.parquet``: one row per (window, slot).
-WINDOWS_SCHEMA = pa.schema([
+#: ``windows.parquet`` (FILTER_DRAWS): one row per (window, slot).
+DRAWS_SCHEMA = pa.schema([
     described_field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
     described_field("sample", pa.int32(), "slot of the window's draws, 0 ... samples_per_window - 1"),
     described_field("baseline_loss", pa.float64(), "reconstruction loss of the obstacle-free decoded plan"),
     described_field("final_loss", pa.float64(), "reconstruction loss with the selected obstacles"),
+    described_field("loss_ratio", pa.float64(), "the ratio filter.max_loss_ratio bounds (filter.loss_ratio's definition); NaN when both sides are 0"),
     described_field("n_selected", pa.int32(), "obstacles kept by the greedy selection"),
     described_field("accepted", pa.bool_(), "the slot's critical points are kept"),
     described_field("reason", pa.string(), "accepted, or the first rule that rejected it: " + ", ".join(REASONS[1:])),
@@ -96,18 +97,18 @@ def draw_and_select(trained: TrainedModel, slots: Plans, mode: MaskMode, rules: 
         with torch.no_grad():
             drawn = trained.final(batch.encoder, mode, generator)
         selection = select(batch.reference_pts, batch.plan_pos, batch.plan_vel, drawn.centres, drawn.t_crit,
-                           config.obstacle_radius, config.decoder, rules)
+                           config.obstacle_radius, config.decoder.params(), rules)
         fallbacks += selection.fallbacks
         values = {
             "order": selection.order, "loss_after": selection.loss_after, "n_selected": selection.n_selected,
-            "baseline_loss": selection.baseline_loss, "final_loss": selection.final_loss, "reason": selection.reason,
+            "baseline_loss": selection.baseline_loss, "final_loss": selection.final_loss, "ratio": selection.ratio, "reason": selection.reason,
             "centres": drawn.centres, "t_crit": drawn.t_crit, "tries": torch.full_like(selection.n_selected, attempt),
         }
         for name, value in values.items():
-            value = value.cpu()
+            on_cpu = value.cpu()
             if name not in out:
-                out[name] = torch.empty((len(slots), *value.shape[1:]), dtype=value.dtype)
-            out[name][pending] = value
+                out[name] = torch.empty((len(slots), *on_cpu.shape[1:]), dtype=on_cpu.dtype)
+            out[name][pending] = on_cpu
         pending = pending[~selection.accepted.cpu()]
         if pending.numel() == 0:
             break
@@ -124,7 +125,7 @@ def _add_rows(per_slot: _Columns, points: _Columns, ids: np.ndarray, s1: int, re
     accepted = (result["reason"] == ACCEPTED).numpy()
     per_slot.add(
         window_id=window_id, sample=sample, baseline_loss=result["baseline_loss"].numpy(),
-        final_loss=result["final_loss"].numpy(), n_selected=result["n_selected"].numpy(), accepted=accepted,
+        final_loss=result["final_loss"].numpy(), loss_ratio=result["ratio"].numpy(), n_selected=result["n_selected"].numpy(), accepted=accepted,
         reason=np.array(REASONS, dtype=object)[result["reason"].numpy()], tries=result["tries"].numpy(),
         p1_recon_loss=p1_loss.repeat(s1), p2_recon_loss=p2_loss.repeat(s1),
     )
@@ -139,30 +140,30 @@ def _add_rows(per_slot: _Columns, points: _Columns, ids: np.ndarray, s1: int, re
     )
 
 
-class FilterStage(Stage):
+class FilterStage(Stage[FilterConfig]):
     """Sample critical points from h_psi, keep the few that make each plan, and the windows they make."""
 
-    name = "filter"
-    code_version = "1"
-    upstream = ("window", "hallucinate")
+    name = FILTER
+    upstream = (WINDOW, HALLUCINATE)
 
-    def run(self, ctx: StageContext) -> StageResult:
-        config: FilterConfig = ctx.config  # type: ignore[assignment]
+    def run(self, ctx: StageContext[FilterConfig]) -> StageResult:
+        config = ctx.config
         device = resolve_device(ctx.options.device, ctx.options.console)
-        trained = load_model(ctx.upstream_dir("hallucinate") / MODEL_FILE, device)
-        plans = read_plans(ctx.upstream_dir("window"), device)
-        rules = SelectionRules(config.max_obstacles, config.min_improvement, config.max_loss_ratio,
-                               config.t_crit_clearance, config.absolute_loss_keep)
+        trained = load_model(ctx.upstream_dir(HALLUCINATE) / HALLUCINATOR_MODEL, device)
+        plans = read_plans(ctx.upstream_dir(WINDOW), device)
+        evaluated = torch.arange(0, len(plans), config.window_stride)
+        rules = SelectionRules(config.max_obstacles, config.min_improvement, config.max_loss_ratio, config.t_crit_clearance,
+                               config.absolute_loss_keep, config.loss_ratio, config.keep_first_obstacle)
         mode = critical_mask(trained.config) if config.time_from == "sample" else MaskMode("argmax")
         draws = torch.Generator(device=device).manual_seed(config.seed)
         report = torch.Generator(device=device).manual_seed(config.seed + 1)
         times = reference_times(trained.config.decoder.knot_dt)
         per_slot, points = _Columns(), _Columns()
         fallbacks = 0
-        s1, n_windows, n_accepted = config.samples_per_window, len(plans), 0
+        s1, n_windows, n_accepted = config.samples_per_window, len(evaluated), 0
         with progress_bar(ctx.options.console, "filter", n_windows, unit="windows") as bar:
             for start in range(0, n_windows, config.batch_windows):
-                ids = torch.arange(start, min(n_windows, start + config.batch_windows))
+                ids = evaluated[start : start + config.batch_windows]
                 chunk = plans.take(ids)
                 p1, p2 = phase_reconstructions(trained.phase1, trained.final, chunk, trained.config, report)
                 result = draw_and_select(trained, chunk.take(torch.arange(len(ids)).repeat_interleave(s1)), mode, rules, config.max_tries, draws)
@@ -171,17 +172,17 @@ class FilterStage(Stage):
                 n_accepted += int(per_slot.parts["accepted"][-1].sum())
                 bar.advance(len(ids), status=f"accepted {n_accepted}/{(start + len(ids)) * s1}")
 
-        windows_table = per_slot.table(WINDOWS_SCHEMA)
+        windows_table = per_slot.table(DRAWS_SCHEMA)
         points_table = points.table(CRITICAL_POINTS_SCHEMA)
-        write_parquet(windows_table, ctx.out / WINDOWS_FILE)
-        write_parquet(points_table, ctx.out / CRITICAL_POINTS_FILE)
+        write_parquet(windows_table, ctx.out / FILTER_DRAWS)
+        write_parquet(points_table, ctx.out / CRITICAL_POINTS)
         return StageResult(
             rows={"windows": n_windows, "slots": windows_table.num_rows, "accepted": n_accepted, "critical_points": points_table.num_rows},
-            counts=self._counts(windows_table, points_table, fallbacks),
+            counts=self._counts(windows_table, points_table, fallbacks, config.max_loss_ratio),
         )
 
     @staticmethod
-    def _counts(windows_table: pa.Table, points_table: pa.Table, fallbacks: int) -> dict[str, float]:
+    def _counts(windows_table: pa.Table, points_table: pa.Table, fallbacks: int, threshold: float) -> dict[str, float]:
         reasons = windows_table.column("reason").to_numpy(zero_copy_only=False)
         accepted = windows_table.column("accepted").to_numpy()
         slots = max(len(accepted), 1)
@@ -193,6 +194,9 @@ class FilterStage(Stage):
         }
         for reason in REASONS[1:]:
             counts[f"rejected_{reason}"] = float((reasons == reason).sum())
+        offset = np.abs(windows_table.column("loss_ratio").to_numpy() / threshold - 1)  # NaN ratios are near nothing
+        for share in (1, 5):
+            counts[f"ratio_within_{share}pct_of_threshold"] = float((offset <= share / 100).sum())
         for phase in ("p1", "p2"):
             values = windows_table.column(f"{phase}_recon_loss").to_numpy()
             if len(values):

@@ -13,20 +13,39 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from pathlib import PurePosixPath
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from ..version import __version__
 from ..config.report import ReportConfig
-from ..dataset.format import CRITICAL, DATASET_ZARR, MM_PER_M, RANDOM, REPORT_HTML, SAMPLES_FILE
+from ..dataset.format import CRITICAL, MM_PER_M, RANDOM
+from ..errors import InputError
 from ..kernels.bspline import ODOM_HZ
 from ..kernels.frames import to_robot_frame
-from ..kernels.raycast import FOV_DEG, MAX_RANGE
 from ..kernels.selection import ACCEPTED, REASONS
+from ..kernels.sensor import FOV_DEG, MAX_RANGE
+from ..layout import (
+    COVERAGE,
+    COVERAGE_DOCUMENT,
+    CRITICAL_POINTS,
+    DATASET_ZARR,
+    FILTER,
+    FILTER_DRAWS,
+    HALLUCINATE,
+    HALLUCINATE_LOG,
+    INGEST,
+    RECONSTRUCTIONS,
+    RENDER,
+    REPORT,
+    REPORT_PAGE,
+    SAMPLE,
+    SAMPLE_OUTCOMES,
+    SAMPLES_FILE,
+    WINDOW,
+    WINDOW_ARRAYS,
+)
 from ..report import html
 from ..report.coverage import dcs_curve_png, dcs_subsets_png
 from ..report.critical_points import critical_point_map_png, generated_trajectories_png
@@ -35,36 +54,30 @@ from ..report.reconstructions import reconstructions_png
 from ..report.scans import scans_png
 from ..report.training import loss_curves_png
 from ..store import atomic
-from ..store.arrays import open_group
+from ..store.arrays import array, open_group, read
 from ..store.tables import read_parquet
+from ..version import __version__
 from .base import Stage, StageContext, StageResult
-from .coverage import COVERAGE_FILE, Coverage, load_coverage
-from .filter import CRITICAL_POINTS_FILE
-from .filter import WINDOWS_FILE as FILTER_WINDOWS_FILE
-from .hallucinate import RECONSTRUCTIONS_ZARR, TRAINING_LOG_FILE
-from .sample import WINDOWS_FILE as SAMPLE_WINDOWS_FILE
-from .window import WINDOWS_ZARR
+from .coverage import Coverage, load_coverage
 
-REPORT_FILE = PurePosixPath(REPORT_HTML).name  # report.html, where publish looks for it
 ACCEPTED_REASON = REASONS[ACCEPTED]  # the filter's reason of an accepted draw
 TABLE_II_RULES = (1, 5, 11)  # rows after which the paper's Table II draws a rule
 
 
-class ReportStage(Stage):
+class ReportStage(Stage[ReportConfig]):
     """Every stage's outputs and manifests -> ``report.html`` (figures embedded, no network)."""
 
-    name = "report"
-    code_version = "1"
-    upstream = ("ingest", "window", "hallucinate", "filter", "sample", "render", "coverage")
+    name = REPORT
+    upstream = (INGEST, WINDOW, HALLUCINATE, FILTER, SAMPLE, RENDER, COVERAGE)
 
-    def run(self, ctx: StageContext) -> StageResult:
-        config: ReportConfig = ctx.config  # type: ignore[assignment]
-        points = _sorted(read_parquet(ctx.upstream_dir("filter") / CRITICAL_POINTS_FILE))
-        windows = read_parquet(ctx.upstream_dir("filter") / FILTER_WINDOWS_FILE)
-        samples = read_parquet(ctx.upstream_dir("render") / SAMPLES_FILE, ["window_id", "kind"])
-        coverage = load_coverage(ctx.upstream_dir("coverage") / COVERAGE_FILE)
+    def run(self, ctx: StageContext[ReportConfig]) -> StageResult:
+        config = ctx.config
+        points = _sorted(read_parquet(ctx.upstream_dir(FILTER) / CRITICAL_POINTS))
+        windows = read_parquet(ctx.upstream_dir(FILTER) / FILTER_DRAWS)
+        samples = read_parquet(ctx.upstream_dir(RENDER) / SAMPLES_FILE, ["window_id", "kind"])
+        coverage = load_coverage(ctx.upstream_dir(COVERAGE) / COVERAGE_DOCUMENT)
         sections = [
-            coverage_section(coverage, config),
+            coverage_section(coverage, config, ctx.upstream[SAMPLE].extra.get("selection_curves")),
             critical_map_section(points, config),
             trajectories_section(ctx, points, samples, config),
             reconstructions_section(ctx, config),
@@ -74,56 +87,79 @@ class ReportStage(Stage):
             stages_section(ctx),
             lineage_section(ctx),
         ]
-        sources = ctx.upstream["ingest"].extra.get("sources", [])
+        sources = ctx.upstream[INGEST].extra.get("sources", [])
         subtitle = (f"{samples.num_rows:,} sequences from {len(sources)} recording(s); "
                     f"dataset fingerprint {ctx.upstream['render'].fingerprint[:12]}; lfhcp-data {__version__}")
         document = html.page(config.title, subtitle, sections)
-        atomic.write_text(ctx.out / REPORT_FILE, document)
+        atomic.write_text(ctx.out / REPORT_PAGE, document)
         figures = document.count("<img ")
-        ctx.options.console.print(f"report: {ctx.out / REPORT_FILE} ({len(document) / 1e6:.1f} MB, {figures} figures)")
+        ctx.options.console.print(f"report: {ctx.out / REPORT_PAGE} ({len(document) / 1e6:.1f} MB, {figures} figures)")
         return StageResult(rows={"sections": len(sections), "figures": figures}, counts={"bytes": float(len(document.encode()))})
 
 
 # ---------------------------------------------------------------- coverage
 
 
-def coverage_section(doc: Coverage, config: ReportConfig) -> html.Section:
-    """DCS of the 15 subsets like Table II, the samples curve, and the extra scores."""
-    authors, four = doc.authors_grid, doc.dcs()
-    lines = [html.paragraph(f"DCS over r, theta, s, psi: {four:.2f} % of {doc.joint_bins:,} joint bins "
-                            f"(paper: 62.21 %, Dyna-LfLH 11.05 %), from {doc.points['kept']:,} of {doc.points['seen']:,} "
-                            f"critical obstacle-steps inside the bounds; S2 = {doc.samples_per_window}.", "headline")]
-    if authors is not None and authors.subsets[0].paper is not None:
-        lines.append(html.paragraph(f"On the authors' notebook grid ({' x '.join(str(b.n_bins) for b in authors.bins.values())} bins, "
-                                    f"the grid behind the paper's numbers): {authors.subsets[0].dcs:.2f} % vs the paper's {authors.subsets[0].paper:.2f} %."))
+def coverage_section(doc: Coverage, config: ReportConfig, selection_curves: dict[str, list[list[float]]] | None = None) -> html.Section:
+    """DCS of the 15 subsets like Table II, the samples curve, and the extra scores.
+
+    The paper's numbers stand only beside the authors'-frame diagnostic computed the paper's way;
+    selection_curves (the sample stage's, for ``selection = "coverage"``) add the pool's random and
+    coverage-guided curves side by side."""
+    grid, frame, four = doc.authors_grid, doc.authors_frame, doc.dcs()
+    comparable = frame is not None and frame.subsets[0].paper is not None
+    lines = [html.paragraph(f"DCS over r, theta, s, psi: {four:.2f} % of {doc.joint_bins:,} joint bins (robot frame, Table I grid, "
+                            f"S2 = {doc.samples_per_window}), from {doc.points['kept']:,} of {doc.points['seen']:,} critical obstacle-steps "
+                            f"inside the bounds. The paper's 62.21 % (Dyna-LfLH 11.05 %) was most likely computed in the authors' frame: "
+                            f"see the diagnostic below, not this number.", "headline")]
+    if frame is not None:
+        against = (f"the paper's {frame.subsets[0].paper:.2f} %" if comparable else f"not comparable with the paper's 62.21 %: {frame.differs}")
+        lines.append(html.paragraph(f"Authors' frame ({frame.label}): {frame.subsets[0].dcs:.2f} % over {frame.windows:,} windows and "
+                                    f"{frame.sequences:,} sequences, against {against}."))
+    elif doc.authors_frame_unavailable is not None:
+        lines.append(html.paragraph(f"Authors' frame diagnostic: not computed ({doc.authors_frame_unavailable})."))
     header = ["components", "DCS (%)"]
     columns: dict[str, list[float | None]] = {"this dataset": [s.dcs for s in doc.subsets]}
     if doc.random is not None:
         header.append("random obstacles alone (%)")
-    if authors is not None:
-        header.append("authors' grid (%)")
-        columns["authors' grid"] = [r.dcs for r in authors.subsets]
-        if authors.subsets[0].paper is not None:
-            header += ["paper LfH-CP (%)", "paper Dyna-LfLH (%)"]
-            columns["paper LfH-CP"] = [r.paper for r in authors.subsets]
+    if grid is not None:
+        header.append("authors' grid, robot frame (%)")
+        columns["authors' grid, robot frame"] = [r.dcs for r in grid.subsets]
+    if frame is not None:
+        header.append("authors' frame, diagnostic (%)")
+        columns["authors' frame (diagnostic)"] = [r.dcs for r in frame.subsets]
+        if comparable:
+            header += ["paper LfH-CP (%)", "paper Dyna-LfLH, speed [0, 1] (%)"]
+            columns["paper LfH-CP"] = [r.paper for r in frame.subsets]
     rows = []
     for i, subset in enumerate(doc.subsets):
         row: list[object] = [", ".join(subset.components), f"{subset.dcs:.2f}"]
         if doc.random is not None:
             row.append(f"{doc.random.subsets[i].dcs:.2f}")
-        if authors is not None:
-            row.append(f"{authors.subsets[i].dcs:.2f}")
-            if authors.subsets[i].paper is not None:
-                row += [f"{authors.subsets[i].paper:.2f}", f"{authors.subsets[i].paper_dyna_lflh:.2f}"]
+        if grid is not None:
+            row.append(f"{grid.subsets[i].dcs:.2f}")
+        if frame is not None:
+            row.append(f"{frame.subsets[i].dcs:.2f}")
+            if comparable:
+                row += [f"{frame.subsets[i].paper:.2f}", f"{frame.subsets[i].paper_dyna_lflh:.2f}"]
         rows.append(row)
     lines.append(html.table(header, rows, numeric=range(1, len(header)), rules=TABLE_II_RULES))
-    curves = {"this dataset": [(p.samples, p.dcs) for p in doc.curve]}
-    if authors is not None:
-        curves["authors' grid"] = [(p.samples, p.dcs) for p in authors.curve]
-        if authors.paper_curve:
-            curves["paper (read off its figure)"] = [(p.samples, p.dcs) for p in authors.paper_curve]
-    lines.append(html.figure(dcs_curve_png(curves, config.dpi), "DCS over all four components using only sample ids below S: "
-                             "no regeneration, the same pass.", "DCS against samples per window"))
+    if comparable and frame is not None:
+        lines.append(html.paragraph(f"Paper columns: Table II; {frame.paper_note}."))
+    curves = {"this dataset (robot frame)": [(p.samples, p.dcs) for p in doc.curve]}
+    if grid is not None:
+        curves["authors' grid, robot frame"] = [(p.samples, p.dcs) for p in grid.curve]
+    if frame is not None:
+        curves["authors' frame (diagnostic)"] = [(p.samples, p.dcs) for p in frame.curve]
+        if frame.paper_curve:
+            curves["paper (authors' curve, each point its own render)"] = [(p.samples, p.dcs) for p in frame.paper_curve]
+    caption = "DCS over all four components using only sample ids below S: no regeneration, the same pass."
+    if selection_curves:
+        curves["pool, random draws (before render)"] = [(int(s), d) for s, d in selection_curves["random"]]
+        curves["pool, coverage-guided picks (before render)"] = [(int(s), d) for s, d in selection_curves["coverage"]]
+        caption += (" The two pool curves are the sample stage's, robot frame, Table I grid, over the same windows: draws below S "
+                    "(what random selection keeps) against the first S coverage-guided picks, before render drops all-max-range sequences.")
+    lines.append(html.figure(dcs_curve_png(curves, config.dpi), caption, "DCS against samples per window"))
     lines.append(html.figure(dcs_subsets_png([", ".join(s.components) for s in doc.subsets], columns, config.dpi),
                              "DCS of every component subset, in Table II order.", "DCS per component subset"))
     if doc.pairs is not None:
@@ -159,7 +195,7 @@ def critical_map_section(points: pa.Table, config: ReportConfig) -> html.Section
     return html.Section("critical-points", "Critical-point map", body)
 
 
-def trajectories_section(ctx: StageContext, points: pa.Table, samples: pa.Table, config: ReportConfig) -> html.Section:
+def trajectories_section(ctx: StageContext[ReportConfig], points: pa.Table, samples: pa.Table, config: ReportConfig) -> html.Section:
     """One window's plan, critical points and the obstacle trajectories generated through them."""
     title = "Generated obstacle trajectories"
     seq_window = samples.column("window_id").to_numpy()
@@ -172,16 +208,16 @@ def trajectories_section(ctx: StageContext, points: pa.Table, samples: pa.Table,
         return html.Section("trajectories", title, html.missing(f"{what} has no rendered critical sequences to draw (report.trajectory_window)."))
     mine = points.filter(pc.equal(points.column("window_id"), w))
     centres = np.stack([mine.column("x").to_numpy(), mine.column("y").to_numpy()], axis=-1)
-    plan = np.asarray(open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)["plan_pos"][w], np.float64)
+    plan = read(open_group(ctx.upstream_dir(WINDOW) / WINDOW_ARRAYS), "plan_pos", w).astype(np.float64)
     steps = np.clip(np.round(mine.column("t_crit_s").to_numpy() * ODOM_HZ).astype(np.int64), 0, len(plan) - 1)
     rows = np.flatnonzero((seq_window == w) & critical_seq)
-    group = open_group(ctx.upstream_dir("render") / DATASET_ZARR)
-    kind = group["obstacle_kind"].get_orthogonal_selection((rows,))
+    group = open_group(ctx.upstream_dir(RENDER) / DATASET_ZARR)
+    kind = np.asarray(array(group, "obstacle_kind").get_orthogonal_selection((rows,)))
     seq, slot = np.nonzero(kind == CRITICAL)
     if not len(seq):
         return html.Section("trajectories", title, html.missing(f"the rendered sequences of window {w} hold no critical obstacle."))
-    tracks_all = group["obstacles"].get_orthogonal_selection((rows,))  # (m, K, 47, 2)
-    radius = group["obstacle_radius"].get_orthogonal_selection((rows,))
+    tracks_all = np.asarray(array(group, "obstacles").get_orthogonal_selection((rows,)))  # (m, K, 47, 2)
+    radius = np.asarray(array(group, "obstacle_radius").get_orthogonal_selection((rows,)))
     point = np.concatenate([np.arange(c) for c in np.bincount(seq, minlength=len(rows))]).astype(np.int64)
     limit = min(len(seq), config.max_trajectories)
     png = generated_trajectories_png(plan, centres, plan[steps], tracks_all[seq, slot][:limit], point[:limit], float(radius[seq[0], slot[0]]), config.dpi)
@@ -193,16 +229,20 @@ def trajectories_section(ctx: StageContext, points: pa.Table, samples: pa.Table,
 # ---------------------------------------------------------------- hallucinate
 
 
-def reconstructions_section(ctx: StageContext, config: ReportConfig) -> html.Section:
+def reconstructions_section(ctx: StageContext[ReportConfig], config: ReportConfig) -> html.Section:
     """Plans decoded with the phase-1 obstacles and with the phase-2 obstacles at their critical points."""
     title = "Phase 1 vs phase 2 reconstructions"
-    group = open_group(ctx.upstream_dir("hallucinate") / RECONSTRUCTIONS_ZARR)
-    n = min(group["window_id"].shape[0], config.reconstruction_panels)
+    group = open_group(ctx.upstream_dir(HALLUCINATE) / RECONSTRUCTIONS)
+    n = min(array(group, "window_id").shape[0], config.reconstruction_panels)
     if n == 0:
         return html.Section("reconstructions", title, html.missing("the hallucinate stage saved no reconstructions (hallucinate.reconstruction_windows = 0)."))
-    a = {name: group[name][:n] for name in ("window_id", "plan_pos", "p1_positions", "p2_positions", "p1_loss", "p2_loss", "p1_centres", "p2_centres")}
+    radius = group.attrs.get("obstacle_radius")
+    if not isinstance(radius, int | float):
+        raise InputError(f"{ctx.upstream_dir(HALLUCINATE) / RECONSTRUCTIONS}", "obstacle_radius", f"attribute is {radius!r}, not a number",
+                         "re-run the hallucinate stage")
+    a = {name: read(group, name, slice(0, n)) for name in ("window_id", "plan_pos", "p1_positions", "p2_positions", "p1_loss", "p2_loss", "p1_centres", "p2_centres")}
     png = reconstructions_png(a["window_id"].tolist(), a["plan_pos"], a["p1_positions"], a["p2_positions"], a["p1_loss"], a["p2_loss"],
-                              a["p1_centres"], a["p2_centres"], float(group.attrs["obstacle_radius"]), config.dpi)
+                              a["p1_centres"], a["p2_centres"], radius, config.dpi)
     caption = ("The plan p (green) and its reconstructions by the decoder: with the phase-1 obstacles, always present (blue; blue "
                "outlines), and with the final network's obstacles present only at their critical times (orange, dashed; red discs).")
     rows = [[int(w), f"{x:.4g}", f"{y:.4g}"] for w, x, y in zip(a["window_id"], a["p1_loss"], a["p2_loss"])]
@@ -210,9 +250,9 @@ def reconstructions_section(ctx: StageContext, config: ReportConfig) -> html.Sec
     return html.Section("reconstructions", title, html.figure(png, caption, "phase 1 vs phase 2 reconstructions") + table)
 
 
-def training_section(ctx: StageContext, config: ReportConfig) -> html.Section:
+def training_section(ctx: StageContext[ReportConfig], config: ReportConfig) -> html.Section:
     """Every loss term the training log holds, per epoch, and the last epoch of each phase."""
-    log = read_parquet(ctx.upstream_dir("hallucinate") / TRAINING_LOG_FILE)
+    log = read_parquet(ctx.upstream_dir(HALLUCINATE) / HALLUCINATE_LOG)
     names = [c for c in log.column_names if c.endswith("_loss")]
     epoch = log.column("epoch").to_numpy()
     phase = log.column("phase").to_numpy()
@@ -229,17 +269,17 @@ def training_section(ctx: StageContext, config: ReportConfig) -> html.Section:
 # ---------------------------------------------------------------- stage outcomes
 
 
-def outcomes_section(ctx: StageContext, filter_windows: pa.Table, config: ReportConfig) -> html.Section:
+def outcomes_section(ctx: StageContext[ReportConfig], filter_windows: pa.Table, config: ReportConfig) -> html.Section:
     """What filter, sample and render kept, and every reason they dropped the rest."""
     reasons = Counter(filter_windows.column("reason").to_pylist())
     stages: dict[str, dict[str, int]] = {"filter (draws)": {ACCEPTED_REASON: reasons.pop(ACCEPTED_REASON, 0), **reasons}}
     accepted = np.unique(filter_windows.filter(filter_windows.column("accepted")).column("window_id").to_numpy())
-    sampled = read_parquet(ctx.upstream_dir("sample") / SAMPLE_WINDOWS_FILE)
+    sampled = read_parquet(ctx.upstream_dir(SAMPLE) / SAMPLE_OUTCOMES)
     mine = sampled.filter(pa.array(np.isin(sampled.column("window_id").to_numpy(), accepted)))
     made = mine.column("critical_sequences").to_numpy() > 0
     dropped = Counter(r or "no sequences" for r, m in zip(mine.column("reason").to_pylist(), made) if not m)
     stages["sample (accepted windows)"] = {"sampled": int(made.sum()), **dropped}
-    render = ctx.upstream["render"]
+    render = ctx.upstream[RENDER]
     drops = {k.removeprefix("dropped."): int(v) for k, v in render.counts.items() if k.startswith("dropped.")}
     stages["render (sequences)"] = {"kept": int(render.rows.get("sequences", 0)), **drops}
     kept = {"filter (draws)": ACCEPTED_REASON, "sample (accepted windows)": "sampled", "render (sequences)": "kept"}
@@ -261,18 +301,18 @@ def _robot_frame(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return np.stack(to_robot_frame(d[:, 0], d[:, 1], pose[2]), axis=-1)
 
 
-def scans_section(ctx: StageContext, samples: pa.Table, config: ReportConfig) -> html.Section:
+def scans_section(ctx: StageContext[ReportConfig], samples: pa.Table, config: ReportConfig) -> html.Section:
     """A few critical sequences' scans at one step, evenly spread over the dataset."""
     critical = np.flatnonzero(samples.column("kind").to_numpy(zero_copy_only=False) == "critical")
     if not len(critical):
         return html.Section("scans", "Example LiDAR scans", html.missing("the dataset has no critical sequences."))
     rows = np.unique(critical[np.linspace(0, len(critical) - 1, min(config.example_scans, len(critical))).round().astype(np.int64)])
-    group = open_group(ctx.upstream_dir("render") / DATASET_ZARR)
+    group = open_group(ctx.upstream_dir(RENDER) / DATASET_ZARR)
     step = config.scan_step
-    ranges = group["scans"].get_orthogonal_selection((rows, step)).astype(np.float64) / MM_PER_M  # (n, 720)
-    pose = group["pose"].get_orthogonal_selection((rows, step)).astype(np.float64)  # (n, 3)
-    centres = group["obstacles"].get_orthogonal_selection((rows, slice(None), step)).astype(np.float64)  # (n, K, 2)
-    kind = group["obstacle_kind"].get_orthogonal_selection((rows,))
+    ranges = np.asarray(array(group, "scans").get_orthogonal_selection((rows, step))).astype(np.float64) / MM_PER_M  # (n, 720)
+    pose = np.asarray(array(group, "pose").get_orthogonal_selection((rows, step))).astype(np.float64)  # (n, 3)
+    centres = np.asarray(array(group, "obstacles").get_orthogonal_selection((rows, slice(None), step))).astype(np.float64)  # (n, K, 2)
+    kind = np.asarray(array(group, "obstacle_kind").get_orthogonal_selection((rows,)))
     local = [_robot_frame(centres[i], pose[i]) for i in range(len(rows))]
     png = scans_png(ranges, FOV_DEG, MAX_RANGE, [p[k == CRITICAL] for p, k in zip(local, kind)], [p[k == RANDOM] for p, k in zip(local, kind)],
                     [f"sequence {r}, t = {step / 10:.1f} s" for r in rows], config.dpi)
@@ -289,20 +329,20 @@ def _pairs(values: dict[str, Any], limit: int = 12) -> str:
     return ", ".join(items[:limit]) + (f", ... ({len(items) - limit} more)" if len(items) > limit else "")
 
 
-def stages_section(ctx: StageContext) -> html.Section:
+def stages_section(ctx: StageContext[ReportConfig]) -> html.Section:
     """Wall time, rows and counts of every upstream stage, from its manifest."""
     manifests = [ctx.upstream[name] for name in ReportStage.upstream]
-    rows = [[m.stage, f"{m.wall_time_s:,.1f}", _pairs(m.rows), _pairs(m.counts), m.code_version, m.created_at.isoformat(timespec="seconds")] for m in manifests]
+    rows = [[m.stage, f"{m.wall_time_s:,.1f}", _pairs(m.rows), _pairs(m.counts), m.code.sha256[:12], m.created_at.isoformat(timespec="seconds")] for m in manifests]
     total = sum(m.wall_time_s for m in manifests)
     body = html.table(["stage", "wall time (s)", "rows", "counts", "code", "finished"], rows, numeric=(1,)) + html.paragraph(f"Total: {total:,.1f} s.")
     return html.Section("stages", "Stage timings and counts", body)
 
 
-def lineage_section(ctx: StageContext) -> html.Section:
+def lineage_section(ctx: StageContext[ReportConfig]) -> html.Section:
     """Every stage's fingerprint and inputs, the source recordings, and each stage's configuration."""
     manifests = [ctx.upstream[name] for name in ReportStage.upstream]
     rows = [[m.stage, m.fingerprint, ", ".join(f"{k} {v[:12]}" for k, v in m.inputs.items()), m.package_version] for m in manifests]
-    sources = ctx.upstream["ingest"].extra.get("sources", [])
+    sources = ctx.upstream[INGEST].extra.get("sources", [])
     body = html.table(["stage", "fingerprint", "inputs", "package"], rows)
     if sources:
         keys = list(sources[0])

@@ -5,20 +5,33 @@ Outputs (all Parquet, in ``<run>/sample/``):
 - ``sequences.parquet``: one row per candidate sequence (window x sample, and open-space ones).
 - ``obstacles.parquet``: one row per obstacle of a sequence: its motion law (position ``x, y`` at
   time ``t0``, velocity, acceleration, jerk) and radius; ``render`` evaluates it at the scan steps.
-- ``windows.parquet``: what happened to every window (sequences made, or why it was dropped).
+- ``windows.parquet``: what happened to every window the filter evaluated (sequences made, or why
+  it was dropped).
 
 Work is split into tasks of ``windows_per_task`` windows; each task's worker writes its tables as
 part files straight into the run store (a folder or URL), so a killed run resumes where it
 stopped. The driver then streams the parts, in task order, into the three tables, in row groups of
-``ROW_GROUP_ROWS`` rows (``render``'s tasks read only the groups of their sequences). Randomness
-comes from ``SeedSequence(seed, (window_id, sample_id))``: the result does not depend on workers,
-order or the task split.
+``ROW_GROUP_ROWS`` rows (``render``'s tasks read only the groups of their sequences). A window's
+draw d comes from ``SeedSequence(seed, (window_id, d))``: critical trajectories first, then the
+random obstacles from the same generator (under ``validity = "public_batches"`` the critical ones
+come from the window's generator, ``window_rng``). The result depends neither on workers, nor on
+order, nor on the task split.
+
+``selection = "random"`` makes draws 0 ... S2-1 the samples. ``selection = "coverage"`` runs two
+passes before that: a pool pass (in tasks) draws ``pool_factor x S2`` candidates per window and
+records the joint (r, theta, s, psi) bins of Table I's grid each valid one's critical obstacles hit
+at the scan steps (a window is dropped, as with random, when one of draws 0 ... S2-1 fails); then
+the driver walks the windows in window_id order and keeps, for each, the S2 candidates adding the
+most bins the windows before it left uncovered (``kernels.coverage.guided``); the sample pass then
+writes the kept draws, sample id = pick order. Both passes' results are resumable scratch files.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -27,27 +40,36 @@ import pyarrow.parquet as pq
 
 from ..config.sample import SampleConfig
 from ..dataset.format import CRITICAL, RANDOM
+from ..kernels.coverage.bins import PAPER_BINS
+from ..kernels.coverage.guided import BinSets, candidate_bins, greedy_choice
+from ..kernels.scene import scan_poses, scan_steps
 from ..kernels.trajectories import (
     CriticalFailure,
+    CriticalSample,
     TrajectoryParams,
     goal_directions,
     is_open_space,
     odometry_times,
+    sample_critical_batches,
     sample_critical_obstacles,
     sample_random_obstacles,
     sample_rng,
+    window_rng,
 )
+from ..layout import CRITICAL_POINTS, FILTER, FILTER_DRAWS, SAMPLE, SAMPLE_OBSTACLES, SAMPLE_OUTCOMES, SAMPLE_SEQUENCES, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
 from ..progress import progress_bar
-from ..store.arrays import open_group
+from ..store.arrays import open_group, read
+from ..store.guard import BuildGuard
 from ..store.location import StorePath, list_files, make_dirs
 from ..store.tables import read_parquet, write_parquet, write_parquet_stream
 from .base import Stage, StageContext, StageResult
-from .window import INDEX_FILE, WINDOWS_ZARR
 
-SEQUENCES_FILE = "sequences.parquet"
-OBSTACLES_FILE = "obstacles.parquet"
-WINDOWS_FILE = "windows.parquet"
+if TYPE_CHECKING:
+    from ..executors import Executor
+
 ROW_GROUP_ROWS = 65_536  # rows per Parquet row group of the three tables
+SCAN_STEPS = scan_steps()  # the plan steps the coverage of a candidate is scored at, as the rendered scans
+SELECTION_FILE = "selection.parquet"  # scratch: the coverage-guided choice, window_id -> draws in pick order
 
 MOTION_FIELDS = ("x", "y", "t0", "vx", "vy", "ax", "ay", "jx", "jy", "radius")
 
@@ -55,6 +77,8 @@ SEQUENCES_SCHEMA = pa.schema([
     pa.field("candidate_id", pa.int64(), nullable=False),
     pa.field("window_id", pa.int64(), nullable=False),
     pa.field("sample_id", pa.int32(), nullable=False),
+    pa.field("draw", pa.int32(), nullable=False, metadata={
+        "description": "the draw behind the sample: its generator is SeedSequence(seed, (window_id, draw)); sample_id unless sample.selection = coverage"}),
     pa.field("kind", pa.string(), nullable=False),
     pa.field("n_critical", pa.int16(), nullable=False),
     pa.field("n_random", pa.int16(), nullable=False),
@@ -64,11 +88,21 @@ OBSTACLES_SCHEMA = pa.schema(
      pa.field("kind", pa.int8(), nullable=False)]
     + [pa.field(name, pa.float64(), nullable=False) for name in MOTION_FIELDS]
 )
-WINDOWS_SCHEMA = pa.schema([
+OUTCOMES_SCHEMA = pa.schema([
     pa.field("window_id", pa.int64(), nullable=False),
     pa.field("critical_sequences", pa.int32(), nullable=False),
     pa.field("open_space_sequences", pa.int32(), nullable=False),
     pa.field("reason", pa.string(), nullable=True),
+])
+POOL_SCHEMA = pa.schema([
+    pa.field("window_id", pa.int64(), nullable=False),
+    pa.field("draw", pa.int32(), nullable=False),
+    pa.field("bins", pa.list_(pa.int32()), nullable=False),  # sorted joint bins of Table I's grid
+])
+SELECTION_SCHEMA = pa.schema([
+    pa.field("window_id", pa.int64(), nullable=False),
+    pa.field("sample_id", pa.int32(), nullable=False),
+    pa.field("draw", pa.int32(), nullable=False),
 ])
 
 
@@ -84,54 +118,94 @@ class WindowInput:
     plan_yaw: np.ndarray  # (233,) rad
     cmd: np.ndarray  # (233, 2) v, omega
     mean_speed: float
+    plan_vel: np.ndarray  # (233, 2) m/s, the recorded velocity (window frame)
 
 
 @dataclass(frozen=True)
 class Task:
+    """Windows ``windows`` of task ``index``; ``sample_task`` writes its parts into ``parts`` while ``guard`` holds.
+
+    draws: per window, the draws that become its samples in order (the coverage-guided choice);
+    None, or None for a window, means draws 0 ... S2-1.
+    """
+
     index: int
     windows: tuple[WindowInput, ...]
     config: SampleConfig
     parts: StorePath | None = None  # where sample_task writes this task's part files
+    guard: BuildGuard | None = None  # the stage folder and fingerprint the task was started for
+    draws: tuple[tuple[int, ...] | None, ...] | None = None
 
 
 def sample_task(task: Task) -> int:
-    """Sample one task's windows and write its three part files (atomically, each); returns the windows done."""
-    if task.parts is None:
-        raise ValueError("sample_task needs Task.parts, the folder its part files go to")
+    """Sample one task's windows and write its three part files (atomically, each); returns the windows done.
+
+    Before each part it checks its guard, so a task outliving a killed run never writes into the
+    folder of a newer one."""
+    parts, guard = _destination(task)
     for i, table in enumerate(sample_windows(task)):
-        write_parquet(table, _part_path(task.parts, task.index, i))
+        guard.check()
+        write_parquet(table, _part_path(parts, task.index, i))
     return len(task.windows)
 
 
-def trajectory_params(config: SampleConfig) -> TrajectoryParams:
-    """The trajectory kernel's parameters from the stage's configuration."""
-    names = TrajectoryParams.__dataclass_fields__.keys() - {"open_space_turn_horizon_s"}
-    return TrajectoryParams(**{name: getattr(config, name) for name in names})
+def pool_task(task: Task) -> int:
+    """Draw one task's coverage-guided pools and write them as one part file (atomically); returns the windows done."""
+    parts, guard = _destination(task)
+    table = pool_windows(task)
+    guard.check()
+    write_parquet(table, _pool_path(parts, task.index))
+    return len(task.windows)
+
+
+def _destination(task: Task) -> tuple[StorePath, BuildGuard]:
+    if task.parts is None or task.guard is None:
+        raise ValueError("a sample task needs Task.parts and Task.guard: the folder its part files go to and its build")
+    return task.parts, task.guard
+
+
+def _critical_draws(w: WindowInput, draws: list[int], cfg: SampleConfig, params: TrajectoryParams,
+                    times: np.ndarray) -> Iterator[tuple[int, np.random.Generator, CriticalSample | CriticalFailure]]:
+    """For each draw d of window ``w``: (d, its generator, its critical trajectories or why none).
+
+    Each generator is left where the critical draw ended, so the random obstacles drawn from it next
+    are the same whichever draws are asked for. Under ``public_batches`` the critical trajectories of
+    all samples come from one batch draw of the window."""
+    if cfg.validity == "public_batches":
+        batch = sample_critical_batches(window_rng(cfg.seed, w.window_id), w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw,
+                                        times, cfg.samples_per_window, params, w.plan_vel)
+        for d in draws:
+            yield d, sample_rng(cfg.seed, w.window_id, d), batch if isinstance(batch, CriticalFailure) else batch[d]
+        return
+    for d in draws:
+        rng = sample_rng(cfg.seed, w.window_id, d)
+        yield d, rng, sample_critical_obstacles(rng, w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw, times, params, w.plan_vel)
 
 
 def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
     """Sequences, obstacles and window outcomes of one task (candidate ids local to the task)."""
-    cfg, params, times = task.config, trajectory_params(task.config), odometry_times()
+    cfg, params, times = task.config, task.config.trajectory_params(), odometry_times()
     seqs: list[tuple] = []
     obstacles: list[np.ndarray] = []
     outcomes: list[tuple] = []
-    for w in task.windows:
-        made, reason = [], None
+    chosen = task.draws or (None,) * len(task.windows)
+    for w, draws in zip(task.windows, chosen):
+        made: list[tuple[tuple, np.ndarray]] = []
+        reason = None
         if w.accepted and len(w.critical_xy):
-            for sample_id in range(cfg.samples_per_window):
-                rng = sample_rng(cfg.seed, w.window_id, sample_id)
-                crit = sample_critical_obstacles(rng, w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw, times, params)
+            order = list(range(cfg.samples_per_window)) if draws is None else list(draws)
+            for sample_id, (draw, rng, crit) in enumerate(_critical_draws(w, order, cfg, params, times)):
                 if isinstance(crit, CriticalFailure):
                     made, reason = [], crit.reason
                     break
-                rows = [_motion_rows(CRITICAL, w.critical_xy, w.t_crit_s, _polar(crit.speed, crit.heading), crit.acceleration, crit.jerk, cfg.radius)]
+                parts = [_motion_rows(CRITICAL, w.critical_xy, w.t_crit_s, _polar(crit.speed, crit.heading), crit.acceleration, crit.jerk, cfg.radius)]
                 n_random = 0
                 if cfg.random_obstacles and cfg.random_count_max > 0:
-                    rand = sample_random_obstacles(rng, None, w.plan_pos, w.plan_yaw, times, params, existing=crit.positions)
+                    rand = sample_random_obstacles(rng, None, w.plan_pos, w.plan_yaw, times, params, existing=crit.positions, plan_vel=w.plan_vel)
                     n_random = rand.count
                     zeros = np.zeros((n_random, 2))
-                    rows.append(_motion_rows(RANDOM, rand.positions[:, 0], times[:1].repeat(n_random), _polar(rand.speed, rand.heading), zeros, zeros, cfg.radius))
-                made.append(((w.window_id, sample_id, "critical", len(w.critical_xy), n_random), np.concatenate(rows)))
+                    parts.append(_motion_rows(RANDOM, rand.positions[:, 0], times[:1].repeat(n_random), _polar(rand.speed, rand.heading), zeros, zeros, cfg.radius))
+                made.append(((w.window_id, sample_id, draw, "critical", len(w.critical_xy), n_random), np.concatenate(parts)))
         elif w.accepted:
             reason = "no_critical_points"
         else:
@@ -140,18 +214,105 @@ def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
         if cfg.open_space:
             goal = goal_directions(w.plan_pos, w.plan_yaw)
             if is_open_space(w.mean_speed, w.cmd, goal, params):
-                made.append(((w.window_id, 0, "open_space", 0, 0), np.zeros((0, 3 + len(MOTION_FIELDS)))))
+                made.append(((w.window_id, 0, 0, "open_space", 0, 0), np.zeros((0, 3 + len(MOTION_FIELDS)))))
                 n_open = 1
-        for meta, rows in made:
+        for meta, drawn_rows in made:
             candidate = len(seqs)
             seqs.append(meta)
-            if len(rows):
-                rows = rows.copy()
+            if len(drawn_rows):
+                rows = drawn_rows.copy()
                 rows[:, 0] = candidate
                 rows[:, 1] = np.arange(len(rows))
                 obstacles.append(rows)
         outcomes.append((w.window_id, len(made) - n_open, n_open, reason))
     return _tables(seqs, obstacles, outcomes)
+
+
+def pool_windows(task: Task) -> pa.Table:
+    """The coverage-guided pools of one task's windows: one row per valid draw (POOL_SCHEMA).
+
+    Draws 0 ... pool_factor x S2 - 1 per accepted window with critical points; a window one of whose
+    draws 0 ... S2-1 fails has no rows (sampling it drops it, as with random), a failing later draw
+    is left out. bins: the Table I joint bins the draw's critical obstacles hit at the scan steps."""
+    cfg, params, times = task.config, task.config.trajectory_params(), odometry_times()
+    s2 = cfg.samples_per_window
+    window_ids: list[np.ndarray] = []
+    draw_ids: list[np.ndarray] = []
+    bin_sets: list[BinSets] = []
+    for w in task.windows:
+        if not (w.accepted and len(w.critical_xy)):
+            continue
+        valid: list[tuple[int, CriticalSample]] = []
+        for draw, _, crit in _critical_draws(w, list(range(cfg.pool_factor * s2)), cfg, params, times):
+            if isinstance(crit, CriticalSample):
+                valid.append((draw, crit))
+            elif draw < s2:
+                valid = []
+                break
+        if not valid:
+            continue
+        positions = np.stack([c.positions[:, SCAN_STEPS] for _, c in valid])
+        velocities = np.stack([c.velocities[:, SCAN_STEPS] for _, c in valid])
+        bin_sets.append(candidate_bins(scan_poses(w.plan_pos, w.plan_yaw, SCAN_STEPS), positions, velocities, cfg.radius, PAPER_BINS))
+        window_ids.append(np.full(len(valid), w.window_id, np.int64))
+        draw_ids.append(np.array([d for d, _ in valid], np.int32))
+    offsets, values = [np.zeros(1, np.int64)], []
+    for sets in bin_sets:
+        offsets.append(sets.offsets[1:] + offsets[-1][-1])
+        values.append(sets.values)
+    bins = pa.ListArray.from_arrays(pa.array(np.concatenate(offsets).astype(np.int32)),
+                                    pa.array(np.concatenate(values) if values else np.zeros(0, np.int32), pa.int32()))
+    return pa.Table.from_arrays([
+        pa.array(np.concatenate(window_ids) if window_ids else np.zeros(0, np.int64)),
+        pa.array(np.concatenate(draw_ids) if draw_ids else np.zeros(0, np.int32)), bins,
+    ], schema=POOL_SCHEMA)
+
+
+def choose_draws(pool: pa.Table, samples_per_window: int) -> pa.Table:
+    """The coverage-guided choice (SELECTION_SCHEMA) from the pools of every window (POOL_SCHEMA rows).
+
+    Windows in ascending window_id order, each keeping ``samples_per_window`` of its draws by
+    ``greedy_choice`` against the Table I bins the windows before it cover, then adding its own.
+    The table's schema metadata ``curves`` holds ``selection_curves`` of the pool and the choice."""
+    pool = pool.sort_by([("window_id", "ascending"), ("draw", "ascending")])
+    window_id, draw = pool.column("window_id").to_numpy(), pool.column("draw").to_numpy()
+    bins = pool.column("bins").combine_chunks()
+    offsets = bins.offsets.to_numpy().astype(np.int64)
+    offsets, values = offsets - offsets[0], bins.flatten().to_numpy()
+    n_bins = int(np.prod([b.n_bins for b in PAPER_BINS]))
+    covered = np.zeros(n_bins, dtype=bool)
+    ids, starts = np.unique(window_id, return_index=True)
+    stops = np.append(starts[1:], len(window_id))
+    chosen: list[np.ndarray] = []
+    rank = np.full(len(draw), -1, np.int64)  # each pool row's place in its window's choice, -1 if not chosen
+    for a, b in zip(starts, stops):
+        sets = BinSets(offsets[a : b + 1] - offsets[a], values[offsets[a] : offsets[b]])
+        pick = greedy_choice(sets, covered, samples_per_window)
+        covered[sets.union(pick)] = True
+        chosen.append(draw[a:b][pick])
+        rank[a + pick] = np.arange(samples_per_window)
+    n = samples_per_window
+    owner = np.repeat(np.arange(len(draw)), np.diff(offsets))
+    curves = selection_curves(values, draw[owner], rank[owner], n, n_bins)
+    return pa.Table.from_pydict({
+        "window_id": np.repeat(ids, n), "sample_id": np.tile(np.arange(n, dtype=np.int32), len(ids)),
+        "draw": np.concatenate(chosen).astype(np.int32) if chosen else np.zeros(0, np.int32),
+    }, schema=SELECTION_SCHEMA.with_metadata({"curves": json.dumps(curves)}))
+
+
+def selection_curves(values: np.ndarray, draw: np.ndarray, rank: np.ndarray, samples_per_window: int, n_bins: int) -> dict[str, list[list[float]]]:
+    """DCS (percent of Table I's joint bins) against S of the pooled candidates, before render.
+
+    values (k,) int32: joint bins hit, each by one candidate of draw (k,) and rank (k,) in its window's
+    choice (-1: not chosen). "random": draws below S (the random selection's samples); "coverage":
+    the first S picks of the choice. S runs over 1, 2, 5, 10, 20, 50 below S2, then S2."""
+    counts = [s for s in (1, 2, 5, 10, 20, 50) if s < samples_per_window] + [samples_per_window]
+    out = {}
+    for name, order in (("random", draw.astype(np.int64)), ("coverage", np.where(rank >= 0, rank, np.iinfo(np.int64).max))):
+        first = np.full(n_bins, np.iinfo(np.int64).max)
+        np.minimum.at(first, values, order)
+        out[name] = [[s, 100.0 * int((first < s).sum()) / n_bins] for s in counts]
+    return out
 
 
 def _polar(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
@@ -168,78 +329,71 @@ def _motion_rows(kind: int, origin, t0, velocity, acceleration, jerk, radius: fl
 
 
 def _tables(seqs: list[tuple], obstacles: list[np.ndarray], outcomes: list[tuple]) -> tuple[pa.Table, pa.Table, pa.Table]:
-    cols = list(zip(*seqs)) if seqs else [[]] * 5
+    cols: list[tuple] = list(zip(*seqs)) if seqs else [()] * 6
     sequences = pa.Table.from_pydict({
         "candidate_id": np.arange(len(seqs), dtype=np.int64),
         "window_id": np.asarray(cols[0], np.int64), "sample_id": np.asarray(cols[1], np.int32),
-        "kind": pa.array(cols[2], pa.string()), "n_critical": np.asarray(cols[3], np.int16),
-        "n_random": np.asarray(cols[4], np.int16),
+        "draw": np.asarray(cols[2], np.int32), "kind": pa.array(cols[3], pa.string()),
+        "n_critical": np.asarray(cols[4], np.int16), "n_random": np.asarray(cols[5], np.int16),
     }, schema=SEQUENCES_SCHEMA)
     rows = np.concatenate(obstacles) if obstacles else np.zeros((0, 3 + len(MOTION_FIELDS)))
     obstacle_table = pa.Table.from_pydict({
         "candidate_id": rows[:, 0].astype(np.int64), "slot": rows[:, 1].astype(np.int16), "kind": rows[:, 2].astype(np.int8),
         **{name: rows[:, 3 + i] for i, name in enumerate(MOTION_FIELDS)},
     }, schema=OBSTACLES_SCHEMA)
-    ocols = list(zip(*outcomes)) if outcomes else [[]] * 4
+    ocols: list[tuple] = list(zip(*outcomes)) if outcomes else [()] * 4
     windows = pa.Table.from_pydict({
         "window_id": np.asarray(ocols[0], np.int64), "critical_sequences": np.asarray(ocols[1], np.int32),
         "open_space_sequences": np.asarray(ocols[2], np.int32), "reason": pa.array(ocols[3], pa.string()),
-    }, schema=WINDOWS_SCHEMA)
+    }, schema=OUTCOMES_SCHEMA)
     return sequences, obstacle_table, windows
 
 
-class SampleStage(Stage):
+class SampleStage(Stage[SampleConfig]):
     """Accepted windows and their critical points -> obstacle motion laws for every sequence."""
 
-    name = "sample"
-    code_version = "2"  # 2: tables written in fixed row groups of ROW_GROUP_ROWS
-    upstream = ("window", "filter")
+    name = SAMPLE
+    upstream = (WINDOW, FILTER)
 
-    def run(self, ctx: StageContext) -> StageResult:
-        config: SampleConfig = ctx.config  # type: ignore[assignment]
-        final = [ctx.out / name for name in (SEQUENCES_FILE, OBSTACLES_FILE, WINDOWS_FILE)]
+    def run(self, ctx: StageContext[SampleConfig]) -> StageResult:
+        config = ctx.config
+        final = [ctx.out / name for name in (SAMPLE_SEQUENCES, SAMPLE_OBSTACLES, SAMPLE_OUTCOMES)]
         if not all(p.is_file() for p in final):
             parts = ctx.scratch
             make_dirs(parts)
-            n_windows = read_parquet(ctx.upstream_dir("window") / INDEX_FILE, ["window_id"]).num_rows
+            inputs = SampleInputs.read(ctx.upstream_dir(WINDOW), ctx.upstream_dir(FILTER))
             step = config.windows_per_task
-            spans = [(i, a, min(a + step, n_windows)) for i, a in enumerate(range(0, n_windows, step))]
+            spans = [(i, a, min(a + step, len(inputs.evaluated))) for i, a in enumerate(range(0, len(inputs.evaluated), step))]
             done = set(list_files(parts))  # one listing, not a request per task on a URL store
-            todo = [span for span in spans if _part_path(parts, span[0], 2).name not in done]
-            with ctx.options.open_executor() as executor, progress_bar(ctx.options.console, "sample", n_windows, unit="windows") as bar:
-                bar.advance(n_windows - sum(b - a for _, a, b in todo))
-                executor.run(sample_task, self._tasks(ctx, config, parts, todo), lambda task, windows: bar.advance(windows))
+            with ctx.options.open_executor() as executor:
+                draws = self._choose(ctx, inputs, spans, done, executor) if config.selection == "coverage" else {}
+                todo = [span for span in spans if _part_path(parts, span[0], 2).name not in done]
+                with progress_bar(ctx.options.console, "sample", len(inputs.evaluated), unit="windows") as bar:
+                    bar.advance(len(inputs.evaluated) - sum(b - a for _, a, b in todo))
+                    executor.run(sample_task, inputs.tasks(ctx, todo, draws), lambda task, windows: bar.advance(windows))
             self._concatenate(parts, len(spans), final)
-        return self._summary(final)
+        # the scratch folder (and the choice in it) lasts until the stage commits, even past a kill after the tables
+        curves = json.loads(read_parquet(ctx.scratch / SELECTION_FILE).schema.metadata[b"curves"]) if config.selection == "coverage" else None
+        return self._summary(final, curves)
 
-    def _tasks(self, ctx: StageContext, config: SampleConfig, parts: StorePath, spans: list[tuple[int, int, int]]) -> Iterator[Task]:
-        """The tasks of ``spans`` (task index, first window, stop), built as they are submitted."""
-        group = open_group(ctx.upstream_dir("window") / WINDOWS_ZARR)
-        plan_pos, plan_yaw, cmd = group["plan_pos"][:], group["plan_yaw"][:], group["cmd"][:]
-        speed = read_parquet(ctx.upstream_dir("window") / INDEX_FILE, ["mean_speed"]).column(0).to_numpy()
-        filt = ctx.upstream_dir("filter")
-        # filter's WINDOWS_FILE and CRITICAL_POINTS_FILE, spelled here: importing stages.filter loads torch into sample's workers
-        slots = read_parquet(filt / "windows.parquet", ["window_id", "sample", "accepted"])
-        first = slots.filter(slots.column("accepted")).group_by("window_id").aggregate([("sample", "min")])
-        first = first.select(["window_id", "sample_min"]).rename_columns(["window_id", "sample"])
-        accepted_ids = set(first.column("window_id").to_pylist())
-        # A window's critical points are those of its first accepted draw: with filter.samples_per_window > 1
-        # each draw is a whole answer of its own, and merging their points would make another one.
-        points = read_parquet(filt / "critical_points.parquet").join(first, keys=["window_id", "sample"], join_type="inner")
-        points = points.sort_by([("window_id", "ascending"), ("rank", "ascending")])
-        pid = points.column("window_id").to_numpy()
-        pxy = np.stack([points.column("x").to_numpy(), points.column("y").to_numpy()], axis=1)
-        pt = points.column("t_crit_s").to_numpy()
-        starts = np.searchsorted(pid, np.arange(len(plan_pos)), side="left")
-        stops = np.searchsorted(pid, np.arange(len(plan_pos)), side="right")
-
-        def window(w: int) -> WindowInput:
-            a, b = starts[w], stops[w]
-            return WindowInput(w, w in accepted_ids, pxy[a:b], pt[a:b], plan_pos[w].astype(np.float64),
-                               plan_yaw[w].astype(np.float64), cmd[w].astype(np.float64), float(speed[w]))
-
-        for index, a, b in spans:
-            yield Task(index, tuple(window(w) for w in range(a, b)), config, parts)
+    @staticmethod
+    def _choose(ctx: StageContext[SampleConfig], inputs: SampleInputs, spans: list[tuple[int, int, int]], done: set[str],
+                executor: Executor) -> dict[int, tuple[int, ...]]:
+        """The coverage-guided draws of every window: the pool pass (tasks), then the choice (here), both resumable."""
+        parts, config = ctx.scratch, ctx.config
+        if SELECTION_FILE not in done:
+            todo = [span for span in spans if _pool_path(parts, span[0]).name not in done]
+            with progress_bar(ctx.options.console, "sample pools", len(inputs.evaluated), unit="windows") as bar:
+                bar.advance(len(inputs.evaluated) - sum(b - a for _, a, b in todo))
+                executor.run(pool_task, inputs.tasks(ctx, todo, {}), lambda task, windows: bar.advance(windows))
+            pools = [read_parquet(_pool_path(parts, i)) for i, _, _ in spans]
+            pool = pa.concat_tables(pools) if pools else POOL_SCHEMA.empty_table()
+            ctx.guard.check()
+            write_parquet(choose_draws(pool, config.samples_per_window), parts / SELECTION_FILE)
+        selection = read_parquet(parts / SELECTION_FILE)
+        window_id, draw = selection.column("window_id").to_numpy(), selection.column("draw").to_numpy()
+        s2 = config.samples_per_window
+        return {int(window_id[a]): tuple(int(d) for d in draw[a : a + s2]) for a in range(0, len(window_id), s2)}
 
     @staticmethod
     def _concatenate(parts: StorePath, n_tasks: int, final: list[StorePath]) -> None:
@@ -254,11 +408,11 @@ class SampleStage(Stage):
                 part = read_parquet(_part_path(parts, t, table))
                 yield part.set_column(0, "candidate_id", pc.add(part.column(0), int(offsets[t]))) if table < 2 else part
 
-        for table, (path, schema) in enumerate(zip(final, (SEQUENCES_SCHEMA, OBSTACLES_SCHEMA, WINDOWS_SCHEMA))):
+        for table, (path, schema) in enumerate(zip(final, (SEQUENCES_SCHEMA, OBSTACLES_SCHEMA, OUTCOMES_SCHEMA))):
             write_parquet_stream(stream(table), schema, path, ROW_GROUP_ROWS)
 
     @staticmethod
-    def _summary(final: list[StorePath]) -> StageResult:
+    def _summary(final: list[StorePath], curves: dict[str, list[list[float]]] | None) -> StageResult:
         sequences, windows = read_parquet(final[0]), read_parquet(final[2])
         kinds = sequences.column("kind").to_numpy(zero_copy_only=False)
         reasons = windows.column("reason").to_pylist()
@@ -271,8 +425,59 @@ class SampleStage(Stage):
             counts[f"windows_dropped.{reason}"] = float(reasons.count(reason))
         with final[1].open("rb") as f:
             rows = {"sequences": sequences.num_rows, "obstacles": pq.read_metadata(f).num_rows}
-        return StageResult(rows=rows, counts=counts)
+        return StageResult(rows=rows, counts=counts, extra={"selection_curves": curves} if curves is not None else {})
+
+
+@dataclass(frozen=True)
+class SampleInputs:
+    """What the tasks are built from: the windows the filter evaluated (E,) int64 ascending, every
+    window's plan, and the critical points of each accepted window's first accepted draw."""
+
+    evaluated: np.ndarray
+    accepted: frozenset[int]
+    plans: dict[str, np.ndarray]  # plan_pos, plan_vel (W, 233, 2), plan_yaw (W, 233), cmd (W, 233, 2), mean_speed (W,)
+    points: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # xy (P, 2), t_crit_s (P,), starts (W,), stops (W,)
+
+    @classmethod
+    def read(cls, window_dir: StorePath, filt: StorePath) -> SampleInputs:
+        """The inputs from a run's window and filter stage folders."""
+        group = open_group(window_dir / WINDOW_ARRAYS)
+        plans = {name: read(group, name) for name in ("plan_pos", "plan_vel", "plan_yaw", "cmd")}
+        plans["mean_speed"] = read_parquet(window_dir / WINDOW_INDEX, ["mean_speed"]).column(0).to_numpy()
+        slots = read_parquet(filt / FILTER_DRAWS, ["window_id", "sample", "accepted"])
+        evaluated = np.unique(slots.column("window_id").to_numpy())
+        first = slots.filter(slots.column("accepted")).group_by("window_id").aggregate([("sample", "min")])
+        first = first.select(["window_id", "sample_min"]).rename_columns(["window_id", "sample"])
+        # A window's critical points are those of its first accepted draw: with filter.samples_per_window > 1
+        # each draw is a whole answer of its own, and merging their points would make another one.
+        points = read_parquet(filt / CRITICAL_POINTS).join(first, keys=["window_id", "sample"], join_type="inner")
+        points = points.sort_by([("window_id", "ascending"), ("rank", "ascending")])
+        pid = points.column("window_id").to_numpy()
+        every = np.arange(len(plans["plan_pos"]))
+        located = (np.stack([points.column("x").to_numpy(), points.column("y").to_numpy()], axis=1), points.column("t_crit_s").to_numpy(),
+                   np.searchsorted(pid, every, side="left"), np.searchsorted(pid, every, side="right"))
+        return cls(evaluated, frozenset(first.column("window_id").to_pylist()), plans, located)
+
+    def window(self, w: int) -> WindowInput:
+        """Window ``w`` as a task sees it."""
+        xy, t_crit, starts, stops = self.points
+        a, b = starts[w], stops[w]
+        p = self.plans
+        return WindowInput(w, w in self.accepted, xy[a:b], t_crit[a:b], p["plan_pos"][w].astype(np.float64), p["plan_yaw"][w].astype(np.float64),
+                           p["cmd"][w].astype(np.float64), float(p["mean_speed"][w]), p["plan_vel"][w].astype(np.float64))
+
+    def tasks(self, ctx: StageContext[SampleConfig], spans: list[tuple[int, int, int]], draws: dict[int, tuple[int, ...]]) -> Iterator[Task]:
+        """The tasks of ``spans`` (task index, first and stop position in ``evaluated``), built as they are
+        submitted; ``draws`` maps a window to its chosen draws (coverage-guided; empty: draws 0 ... S2-1)."""
+        for index, a, b in spans:
+            ids = self.evaluated[a:b].tolist()
+            yield Task(index, tuple(self.window(w) for w in ids), ctx.config, ctx.scratch, ctx.guard,
+                       tuple(draws.get(w) for w in ids) if draws else None)
 
 
 def _part_path(parts: StorePath, task: int, table: int) -> StorePath:
     return parts / f"task-{task:06d}-{table}.parquet"
+
+
+def _pool_path(parts: StorePath, task: int) -> StorePath:
+    return parts / f"pool-{task:06d}.parquet"

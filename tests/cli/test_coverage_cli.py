@@ -58,11 +58,16 @@ def test_json_gives_the_coverage_documents(two_datasets):
     assert [p["samples"] for p in entry["coverage"]["curve"]] == [1, 2, 5]  # S2 = 5
 
 
-def test_a_published_version_with_the_paper_columns(tmp_path: Path):
+def test_a_published_version_says_why_the_paper_columns_are_not_beside_it(tmp_path: Path):
+    """A published dataset has no world yaw, so no authors'-frame diagnostic: the paper's Table II
+    columns stay out of the table and the output says what the headline is instead."""
     url = publish_run(build_run(tmp_path / "run"), str(tmp_path / "dest"), "1.0.0", command="test").url
     result = invoke("coverage", url, "--workers", "1")
     assert result.exit_code == 0, result.output
-    assert "paper LfH-CP" in result.stdout and "62.21" in result.stdout and "authors' grid" in result.stdout
+    out = " ".join(result.stdout.split())
+    assert "authors' grid (robot frame)" in out and "paper LfH-CP" not in out
+    assert "robot frame, Table I grid" in out and "the paper's 62.21 % is in the authors' frame" in out
+    assert "authors' frame diagnostic not computed" in out
 
 
 def test_run_form_runs_the_stage_then_prints_its_result(two_datasets, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):

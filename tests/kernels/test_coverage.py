@@ -22,7 +22,10 @@ from lfhcp_data.kernels.coverage import (
     obstacle_components,
     pair_bins,
     pair_components,
+    shift_bearings,
 )
+from lfhcp_data.kernels.coverage.bins import flat_bins
+from lfhcp_data.kernels.coverage.guided import BinSets, candidate_bins, greedy_choice
 
 R, THETA, S, PSI = PAPER_BINS
 
@@ -331,7 +334,7 @@ def test_robot_yawed_by_ninety_degrees():
 
 
 def test_angles_are_in_the_half_open_interval_and_speed_is_the_norm():
-    r, theta, s, psi = obstacle_components(
+    _, theta, s, psi = obstacle_components(
         np.zeros(3), np.array([[-2.0, -0.0], [-2.0, 0.0]]), np.array([[-3.0, -0.0], [3.0, 4.0]]), 0.5
     )
     np.testing.assert_array_equal(theta, [180.0, 180.0])
@@ -402,3 +405,92 @@ def test_pair_grid_counts_reachable_bins_and_swaps_far_first_pairs():
                                  BinSpec("r2", 0.15, 3.0, 0.1), BinSpec("theta2", -180, 180, 5)))
     restored = PairCoverageAccumulator.from_arrays(acc.to_arrays())
     assert restored.dcs() == 100.0
+
+
+# ---------------------------------------------------------------- the authors'-frame diagnostic
+
+
+def test_shift_bearings_turns_theta_and_psi_by_the_yaw_and_wraps():
+    comps = np.array([[1.0, 170.0, 1.5, -170.0], [0.5, 0.0, 1.2, 180.0], [0.3, np.nan, 1.0, 90.0]])
+    out = shift_bearings(comps, np.array([-20.0, 180.0, 90.0])[:, None][:, 0])
+    np.testing.assert_allclose(out[0], [1.0, -170.0, 1.5, -150.0])  # 190 wraps to -170
+    np.testing.assert_allclose(out[1], [0.5, 180.0, 1.2, 0.0])  # -180 is written 180
+    assert np.isnan(out[2, 1]) and out[2, 3] == 0.0 and out[2, 0] == 0.3 and out[2, 2] == 1.0
+    assert np.array_equal(comps[0], [1.0, 170.0, 1.5, -170.0])  # the input is not changed
+    angles = shift_bearings(random_points(np.random.default_rng(2), 1000), 123.4)[:, [1, 3]]
+    assert ((angles > -180) & (angles <= 180)).all()
+    with pytest.raises(ValueError, match="4"):
+        shift_bearings(comps[:, :3], 0.0)
+
+
+def test_shifted_bearings_are_the_bearings_seen_with_the_world_yaw_added():
+    """theta' = atan2 of the window-frame offset minus (base yaw + plan yaw): the robot's world heading."""
+    rng = np.random.default_rng(3)
+    pose, pos, vel = rng.normal(size=(50, 3)), rng.normal(size=(50, 2)) * 2, rng.normal(size=(50, 2))
+    base = 37.0
+    shifted = shift_bearings(np.stack(obstacle_components(pose, pos, vel, 0.5), axis=-1), base)
+    world = pose.copy()
+    world[:, 2] += np.radians(base)
+    np.testing.assert_allclose(shifted, np.stack(obstacle_components(world, pos, vel, 0.5), axis=-1), atol=1e-9)
+
+
+# ---------------------------------------------------------------- coverage-guided choice
+
+
+def sets_of(*bins: list[int]) -> BinSets:
+    offsets = np.cumsum([0] + [len(b) for b in bins])
+    return BinSets(offsets.astype(np.int64), np.concatenate([np.array(b, np.int32) for b in bins]))
+
+
+def new_bins(sets: BinSets, covered: np.ndarray, chosen) -> int:
+    union = sets.union(chosen)
+    return int((~covered[union]).sum())
+
+
+def test_greedy_choice_picks_the_most_new_bins_first_ties_to_the_lowest():
+    sets = sets_of([1, 2], [1, 2], [3, 4, 5], [9])
+    covered = np.zeros(10, bool)
+    assert greedy_choice(sets, covered, 2).tolist() == [2, 0]
+    assert greedy_choice(sets, covered, 4).tolist() == [2, 0, 3, 1]
+    covered[[3, 4, 5]] = True  # what earlier windows cover does not count again
+    assert greedy_choice(sets, covered, 2).tolist() == [0, 3]
+    assert covered.sum() == 3  # not changed
+    with pytest.raises(ValueError, match="count"):
+        greedy_choice(sets, covered, 5)
+
+
+def test_greedy_choice_never_covers_fewer_new_bins_than_the_first_candidates():
+    """Greedy alone loses to the first two here: it takes the six bins 1 ... 6 first, then at most 3 more
+    (9), while candidates 0 and 1 together hold 10; the choice falls back to them, and on random pools
+    it is never worse than the first candidates."""
+    trap = sets_of([1, 2, 3, 5, 7], [4, 6, 8, 10, 12], [1, 2, 3, 4, 5, 6])
+    covered = np.zeros(13, bool)
+    assert new_bins(trap, covered, [2, 1]) == 9 < new_bins(trap, covered, [0, 1]) == 10
+    assert greedy_choice(trap, covered, 2).tolist() == [0, 1]
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        n, count = int(rng.integers(2, 12)), int(rng.integers(1, 6))
+        count = min(count, n)
+        sets = sets_of(*[sorted(set(rng.integers(0, 40, rng.integers(0, 8)).tolist())) for _ in range(n)])
+        covered = rng.random(40) < 0.3
+        chosen = greedy_choice(sets, covered, count)
+        assert len(set(chosen.tolist())) == count
+        assert new_bins(sets, covered, chosen) >= new_bins(sets, covered, range(count))
+
+
+def test_candidate_bins_are_the_coverage_bins_of_each_candidate():
+    rng = np.random.default_rng(4)
+    steps = 47
+    poses = np.zeros((steps, 3))
+    poses[:, 0] = np.linspace(0, 4.6, steps)
+    positions = rng.uniform(-2.5, 5.0, size=(5, 2, steps, 2))
+    velocities = rng.uniform(-2.0, 2.0, size=(5, 2, steps, 2))
+    positions[3] = 100.0  # a candidate never in range hits no bin
+    sets = candidate_bins(poses, positions, velocities, 0.5)
+    assert len(sets) == 5 and len(sets[3]) == 0
+    for c in range(5):
+        points = np.stack(obstacle_components(poses, positions[c], velocities[c], 0.5), axis=-1).reshape(-1, 4)
+        binned = flat_bins(points, PAPER_BINS)
+        np.testing.assert_array_equal(sets[c], np.unique(binned.flat[binned.kept]))
+    with pytest.raises(ValueError, match="poses"):
+        candidate_bins(poses[:-1], positions, velocities, 0.5)

@@ -6,11 +6,13 @@ plan is what the decoder makes of known obstacles, so the right answer is known.
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 import torch
 
-from lfhcp_data.config.decoder import DecoderConfig
-from lfhcp_data.kernels.decoder import solve
+from lfhcp_data.kernels.decoder.decode import solve
+from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels.selection import (
     ACCEPTED,
     LOSS_RATIO,
@@ -22,7 +24,7 @@ from lfhcp_data.kernels.selection import (
     select,
 )
 
-DECODER = DecoderConfig()
+DECODER = DecoderParams()
 RADIUS = 0.5
 MIDDLE = 17  # reference point (2.4, 0)
 FAR = [20.0, 20.0]
@@ -65,7 +67,7 @@ def test_the_improvement_rule_stops_at_the_first_round_below_the_threshold():
     plan = window(twelve, [MIDDLE] * 12)
     free = run(plan, twelve, [MIDDLE] * 12, SelectionRules(max_obstacles=12, min_improvement=0.0))
     losses = [float(free.baseline_loss)] + free.loss_after[0].tolist()
-    gains = [(a - b) / a for a, b in zip(losses, losses[1:])]
+    gains = [(a - b) / a for a, b in itertools.pairwise(losses)]
     assert all(g > 0.4 for g in gains[:10])  # each copy pushes a little further
     for threshold in (0.52, 0.6, 0.7, 0.8):
         stop = next(i for i, g in enumerate(gains) if g < threshold)
@@ -146,3 +148,41 @@ def test_bad_inputs_are_value_errors():
         select(plan[0], plan[1], plan[2], torch.zeros(1, 0, 2, dtype=torch.float64), torch.zeros(1, 0, dtype=torch.int64), RADIUS, DECODER)
     with pytest.raises(ValueError, match="max_obstacles"):
         SelectionRules(max_obstacles=0)
+
+
+def test_the_public_ratio_keeps_a_window_the_paper_ratio_rejects():
+    """The public rule scores positions only, against the chord of the plan (LfH/eval.py:74, 122-130)."""
+    plan = window([[2.4, -0.6]], [MIDDLE])
+    weaker = [[2.4, -0.71]]  # 0.71 m from (2.4, 0) at t_crit: not too close, a partial explanation
+    paper = run(plan, weaker, [MIDDLE])
+    public = run(plan, weaker, [MIDDLE], SelectionRules(loss_ratio="public"))
+    assert int(paper.reason) == LOSS_RATIO and 0.1 < float(paper.ratio) < 0.2
+    assert int(public.reason) == ACCEPTED and float(public.ratio) < 0.1
+    assert float(paper.ratio) == pytest.approx(float(paper.final_loss) / float(paper.baseline_loss), rel=1e-12)
+    assert public.order.tolist() == paper.order.tolist()  # the rounds use the training loss either way
+
+
+def test_the_public_ratio_is_positions_only_against_the_chord():
+    reference, pos, vel = window([[2.4, -0.6]], [MIDDLE])
+    result = select(reference, pos, vel, torch.tensor([[[2.4, -0.8]]], dtype=torch.float64), torch.tensor([[MIDDLE]]),
+                    RADIUS, DECODER, SelectionRules(loss_ratio="public"))
+    decoded = solve(reference, torch.tensor([[[2.4, -0.8]]], dtype=torch.float64), RADIUS,
+                    one_hot_presence(torch.tensor([[MIDDLE]]), torch.float64), DECODER)
+    numerator = float(((pos - decoded.positions) ** 2).sum(dim=1).mean())  # sum over steps, mean over x, y
+    chord = pos[:, :1] + torch.linspace(0, 1, pos.shape[1], dtype=torch.float64)[None, :, None] * (pos[:, -1:] - pos[:, :1])
+    denominator = float(((chord - pos) ** 2).sum())  # sum over steps and over x, y
+    assert int(result.n_selected) == 1
+    assert float(result.ratio) == pytest.approx(numerator / denominator, rel=1e-9)
+
+
+def test_keeping_the_first_obstacle_turns_no_useful_obstacle_into_the_low_loss_keep():
+    """The public code appends round 0's best obstacle without the 1 % test (LfH/eval.py:76-84)."""
+    plan = window([[2.4, -0.75]], [MIDDLE])
+    useless = [[1.2, 0.89]]  # its push makes the loss worse
+    low_loss = SelectionRules(absolute_loss_keep=5.0)
+    paper = run(plan, useless, [9], low_loss)
+    public = run(plan, useless, [9], SelectionRules(absolute_loss_keep=5.0, keep_first_obstacle=True))
+    assert int(paper.n_selected) == 0 and int(paper.reason) == NO_USEFUL_OBSTACLE
+    assert int(public.n_selected) == 1 and float(public.final_loss) > float(public.baseline_loss)
+    assert float(public.final_loss) < 5.0 and int(public.reason) == ACCEPTED
+    assert int(run(plan, useless, [9], SelectionRules(keep_first_obstacle=True)).reason) == LOSS_RATIO

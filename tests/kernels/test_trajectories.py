@@ -13,13 +13,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from lfhcp_data.config.sample import SampleConfig
 from lfhcp_data.kernels.bspline import reference_offsets, reference_times
 from lfhcp_data.kernels.trajectories import (
     CRITICAL_NO_VALID_TRAJECTORY,
+    CRITICAL_TOO_FEW_IN_BATCH,
     CriticalFailure,
     CriticalSample,
     TrajectoryParams,
     aligned_fraction,
+    check_indices,
     command_directions,
     evaluate_motion,
     goal_directions,
@@ -27,9 +30,11 @@ from lfhcp_data.kernels.trajectories import (
     motion_positions,
     odometry_times,
     reference_clock_times,
+    sample_critical_batches,
     sample_critical_obstacles,
     sample_random_obstacles,
     sample_rng,
+    window_rng,
 )
 
 T = 233
@@ -282,6 +287,79 @@ def test_field_of_view_axis_heading_versus_velocity():
     )
     assert isinstance(by_velocity, CriticalSample)
     assert in_view_somewhere(by_velocity.positions, plan_xy, np.full(T, np.pi)).all()
+
+
+def test_the_velocity_axis_follows_the_recorded_velocity_when_given():
+    """The public code's axis is arctan2 of the recorded odometry velocity (render_demo_2D_mpi.py:740),
+    not of differences of the positions: a robot recorded standing with velocity (-1, 0) looks back."""
+    standing = np.zeros((T, 2))
+    crit, t_crit = np.array([[-12.0, 0.0]]), np.array([2.25])
+    params = TrajectoryParams(fov_axis="velocity")
+    from_positions = sample_critical_obstacles(sample_rng(6, 0, 0), crit, t_crit, standing, np.zeros(T), TIMES, params)
+    assert isinstance(from_positions, CriticalFailure) and from_positions.fov_rejections == (100,)  # standing: +x
+    recorded = np.tile([-1.0, 0.0], (T, 1))
+    from_velocity = sample_critical_obstacles(sample_rng(6, 0, 0), crit, t_crit, standing, np.zeros(T), TIMES, params, plan_vel=recorded)
+    assert isinstance(from_velocity, CriticalSample)
+    assert in_view_somewhere(from_velocity.positions, standing, np.full(T, np.pi)).all()
+
+
+def test_reference_steps_are_the_public_renderers_32():
+    steps = check_indices(T, "reference")
+    assert steps.tolist() == [int(k) for k in reference_offsets() if 0 <= k < T]
+    assert len(steps) == 32 and steps[0] == 0 and steps[-1] == 232 and steps[:4].tolist() == [0, 8, 15, 22]
+    assert check_indices(T, "plan").tolist() == list(range(T))
+
+
+def test_checking_only_the_reference_steps_admits_a_touch_between_them():
+    """0.64 m beside the plan at step 4 (t = 0.08 s), between reference steps 0 and 8: within radius +
+    clearance (0.65 m) there whatever the heading, so every candidate fails at every plan step, while
+    those moving away are clear at the reference steps (render_demo_2D_mpi.py:484-485, 535-540)."""
+    plan_xy, yaw = np.stack([TIMES, np.zeros(T)], axis=-1), np.zeros(T)
+    crit, t_crit = np.array([[0.08, 0.64]]), np.array([0.08])
+    every = sample_critical_obstacles(sample_rng(1, 0, 0), crit, t_crit, plan_xy, yaw, TIMES)
+    assert isinstance(every, CriticalFailure) and every.clearance_rejections == (100,)
+    reference = sample_critical_obstacles(sample_rng(1, 0, 0), crit, t_crit, plan_xy, yaw, TIMES, TrajectoryParams(check_steps="reference"))
+    assert isinstance(reference, CriticalSample)
+    steps = check_indices(T, "reference")
+    assert min_surface_distance(reference.positions[:, steps], plan_xy[steps]).min() > 0.15
+    assert min_surface_distance(reference.positions, plan_xy).min() <= 0.15
+
+
+LATERAL = (np.array([[1.95, 0.7]]), np.array([1.95]))  # about 23 % of the candidates keep clear
+
+
+def test_the_public_batch_rule_drops_a_window_the_per_sample_rule_keeps():
+    """S2 valid draws of one obstacle within one batch of 100 (render_demo_2D_mpi.py:504-559): with
+    about 23 valid in 100, S2 = 20 passes and S2 = 50 fails in all 11 batches, while one valid
+    candidate of 100 per sample is easy."""
+    plan_xy, yaw = np.stack([TIMES, np.zeros(T)], axis=-1), np.zeros(T)
+    per_sample = [sample_critical_obstacles(sample_rng(3, 9, s), *LATERAL, plan_xy, yaw, TIMES) for s in range(50)]
+    assert all(isinstance(x, CriticalSample) for x in per_sample)
+    fifty = sample_critical_batches(window_rng(3, 9), *LATERAL, plan_xy, yaw, TIMES, 50)
+    assert isinstance(fifty, CriticalFailure) and fifty.reason == CRITICAL_TOO_FEW_IN_BATCH and fifty.obstacles == (0,)
+    assert 100 - fifty.clearance_rejections[0] < 50
+    twenty = sample_critical_batches(window_rng(3, 9), *LATERAL, plan_xy, yaw, TIMES, 20)
+    assert isinstance(twenty, tuple) and len(twenty) == 20
+
+
+def test_batch_samples_are_the_valid_draws_of_one_batch_in_draw_order():
+    plan_xy, yaw = arc_plan()
+    samples = sample_critical_batches(window_rng(4, 2), CRIT_XY[:3], T_CRIT[:3], plan_xy, yaw, TIMES, 10)
+    assert isinstance(samples, tuple) and len(samples) == 10
+    tries = np.stack([s.tries for s in samples])  # (10, 3), 1-based over the window's draws
+    assert (np.diff(tries, axis=0) > 0).all()
+    batch = (tries - 1) // 100
+    assert (batch == batch[0]).all()  # every sample from the same batch
+    for s in samples:
+        velocity = s.speed[:, None] * np.stack([np.cos(s.heading), np.sin(s.heading)], axis=-1)
+        np.testing.assert_allclose(s.positions, evaluate_motion(CRIT_XY[:3], T_CRIT[:3], velocity, TIMES)[0], atol=1e-12)
+        for i in range(3):  # through its critical point at t_crit
+            np.testing.assert_array_equal(motion_positions(CRIT_XY[i], T_CRIT[i], velocity[i], T_CRIT[i : i + 1])[0], CRIT_XY[i])
+        assert (min_surface_distance(s.positions, plan_xy) > 0.15).all()
+        assert in_view_somewhere(s.positions, plan_xy, yaw).all()
+        assert ((s.speed >= 1.0) & (s.speed <= 2.0)).all()
+    again = sample_critical_batches(window_rng(4, 2), CRIT_XY[:3], T_CRIT[:3], plan_xy, yaw, TIMES, 10)
+    assert all(np.array_equal(a.positions, b.positions) for a, b in zip(samples, again))
 
 
 def test_full_circle_field_of_view_sees_everything():
@@ -546,8 +624,17 @@ def test_open_space_rejects_bad_shapes():
         {"open_space_min_cosine": 1.5},
         {"open_space_min_fraction": -0.1},
         {"accel_max": float("nan")},
+        {"check_steps": "scan"},
+        {"selection": "coverage", "validity": "public_batches"},
+        {"validity": "public_batches", "samples_per_window": 150},
+        {"pool_factor": 0},
     ],
 )
-def test_params_reject_bad_values(kwargs):
+def test_the_configuration_refuses_bad_values(kwargs):
     with pytest.raises(ValueError):
-        TrajectoryParams(**kwargs)
+        SampleConfig.model_validate(kwargs)
+
+
+def test_the_configurations_defaults_are_the_kernels():
+    assert SampleConfig().trajectory_params() == TrajectoryParams()
+    assert SampleConfig(motion_order=3, fov_axis="velocity").trajectory_params() == TrajectoryParams(motion_order=3, fov_axis="velocity")

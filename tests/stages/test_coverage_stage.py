@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -12,32 +13,36 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+import zarr
 from rich.console import Console
 
 from lfhcp_data.config.coverage import CoverageConfig
 from lfhcp_data.dataset.format import BEAMS, CRITICAL, EMPTY, MAX_RANGE_MM, RANDOM, SAMPLES_SCHEMA, STEPS
 from lfhcp_data.dataset.info import DcsSummary
-from lfhcp_data.dataset.reader import open_group
-from lfhcp_data.dataset.synthetic import SyntheticSpec, write_synthetic
 from lfhcp_data.dataset.writer import create_dataset, write_samples, write_shard
 from lfhcp_data.errors import InputError
-from lfhcp_data.kernels.coverage import COMPONENTS, PAPER_BINS, PAPER_SUBSETS, CoverageAccumulator, obstacle_components
-from lfhcp_data.stages.base import RunOptions, StageContext
+from lfhcp_data.kernels.coverage import AUTHORS_BINS, COMPONENTS, PAPER_BINS, PAPER_SUBSETS, CoverageAccumulator, obstacle_components, shift_bearings
+from lfhcp_data.layout import COVERAGE_DOCUMENT, COVERAGE_TABLE, FILTER_DRAWS, WINDOW_ARRAYS
+from lfhcp_data.stages.base import StageContext
 from lfhcp_data.stages.coverage import (
-    COVERAGE_FILE,
-    COVERAGE_TABLE_FILE,
+    PAPER_TABLE_II,
     CoverageStage,
     CoverageTask,
     Grids,
     GridSpec,
     dataset_coverage,
+    headline,
     open_source,
     stream_grids,
     summarize,
     task_grids,
 )
+from lfhcp_data.stages.coverage.authors import window_yaw_deg
+from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.store.manifest import StageManifest
 from lfhcp_data.store.run import RunDir
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, write_synthetic
+from tests.factories import NO_CODE
 
 RADIUS = 0.5
 
@@ -161,7 +166,7 @@ def synthetic(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def in_memory(folder: Path, kind_wanted: int = CRITICAL) -> CoverageAccumulator:
     """The reference: every array read whole, one update with every obstacle-step of the wanted kind."""
-    group = open_group(str(folder))
+    group = zarr.open_group(str(folder / "dataset.zarr"), mode="r")
     pose, pos, vel, kind, radius = (group[n][:] for n in ("pose", "obstacles", "obstacle_velocity", "obstacle_kind", "obstacle_radius"))
     ids = pq.read_table(folder / "samples.parquet").column("sample_id").to_numpy()
     parts = obstacle_components(pose[:, None], pos, vel, radius[..., None])  # 4 x (n, K, T)
@@ -186,7 +191,7 @@ def test_streaming_is_independent_of_workers_and_order(synthetic: Path):
     serial = summarize(stream_grids(source, config), source, config)
     assert summarize(stream_grids(source, config, workers=2), source, config) == serial
     spec = GridSpec.of(config)
-    tasks = [CoverageTask(source.url, {}, a, min(a + 7, source.n_sequences), source.sample_id[a : a + 7], spec) for a in range(0, source.n_sequences, 7)]
+    tasks = [CoverageTask(source.url, source.layout, a, min(a + 7, source.n_sequences), source.sample_id[a : a + 7], spec) for a in range(0, source.n_sequences, 7)]
     backwards = spec.empty()
     for task in reversed(tasks):
         backwards.merge(Grids.from_arrays(task_grids(task)))
@@ -221,29 +226,91 @@ def test_random_obstacles_never_change_the_headline(tmp_path: Path):
 # ---------------------------------------------------------------- the stage and its files
 
 
-def test_stage_writes_coverage_json_and_parquet(synthetic: Path, tmp_path: Path):
+WORLD_YAW = np.array([10.0, 50.0, -120.0, 170.0, 95.0, -30.0, 0.0, 135.0])  # deg, the synthetic dataset's 8 windows
+
+
+def stage_run(tmp_path: Path, synthetic: Path, accepted: np.ndarray, config: CoverageConfig | None = None):
+    """The coverage stage on a run whose render folder is ``synthetic``, whose windows' base poses have
+    WORLD_YAW and whose filter accepted ``accepted`` (8,) bool; returns (stage result, output folder)."""
     run = RunDir(tmp_path)
-    render = run.stage_dir("render")
-    render.parent.mkdir(parents=True, exist_ok=True)
-    render.symlink_to(synthetic, target_is_directory=True)
-    manifest = StageManifest(stage="render", code_version="1", fingerprint="a" * 64, config={}, inputs={}, outputs=[],
-                             wall_time_s=0.0, package_version="test", created_at=datetime.now(UTC))
+    shutil.copytree(synthetic, run.stage_dir("render"))  # a copy: readers refuse a linked folder
+    half = np.radians(WORLD_YAW) / 2
+    ori = np.zeros((8, 233, 4), np.float32)
+    ori[:, :, 2], ori[:, :, 3] = np.sin(half)[:, None], np.cos(half)[:, None]  # x y z w: a turn about z
+    group = zarr.open_group(str(run.stage_dir("window") / WINDOW_ARRAYS), mode="w")
+    group.create_array("odom_ori", data=ori)
+    run.stage_dir("filter").mkdir()
+    pq.write_table(pa.table({"window_id": np.arange(8), "sample": np.zeros(8, np.int32), "accepted": accepted}),
+                   run.stage_dir("filter") / FILTER_DRAWS)
+    manifests = {name: StageManifest(stage=name, code=NO_CODE, fingerprint=c * 64, config={}, inputs={}, outputs=[], wall_time_s=0.0,
+                                     package_version="test", created_at=datetime.now(UTC)) for name, c in (("window", "c"), ("filter", "d"), ("render", "a"))}
     out = run.begin("coverage", "b" * 64)
-    result = CoverageStage().run(StageContext(run, out, CoverageConfig(), {"render": manifest}, RunOptions(console=Console(quiet=True))))
-    document = json.loads((out / COVERAGE_FILE).read_text())
+    return CoverageStage().run(StageContext(run, out, config or CoverageConfig(), manifests, RunOptions(console=Console(quiet=True)))), out
+
+
+def test_stage_writes_coverage_json_and_parquet(synthetic: Path, tmp_path: Path):
+    result, out = stage_run(tmp_path, synthetic, np.ones(8, bool))
+    document = json.loads((out / COVERAGE_DOCUMENT).read_text())
     assert list(document)[:3] == ["subsets", "curve", "points"]
     assert [s["components"] for s in document["subsets"]] == [list(s) for s in PAPER_SUBSETS]
     assert document["subsets"][0]["components"] == list(COMPONENTS) and set(document["subsets"][0]) == {"components", "dcs"}
     assert all(set(p) == {"samples", "dcs"} for p in document["curve"])
-    assert {"random", "pairs", "authors_grid", "bins", "samples_per_window"} <= set(document)
+    assert {"random", "pairs", "authors_grid", "authors_frame", "bins", "samples_per_window"} <= set(document)
     assert DcsSummary.model_validate({"dcs": document["subsets"][0]["dcs"], "subsets": document["subsets"], "curve": document["curve"]})
-    table = pq.read_table(out / COVERAGE_TABLE_FILE)
+    table = pq.read_table(out / COVERAGE_TABLE)
     assert table.num_rows == 15 and table.column("components").to_pylist()[0] == "r,theta,s,psi"
-    assert table.column("paper_dcs").to_pylist()[0] == 62.21
+    assert table.column("paper_dcs").to_pylist() == [None] * 15  # S2 = 12: nothing is computed the paper's way
+    assert table.column("authors_frame_dcs").to_pylist()[0] == document["authors_frame"]["subsets"][0]["dcs"]
     bins = table.column("joint_bins").to_pylist()
     assert bins[0] == 984_960 and bins[-1] == 72 and math.prod(b.n_bins for b in PAPER_BINS) == bins[0]
     assert table.column("occupied_bins").to_pylist()[0] == round(document["subsets"][0]["dcs"] * 984_960 / 100)
     assert result.counts["dcs"] == document["subsets"][0]["dcs"] and result.extra == {"samples_per_window": 12}
+    assert result.counts["dcs_authors_frame"] == document["authors_frame"]["subsets"][0]["dcs"]
+
+
+def test_the_authors_frame_turns_every_4th_accepted_windows_bearings_by_its_world_yaw(synthetic: Path, tmp_path: Path):
+    accepted = np.array([True, False, True, True, True, False, True, True])  # ranks 0 and 4: windows 0 and 6
+    np.testing.assert_array_equal(np.isfinite(window_yaw_deg_of(tmp_path / "probe", synthetic, accepted)), [1, 0, 0, 0, 0, 0, 1, 0])
+    _, out = stage_run(tmp_path / "run", synthetic, accepted)
+    frame = json.loads((out / COVERAGE_DOCUMENT).read_text())["authors_frame"]
+    group = zarr.open_group(str(synthetic / "dataset.zarr"), mode="r")
+    pose, pos, vel, kind, radius = (group[n][:] for n in ("pose", "obstacles", "obstacle_velocity", "obstacle_kind", "obstacle_radius"))
+    samples = pq.read_table(synthetic / "samples.parquet")
+    window, ids = samples.column("window_id").to_numpy(), samples.column("sample_id").to_numpy()
+    comps = np.stack(obstacle_components(pose[:, None], pos, vel, radius[..., None]), axis=-1)  # (n, K, T, 4)
+    reference = CoverageAccumulator(AUTHORS_BINS)
+    for w in (0, 6):
+        rows = (window == w)[:, None] & (kind == CRITICAL)
+        turned = shift_bearings(comps[rows], WORLD_YAW[w])
+        reference.update(turned.reshape(-1, 4), np.repeat(np.broadcast_to(ids[:, None], kind.shape)[rows], STEPS))
+    assert [s["dcs"] for s in frame["subsets"]] == [d for _, d in reference.dcs_table()]
+    assert frame["windows"] == 2 and frame["sequences"] == 24 and frame["samples_below"] == 50
+    assert frame["differs"] == "S2 = 12 (the paper's 50)" and all(s["paper"] is None for s in frame["subsets"]) and frame["paper_curve"] is None
+    assert "diagnostic" in frame["label"] and "[0, 1]" in frame["paper_note"]
+    assert [p["samples"] for p in frame["curve"]] == [1, 2, 5, 10, 12]
+
+
+def window_yaw_deg_of(root: Path, synthetic: Path, accepted: np.ndarray) -> np.ndarray:
+    stage_run(root, synthetic, accepted)
+    return window_yaw_deg(RunDir(root).stage_dir("window"), RunDir(root).stage_dir("filter"))
+
+
+def test_the_paper_is_quoted_only_beside_the_diagnostic_computed_its_way(tmp_path: Path):
+    folder = tmp_path / "fifty"
+    write_synthetic(folder, SyntheticSpec(windows=8, samples_per_window=50, seed=4), rows_per_chunk=50, rows_per_shard=200)
+    _, out = stage_run(tmp_path / "run", folder, np.ones(8, bool))
+    doc = json.loads((out / COVERAGE_DOCUMENT).read_text())
+    frame = doc["authors_frame"]
+    assert frame["differs"] is None
+    assert [s["paper"] for s in frame["subsets"]] == [PAPER_TABLE_II[tuple(s["components"])][0] for s in frame["subsets"]]
+    assert [p["samples"] for p in frame["paper_curve"]] == [10, 20, 50, 100] and frame["paper_curve"][2]["dcs"] == 62.21
+    assert all(r["paper"] is None for r in doc["authors_grid"]["subsets"]) and doc["authors_grid"]["paper_curve"] is None
+    assert pq.read_table(out / COVERAGE_TABLE).column("paper_dcs").to_pylist()[0] == 62.21
+    published = dataset_coverage(str(folder), CoverageConfig())  # a dataset alone has no world yaw
+    assert published.authors_frame is None and "window and filter stages" in published.authors_frame_unavailable
+    line = headline(published)
+    assert "62.21" in line and "authors' frame at S2 = 50" in line and "diagnostic" not in line
+    assert dataset_coverage(str(folder), CoverageConfig(authors_frame=False)).authors_frame_unavailable is None
 
 
 def test_not_a_dataset_is_an_input_error(tmp_path: Path, synthetic: Path):
@@ -251,10 +318,15 @@ def test_not_a_dataset_is_an_input_error(tmp_path: Path, synthetic: Path):
         open_source(str(tmp_path))
     broken = tmp_path / "broken"
     broken.mkdir()
-    (broken / "dataset.zarr").symlink_to(synthetic / "dataset.zarr", target_is_directory=True)
+    shutil.copytree(synthetic / "dataset.zarr", broken / "dataset.zarr")
     pq.write_table(pq.read_table(synthetic / "samples.parquet").slice(0, 10), broken / "samples.parquet")
-    with pytest.raises(InputError, match="one row per row of samples.parquet"):
+    with pytest.raises(InputError, match="samples.parquet: rows: 10 rows, but the arrays hold 96 sequences"):
         open_source(str(broken))
+    linked = tmp_path / "linked"
+    linked.mkdir()
+    (linked / "dataset.zarr").symlink_to(synthetic / "dataset.zarr", target_is_directory=True)
+    with pytest.raises(InputError, match="linked/dataset.zarr: file: is a symbolic link"):
+        open_source(str(linked))
 
 
 def test_an_empty_dataset_scores_zero(tmp_path: Path):
@@ -275,7 +347,7 @@ def test_config_rejects_bad_values(bad):
 
 
 def test_samples_without_sample_ids_are_an_input_error(tmp_path: Path, synthetic: Path):
-    (tmp_path / "dataset.zarr").symlink_to(synthetic / "dataset.zarr", target_is_directory=True)
+    shutil.copytree(synthetic / "dataset.zarr", tmp_path / "dataset.zarr")
     pq.write_table(pq.read_table(synthetic / "samples.parquet").drop_columns(["sample_id"]), tmp_path / "samples.parquet")
-    with pytest.raises(InputError, match="samples.parquet: sample_id: unreadable"):
+    with pytest.raises(InputError, match="samples.parquet: schema: columns"):
         open_source(str(tmp_path))

@@ -11,8 +11,8 @@ from rich.console import Console
 
 from lfhcp_data.config.pipeline import load_pipeline
 from lfhcp_data.kernels.selection import REASONS
-from lfhcp_data.stages.base import RunOptions
-from lfhcp_data.stages.filter import CRITICAL_POINTS_FILE, WINDOWS_FILE
+from lfhcp_data.layout import CRITICAL_POINTS, FILTER_DRAWS
+from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store.run import RunDir
 
@@ -26,11 +26,11 @@ ALL = ["ingest", "window", "hallucinate", "filter"]
 
 
 def run(root, overrides=(), stages=ALL):
-    config, _ = load_pipeline("quick", [*TINY, *overrides])
+    config = load_pipeline("quick", [*TINY, *overrides]).config
     return run_stages(RunDir(root), config, RunOptions(console=Console(quiet=True)), stages)[-1]
 
 
-pytestmark = pytest.mark.usefixtures("one_torch_thread")
+pytestmark = [pytest.mark.integration, pytest.mark.usefixtures("one_torch_thread")]  # training h_psi
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +40,7 @@ def filtered(tmp_path_factory):
 
 
 def tables(root):
-    return pl.read_parquet(root / "filter" / WINDOWS_FILE), pl.read_parquet(root / "filter" / CRITICAL_POINTS_FILE)
+    return pl.read_parquet(root / "filter" / FILTER_DRAWS), pl.read_parquet(root / "filter" / CRITICAL_POINTS)
 
 
 def test_windows_and_critical_points_agree(filtered):
@@ -77,7 +77,7 @@ def test_windows_and_critical_points_agree(filtered):
 
 def test_the_same_config_gives_the_same_tables_and_retries_only_add_acceptances(filtered, tmp_path):
     root, manifest = filtered
-    before = {name: (root / "filter" / name).read_bytes() for name in (WINDOWS_FILE, CRITICAL_POINTS_FILE)}
+    before = {name: (root / "filter" / name).read_bytes() for name in (FILTER_DRAWS, CRITICAL_POINTS)}
     shutil.rmtree(root / "filter")
     again = run(root, (), ["filter"])
     assert again.fingerprint == manifest.fingerprint
@@ -92,3 +92,50 @@ def test_the_same_config_gives_the_same_tables_and_retries_only_add_acceptances(
     assert retried.counts["acceptance_rate"] >= manifest.counts["acceptance_rate"]
     accepted = windows.filter(pl.col("accepted"))
     assert set(zip(points["window_id"], points["sample"])) == set(zip(accepted["window_id"], accepted["sample"]))
+
+
+def upstream_copy(root, dest):
+    """A run at ``dest`` holding ``root``'s stages up to hallucinate (the module's run is changed by other tests)."""
+    for name in ("ingest", "window", "hallucinate"):
+        shutil.copytree(root / name, dest / name)
+    return dest
+
+
+def test_the_ratio_column_is_the_paper_ratio_and_the_manifest_counts_the_verdicts_near_the_threshold(filtered, tmp_path):
+    copy = upstream_copy(filtered[0], tmp_path / "run")
+    manifest = run(copy, (), ["filter"])
+    windows, _ = tables(copy)
+    ratio = windows["loss_ratio"].to_numpy()
+    np.testing.assert_allclose(ratio, (windows["final_loss"] / windows["baseline_loss"]).to_numpy(), rtol=1e-12)
+    assert ((ratio <= 0.9) | ~windows["accepted"].to_numpy()).all()
+    offset = np.abs(ratio / 0.9 - 1)
+    assert manifest.counts["ratio_within_1pct_of_threshold"] == (offset <= 0.01).sum()
+    assert manifest.counts["ratio_within_5pct_of_threshold"] == (offset <= 0.05).sum()
+
+
+def test_the_public_rules_judge_by_their_own_ratio_and_always_keep_a_first_obstacle(filtered, tmp_path):
+    copy = upstream_copy(filtered[0], tmp_path / "run")
+    paper = run(upstream_copy(filtered[0], tmp_path / "paper"), (), ["filter"])
+    public = ["filter.loss_ratio=public", "filter.keep_first_obstacle=true", "filter.absolute_loss_keep=0.5"]
+    run(copy, public, ["filter"])
+    windows, _ = tables(copy)
+    assert (windows["n_selected"] >= 1).all() and "no_useful_obstacle" not in set(windows["reason"])
+    ratio, final = windows["loss_ratio"].to_numpy(), windows["final_loss"].to_numpy()
+    judged = windows["reason"].is_in(["accepted", "loss_ratio"]).to_numpy()
+    np.testing.assert_array_equal(windows["accepted"].to_numpy()[judged], ((ratio <= 0.9) | (final <= 0.5))[judged])
+    paper_windows, _ = tables(tmp_path / "paper")
+    assert not np.allclose(ratio, paper_windows["loss_ratio"].to_numpy())  # positions against the chord, not the paper's ratio
+    assert paper.counts["rejected_no_useful_obstacle"] > 0  # the paper's rule does reject some windows keep_first keeps
+
+
+def test_a_window_stride_evaluates_every_kth_window_and_sample_follows_it(filtered, tmp_path):
+    copy = upstream_copy(filtered[0], tmp_path / "run")
+    stride = ["filter.window_stride=3", "sample.samples_per_window=2", "sample.random_obstacles=false"]
+    result = run(copy, stride, ["filter", "sample"])
+    windows, points = tables(copy)
+    assert windows["window_id"].to_list() == list(range(0, 157, 3))
+    assert set(points["window_id"]) <= set(range(0, 157, 3))
+    outcomes = pl.read_parquet(copy / "sample" / "windows.parquet")
+    assert outcomes["window_id"].to_list() == list(range(0, 157, 3)) and result.stage == "sample"
+    sequences = pl.read_parquet(copy / "sample" / "sequences.parquet")
+    assert set(sequences["window_id"]) <= set(range(0, 157, 3))

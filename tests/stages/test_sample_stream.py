@@ -9,18 +9,15 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
+from lfhcp_data.layout import BUILDING, COMPLETE, SAMPLE_OBSTACLES, SAMPLE_OUTCOMES, SAMPLE_SEQUENCES, SCRATCH
 from lfhcp_data.stages import sample
-from lfhcp_data.stages.sample import (
-    OBSTACLES_FILE,
-    SEQUENCES_FILE,
-    WINDOWS_FILE,
-)
-from lfhcp_data.store.paths import BUILDING, COMPLETE, SCRATCH
-from tests.cli.test_generate import TINY, invoke
+from tests.runs import TINY, invoke
+
+pytestmark = pytest.mark.integration  # whole pipeline runs
 
 ARGS = [*TINY, "--set", "filter.max_loss_ratio=10", "--set", "sample.samples_per_window=40"]
 UPSTREAM = ("ingest", "window", "hallucinate", "filter")
-TABLES = (SEQUENCES_FILE, OBSTACLES_FILE, WINDOWS_FILE)
+TABLES = (SAMPLE_SEQUENCES, SAMPLE_OBSTACLES, SAMPLE_OUTCOMES)
 SMALL_GROUPS = 64
 
 
@@ -65,13 +62,13 @@ def test_the_task_split_never_changes_the_bytes_of_the_three_tables(upstream, tm
         assert (one / name).read_bytes() == (many / name).read_bytes(), f"{name} differs between task splits"
         sizes = group_sizes(one / name)
         assert all(n == SMALL_GROUPS for n in sizes[:-1]) and 0 < sizes[-1] <= SMALL_GROUPS, (name, sizes)
-    assert len(group_sizes(one / OBSTACLES_FILE)) > 1
-    windows = pq.read_table(one / WINDOWS_FILE)
+    assert len(group_sizes(one / SAMPLE_OBSTACLES)) > 1
+    windows = pq.read_table(one / SAMPLE_OUTCOMES)
     assert windows.num_rows > 3 * 2  # windows_per_task=3 really made several tasks
     assert windows.column("window_id").to_pylist() == list(range(windows.num_rows))
-    sequences = pq.read_table(one / SEQUENCES_FILE)
+    sequences = pq.read_table(one / SAMPLE_SEQUENCES)
     assert sequences.column("candidate_id").to_pylist() == list(range(sequences.num_rows))  # global ids, in order
-    obstacle_ids = pq.read_table(one / OBSTACLES_FILE, columns=["candidate_id"]).column(0).to_numpy()
+    obstacle_ids = pq.read_table(one / SAMPLE_OBSTACLES, columns=["candidate_id"]).column(0).to_numpy()
     assert (obstacle_ids[1:] >= obstacle_ids[:-1]).all() and obstacle_ids.max() < sequences.num_rows
 
     a, b = (json.loads((d / "manifest.json").read_text()) for d in (one, many))
@@ -120,6 +117,24 @@ def test_with_several_filter_draws_a_window_takes_the_points_of_its_first_accept
     points = pq.read_table(run / "filter" / "critical_points.parquet").to_pylist()
     expected = {w: sum(1 for p in points if p["window_id"] == w and p["sample"] == s) for w, s in first.items()}
     assert any(sum(1 for r in slots if r["window_id"] == w and r["accepted"]) > 1 for w in first), "no window with two accepted draws"
-    sequences = pq.read_table(run / "sample" / SEQUENCES_FILE).to_pylist()
+    sequences = pq.read_table(run / "sample" / SAMPLE_SEQUENCES).to_pylist()
     got = {r["window_id"]: r["n_critical"] for r in sequences if r["kind"] == "critical"}
     assert got == {w: n for w, n in expected.items() if w in got} and set(got) <= set(first)
+
+
+def test_coverage_guided_sampling_is_independent_of_the_task_split_and_beats_the_first_draws(upstream, tmp_path):
+    guided = ("--set", "sample.selection=coverage", "--set", "sample.pool_factor=3", "--set", "sample.samples_per_window=6")
+    one = sample_in_copy(upstream, tmp_path / "per64", *guided)
+    many = sample_in_copy(upstream, tmp_path / "per3", *guided, "--set", "sample.windows_per_task=3")
+    for name in TABLES:
+        assert (one / name).read_bytes() == (many / name).read_bytes(), f"{name} differs between task splits"
+    manifest = json.loads((one / "manifest.json").read_text())
+    curves = manifest["extra"]["selection_curves"]
+    assert [s for s, _ in curves["random"]] == [1, 2, 5, 6] == [s for s, _ in curves["coverage"]]
+    assert curves["coverage"][-1][1] >= curves["random"][-1][1] > 0
+    sequences = pq.read_table(one / SAMPLE_SEQUENCES).to_pylist()
+    critical = [r for r in sequences if r["kind"] == "critical"]
+    assert max(r["draw"] for r in critical) >= 6 and all(0 <= r["draw"] < 18 for r in critical)
+    plain = sample_in_copy(upstream, tmp_path / "random", "--set", "sample.samples_per_window=6")
+    outcomes = [pq.read_table(d / SAMPLE_OUTCOMES) for d in (one, plain)]
+    assert outcomes[0].equals(outcomes[1])  # the same windows kept and dropped, the same counts

@@ -6,7 +6,9 @@ shard, into a `CoverageAccumulator`; shards can be reduced in parallel with `mer
 accumulator keeps one int32 per joint bin (the smallest sample id that hit it), from which come
 the DCS of all 15 component subsets (`dcs_table`, the paper's Table II) and the samples-vs-coverage
 curve (`curve`). `pair_components` and `PairCoverageAccumulator` do the same for the two nearest
-obstacles at a step.
+obstacles at a step; `shift_bearings` turns bearings and headings by a window's world yaw for the
+authors'-frame diagnostic. The coverage-guided choice of samples is
+`lfhcp_data.kernels.coverage.guided`.
 
 Example::
 
@@ -31,7 +33,7 @@ from lfhcp_data.kernels.coverage.accumulators import (
     pair_bins,
 )
 from lfhcp_data.kernels.coverage.bins import AUTHORS_BINS, EDGE_TOLERANCE, PAPER_BINS, BinSpec
-from lfhcp_data.kernels.coverage.components import obstacle_components, pair_components
+from lfhcp_data.kernels.coverage.components import obstacle_components, pair_components, shift_bearings
 from lfhcp_data.kernels.coverage.grid import NEVER, MinIdGrid
 
 __all__ = [
@@ -49,4 +51,5 @@ __all__ = [
     "obstacle_components",
     "pair_bins",
     "pair_components",
+    "shift_bearings",
 ]

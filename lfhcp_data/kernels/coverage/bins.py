@@ -24,7 +24,14 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from lfhcp_data.config.coverage import TABLE_I
+TABLE_I: dict[str, tuple[float, float, float]] = {
+    "r": (0.15, 2.0, 0.1),
+    "theta": (-180.0, 180.0, 5.0),
+    "s": (1.0, 2.0, 0.1),
+    "psi": (-180.0, 180.0, 5.0),
+}
+"""The paper's Table I, (low, high, resolution) per component in METHOD.md's order r, theta, s, psi:
+PAPER_BINS below and the defaults of ``lfhcp_data.config.coverage.CoverageConfig``."""
 
 EDGE_TOLERANCE = 1e-6
 """Values this many bin widths (or fewer) below an interior edge fall in the bin above it."""
@@ -146,20 +153,20 @@ def flat_bins(points: np.ndarray, bins: Sequence[BinSpec]) -> Binned:
         flat *= spec.n_bins
         flat += _bin_of(columns[k], spec, scratch)
     flat = np.where(kept, flat, np.int32(math.prod(b.n_bins for b in bins)))
-    if missing.any():
-        out_of_bounds_by = np.count_nonzero(~inside & ~missing, axis=1)
-    else:
-        out_of_bounds_by = n_points - np.count_nonzero(inside, axis=1)
+    # a missing component is not out of bounds; without missing values the cheaper count suffices
+    out_of_bounds_by = np.count_nonzero(~inside & ~missing, axis=1) if missing.any() else n_points - np.count_nonzero(inside, axis=1)
     return Binned(flat, kept, missing, np.asarray(out_of_bounds_by, dtype=np.int64))
 
 
-PAPER_BINS: tuple[BinSpec, BinSpec, BinSpec, BinSpec] = tuple(
-    BinSpec(name, *TABLE_I[name]) for name in ("r", "theta", "s", "psi")
-)  # type: ignore[assignment]
+def _table_i_grid(rule: Rule) -> tuple[BinSpec, BinSpec, BinSpec, BinSpec]:
+    """Table I's r, theta, s, psi bins under ``rule``."""
+    r, theta, s, psi = (BinSpec(name, *TABLE_I[name], rule=rule) for name in ("r", "theta", "s", "psi"))
+    return r, theta, s, psi
+
+
+PAPER_BINS = _table_i_grid("method")
 """The paper's Table I (``config.coverage.TABLE_I``, also the coverage stage's defaults): r (m),
 theta (deg), s (m/s), psi (deg); 19 x 72 x 10 x 72 = 984,960 bins."""
 
-AUTHORS_BINS: tuple[BinSpec, BinSpec, BinSpec, BinSpec] = tuple(
-    BinSpec(b.name, b.low, b.high, b.resolution, rule="authors") for b in PAPER_BINS
-)  # type: ignore[assignment]
+AUTHORS_BINS = _table_i_grid("authors")
 """Table I's bounds on the authors' notebook grid: 19 x 73 x 11 x 73 = 1,113,761 bins."""

@@ -74,6 +74,25 @@ def obstacle_components(
     return r, theta, s, psi
 
 
+def shift_bearings(components: np.ndarray, yaw_deg: np.ndarray | float) -> np.ndarray:
+    """The components (..., 4) r, theta, s, psi with theta and psi turned by -yaw_deg, float64 (..., 4).
+
+    yaw_deg broadcasts against the leading shape (...). Both angles become ``angle - yaw_deg``
+    wrapped into (-180, 180]; r and s are unchanged; NaN stays NaN. With yaw_deg the world yaw of a
+    window's base pose this gives the bearings and headings the public code's coverage inputs
+    carried (``LfD_2D/render_demo_2D_mpi.py:317-321`` saves the robot's world yaw ``sd_psi``
+    before the base yaw is removed): a diagnostic, not the robot frame.
+    """
+    comp = np.array(components, dtype=np.float64)
+    if comp.ndim == 0 or comp.shape[-1] != 4:
+        raise ValueError(f"components must have shape (..., 4) (r, theta, s, psi), got {comp.shape}")
+    yaw = np.asarray(yaw_deg, dtype=np.float64)
+    for column in (1, 3):
+        turned = np.mod(comp[..., column] - yaw, 360.0)
+        comp[..., column] = np.where(turned > 180.0, turned - 360.0, turned)
+    return comp
+
+
 def pair_components(components: np.ndarray) -> np.ndarray:
     """(r, theta) of the two nearest obstacles at each step, for the multi-obstacle coverage.
 

@@ -17,11 +17,11 @@ from __future__ import annotations
 import math
 import operator
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Self
+from typing import Self, cast
 
 import numpy as np
 
-from lfhcp_data.kernels.coverage.bins import BinSpec, flat_bins
+from lfhcp_data.kernels.coverage.bins import BinSpec, Rule, flat_bins
 
 NEVER = int(np.iinfo(np.int32).max)
 """min_id of a bin no point has hit; sample ids must be below it."""
@@ -151,7 +151,7 @@ class MinIdGrid:
             )
         grid = cls(
             [
-                BinSpec(name, float(low), float(high), float(res), rule)  # type: ignore[arg-type]
+                BinSpec(name, float(low), float(high), float(res), cast(Rule, rule))  # BinSpec refuses any other rule
                 for name, (low, high, res), rule in zip(names, params, rules)
             ]
         )

@@ -12,7 +12,7 @@ import numpy as np
 
 from lfhcp_data.kernels.bspline import ODOM_HZ, PLAN_STEPS, reference_offsets, reference_times
 
-from .params import FovAxis
+from .params import CheckSteps, FovAxis
 
 
 def odometry_times(plan_steps: int = PLAN_STEPS, odom_hz: int = ODOM_HZ) -> np.ndarray:
@@ -120,20 +120,38 @@ def check_plan(
 
 
 def view_axes(
-    plan_xy: np.ndarray, plan_yaw: np.ndarray, times: np.ndarray, fov_axis: FovAxis
+    plan_xy: np.ndarray, plan_yaw: np.ndarray, times: np.ndarray, fov_axis: FovAxis, plan_vel: np.ndarray | None = None
 ) -> np.ndarray:
     """Unit vectors (T, 2) the field of view is centred on at each plan step.
 
-    "heading": (cos yaw, sin yaw). "velocity": the direction of the plan velocity (central
-    differences of the positions over ``times``), as the public ``is_colliding_w_traj`` uses
-    ``arctan2(vy, vx)``; a standing robot gets arctan2(0, 0) = 0, the +x axis, as there.
+    "heading": (cos yaw, sin yaw). "velocity": the direction of the robot's velocity, as the public
+    ``is_colliding_w_traj`` uses ``arctan2(vy, vx)`` of the recorded odometry velocity
+    (``render_demo_2D_mpi.py:740``): ``plan_vel`` (T, 2) m/s when given, else central differences
+    of the positions over ``times``; a standing robot gets arctan2(0, 0) = 0, the +x axis, as there.
     """
     if fov_axis == "heading":
         angle = plan_yaw
     else:
-        vel = np.gradient(plan_xy, times, axis=0)
+        vel = np.gradient(plan_xy, times, axis=0) if plan_vel is None else np.asarray(plan_vel, dtype=np.float64)
+        if vel.shape != plan_xy.shape:
+            raise ValueError(f"plan_vel must have shape {plan_xy.shape}, got {vel.shape}")
         angle = np.arctan2(vel[:, 1], vel[:, 0])
     return np.stack([np.cos(angle), np.sin(angle)], axis=-1)
+
+
+def check_indices(n_steps: int, check_steps: CheckSteps) -> np.ndarray:
+    """Plan steps (k,) int64 at which critical trajectories are tested.
+
+    "plan": every step 0 ... n_steps - 1. "reference": the reference offsets that fall on the plan,
+    0, 8, 15, 22, ..., 232 for the 233-step plan (the public renderer's ``reference_pt_idx[1:-1]``,
+    ``render_demo_2D_mpi.py:484-485``, used at :502 and :535-540).
+    """
+    if check_steps == "plan":
+        return np.arange(n_steps, dtype=np.int64)
+    if check_steps != "reference":
+        raise ValueError(f"check_steps must be 'plan' or 'reference', got {check_steps!r}")
+    offsets = np.asarray(reference_offsets(), dtype=np.int64)
+    return offsets[(offsets >= 0) & (offsets < n_steps)]
 
 
 def clearance_and_view(

@@ -7,18 +7,21 @@ seconds. Defaults are the paper's numbers where it gives them and the public cod
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 FovAxis = Literal["heading", "velocity"]
+CheckSteps = Literal["plan", "reference"]
 
 
 @dataclass(frozen=True)
 class TrajectoryParams:
     """Everything g(K) and the augmentations need, as plain numbers (frozen, hashable).
+
+    The configuration layer checks every range (:class:`lfhcp_data.config.sample.SampleConfig`,
+    whose ``trajectory_params()`` builds these); the kernels take them as they are.
 
     Critical obstacles (paper "Generating D_train"; public ``generate_obstacle_trajectories``):
         radius: obstacle radius, m (0.5, public ``gen_obst_size``).
@@ -29,9 +32,16 @@ class TrajectoryParams:
             is outside it at every plan step is rejected, deg (270). No range limit: the
             public code ignores range here (the renderer drops all-max-range sequences).
         fov_axis: "heading" (the robot's yaw, the sensor's actual axis; default) or
-            "velocity" (the direction of the plan velocity, what the public code uses).
+            "velocity" (the direction of the robot's recorded velocity, what the public code uses).
+        check_steps: where a critical trajectory's clearance and view are tested: "plan" (all
+            plan steps; default) or "reference" (only the 32 reference steps 0, 8, 15, ..., 232
+            that fall on the plan, as the public renderer). Random obstacles are always tested
+            at every plan step (the public ``generate_random_dynamic_obs`` does too).
         max_tries: candidate trajectories drawn per obstacle (critical) or per requested
-            obstacle (random), all at once (100).
+            obstacle (random), all at once (100); in ``sample_critical_batches``, the size of
+            one batch (the public ``S_samples``).
+        max_batches: batches ``sample_critical_batches`` draws before it gives up (11: the
+            public ``max_sample_trials`` 10, tested with ``>``).
         motion_order: 1 (S + V dt), 2 (+ A dt^2 / 2) or 3 (+ J dt^3 / 6).
         accel_max, jerk_max: magnitude bounds; |A| ~ U[0, accel_max] and |J| ~ U[0, jerk_max]
             with uniform directions (1.0 m/s^2, 0.2 m/s^3: about two standard deviations of
@@ -63,8 +73,10 @@ class TrajectoryParams:
     plan_clearance: float = 0.15
     fov_deg: float = 270.0
     fov_axis: FovAxis = "heading"
+    check_steps: CheckSteps = "plan"
     max_tries: int = 100
-    motion_order: int = 1
+    max_batches: int = 11
+    motion_order: Literal[1, 2, 3] = 1
     accel_max: float = 1.0
     jerk_max: float = 0.2
     spawn_radius: float = 3.0
@@ -77,66 +89,6 @@ class TrajectoryParams:
     open_space_min_cosine: float = 0.9
     open_space_min_fraction: float = 0.9
     open_space_turn_horizon_s: float = 1.0
-
-    def __post_init__(self) -> None:
-        for name in (
-            "radius",
-            "speed_min",
-            "speed_max",
-            "plan_clearance",
-            "fov_deg",
-            "accel_max",
-            "jerk_max",
-            "spawn_radius",
-            "spawn_span_deg",
-            "random_clearance",
-            "open_space_min_speed",
-            "open_space_min_cosine",
-            "open_space_min_fraction",
-            "open_space_turn_horizon_s",
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                raise ValueError(f"{name} must be finite, got {value!r}")
-        if self.radius <= 0:
-            raise ValueError(f"radius must be positive, got {self.radius}")
-        if not 0 <= self.speed_min <= self.speed_max:
-            raise ValueError(
-                f"need 0 <= speed_min <= speed_max, got {self.speed_min}, {self.speed_max}"
-            )
-        for name in (
-            "plan_clearance",
-            "random_clearance",
-            "accel_max",
-            "jerk_max",
-            "spawn_radius",
-            "open_space_min_speed",
-            "open_space_turn_horizon_s",
-        ):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        for name in ("fov_deg", "spawn_span_deg"):
-            if not 0 < getattr(self, name) <= 360:
-                raise ValueError(f"{name} must be in (0, 360], got {getattr(self, name)}")
-        if self.fov_axis not in ("heading", "velocity"):
-            raise ValueError(f"fov_axis must be 'heading' or 'velocity', got {self.fov_axis!r}")
-        if self.max_tries < 1:
-            raise ValueError(f"max_tries must be >= 1, got {self.max_tries}")
-        if self.motion_order not in (1, 2, 3):
-            raise ValueError(f"motion_order must be 1, 2 or 3, got {self.motion_order}")
-        if not 0 <= self.random_count_min <= self.random_count_max:
-            raise ValueError(
-                "need 0 <= random_count_min <= random_count_max, got "
-                f"{self.random_count_min}, {self.random_count_max}"
-            )
-        if not -1 <= self.open_space_min_cosine <= 1:
-            raise ValueError(
-                f"open_space_min_cosine must be in [-1, 1], got {self.open_space_min_cosine}"
-            )
-        if not 0 <= self.open_space_min_fraction <= 1:
-            raise ValueError(
-                f"open_space_min_fraction must be in [0, 1], got {self.open_space_min_fraction}"
-            )
 
 
 def sample_rng(run_seed: int, window_id: int, sample_id: int) -> np.random.Generator:
@@ -153,3 +105,15 @@ def sample_rng(run_seed: int, window_id: int, sample_id: int) -> np.random.Gener
             raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
     seq = np.random.SeedSequence(int(run_seed), spawn_key=(int(window_id), int(sample_id)))
     return np.random.default_rng(seq)
+
+
+def window_rng(run_seed: int, window_id: int) -> np.random.Generator:
+    """The generator of one window's batches of critical trajectories (``sample_critical_batches``).
+
+    ``default_rng(SeedSequence(run_seed, spawn_key=(window_id,)))``: a key of another length than
+    ``sample_rng``'s, so its stream is none of theirs.
+    """
+    for name, value in (("run_seed", run_seed), ("window_id", window_id)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+    return np.random.default_rng(np.random.SeedSequence(int(run_seed), spawn_key=(int(window_id),)))

@@ -57,12 +57,14 @@ def sample_random_obstacles(
     times: np.ndarray,
     params: TrajectoryParams = TrajectoryParams(),
     existing: np.ndarray | None = None,
+    plan_vel: np.ndarray | None = None,
 ) -> RandomSample:
     """Draw up to n random obstacles around the plan (n=None: U{random_count_min..max}).
 
     plan_xy: (T, 2) m; plan_yaw: (T,) rad; times: (T,) s. existing: (K, T, 2) centres of
     obstacles already placed (the critical ones), m; only used with random_avoid_obstacles,
     which then also keeps every kept obstacle more than 2 radius from the earlier kept ones.
+    plan_vel: (T, 2) m/s, the recorded velocity, read only by ``fov_axis = "velocity"``.
     Draws, in order: the count (if n is None), then for P = n * max_tries candidates the
     start distance (P,), start bearing (P,), speed (P,) and heading (P,).
     """
@@ -90,7 +92,7 @@ def sample_random_obstacles(
     start = plan_xy[0] + distance[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], axis=-1)
     velocity = speed[:, None] * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
 
-    axes = view_axes(plan_xy, plan_yaw, times, params.fov_axis)
+    axes = view_axes(plan_xy, plan_yaw, times, params.fov_axis, plan_vel)
     min_distance = params.radius + params.random_clearance
     kept: list[int] = []
     kept_positions = [existing]  # grows only with random_avoid_obstacles

@@ -4,28 +4,27 @@ numbers they are shown beside."""
 from __future__ import annotations
 
 import math
-from pathlib import Path, PurePosixPath
 from typing import Any
 
 import pyarrow as pa
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from ...dataset.format import COVERAGE_JSON
 from ...errors import InputError
 from ...kernels.coverage import COMPONENTS, PAPER_SUBSETS
+from ...store.location import StorePath
 
-COVERAGE_FILE = PurePosixPath(COVERAGE_JSON).name  # coverage.json, where publish looks for it
-COVERAGE_TABLE_FILE = "coverage.parquet"
 COVERAGE_FORMAT = "lfhcp-coverage/1"
 
-#: The paper's Table II, (LfH-CP, Dyna-LfLH) percent per subset, in PAPER_SUBSETS order.
+#: The paper's Table II, (LfH-CP, Dyna-LfLH) percent per subset, in PAPER_SUBSETS order. Both were most likely
+#: computed in the authors' frame (``authors.py``); the Dyna-LfLH column with speed bounds [0, 1] m/s.
 PAPER_TABLE_II: dict[tuple[str, ...], tuple[float, float]] = dict(zip(PAPER_SUBSETS, [
     (62.21, 11.05), (100.0, 74.61), (99.18, 49.30), (100.0, 69.6), (93.20, 40.49),
     (100.0, 99.13), (100.0, 89.47), (100.0, 89.40), (100.0, 86.52), (100.0, 89.06), (100.0, 91.41),
     (100.0, 89.47), (100.0, 100.0), (100.0, 100.0), (100.0, 100.0),
 ]))
-#: The authors' samples-vs-coverage curve (METHOD.md section 8: read off their figure, "about").
-PAPER_CURVE: tuple[tuple[int, float], ...] = ((10, 24.0), (20, 39.0), (50, 62.0), (100, 70.0))
+#: The authors' samples-vs-coverage curve: the polyline of ``visualization/media/dcs.pdf`` mapped through its
+#: axis ticks (METHOD.md section 8 rounds it to 24, 39, 62, 70). Each point is a render of its own S2.
+PAPER_CURVE: tuple[tuple[int, float], ...] = ((10, 23.81), (20, 39.34), (50, 62.21), (100, 70.23))
 
 
 class _Doc(BaseModel):
@@ -47,7 +46,9 @@ class CurvePoint(_Doc):
 
 
 class PaperRow(_Doc):
-    """One subset on the authors' grid next to the paper's Table II (None when the bins are not Table I's)."""
+    """One subset next to the paper's Table II: ``paper`` (LfH-CP) and ``paper_dyna_lflh`` are given only
+    beside a score computed the paper's way (the authors' frame and grid on Table I's bounds, S2 >= 50),
+    else None."""
 
     components: list[str]
     dcs: float
@@ -82,12 +83,30 @@ class PairScores(_Doc):
 
 
 class AuthorsGrid(_Doc):
-    """The same obstacle-steps on the authors' notebook grid, for a like-for-like look at the paper."""
+    """The headline's obstacle-steps (robot frame) on the authors' notebook grid; the paper's numbers are
+    not beside it (``PaperRow``: its frame is not theirs), so ``paper`` and ``paper_curve`` are None."""
 
     bins: dict[str, BinsInfo]
     subsets: list[PaperRow]
     curve: list[CurvePoint]
     paper_curve: list[CurvePoint] | None
+
+
+class AuthorsFrame(_Doc):
+    """The authors'-frame diagnostic (``label`` says what it is): the DCS the way the paper's was most
+    likely computed, beside Table II and the authors' curve when ``differs`` is None; else ``differs``
+    says what is not the paper's and the paper's numbers are left out."""
+
+    label: str
+    windows: int
+    sequences: int
+    samples_below: int
+    bins: dict[str, BinsInfo]
+    subsets: list[PaperRow]
+    curve: list[CurvePoint]
+    paper_curve: list[CurvePoint] | None
+    differs: str | None
+    paper_note: str
 
 
 class Coverage(_Doc):
@@ -96,6 +115,8 @@ class Coverage(_Doc):
     ``points``: obstacle-steps seen, kept (all four components in bounds), out_of_bounds, missing
     (NaN) and out_of_bounds_by_component. ``samples_per_window`` is the dataset's S2 (largest sample
     id + 1); the curve stops there. ``obstacles``: critical and random obstacle slots in the dataset.
+    ``authors_frame``: the diagnostic, or None with ``authors_frame_unavailable`` saying why (None
+    too when it was not asked for).
     """
 
     subsets: list[SubsetDcs]
@@ -110,6 +131,8 @@ class Coverage(_Doc):
     random: Scores | None
     pairs: PairScores | None
     authors_grid: AuthorsGrid | None
+    authors_frame: AuthorsFrame | None = None
+    authors_frame_unavailable: str | None = None
 
     def dcs(self, components: tuple[str, ...] = COMPONENTS) -> float:
         """The headline DCS of one subset (all four components by default), percent."""
@@ -117,7 +140,7 @@ class Coverage(_Doc):
         return next(s.dcs for s in self.subsets if sorted(s.components) == wanted)
 
 
-def load_coverage(path: Path) -> Coverage:
+def load_coverage(path: StorePath) -> Coverage:
     """A ``coverage.json`` written by this stage, or an InputError naming the file."""
     try:
         return Coverage.model_validate_json(path.read_bytes())
@@ -135,9 +158,10 @@ COVERAGE_SCHEMA = pa.schema([
     pa.field("occupied_bins", pa.int64(), nullable=False, metadata={"description": "bins holding a critical obstacle-step"}),
     pa.field("dcs", pa.float64(), nullable=False, metadata={"unit": "%", "description": "critical obstacles (the headline)"}),
     pa.field("random_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "random obstacles alone"}),
-    pa.field("authors_grid_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "critical obstacles on the authors' grid"}),
-    pa.field("paper_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, LfH-CP"}),
-    pa.field("paper_dyna_lflh_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, Dyna-LfLH"}),
+    pa.field("authors_grid_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "critical obstacles on the authors' grid, robot frame"}),
+    pa.field("authors_frame_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "the authors'-frame diagnostic (coverage.json authors_frame.label)"}),
+    pa.field("paper_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, LfH-CP, beside authors_frame_dcs when computed the paper's way"}),
+    pa.field("paper_dyna_lflh_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, Dyna-LfLH (speed bounds [0, 1] m/s, not Table I's)"}),
 ])
 
 
@@ -145,6 +169,7 @@ def coverage_table(doc: Coverage) -> pa.Table:
     """``coverage.parquet``: one row per subset of ``doc``, in Table II order."""
     n_bins = {name: b.n_bins for name, b in doc.bins.items()}
     joint = [math.prod(n_bins[c] for c in s.components) for s in doc.subsets]
+    frame = doc.authors_frame
     column = {
         "components": [",".join(s.components) for s in doc.subsets],
         "n_components": [len(s.components) for s in doc.subsets],
@@ -153,7 +178,8 @@ def coverage_table(doc: Coverage) -> pa.Table:
         "dcs": [s.dcs for s in doc.subsets],
         "random_dcs": [s.dcs for s in doc.random.subsets] if doc.random else [None] * len(joint),
         "authors_grid_dcs": [r.dcs for r in doc.authors_grid.subsets] if doc.authors_grid else [None] * len(joint),
-        "paper_dcs": [r.paper for r in doc.authors_grid.subsets] if doc.authors_grid else [None] * len(joint),
-        "paper_dyna_lflh_dcs": [r.paper_dyna_lflh for r in doc.authors_grid.subsets] if doc.authors_grid else [None] * len(joint),
+        "authors_frame_dcs": [r.dcs for r in frame.subsets] if frame else [None] * len(joint),
+        "paper_dcs": [r.paper for r in frame.subsets] if frame else [None] * len(joint),
+        "paper_dyna_lflh_dcs": [r.paper_dyna_lflh for r in frame.subsets] if frame else [None] * len(joint),
     }
     return pa.Table.from_pydict(column, schema=COVERAGE_SCHEMA)

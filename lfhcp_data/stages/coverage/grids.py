@@ -13,8 +13,9 @@ from typing import Any
 import numpy as np
 
 from ...config.coverage import CoverageConfig
-from ...dataset.format import CRITICAL, EMPTY, RANDOM
-from ...dataset.reader import open_group
+from ...dataset.folder import DatasetFolder
+from ...dataset.format import CRITICAL, EMPTY, RANDOM, Layout
+from ...dataset.reader import CheckedArrays
 from ...errors import InputError
 from ...kernels.coverage import (
     COMPONENTS,
@@ -24,6 +25,7 @@ from ...kernels.coverage import (
     obstacle_components,
     pair_bins,
     pair_components,
+    shift_bearings,
 )
 
 OBSTACLE_ARRAYS = ("obstacle_kind", "pose", "obstacles", "obstacle_velocity", "obstacle_radius")  # all a pass reads
@@ -32,18 +34,26 @@ BLOCK_SEQUENCES = 512  # sequences turned into components at once inside a task 
 
 @dataclass(frozen=True)
 class GridSpec:
-    """Which grids a pass fills: the headline's bins, and the optional random, authors and pair grids."""
+    """Which grids a pass fills: the headline's bins, and the optional random, authors-grid, pair and
+    authors'-frame grids (the last only where the pass is given each sequence's yaw)."""
 
     bins: tuple[BinSpec, ...]
     random: bool
     authors: bool
     pairs: bool
+    authors_frame: bool = False
 
     @classmethod
-    def of(cls, config: CoverageConfig) -> GridSpec:
-        """The grids a configuration asks for (its bounds and resolutions under METHOD.md's rule)."""
+    def of(cls, config: CoverageConfig, authors_frame: bool = False) -> GridSpec:
+        """The grids a configuration asks for (its bounds and resolutions under METHOD.md's rule);
+        ``authors_frame``: whether the pass can fill the authors'-frame grid too."""
         bins = tuple(BinSpec(name, *_bounds(config, name)) for name in COMPONENTS)
-        return cls(bins, config.random_obstacles, config.authors_grid, config.pairs)
+        return cls(bins, config.random_obstacles, config.authors_grid, config.pairs, config.authors_frame and authors_frame)
+
+    @property
+    def authors_bins(self) -> list[BinSpec]:
+        """The configured bounds on the authors' notebook grid."""
+        return [BinSpec(b.name, b.low, b.high, b.resolution, rule="authors") for b in self.bins]
 
     def empty(self) -> Grids:
         """Fresh grids (all bins empty); InputError when the configured grid is too large."""
@@ -51,8 +61,9 @@ class GridSpec:
             return Grids(
                 CoverageAccumulator(self.bins),
                 CoverageAccumulator(self.bins) if self.random else None,
-                CoverageAccumulator([BinSpec(b.name, b.low, b.high, b.resolution, rule="authors") for b in self.bins]) if self.authors else None,
+                CoverageAccumulator(self.authors_bins) if self.authors else None,
                 PairCoverageAccumulator(pair_bins(self.bins[0], self.bins[1])) if self.pairs else None,
+                CoverageAccumulator(self.authors_bins) if self.authors_frame else None,
             )
         except ValueError as exc:
             raise InputError("coverage", "bins", str(exc), "use coarser resolutions or narrower bounds") from None
@@ -63,7 +74,7 @@ def _bounds(config: CoverageConfig, name: str) -> tuple[float, float, float]:
     return b.low, b.high, b.resolution
 
 
-GRID_NAMES = ("critical", "random", "authors", "pairs")
+GRID_NAMES = ("critical", "random", "authors", "pairs", "authors_frame")
 
 
 @dataclass
@@ -77,6 +88,7 @@ class Grids:
     random: CoverageAccumulator | None
     authors: CoverageAccumulator | None
     pairs: PairCoverageAccumulator | None
+    authors_frame: CoverageAccumulator | None = None
     slots: np.ndarray = field(default_factory=lambda: np.zeros(3, np.int64))
 
     def merge(self, other: Grids) -> Grids:
@@ -97,40 +109,47 @@ class Grids:
     def from_arrays(cls, arrays: dict[str, Any]) -> Grids:
         """Rebuild the grids of ``to_arrays`` (in the parent, from a worker's result)."""
 
-        def grid(name: str, kind: type) -> Any:
+        def grid(name: str, kind: Any) -> Any:
             return kind.from_arrays(arrays[name]) if name in arrays else None
 
-        return cls(grid("critical", CoverageAccumulator), grid("random", CoverageAccumulator),
-                   grid("authors", CoverageAccumulator), grid("pairs", PairCoverageAccumulator), np.asarray(arrays["slots"], np.int64))
+        return cls(grid("critical", CoverageAccumulator), grid("random", CoverageAccumulator), grid("authors", CoverageAccumulator),
+                   grid("pairs", PairCoverageAccumulator), grid("authors_frame", CoverageAccumulator), np.asarray(arrays["slots"], np.int64))
 
 
 @dataclass(frozen=True)
 class CoverageTask:
-    """Sequences ``[start, stop)`` of a dataset and their sample ids (stop - start,) int64."""
+    """Sequences ``[start, stop)`` of the dataset at ``url`` (of ``layout``) and their sample ids (stop - start,) int64.
+
+    yaw_deg (stop - start,) float64: the yaw (deg) the authors'-frame grid turns each sequence's
+    bearings by, NaN for a sequence it does not score; None without that grid.
+    """
 
     url: str
-    storage_options: dict[str, Any]
+    layout: Layout
     start: int
     stop: int
     sample_id: np.ndarray
     spec: GridSpec
+    yaw_deg: np.ndarray | None = None
 
 
 def task_grids(task: CoverageTask) -> dict[str, Any]:
     """Grids of one task's sequences, as ``Grids.to_arrays`` (a worker's result)."""
-    group = open_group(task.url, task.storage_options)
+    arrays = CheckedArrays(DatasetFolder(task.url), task.layout)
     grids = task.spec.empty()
     for a in range(task.start, task.stop, BLOCK_SEQUENCES):
         b = min(a + BLOCK_SEQUENCES, task.stop)
-        add_block(grids, {name: group[name][a:b] for name in OBSTACLE_ARRAYS}, task.sample_id[a - task.start : b - task.start])
+        rows = slice(a - task.start, b - task.start)
+        add_block(grids, arrays.rows(OBSTACLE_ARRAYS, a, b), task.sample_id[rows], None if task.yaw_deg is None else task.yaw_deg[rows])
     return grids.to_arrays()
 
 
-def add_block(grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray) -> None:
+def add_block(grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray, yaw_deg: np.ndarray | None = None) -> None:
     """Fold one block of m sequences into ``grids``.
 
     arrays: the block of every array of OBSTACLE_ARRAYS: obstacle_kind (m, K) int8, pose (m, 47, 3),
-    obstacles and obstacle_velocity (m, K, 47, 2), obstacle_radius (m, K); sample_id (m,) int64.
+    obstacles and obstacle_velocity (m, K, 47, 2), obstacle_radius (m, K); sample_id (m,) int64;
+    yaw_deg (m,) float64 deg, the authors'-frame turn of each sequence (NaN: not scored there).
     Only slots in use are turned into components.
     """
     kind = arrays["obstacle_kind"]
@@ -150,6 +169,11 @@ def add_block(grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray
             grid.update(comps[rows].reshape(-1, 4), np.repeat(sample_id[seq[rows]], steps))
     if grids.pairs is not None:
         _add_pairs(grids.pairs, comps[is_critical], seq[is_critical], sample_id)
+    if grids.authors_frame is not None and yaw_deg is not None:
+        rows = is_critical & np.isfinite(yaw_deg[seq])
+        if rows.any():
+            turned = shift_bearings(comps[rows], yaw_deg[seq[rows]][:, None])
+            grids.authors_frame.update(turned.reshape(-1, 4), np.repeat(sample_id[seq[rows]], steps))
 
 
 def _add_pairs(pairs: PairCoverageAccumulator, comps: np.ndarray, seq: np.ndarray, sample_id: np.ndarray) -> None:

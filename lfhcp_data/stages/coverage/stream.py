@@ -8,30 +8,35 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 from rich.console import Console
 
 from ...config.coverage import CoverageConfig
-from ...dataset.format import DATASET_JSON, DATASET_ZARR, SAMPLES_FILE, STEPS, check_format
-from ...dataset.reader import is_local, open_dataset, open_group, resolve
+from ...dataset.folder import DatasetFolder
+from ...dataset.format import Layout
+from ...dataset.reader import checked_group, layout_of, open_dataset, read_samples
 from ...errors import InputError
-from ...kernels.coverage import NEVER, PAPER_BINS, CoverageAccumulator, PairCoverageAccumulator
-from ...progress import progress_bar
 from ...executors import Executor, LocalExecutor
-from .document import PAPER_CURVE, PAPER_TABLE_II, AuthorsGrid, BinsInfo, Coverage, CurvePoint, PairScores, PaperRow, Scores, SubsetDcs
+from ...kernels.coverage import NEVER, PAPER_BINS, CoverageAccumulator, PairCoverageAccumulator
+from ...layout import DATASET_JSON, DATASET_ZARR, SAMPLES_FILE
+from ...progress import progress_bar
+from ...store.location import is_remote
+from . import authors
+from .document import PAPER_CURVE, PAPER_TABLE_II, AuthorsFrame, AuthorsGrid, BinsInfo, Coverage, CurvePoint, PairScores, PaperRow, Scores, SubsetDcs
 from .grids import CoverageTask, Grids, GridSpec, task_grids
 
 
 @dataclass(frozen=True)
 class Source:
-    """A dataset opened for a coverage pass: its size, shard length and every sequence's sample id (n,)."""
+    """A dataset opened for a coverage pass: its folder, layout, and every sequence's sample id and window id (n,) int64."""
 
     url: str
-    storage_options: dict[str, Any]
-    n_sequences: int
-    rows_per_shard: int
+    layout: Layout
     sample_id: np.ndarray
+    window_id: np.ndarray
+
+    @property
+    def n_sequences(self) -> int:
+        return self.layout.n_sequences
 
     @property
     def samples_per_window(self) -> int:
@@ -39,56 +44,44 @@ class Source:
         return int(self.sample_id.max()) + 1 if len(self.sample_id) else 0
 
 
-def open_source(url: str, storage_options: dict[str, Any] | None = None) -> Source:
-    """Open a published version (checked through its ``dataset.json``) or a run's render folder."""
-    options = dict(storage_options or {})
-    fs, root = resolve(url, options)
-    label = str(url).rstrip("/")
-    if fs.isfile(f"{root}/{DATASET_JSON}") or not fs.isfile(f"{root}/{DATASET_ZARR}/zarr.json"):
-        open_dataset(url, options)  # checks the format, or says what the folder lacks
-    group = open_group(url, options)
-    check_format(group.attrs.get("format"), f"{label}/{DATASET_ZARR}")
-    if not fs.isfile(f"{root}/{SAMPLES_FILE}"):
-        raise InputError(f"{label}/{SAMPLES_FILE}", "file", "missing", "point at a complete dataset (render finished, or a published version)")
-    try:
-        with fs.open(f"{root}/{SAMPLES_FILE}", "rb") as f:
-            sample_id = pq.read_table(f, columns=["sample_id"]).column(0).to_numpy().astype(np.int64)
-    except (pa.ArrowInvalid, OSError) as exc:
-        raise InputError(f"{label}/{SAMPLES_FILE}", "sample_id", f"unreadable ({exc})", "re-render the dataset") from None
-    n = len(sample_id)
-    _check_arrays(group, n, f"{label}/{DATASET_ZARR}")
-    if n and (sample_id.min() < 0 or sample_id.max() >= NEVER):
-        raise InputError(f"{label}/{SAMPLES_FILE}", "sample_id", f"values {sample_id.min()}..{sample_id.max()} outside 0..{NEVER - 1}", "re-render the dataset")
-    array = group["obstacle_kind"]
-    return Source(label, options, n, int((array.shards or array.chunks)[0]), sample_id)
+def open_source(url: str) -> Source:
+    """Open a published version (checked through its ``dataset.json``) or a run's render folder, read safely."""
+    folder = DatasetFolder(url)
+    info = open_dataset(url).info if folder.exists(DATASET_JSON) or not folder.exists(f"{DATASET_ZARR}/zarr.json") else None
+    layout = layout_of(folder, info)
+    checked_group(folder, layout)  # every array's metadata is format v1's, before any task decodes a chunk
+    samples = read_samples(folder, layout.n_sequences, layout.k_slots)
+    sample_id = samples.column("sample_id").to_numpy().astype(np.int64)
+    if len(sample_id) and sample_id.max() >= NEVER:
+        raise InputError(f"{folder.label}/{SAMPLES_FILE}", "sample_id", f"values up to {sample_id.max()} reach {NEVER}", "re-render the dataset")
+    where = folder.label if is_remote(folder.root) else str(folder.root.absolute())  # workers elsewhere find a local folder
+    return Source(where, layout, sample_id, samples.column("window_id").to_numpy().astype(np.int64))
 
 
-def _check_arrays(group: Any, n: int, label: str) -> None:
-    """The obstacle arrays exist with one row per sequence and the format's trailing shapes."""
-    names = set(group.array_keys())
-    k = group["obstacle_kind"].shape[1] if "obstacle_kind" in names else None
-    want = {"pose": (n, STEPS, 3), "obstacles": (n, k, STEPS, 2), "obstacle_velocity": (n, k, STEPS, 2),
-            "obstacle_kind": (n, k), "obstacle_radius": (n, k)}
-    for name, shape in want.items():
-        if name not in names:
-            raise InputError(label, name, "array missing", "point at a dataset of format v1")
-        if tuple(group[name].shape) != shape:
-            raise InputError(label, name, f"shape {tuple(group[name].shape)}, expected {shape} (one row per row of {SAMPLES_FILE})", "re-render the dataset")
+def sequence_yaw(source: Source, window_yaw_deg: np.ndarray) -> np.ndarray:
+    """Each sequence's authors'-frame turn (n,) float64 deg: its window's (window_yaw_deg (W,), NaN
+    outside the subsample), NaN too for sample ids the diagnostic leaves out."""
+    if len(source.window_id) and source.window_id.max() >= len(window_yaw_deg):
+        raise InputError(f"{source.url}/{SAMPLES_FILE}", "window_id", f"values up to {source.window_id.max()} but the run has {len(window_yaw_deg)} windows",
+                         "score the dataset of this run, or re-run its stages")
+    yaw = window_yaw_deg[source.window_id] if len(source.window_id) else np.zeros(0)
+    return np.where(source.sample_id < authors.SAMPLES, yaw, np.nan)
 
 
 def stream_grids(source: Source, config: CoverageConfig, workers: int = 1, console: Console | None = None,
-                 executor: Executor | None = None) -> Grids:
+                 executor: Executor | None = None, window_yaw_deg: np.ndarray | None = None) -> Grids:
     """One pass over every sequence of ``source``, in parallel tasks, merged in the parent.
 
-    The tasks run on ``executor`` (None: a local pool of ``workers`` processes).
+    The tasks run on ``executor`` (None: a local pool of ``workers`` processes). window_yaw_deg (W,)
+    float64: each window's world base yaw in degrees, NaN outside the authors' subsample
+    (``authors.window_yaw_deg``); without it the authors'-frame grid is not filled.
     """
-    spec = GridSpec.of(config)
+    spec = GridSpec.of(config, authors_frame=window_yaw_deg is not None)
+    yaw = sequence_yaw(source, window_yaw_deg) if spec.authors_frame and window_yaw_deg is not None else None
     total = spec.empty()
-    step = config.sequences_per_task or source.rows_per_shard
-    fs, root = resolve(source.url, source.storage_options)
-    url = root if is_local(fs) else source.url  # a local folder as an absolute path, for workers elsewhere
-    tasks = [CoverageTask(url, source.storage_options, a, min(a + step, source.n_sequences),
-                          source.sample_id[a : a + step], spec) for a in range(0, source.n_sequences, step)]
+    step = config.sequences_per_task or source.layout.rows_per_shard
+    tasks = [CoverageTask(source.url, source.layout, a, min(a + step, source.n_sequences), source.sample_id[a : a + step], spec,
+                          None if yaw is None else yaw[a : a + step]) for a in range(0, source.n_sequences, step)]
     with progress_bar(console or Console(quiet=True), "coverage", source.n_sequences, unit="sequences") as bar:
 
         def merge(task: CoverageTask, arrays: dict[str, Any]) -> None:
@@ -122,16 +115,36 @@ def _curve(points: list[tuple[int, float]]) -> list[CurvePoint]:
     return [CurvePoint(samples=s, dcs=d) for s, d in points]
 
 
-def summarize(grids: Grids, source: Source, config: CoverageConfig) -> Coverage:
-    """``coverage.json``'s document from the grids of a whole pass."""
+def _authors_frame(grid: CoverageAccumulator, source: Source, window_yaw_deg: np.ndarray, table_one: bool, requested: list[int]) -> AuthorsFrame:
+    """The diagnostic's document: beside the paper's numbers only when computed the paper's way; its
+    curve at the ``requested`` sample counts below its S2 (at most 50) and at that S2."""
+    scored = np.isfinite(sequence_yaw(source, window_yaw_deg))
+    differs = ", ".join(
+        ([] if table_one else ["bounds or resolutions other than Table I's"])
+        + ([] if source.samples_per_window >= authors.SAMPLES else [f"S2 = {source.samples_per_window} (the paper's {authors.SAMPLES})"])
+    ) or None
+    comparable = differs is None
+    rows = [PaperRow(components=list(subset), dcs=dcs, paper=PAPER_TABLE_II[subset][0] if comparable else None,
+                     paper_dyna_lflh=PAPER_TABLE_II[subset][1] if comparable else None) for subset, dcs in grid.dcs_table()]
+    counts = curve_counts(requested, min(source.samples_per_window, authors.SAMPLES))
+    return AuthorsFrame(
+        label=authors.LABEL, windows=len(np.unique(source.window_id[scored])), sequences=int(scored.sum()), samples_below=authors.SAMPLES,
+        bins=_bins_info(grid), subsets=rows, curve=_curve(grid.curve(counts)), paper_curve=_curve(list(PAPER_CURVE)) if comparable else None,
+        differs=differs, paper_note=authors.DYNA_LFLH_NOTE,
+    )
+
+
+def summarize(grids: Grids, source: Source, config: CoverageConfig, window_yaw_deg: np.ndarray | None = None) -> Coverage:
+    """``coverage.json``'s document from the grids of a whole pass (window_yaw_deg as ``stream_grids``)."""
     counts = curve_counts(config.curve_samples, source.samples_per_window)
     table_one = tuple(b for b in PAPER_BINS) == grids.critical.bins
-    authors = None
+    authors_grid = None
     if grids.authors is not None:
-        rows = [PaperRow(components=list(subset), dcs=dcs, paper=PAPER_TABLE_II[subset][0] if table_one else None,
-                         paper_dyna_lflh=PAPER_TABLE_II[subset][1] if table_one else None) for subset, dcs in grids.authors.dcs_table()]
-        authors = AuthorsGrid(bins=_bins_info(grids.authors), subsets=rows, curve=_curve(grids.authors.curve(counts)),
-                              paper_curve=_curve(list(PAPER_CURVE)) if table_one else None)
+        rows = [PaperRow(components=list(subset), dcs=dcs, paper=None, paper_dyna_lflh=None) for subset, dcs in grids.authors.dcs_table()]
+        authors_grid = AuthorsGrid(bins=_bins_info(grids.authors), subsets=rows, curve=_curve(grids.authors.curve(counts)), paper_curve=None)
+    frame = None
+    if grids.authors_frame is not None and window_yaw_deg is not None:
+        frame = _authors_frame(grids.authors_frame, source, window_yaw_deg, table_one, config.curve_samples)
     pairs = None
     if grids.pairs is not None:
         pairs = PairScores(dcs=grids.pairs.dcs(), reachable_bins=_reachable(grids.pairs), curve=_curve(grids.pairs.curve(counts)), points=grids.pairs.points())
@@ -146,7 +159,9 @@ def summarize(grids: Grids, source: Source, config: CoverageConfig) -> Coverage:
         obstacles={"critical": int(grids.slots[0]), "random": int(grids.slots[1])},
         random=Scores(subsets=_subsets(grids.random), points=grids.random.points()) if grids.random is not None else None,
         pairs=pairs,
-        authors_grid=authors,
+        authors_grid=authors_grid,
+        authors_frame=frame,
+        authors_frame_unavailable=authors.UNAVAILABLE if config.authors_frame and frame is None else None,
     )
 
 
@@ -156,8 +171,10 @@ def _reachable(pairs: PairCoverageAccumulator) -> int:
     return n_r * (n_r + 1) // 2 * n_theta * n_theta
 
 
-def dataset_coverage(url: str, config: CoverageConfig, storage_options: dict[str, Any] | None = None,
-                     workers: int = 1, console: Console | None = None, executor: Executor | None = None) -> Coverage:
-    """The coverage document of a dataset folder or fsspec URL: one streamed pass (on ``executor``), then the summary."""
-    source = open_source(url, storage_options)
-    return summarize(stream_grids(source, config, workers, console, executor), source, config)
+def dataset_coverage(url: str, config: CoverageConfig, workers: int = 1, console: Console | None = None,
+                     executor: Executor | None = None, window_yaw_deg: np.ndarray | None = None) -> Coverage:
+    """The coverage document of a dataset folder or fsspec URL (its options in fsspec's configuration): one
+    streamed pass (on ``executor``), then the summary. window_yaw_deg as ``stream_grids``: a run's
+    dataset is given it, a dataset alone is not (its authors'-frame score is then None, with the reason)."""
+    source = open_source(url)
+    return summarize(stream_grids(source, config, workers, console, executor, window_yaw_deg), source, config, window_yaw_deg)
