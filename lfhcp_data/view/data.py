@@ -73,7 +73,7 @@ class ViewerData:
         matches = np.flatnonzero(mask)
         page = matches[offset:offset + limit]
         rows = [{**{c: _plain(self.samples[c][i]) for c in LIST_COLUMNS}, "split": EXPORT_SPLITS[self.split[i]]} for i in page]
-        return {"total": int(len(matches)), "offset": offset, "limit": limit, "rows": rows}
+        return {"total": len(matches), "offset": offset, "limit": limit, "rows": rows}
 
     def sequence(self, sequence_id: int) -> dict[str, Any]:
         """Everything the page draws of one sequence (arrays as nested lists; scans in mm)."""

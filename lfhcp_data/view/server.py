@@ -59,7 +59,7 @@ def _handler(data: ViewerData) -> type[BaseHTTPRequestHandler]:
     class Handler(BaseHTTPRequestHandler):
         server_version = "lfhcp-viewer"
 
-        def do_GET(self) -> None:  # noqa: N802 (the stdlib's name)
+        def do_GET(self) -> None:
             parts = urlsplit(self.path)
             query = {k: v[-1] for k, v in parse_qs(parts.query).items()}
             path = parts.path.rstrip("/") or "/"
@@ -96,7 +96,7 @@ def _handler(data: ViewerData) -> type[BaseHTTPRequestHandler]:
             self.end_headers()
             self.wfile.write(body)
 
-        def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 (the stdlib's signature)
+        def log_message(self, format: str, *args: Any) -> None:
             """Quiet: the command prints the page's address, not every request."""
 
     return Handler

@@ -11,10 +11,10 @@ import pytest
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate import evaluate
 from lfhcp_data.evaluate.planners import PlannerSpec, planner_spec
-from lfhcp_data.layout import EVALUATION_EPISODES, EVALUATION_PAGE, EVALUATION_SUMMARY, EVALUATION_TRAJECTORIES, EVALUATION_WORLDS
 from lfhcp_data.evaluate.run import run_evaluation, trial_offsets
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.evaluate.worlds import WorldsFile, read_worlds, worlds_json
+from lfhcp_data.layout import EVALUATION_EPISODES, EVALUATION_PAGE, EVALUATION_SUMMARY, EVALUATION_TRAJECTORIES, EVALUATION_WORLDS
 
 from .helpers import goal_seeker, mover, static, world
 

@@ -12,10 +12,10 @@ import pytest
 
 from lfhcp_data.dataset.info import SplitDefaults
 from lfhcp_data.dataset.reader import open_dataset
-from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 from lfhcp_data.export import HfOptions, export_dataset
 from lfhcp_data.export.options import MIB
 from lfhcp_data.loader import LfHCPDataset
+from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 from tests.export.conftest import publish
 
 OPTIONS = HfOptions(row_group_mb=1, row_groups_per_file=2)  # 6 rows a group, 12 a file

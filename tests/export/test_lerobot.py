@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -67,7 +68,7 @@ def test_splits_are_contiguous_episode_ranges_of_the_loaders_splits(exported: Pa
     rows = episodes(exported)
     sequence = rows.column("lfhcp/sequence_id").to_numpy()
     bounds = [tuple(int(x) for x in info["splits"][s].split(":")) for s in ("train", "val", "test", "gap")]
-    assert bounds[0][0] == 0 and bounds[-1][1] == 160 and all(a[1] == b[0] for a, b in zip(bounds, bounds[1:]))
+    assert bounds[0][0] == 0 and bounds[-1][1] == 160 and all(a[1] == b[0] for a, b in itertools.pairwise(bounds))
     for name, (a, b) in zip(("train", "val", "test"), bounds):
         assert np.array_equal(np.sort(sequence[a:b]), LfHCPDataset(split_dataset, split=name).sequences)
         assert set(rows.column("lfhcp/split").to_pylist()[a:b]) == {name}

@@ -8,6 +8,7 @@ tests demand behaviour, not an implementation.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import json
@@ -28,7 +29,6 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from tests.runs import SMALL
 from tests.runs import TINY as TINY_RUN
 
 REPO = Path(__file__).resolve().parents[2]
@@ -393,10 +393,8 @@ def wait_until(condition: Any, timeout: float, poll: float = 0.05) -> bool:
 def kill_all(pids: Sequence[int]) -> None:
     """SIGKILL processes this test started (orphans a failing test would otherwise leave running)."""
     for pid in pids:
-        try:
+        with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
 
 
 def files_under(root: Path) -> dict[str, int]:

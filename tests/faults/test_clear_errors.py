@@ -24,9 +24,10 @@ import pytest
 import zarr
 from zarr.storage import LocalStore
 
+from tests.runs import SMALL
+
 from .support import (
     COMPLETE,
-    SMALL,
     TINY,
     array_meta,
     assert_error_names,

@@ -44,7 +44,7 @@ def flip_inside_chunk(folder: Path, array: str, shard: int, chunk_in_shard: int)
         path.write_bytes(blob)
         try:
             silent = not np.array_equal(read_rows(folder, array, a, a + inner), truth, equal_nan=True)
-        except Exception:  # noqa: BLE001 - this flip is caught by the codec: try another
+        except Exception:
             silent = False
         if silent:
             return position

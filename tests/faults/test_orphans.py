@@ -142,7 +142,7 @@ def test_a_task_of_another_fingerprint_never_commits_into_the_stage_being_built(
                 try:
                     real_task(task)
                     outcomes.append("ran")
-                except Exception as exc:  # noqa: BLE001 - a refused or failed stale writer is what the fix may do
+                except Exception as exc:
                     outcomes.append(f"{type(exc).__name__}: {exc}")
         return folder
 

@@ -16,7 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from .support import COMPLETE, SMALL, assert_error_names, assert_probe_refused, assert_refused, invoke, probe, reseal, shard_file
+from tests.runs import SMALL
+
+from .support import COMPLETE, assert_error_names, assert_probe_refused, assert_refused, invoke, probe, reseal, shard_file
 
 HANG_TIMEOUT_S = 30.0
 PEAK_BOUND = 1_000_000_000  # bytes of resident memory a refusing reader stays below (an idle probe takes ~0.4 GB)
