@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast test-wheel lint schemas bench clean
+.PHONY: setup demo test test-fast test-wheel lint schemas experiment clean
 
 setup: $(STAMP)
 
@@ -38,6 +38,12 @@ lint: setup
 
 schemas: setup
 	$(BIN)/lfhcp-data schemas lfhcp_data/schemas
+
+# Issue 17's experiment (hours on 2 cores): three datasets from RECORDING, a planner on each, all
+# evaluated with the baselines. EXPERIMENT_SET passes --set overrides to every generate.
+RECORDING ?= ../shared/data/jackal-odometry-1ms.p
+experiment: setup
+	LFHCP_DATA=$(BIN)/lfhcp-data bash experiments/diversity.sh $(RECORDING) runs/experiment $(EXPERIMENT_SET)
 
 clean:
 	rm -rf $(VENV) runs
