@@ -85,30 +85,22 @@ def subset_table(labels: list[str], docs: list[Coverage]) -> Table:
     for label in labels:
         table.add_column(label, justify="right")
     one = len(docs) == 1
-    grid = docs[0].authors_grid if one else None
-    frame = docs[0].authors_frame if one else None
-    comparable = frame is not None and frame.subsets[0].paper is not None
+    extra = docs[0].comparison_columns() if one else []
     if len(docs) == 2:
         table.add_column(f"{labels[1]} - {labels[0]}", justify="right")
-    if grid is not None:
-        table.add_column("authors' grid (robot frame)", justify="right")
-    if frame is not None:
-        table.add_column("authors' frame (diagnostic)", justify="right")
-    if comparable:
-        table.add_column("paper LfH-CP", justify="right")
-        table.add_column("paper Dyna-LfLH (speeds 0-1 m/s)", justify="right")
+    for title, _ in extra:
+        table.add_column(title, justify="right")
     for i, subset in enumerate(docs[0].subsets):
         row = [", ".join(subset.components)] + [f"{doc.subsets[i].dcs:.2f}" for doc in docs]
         if len(docs) == 2:
             row.append(f"{docs[1].subsets[i].dcs - docs[0].subsets[i].dcs:+.2f}")
-        if grid is not None:
-            row.append(f"{grid.subsets[i].dcs:.2f}")
-        if frame is not None:
-            row.append(f"{frame.subsets[i].dcs:.2f}")
-            if comparable:
-                row += [f"{frame.subsets[i].paper:.2f}", f"{frame.subsets[i].paper_dyna_lflh:.2f}"]
+        row += [_percent(values[i]) for _, values in extra]
         table.add_row(*row, end_section=i in SECTION_ENDS)
     return table
+
+
+def _percent(value: float | None) -> str:
+    return "" if value is None else f"{value:.2f}"
 
 
 def curve_table(labels: list[str], docs: list[Coverage]) -> Table:

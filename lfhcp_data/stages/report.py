@@ -118,30 +118,17 @@ def coverage_section(doc: Coverage, config: ReportConfig, selection_curves: dict
                                     f"{frame.sequences:,} sequences, against {against}."))
     elif doc.authors_frame_unavailable is not None:
         lines.append(html.paragraph(f"Authors' frame diagnostic: not computed ({doc.authors_frame_unavailable})."))
-    header = ["components", "DCS (%)"]
+    extra = doc.comparison_columns()
+    header = ["components", "DCS (%)"] + (["random obstacles alone (%)"] if doc.random is not None else []) + [f"{t} (%)" for t, _ in extra]
+    # the figure's bars: this dataset and each column but the Dyna-LfLH one (another speed range)
     columns: dict[str, list[float | None]] = {"this dataset": [s.dcs for s in doc.subsets]}
-    if doc.random is not None:
-        header.append("random obstacles alone (%)")
-    if grid is not None:
-        header.append("authors' grid, robot frame (%)")
-        columns["authors' grid, robot frame"] = [r.dcs for r in grid.subsets]
-    if frame is not None:
-        header.append("authors' frame, diagnostic (%)")
-        columns["authors' frame (diagnostic)"] = [r.dcs for r in frame.subsets]
-        if comparable:
-            header += ["paper LfH-CP (%)", "paper Dyna-LfLH, speed [0, 1] (%)"]
-            columns["paper LfH-CP"] = [r.paper for r in frame.subsets]
+    columns |= {title: values for title, values in extra if not title.startswith("paper Dyna-LfLH")}
     rows = []
     for i, subset in enumerate(doc.subsets):
         row: list[object] = [", ".join(subset.components), f"{subset.dcs:.2f}"]
         if doc.random is not None:
             row.append(f"{doc.random.subsets[i].dcs:.2f}")
-        if grid is not None:
-            row.append(f"{grid.subsets[i].dcs:.2f}")
-        if frame is not None:
-            row.append(f"{frame.subsets[i].dcs:.2f}")
-            if comparable:
-                row += [f"{frame.subsets[i].paper:.2f}", f"{frame.subsets[i].paper_dyna_lflh:.2f}"]
+        row += ["" if values[i] is None else f"{values[i]:.2f}" for _, values in extra]
         rows.append(row)
     lines.append(html.table(header, rows, numeric=range(1, len(header)), rules=TABLE_II_RULES))
     if comparable and frame is not None:

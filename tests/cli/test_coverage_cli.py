@@ -65,7 +65,7 @@ def test_a_published_version_says_why_the_paper_columns_are_not_beside_it(tmp_pa
     result = invoke("coverage", url, "--workers", "1")
     assert result.exit_code == 0, result.output
     out = " ".join(result.stdout.split())
-    assert "authors' grid (robot frame)" in out and "paper LfH-CP" not in out
+    assert "authors' grid, robot frame" in out and "paper LfH-CP" not in out
     assert "robot frame, Table I grid" in out and "the paper's 62.21 % is in the authors' frame" in out
     assert "authors' frame diagnostic not computed" in out
 

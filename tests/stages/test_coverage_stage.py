@@ -32,6 +32,7 @@ from lfhcp_data.stages.coverage import (
     GridSpec,
     dataset_coverage,
     headline,
+    load_coverage,
     open_source,
     stream_grids,
     summarize,
@@ -306,8 +307,12 @@ def test_the_paper_is_quoted_only_beside_the_diagnostic_computed_its_way(tmp_pat
     assert [p["samples"] for p in frame["paper_curve"]] == [10, 20, 50, 100] and frame["paper_curve"][2]["dcs"] == 62.21
     assert all(r["paper"] is None for r in doc["authors_grid"]["subsets"]) and doc["authors_grid"]["paper_curve"] is None
     assert pq.read_table(out / COVERAGE_TABLE).column("paper_dcs").to_pylist()[0] == 62.21
+    columns = dict(load_coverage(out / COVERAGE_DOCUMENT).comparison_columns())
+    assert list(columns) == ["authors' grid, robot frame", "authors' frame, diagnostic", "paper LfH-CP", "paper Dyna-LfLH, speed [0, 1] m/s"]
+    assert columns["paper LfH-CP"][0] == 62.21 and columns["paper Dyna-LfLH, speed [0, 1] m/s"][0] == 11.05
     published = dataset_coverage(str(folder), CoverageConfig())  # a dataset alone has no world yaw
     assert published.authors_frame is None and "window and filter stages" in published.authors_frame_unavailable
+    assert [title for title, _ in published.comparison_columns()] == ["authors' grid, robot frame"]  # no paper column beside it
     line = headline(published)
     assert "62.21" in line and "authors' frame at S2 = 50" in line and "diagnostic" not in line
     assert dataset_coverage(str(folder), CoverageConfig(authors_frame=False)).authors_frame_unavailable is None

@@ -139,6 +139,21 @@ class Coverage(_Doc):
         wanted = sorted(components)
         return next(s.dcs for s in self.subsets if sorted(s.components) == wanted)
 
+    def comparison_columns(self) -> list[tuple[str, list[float | None]]]:
+        """Table II's columns beside the headline, (title, one value per subset) each: the authors' grid
+        in the robot frame, the authors'-frame diagnostic and, only when that diagnostic is computed the
+        paper's way, the paper's LfH-CP and Dyna-LfLH columns (the latter with its speed bounds)."""
+        columns: list[tuple[str, list[float | None]]] = []
+        if self.authors_grid is not None:
+            columns.append(("authors' grid, robot frame", [r.dcs for r in self.authors_grid.subsets]))
+        frame = self.authors_frame
+        if frame is not None:
+            columns.append(("authors' frame, diagnostic", [r.dcs for r in frame.subsets]))
+            if frame.subsets[0].paper is not None:
+                columns.append(("paper LfH-CP", [r.paper for r in frame.subsets]))
+                columns.append(("paper Dyna-LfLH, speed [0, 1] m/s", [r.paper_dyna_lflh for r in frame.subsets]))
+        return columns
+
 
 def load_coverage(path: StorePath) -> Coverage:
     """A ``coverage.json`` written by this stage, or an InputError naming the file."""
