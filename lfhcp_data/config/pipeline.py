@@ -88,7 +88,10 @@ def _decode(data: bytes, label: str) -> str:
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
-    """Split ``stage.key=value`` into a key path and a TOML-typed value (bare words stay strings)."""
+    """Split ``stage.key=value`` into a key path and a TOML-typed value (bare words stay strings).
+
+    TOML has no null, so the bare word ``none`` unsets an optional key (``filter.absolute_loss_keep=none``:
+    a pipeline file that sets it cannot otherwise be undone); a key that needs a value refuses it."""
     key, sep, raw = text.partition("=")
     path = [part.strip() for part in key.split(".")]
     if not sep or len(path) < 2 or not all(path):
@@ -96,7 +99,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
-        value = raw.strip()
+        value = None if raw.strip() == "none" else raw.strip()
     if isinstance(value, float) and not math.isfinite(value):
         raise InputError("--set", text, f"{raw.strip()} is not a finite number", "give a finite value")
     return path, value

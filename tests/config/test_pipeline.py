@@ -25,6 +25,13 @@ def test_override_types_and_nesting():
     assert parse_override("a.b=1.5") == (["a", "b"], 1.5)
 
 
+def test_none_unsets_an_optional_key_and_is_refused_where_a_value_is_needed():
+    assert load_pipeline("quick").config.filter.absolute_loss_keep == 5.0
+    assert load_pipeline("quick", ["filter.absolute_loss_keep=none"]).config.filter.absolute_loss_keep is None
+    with pytest.raises(InputError, match="--set window.stride=none: window.stride"):
+        load_pipeline("quick", ["window.stride=none"])
+
+
 def test_unknown_key_in_file_names_file_and_key(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[window]\nstrid = 2\n")

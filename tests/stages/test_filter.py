@@ -21,6 +21,8 @@ TINY = [
     "hallucinate.phase2_epochs=3", "hallucinate.tau_anneal_epochs=2", "hallucinate.batch_size=32",
     "hallucinate.batches_per_epoch=2", "hallucinate.reconstruction_windows=2",
     "filter.max_loss_ratio=0.9", "filter.batch_windows=64",  # a loose rule, so that a barely trained h passes some
+    # the paper's rules (quick takes the public code's): the tests below switch the public ones on themselves
+    "filter.loss_ratio=paper", "filter.keep_first_obstacle=false", "filter.absolute_loss_keep=none",
 ]
 ALL = ["ingest", "window", "hallucinate", "filter"]
 
