@@ -10,6 +10,7 @@ rename, and a stage's completion marker, written last, is what says that its fil
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import socket
@@ -64,12 +65,13 @@ def remove(path: StorePath) -> None:
         path.unlink()
 
 
-def write_bytes(path: StorePath, data: bytes, scratch: StorePath | None = None) -> None:
+def write_bytes(path: StorePath, data: bytes, scratch: StorePath | None = None, within: StorePath | None = None) -> None:
     """Atomically replace ``path`` with ``data`` (on disk: fsynced before the rename; parents created).
 
     ``scratch`` is the temporary the bytes go to before the rename (default ``tmp_sibling(path)``;
     on the same filesystem as ``path``). An object store needs none: there the object is written
-    straight to its key.
+    straight to its key. ``within``: on disk, missing parents are made only below this folder, and
+    FileNotFoundError is raised when it is gone (a moved run is never recreated at its old path).
     """
     if is_remote(path):
         if path.protocol in OBJECT_STORES:
@@ -79,7 +81,10 @@ def write_bytes(path: StorePath, data: bytes, scratch: StorePath | None = None) 
             path.fs.pipe_file(remote_tmp.path, data)
             path.fs.mv(remote_tmp.path, path.path)
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
+    if within is None or is_remote(within):
+        path.parent.mkdir(parents=True, exist_ok=True)
+    else:
+        _make_parents_below(within, path.parent)
     tmp = scratch if scratch is not None and not is_remote(scratch) else tmp_sibling(path)
     try:
         with open(tmp, "wb") as f:
@@ -91,6 +96,17 @@ def write_bytes(path: StorePath, data: bytes, scratch: StorePath | None = None) 
         remove(tmp)
         raise
     fsync_dir(path.parent)
+
+
+def _make_parents_below(root: Path, folder: Path) -> None:
+    """Make ``folder`` and its missing parents up to the existing ``root``, one level at a time, so that a
+    ``root`` removed or moved meanwhile raises FileNotFoundError instead of being made again."""
+    if not root.is_dir():
+        raise FileNotFoundError(errno.ENOENT, "folder gone", str(root))
+    level = root
+    for part in folder.relative_to(root).parts:
+        level = level / part
+        level.mkdir(exist_ok=True)
 
 
 def write_text(path: StorePath, text: str) -> None:

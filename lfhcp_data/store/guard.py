@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 from ..errors import StageError
 from ..layout import BUILDING
 
 if TYPE_CHECKING:
     from .location import StorePath
+
+
+T = TypeVar("T")
 
 
 class StaleWriteError(StageError):
@@ -40,3 +44,12 @@ class BuildGuard:
         if current != self.fingerprint:
             raise StaleWriteError(f"{self.folder}: build: a task started for fingerprint {self.fingerprint[:12]} found the folder being built for "
                                   f"{current[:12]} by a newer command; its output was discarded. Fix: nothing, unless this is the newer command: then run it again")
+
+    def run(self, work: Callable[[], T]) -> T:
+        """``work()``; when it fails, :meth:`check` first, so that a run moved or deleted under a task is
+        reported as that, not as the input file it made vanish (which re-running could not fix)."""
+        try:
+            return work()
+        except Exception:
+            self.check()
+            raise
