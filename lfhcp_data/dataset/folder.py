@@ -43,11 +43,22 @@ class DatasetFolder:
     """A dataset folder (a published version or a run's render folder) at a path or fsspec URL, read safely."""
 
     def __init__(self, url: str | os.PathLike[str] | StorePath):
-        self.root = store_path(url)
+        self._root, self._pid = store_path(url), os.getpid()
         self.label = str(url).rstrip("/") or "/"
 
     def __getstate__(self) -> dict[str, Any]:
-        return {"root": self.root, "label": self.label}  # the listing is made again where the object lands
+        return {"_root": self._root, "_pid": -1, "label": self.label}  # the listing is made again where the object lands
+
+    @property
+    def root(self) -> StorePath:
+        """The folder's path; for a URL, one whose filesystem belongs to this process (a forked loader worker
+        must not use its parent's: s3fs refuses, "not fork-safe"), the fsspec options coming from fsspec's
+        configuration as they do everywhere."""
+        if self._pid != os.getpid():
+            if is_remote(self._root):
+                self._root = store_path(str(self._root))
+            self._pid = os.getpid()
+        return self._root
 
     @cached_property
     def files(self) -> dict[str, int]:
