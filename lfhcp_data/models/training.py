@@ -19,7 +19,6 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,6 +27,7 @@ import torch
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.kernels.decoder.decode import DecoderResult, solve
+from lfhcp_data.models.determinism import deterministic_algorithms
 from lfhcp_data.store.location import StorePath
 
 from .checkpoint import TrainingState, load_checkpoint, save_checkpoint
@@ -70,18 +70,6 @@ def split_windows(n_windows: int, fraction: float, seed: int) -> tuple[np.ndarra
 def decode(drawn: Hallucination, plans: Plans, config: HallucinateConfig) -> DecoderResult:
     """The plans the decoder makes from the drawn obstacles (radius ``config.obstacle_radius``)."""
     return solve(plans.reference_pts, drawn.centres, config.obstacle_radius, drawn.presence, config.decoder.params())
-
-
-@contextmanager
-def _deterministic(enabled: bool) -> Iterator[None]:
-    """torch's deterministic algorithms while training (warn where an op has none), restored after."""
-    before = torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled()
-    if enabled:
-        torch.use_deterministic_algorithms(True, warn_only=True)
-    try:
-        yield
-    finally:
-        torch.use_deterministic_algorithms(before[0], warn_only=before[1])
 
 
 def _generators(seed: int, device: torch.device) -> dict[str, torch.Generator]:
@@ -203,7 +191,7 @@ class Trainer:
         """Train from ``next_epoch`` to the end of the schedule, checkpointing every
         ``checkpoint_every`` epochs and after the last; ``on_epoch`` gets each finished row."""
         end = self.config.total_epochs
-        with _deterministic(self.config.deterministic):
+        with deterministic_algorithms(self.config.deterministic):
             if self.config.phase1_epochs == 0 and self.phase1_state is None:
                 self.phase1_state = copy.deepcopy(self.model.state_dict())
             while self.next_epoch < end:

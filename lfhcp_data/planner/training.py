@@ -21,8 +21,7 @@ import hashlib
 import io
 import pickle
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,6 +31,7 @@ import torch
 
 from lfhcp_data.config.planner import PlannerConfig
 from lfhcp_data.errors import InputError
+from lfhcp_data.models.determinism import deterministic_algorithms
 from lfhcp_data.store.atomic import write_bytes
 from lfhcp_data.store.hashing import canonical_json
 
@@ -79,18 +79,6 @@ def training_identity(config: PlannerConfig, fingerprints: Sequence[str]) -> str
     and the datasets' content fingerprints, in order."""
     payload = {"planner": config.model_dump(mode="json", exclude=set(SPEED_ONLY_FIELDS)), "datasets": list(fingerprints)}
     return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
-
-
-@contextmanager
-def _deterministic(enabled: bool) -> Iterator[None]:
-    """torch's deterministic algorithms while training (warn where an op has none), restored after."""
-    before = torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled()
-    if enabled:
-        torch.use_deterministic_algorithms(True, warn_only=True)
-    try:
-        yield
-    finally:
-        torch.use_deterministic_algorithms(before[0], warn_only=before[1])
 
 
 def validation_loss(model: torch.nn.Module, batches: Sequence[PlannerBatch], max_range: float, device: torch.device) -> float:
@@ -152,7 +140,7 @@ def train(config: PlannerConfig, sources: SplitSources, val: Sequence[PlannerBat
     device = torch.device(device)
     counts = batch_counts(sources, config.batch_size)
     cuda = [torch.cuda.current_device() if device.index is None else device.index] if device.type == "cuda" else []
-    with torch.random.fork_rng(devices=cuda), _deterministic(config.deterministic):
+    with torch.random.fork_rng(devices=cuda), deterministic_algorithms(config.deterministic):
         torch.manual_seed(config.seed)
         model = MotionPlannerTransformer(config).to(device)
         optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
