@@ -25,6 +25,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 import zarr
+from upath import UPath
 from zarr.abc.store import ByteRequest
 from zarr.core.buffer import Buffer, BufferPrototype
 from zarr.storage import WrapperStore
@@ -52,11 +53,10 @@ class DatasetFolder:
     @property
     def root(self) -> StorePath:
         """The folder's path; for a URL, one whose filesystem belongs to this process (a forked loader worker
-        must not use its parent's: s3fs refuses, "not fork-safe"), the fsspec options coming from fsspec's
-        configuration as they do everywhere."""
+        must not use its parent's: s3fs refuses, "not fork-safe"), with the same fsspec options."""
         if self._pid != os.getpid():
             if is_remote(self._root):
-                self._root = store_path(str(self._root))
+                self._root = UPath(str(self._root), **self._root.storage_options)
             self._pid = os.getpid()
         return self._root
 
