@@ -34,9 +34,12 @@ variant() {
   shift
   mkdir -p "$run"
   for stage in ingest window hallucinate filter; do
-    [ -e "$run/$stage" ] || cp -r "$paper/$stage" "$run/$stage"
+    if [ ! -e "$run/$stage/_COMPLETE" ]; then  # a copy cut short is made again, whole, then moved into place
+      rm -rf "$run/$stage" "$run/.$stage.copy"
+      cp -r "$paper/$stage" "$run/.$stage.copy"
+      mv "$run/.$stage.copy" "$run/$stage"
+    fi
   done
-  [ -e "$run/pipeline.json" ] || cp "$paper/pipeline.json" "$run/pipeline.json"
   "$CLI" generate "$RECORDING" --run "$run" --pipeline paper --workers "$WORKERS" "$@"
 }
 variant s2-one "$@" --set sample.samples_per_window=1
@@ -52,4 +55,4 @@ done
 for name in paper s2-one diverse; do
   "$CLI" coverage --run "$OUT/runs/$name" --json > "$OUT/coverage-$name.json"
 done
-echo "done: $OUT/evaluation/summary.json, $OUT/evaluation/evaluation.html, $OUT/coverage-*.json"
+echo "done: $OUT/evaluation/summary.json, $OUT/evaluation/page.html, $OUT/coverage-*.json"
