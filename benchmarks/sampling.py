@@ -22,9 +22,11 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 
 from lfhcp_data.config.pipeline import load_pipeline
 from lfhcp_data.config.sample import SampleConfig
+from lfhcp_data.dataset.format import CRITICAL
 from lfhcp_data.kernels.coverage import PAPER_BINS, obstacle_components
 from lfhcp_data.kernels.coverage.bins import flat_bins
 from lfhcp_data.kernels.scene import obstacle_states, scan_poses
@@ -55,7 +57,7 @@ def run_selection(inputs: SampleInputs, windows: list[int], config: SampleConfig
 
 def dcs(inputs: SampleInputs, sequences: pa.Table, obstacles: pa.Table) -> float:
     """DCS (%) over r, theta, s, psi of the critical obstacles at the scan steps, robot frame, Table I's grid."""
-    critical = obstacles.filter(pa.compute.equal(obstacles.column("kind"), 1))
+    critical = obstacles.filter(pc.equal(obstacles.column("kind"), CRITICAL))
     f = {name: critical.column(name).to_numpy() for name in MOTION_FIELDS}
     window = sequences.column("window_id").to_numpy()[critical.column("candidate_id").to_numpy()]
     xy, v, a, j = (np.stack([f[p + "x"], f[p + "y"]], axis=-1) for p in ("", "v", "a", "j"))

@@ -107,7 +107,7 @@ def coverage_section(doc: Coverage, config: ReportConfig, selection_curves: dict
     selection_curves (the sample stage's, for ``selection = "coverage"``) add the pool's random and
     coverage-guided curves side by side."""
     grid, frame, four = doc.authors_grid, doc.authors_frame, doc.dcs()
-    comparable = frame is not None and frame.subsets[0].paper is not None
+    comparable = frame is not None and frame.comparable
     lines = [html.paragraph(f"DCS over r, theta, s, psi: {four:.2f} % of {doc.joint_bins:,} joint bins (robot frame, Table I grid, "
                             f"S2 = {doc.samples_per_window}), from {doc.points['kept']:,} of {doc.points['seen']:,} critical obstacle-steps "
                             f"inside the bounds. The paper's 62.21 % (Dyna-LfLH 11.05 %) was most likely computed in the authors' frame: "

@@ -412,7 +412,7 @@ def test_pair_grid_counts_reachable_bins_and_swaps_far_first_pairs():
 
 def test_shift_bearings_turns_theta_and_psi_by_the_yaw_and_wraps():
     comps = np.array([[1.0, 170.0, 1.5, -170.0], [0.5, 0.0, 1.2, 180.0], [0.3, np.nan, 1.0, 90.0]])
-    out = shift_bearings(comps, np.array([-20.0, 180.0, 90.0])[:, None][:, 0])
+    out = shift_bearings(comps, np.array([-20.0, 180.0, 90.0]))
     np.testing.assert_allclose(out[0], [1.0, -170.0, 1.5, -150.0])  # 190 wraps to -170
     np.testing.assert_allclose(out[1], [0.5, 180.0, 1.2, 0.0])  # -180 is written 180
     assert np.isnan(out[2, 1]) and out[2, 3] == 0.0 and out[2, 0] == 0.3 and out[2, 2] == 1.0

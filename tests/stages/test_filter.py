@@ -126,7 +126,9 @@ def test_the_public_rules_judge_by_their_own_ratio_and_always_keep_a_first_obsta
     judged = windows["reason"].is_in(["accepted", "loss_ratio"]).to_numpy()
     np.testing.assert_array_equal(windows["accepted"].to_numpy()[judged], ((ratio <= 0.9) | (final <= 0.5))[judged])
     paper_windows, _ = tables(tmp_path / "paper")
-    assert not np.allclose(ratio, paper_windows["loss_ratio"].to_numpy())  # positions against the chord, not the paper's ratio
+    paper_ratio = paper_windows["loss_ratio"].to_numpy()
+    both = np.isfinite(ratio) & np.isfinite(paper_ratio)
+    assert both.sum() > 10 and not np.allclose(ratio[both], paper_ratio[both])  # positions against the chord, not the paper's ratio
     assert paper.counts["rejected_no_useful_obstacle"] > 0  # the paper's rule does reject some windows keep_first keeps
 
 

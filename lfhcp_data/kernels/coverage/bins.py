@@ -165,7 +165,7 @@ def _table_i_grid(rule: Rule) -> tuple[BinSpec, BinSpec, BinSpec, BinSpec]:
 
 
 PAPER_BINS = _table_i_grid("method")
-"""The paper's Table I (``config.coverage.TABLE_I``, also the coverage stage's defaults): r (m),
+"""The paper's Table I (``TABLE_I`` above, also the coverage stage's defaults): r (m),
 theta (deg), s (m/s), psi (deg); 19 x 72 x 10 x 72 = 984,960 bins."""
 
 AUTHORS_BINS = _table_i_grid("authors")

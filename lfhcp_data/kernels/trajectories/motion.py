@@ -129,6 +129,8 @@ def view_axes(
     (``render_demo_2D_mpi.py:740``): ``plan_vel`` (T, 2) m/s when given, else central differences
     of the positions over ``times``; a standing robot gets arctan2(0, 0) = 0, the +x axis, as there.
     """
+    if fov_axis not in ("heading", "velocity"):
+        raise ValueError(f"fov_axis must be 'heading' or 'velocity', got {fov_axis!r}")
     if fov_axis == "heading":
         angle = plan_yaw
     else:

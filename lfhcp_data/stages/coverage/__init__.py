@@ -74,7 +74,7 @@ def headline(doc: Coverage) -> str:
     frame = doc.authors_frame
     if frame is not None:
         line += f"; authors' frame (diagnostic) {frame.subsets[0].dcs:.2f} %"
-        line += f" (paper {frame.subsets[0].paper:.2f} %)" if frame.subsets[0].paper is not None else f" ({frame.differs}: not comparable with the paper)"
+        line += f" (paper {frame.subsets[0].paper:.2f} %)" if frame.comparable else f" ({frame.differs}: not comparable with the paper)"
     return line
 
 

@@ -108,6 +108,11 @@ class AuthorsFrame(_Doc):
     differs: str | None
     paper_note: str
 
+    @property
+    def comparable(self) -> bool:
+        """Whether this was computed the paper's way, so the paper's numbers may stand beside it."""
+        return self.differs is None and self.subsets[0].paper is not None
+
 
 class Coverage(_Doc):
     """``coverage.json``: the headline (critical obstacles only) first, then what else was scored.
@@ -149,7 +154,7 @@ class Coverage(_Doc):
         frame = self.authors_frame
         if frame is not None:
             columns.append(("authors' frame, diagnostic", [r.dcs for r in frame.subsets]))
-            if frame.subsets[0].paper is not None:
+            if frame.comparable:
                 columns.append(("paper LfH-CP", [r.paper for r in frame.subsets]))
                 columns.append(("paper Dyna-LfLH, speed [0, 1] m/s", [r.paper_dyna_lflh for r in frame.subsets]))
         return columns
