@@ -14,16 +14,15 @@ from typing import Any
 
 import pytest
 
-INSTALL = "apt-get install -y chromium"
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--window-size=1500,900", "--remote-debugging-port=0")
 
 
 def chromium() -> str:
-    """The Chromium binary; a skip naming the install command (a failure under CI=true) when it is missing."""
+    """The Chromium binary; a skip saying where it comes from (a failure under CI=true) when it is missing."""
     found = next((p for name in ("chromium", "chromium-browser", "google-chrome") if (p := shutil.which(name))), None)
     if found is None:
-        message = f"headless Chromium is not installed (as root: {INSTALL})"
+        message = "headless Chromium is not installed: .ci/run installs it (the Debian package chromium); tests never install it"
         if os.environ.get("CI") == "true":
             pytest.fail(message)
         pytest.skip(message)
