@@ -65,16 +65,19 @@ class PublicCodeH5Dataset(Dataset):
     def __len__(self) -> int:
         return self.length
 
-    def __getitem__(self, idx: int) -> dict[str, torch.Tensor]:
+    def read(self, idx: int) -> dict[str, np.ndarray]:
+        """Item ``idx`` as the public code reads it (``dataloader.py:196-216``): goal (2,), laser (L, 720) m, cmd (L+N, 2)."""
         if self.file is None:
             self.file = h5py.File(self.path, "r", swmr=True)
         traj, seq = divmod(int(idx), self.l_sequences)
-        data = {
+        return {
             "goal": self.file["goal"][traj, seq + HISTORY],
             "laser": self.file["laser"][traj, seq + 1: seq + HISTORY + 1],
             "cmd": self.file["cmd"][traj, seq: seq + HISTORY + HORIZON],
         }
-        return {k: torch.from_numpy(v.astype(np.float32)) for k, v in data.items()}  # their ToTensor
+
+    def __getitem__(self, idx: int) -> dict[str, torch.Tensor]:
+        return {k: torch.from_numpy(v.astype(np.float32)) for k, v in self.read(idx).items()}  # their ToTensor
 
 
 def build(folder: Path, sequences: int) -> tuple[str, Path]:

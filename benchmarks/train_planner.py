@@ -31,11 +31,10 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import h5py
 import numpy as np
 import torch
-from loader import build  # benchmarks/loader.py: the same sequences as a v1 dataset and as the public HDF5
-from torch.utils.data import DataLoader, Dataset
+from loader import PublicCodeH5Dataset, build  # benchmarks/loader.py: the public HDF5 reads, and the same sequences as a v1 dataset and that HDF5
+from torch.utils.data import DataLoader
 
 import lfhcp_data  # noqa: F401  (first: it sets OMP_WAIT_POLICY before torch loads)
 from lfhcp_data.config.planner import PlannerConfig
@@ -48,27 +47,15 @@ from lfhcp_data.planner.sources import batch_counts, open_sources
 HISTORY = HORIZON = 5
 
 
-class PublicRenderDataset(Dataset):
-    """``Single_Render_Dataset`` (autoregressive, num_pred_cmd N) with the training transforms."""
+class PublicRenderDataset(PublicCodeH5Dataset):
+    """``Single_Render_Dataset`` (autoregressive, num_pred_cmd N): the public reads with the training transforms."""
 
     def __init__(self, path: Path, max_range: float = 5.0, noise: float = 0.03):
-        self.path, self.max_range, self.noise = path, max_range, noise
-        with h5py.File(path, "r") as f:
-            rows, steps = f["laser"].shape[:2]
-        self.l_sequences = steps - (HISTORY + HORIZON - 1 + 1) + 1  # dataloader.py:163-183
-        self.length = rows * self.l_sequences
-        self.file: h5py.File | None = None
-
-    def __len__(self) -> int:
-        return self.length
+        super().__init__(path)
+        self.max_range, self.noise = max_range, noise
 
     def __getitem__(self, idx: int) -> dict[str, torch.Tensor]:
-        if self.file is None:
-            self.file = h5py.File(self.path, "r", swmr=True)
-        traj, seq = divmod(int(idx), self.l_sequences)
-        data = {"goal": self.file["goal"][traj, seq + HISTORY],  # dataloader.py:196-216
-                "laser": self.file["laser"][traj, seq + 1 : seq + 1 + HISTORY],
-                "cmd": self.file["cmd"][traj, seq : seq + HISTORY + HORIZON]}
+        data = self.read(idx)
         if np.random.rand() > 0.5:  # Flip, dataloader.py:238-251
             data["laser"] = np.flip(data["laser"], axis=1)
             data["cmd"][:, 1] *= -1
