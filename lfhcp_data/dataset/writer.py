@@ -238,8 +238,6 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
         try:
             atomic.write_bytes(path / key, blob, scratch=atomic.tmp_sibling(path / key, within=path.parent), within=path)
         except FileNotFoundError:
-            if guard is not None:
-                guard()  # the stage folder is gone: say so (a StaleWriteError), not which file vanished
             raise InputError(str(path), "folder", "gone while a shard was written (moved or deleted)", "keep the dataset in place while it is written") from None
         rows.append(FileRow(f"{path.name}/{key}", len(blob), hashlib.sha256(blob).hexdigest()))
     return rows

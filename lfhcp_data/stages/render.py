@@ -164,7 +164,7 @@ class ShardTask:
 
 def render_shard(task: ShardTask) -> list[FileRow]:
     """Read, render and write one shard; returns the manifest rows of the files it wrote."""
-    scenes = task.guard.run(lambda: task.source.scenes(task.candidate_ids, task.window_ids))
+    scenes = task.source.scenes(task.candidate_ids, task.window_ids)
     pos, vel, radius = scenes.obstacle_tracks
     return write_shard(task.zarr_path, task.index, guard=task.guard.check, arrays={
         "scans": scans_of(scenes),

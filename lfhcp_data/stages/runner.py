@@ -81,9 +81,12 @@ def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: S
     console.print(f"[cyan]▶[/] {stage.name}: {verb} ({plan.fingerprint[:12]})")
     start = time.perf_counter()
     out = run.begin(stage.name, plan.fingerprint)
+    ctx = StageContext(run=run, out=out, config=stage.config(pipeline), upstream=upstream, options=options,
+                       inputs=plan.inputs, fingerprint=plan.fingerprint, previous=plan.manifest)
     try:
-        result = stage.run(StageContext(run=run, out=out, config=stage.config(pipeline), upstream=upstream, options=options,
-                                        inputs=plan.inputs, fingerprint=plan.fingerprint, previous=plan.manifest))
+        # a failure is first checked against the folder: a run moved or deleted under the stage is
+        # reported as that, not as the input file it made vanish
+        result = ctx.guard.run(lambda: stage.run(ctx))
     except InputError:
         run.discard_if_empty(stage.name)  # refused before writing anything: leave no partial folder behind
         raise
