@@ -288,7 +288,15 @@ except BaseException as exc:
                   file=getattr(exc, "file", None), field=getattr(exc, "field", None), row=getattr(exc, "row", None))
 sys.settrace(None)
 threading.settrace(None)
-result["maxrss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+def peak_rss():
+    # VmHWM: this process's own peak. ru_maxrss would also count the parent's resident set at the fork
+    # that started us (Linux carries it across exec), so the probe of a large pytest would look large.
+    try:
+        with open("/proc/self/status") as status:
+            return next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+result["maxrss_bytes"] = peak_rss()
 print("PROBE " + json.dumps(result))
 """
 
