@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast test-wheel lint schemas experiment clean
+.PHONY: setup demo test test-fast test-wheel lint schemas experiment fidelity clean
 
 setup: $(STAMP)
 
@@ -33,7 +33,7 @@ test-wheel: setup
 	bash .ci/check-wheel
 
 lint: setup
-	$(BIN)/ruff check lfhcp_data tests benchmarks
+	$(BIN)/ruff check lfhcp_data tests benchmarks experiments
 	$(BIN)/mypy
 
 schemas: setup
@@ -44,6 +44,12 @@ schemas: setup
 RECORDING ?= ../shared/data/jackal-odometry-1ms.p
 experiment: setup
 	LFHCP_DATA=$(BIN)/lfhcp-data bash experiments/diversity.sh $(RECORDING) runs/experiment $(EXPERIMENT_SET)
+
+# Issue 15's fidelity table (hours on 2 cores): the paper, public and diverse pipelines over h_psi
+# seeds 0, 1 and 2 (SEEDS=...), the table in runs/fidelity/table.md. FIDELITY_SET passes --set
+# overrides to every generate.
+fidelity: setup
+	LFHCP_DATA=$(BIN)/lfhcp-data PYTHON=$(BIN)/python bash experiments/fidelity.sh $(RECORDING) runs/fidelity $(FIDELITY_SET)
 
 clean:
 	rm -rf $(VENV) runs
