@@ -24,6 +24,7 @@ shift 2
 CLI=${LFHCP_DATA:-lfhcp-data}
 WORKERS=${WORKERS:-2}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+source "$(dirname "$0")/common.sh"
 
 paper=$OUT/runs/paper
 "$CLI" generate "$RECORDING" --run "$paper" --pipeline paper --workers "$WORKERS" "$@"
@@ -32,14 +33,7 @@ paper=$OUT/runs/paper
 variant() {
   local run=$OUT/runs/$1
   shift
-  mkdir -p "$run"
-  for stage in ingest window hallucinate filter; do
-    if [ ! -e "$run/$stage/_COMPLETE" ]; then  # a copy cut short is made again, whole, then moved into place
-      rm -rf "$run/$stage" "$run/.$stage.copy"
-      cp -r "$paper/$stage" "$run/.$stage.copy"
-      mv "$run/.$stage.copy" "$run/$stage"
-    fi
-  done
+  copy_through_filter "$paper" "$run"
   "$CLI" generate "$RECORDING" --run "$run" --pipeline paper --workers "$WORKERS" "$@"
 }
 variant s2-one "$@" --set sample.samples_per_window=1

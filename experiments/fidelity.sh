@@ -26,6 +26,7 @@ SEEDS=${SEEDS:-0 1 2}
 PIPELINES=${PIPELINES:-paper public diverse}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 HERE=$(cd "$(dirname "$0")" && pwd)
+source "$HERE/common.sh"
 
 generate() {  # generate RUN PIPELINE SEED [--set ...]
   local run=$1 pipeline=$2 seed=$3
@@ -39,14 +40,7 @@ for seed in $SEEDS; do
     if [ "$pipeline" = diverse ]; then
       paper=$OUT/runs/paper-s$seed
       generate "$paper" paper "$seed" "$@"
-      mkdir -p "$run"
-      for stage in ingest window hallucinate filter; do
-        if [ ! -e "$run/$stage/_COMPLETE" ]; then  # a copy cut short is made again, whole, then moved into place
-          rm -rf "$run/$stage" "$run/.$stage.copy"
-          cp -r "$paper/$stage" "$run/.$stage.copy"
-          mv "$run/.$stage.copy" "$run/$stage"
-        fi
-      done
+      copy_through_filter "$paper" "$run"
     fi
     generate "$run" "$pipeline" "$seed" "$@"
   done
