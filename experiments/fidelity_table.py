@@ -25,6 +25,8 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
+from lfhcp_data.store.run import RunDir
+
 #: Keys of a row's figures, with the column headings and how each is printed.
 COLUMNS = (
     ("accepted", "accepted windows", "{:,.0f}"),
@@ -55,36 +57,28 @@ class RunFigures:
     verdicts: dict[int, bool] = field(default_factory=dict, repr=False)
 
 
-def _manifest(run: Path, stage: str) -> dict | None:
-    """The stage's manifest, or None unless the stage is complete."""
-    folder = run / stage
-    if not (folder / "_COMPLETE").is_file():
-        return None
-    return json.loads((folder / "manifest.json").read_text())
-
-
 def read_run(run: Path) -> RunFigures:
-    """The figures of ``run`` from its ``pipeline.json`` and stage manifests."""
-    record_path = run / "pipeline.json"
-    if not record_path.is_file():
+    """The figures of ``run`` from its ``pipeline.json`` and the manifests of its complete stages."""
+    store = RunDir(run)
+    record = store.pipeline_record()
+    if record is None:
         raise SystemExit(f"{run}: no pipeline.json; is this a run folder made by `lfhcp-data generate`?")
-    record = json.loads(record_path.read_text())
-    hallucinate = record["config"]["hallucinate"]
+    hallucinate = record.config["hallucinate"]
     figures = RunFigures(
-        run.name, record["pipeline"], int(hallucinate["seed"]), int(hallucinate["phase1_epochs"]) + int(hallucinate["phase2_epochs"]),
-        tuple(sorted(o for o in record["overrides"] if not o.startswith("hallucinate.seed="))),
+        run.name, record.pipeline, int(hallucinate["seed"]), int(hallucinate["phase1_epochs"]) + int(hallucinate["phase2_epochs"]),
+        tuple(sorted(o for o in record.overrides if not o.startswith("hallucinate.seed="))),
     )
-    if (filtered := _manifest(run, "filter")) is not None:
-        figures.accepted = int(filtered["rows"]["accepted"])
-        near = filtered["counts"].get("ratio_within_1pct_of_threshold")
+    if (filtered := store.manifest("filter")) is not None:
+        figures.accepted = filtered.rows["accepted"]
+        near = filtered.counts.get("ratio_within_1pct_of_threshold")
         figures.near_threshold = None if near is None else int(near)
         table = pq.read_table(run / "filter" / "windows.parquet", columns=["window_id", "accepted"])
         figures.verdicts = dict(zip(table.column("window_id").to_pylist(), table.column("accepted").to_pylist()))
-    if (sampled := _manifest(run, "sample")) is not None:
-        figures.windows_sampled = int(sampled["counts"]["windows_sampled"])
-    if (rendered := _manifest(run, "render")) is not None:
-        figures.sequences = int(rendered["rows"]["sequences"])
-    if _manifest(run, "coverage") is not None:
+    if (sampled := store.manifest("sample")) is not None:
+        figures.windows_sampled = int(sampled.counts["windows_sampled"])
+    if (rendered := store.manifest("render")) is not None:
+        figures.sequences = rendered.rows["sequences"]
+    if store.manifest("coverage") is not None:
         coverage = json.loads((run / "coverage" / "coverage.json").read_text())
         figures.dcs = float(coverage["subsets"][0]["dcs"])
         if coverage.get("authors_frame"):

@@ -22,13 +22,17 @@ import pyarrow.parquet as pq
 import zarr
 
 from lfhcp_data.kernels.selection import chord_error  # before torch: lfhcp_data sets torch's thread policy
+from lfhcp_data.store.run import RunDir
 
 
 def count(run: Path) -> dict[str, int]:
     """Accepted windows, those kept only by the low-loss rule, and those of them the rule drops."""
     import torch
 
-    config = json.loads((run / "filter" / "manifest.json").read_text())["config"]
+    manifest = RunDir(run).manifest("filter")
+    if manifest is None:
+        raise SystemExit(f"{run}: its filter stage is not complete")
+    config = manifest.config
     if (config["loss_ratio"], config["max_loss_ratio"], config["absolute_loss_keep"]) != ("public", 0.1, 5.0):
         raise SystemExit(f"{run}: its filter does not use the public ratio rules (filter.loss_ratio, max_loss_ratio, absolute_loss_keep)")
     table = pq.read_table(run / "filter" / "windows.parquet", columns=["window_id", "final_loss", "loss_ratio", "accepted"])
