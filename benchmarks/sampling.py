@@ -6,7 +6,7 @@ critical points: ``random`` (draws 0 ... S2-1 of every window, the paper) and ``
 (``sample.selection = "coverage"``: the pool pass over pool_factor x S2 draws, the choice in window
 order, then the samples). Timed: the whole of that work, random obstacles included, as the stage
 does it (``--repeats`` runs, medians). DCS: the critical obstacles of every critical sequence at the
-47 scan steps, robot frame, Table I's grid (METHOD.md section 8), computed from the motion laws the
+47 scan steps, robot frame, Table I's grid (docs/method.md section 8), computed from the motion laws the
 stage wrote, before render (render drops sequences whose scans are all at max range; the
 coverage stage of a rendered run is the figure to quote). The ratio printed is coverage / random.
 

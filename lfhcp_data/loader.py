@@ -1,4 +1,4 @@
-"""``LfHCPDataset``: the planner's training samples (METHOD.md section 7) from a published dataset.
+"""``LfHCPDataset``: the planner's training samples (docs/method.md section 7) from a published dataset.
 
 One item is the view a planner has at step t of a sequence (steps are the 47 scans at 10 Hz)::
 

@@ -1,6 +1,6 @@
-"""Parameters of the ``coverage`` stage: the Dataset Coverage Score's bins (METHOD.md section 8).
+"""Parameters of the ``coverage`` stage: the Dataset Coverage Score's bins (docs/method.md section 8).
 
-The defaults are the paper's Table I. The bin rule itself (METHOD.md's ``ceil`` count, edges from
+The defaults are the paper's Table I. The bin rule itself (docs/method.md section 8's ``ceil`` count, edges from
 ``low``, a value equal to ``high`` in the last bin) is fixed by the coverage kernel, so only the
 bounds and resolutions are configurable.
 """

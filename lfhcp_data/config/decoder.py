@@ -1,4 +1,4 @@
-"""Parameters of the differentiable decoder d, the Ego-Planner problem of METHOD.md section 3.
+"""Parameters of the differentiable decoder d, the Ego-Planner problem of docs/method.md section 3.
 
 The defaults are the kernel's (:class:`lfhcp_data.kernels.decoder.params.DecoderParams`: the public
 code's ``optimization_params`` of ``LfH/params.json`` and its knot spacing); the solver fields bound
@@ -49,7 +49,7 @@ class DecoderConfig(StrictModel):
         le=KNOT_DT_S,
         description=(
             "Knot spacing of the cubic B-spline (s). Fixed at 0.15: the window stage fits every plan "
-            "on 0.15 s knots (the reference offsets on the 50 Hz clock, METHOD.md section 2), so the "
+            "on 0.15 s knots (the reference offsets on the 50 Hz clock, docs/method.md section 2), so the "
             "decoder must use the same spacing."
         ),
     )

@@ -1,6 +1,6 @@
 """Parameters of the ``filter`` stage: sample critical points from h_psi, select and keep them.
 
-Defaults are the paper's (METHOD.md section 5). The public code's ``LfH/eval.py`` (at commit
+Defaults are the paper's (docs/method.md section 5). The public code's ``LfH/eval.py`` (at commit
 ``cbe19ed`` of ``Saadmaghani/LfH-CP``) applies rules the paper does not state; each is an option
 here, off by default and set by ``pipelines/public.toml``: redraws (``max_tries``), the low-loss
 keep (``absolute_loss_keep``), its ratio (``loss_ratio``), keeping the first obstacle

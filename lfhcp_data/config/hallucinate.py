@@ -1,6 +1,6 @@
 """Parameters of the ``hallucinate`` stage: the network h_psi, its two-phase schedule and its losses.
 
-Defaults are the paper's (METHOD.md section 4) and, where the paper is silent, the public code's
+Defaults are the paper's (docs/method.md section 4) and, where the paper is silent, the public code's
 (``LfH/params.json`` and ``LfH/LfH_main.py`` of ``Saadmaghani/LfH-CP``). Every epoch count is in
 epochs of ``batches_per_epoch`` optimiser steps.
 """
@@ -22,7 +22,7 @@ PUBLIC_LOG_VARIANCE_MIN = math.log(1e-6)
 class HallucinateConfig(StrictModel):
     """The network, the where/when schedule, the loss weights and the optimiser of h_psi."""
 
-    # The network (METHOD.md section 4).
+    # The network (docs/method.md section 4).
     n_obstacles: int = Field(10, ge=1, le=64, description="N: obstacles (autoregressive heads) per window (obstacles).")
     obstacle_radius: float = Field(0.5, gt=0, le=10, description="Radius of every hallucinated circle (m).")
     encoder_channels: tuple[int, ...] = Field((16, 32, 64), strict=False, min_length=1, max_length=8, description="Output channels of the Conv1d layers (channels).")

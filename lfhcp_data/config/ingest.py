@@ -95,7 +95,7 @@ class IngestConfig(StrictModel):
         ge=50,
         le=50,
         description="Rate of the uniform output clock, Hz. Fixed at 50: the plan's B-spline reference "
-        "offsets (METHOD.md section 2) are defined on the 50 Hz odometry clock.",
+        "offsets (docs/method.md section 2) are defined on the 50 Hz odometry clock.",
     )
     max_gap_s: float = Field(
         0.5,

@@ -2,7 +2,7 @@
 
 Defaults are the paper's (section V: M_l = 5 scans, M_a = 5 actions) and, where the paper is silent,
 the public code's (``LfD_2D/params.json``, ``LfD_2D/models.py``, ``LfD_2D/LfD_main.py`` and
-``LfD_2D/dataloader.py`` of ``Saadmaghani/LfH-CP``; METHOD.md section 10). One step is one optimiser
+``LfD_2D/dataloader.py`` of ``Saadmaghani/LfH-CP``; docs/method.md section 10). One step is one optimiser
 step on one batch; the public code's 30,000 "epochs" of 10 batches are 300,000 steps.
 """
 
@@ -20,7 +20,7 @@ SequenceKind = Literal["critical", "open_space"]
 class PlannerConfig(StrictModel):
     """The planner's architecture, its training data and augmentation, the optimiser and the schedule."""
 
-    # The windows (METHOD.md section 10).
+    # The windows (docs/method.md section 10).
     history: int = Field(5, ge=1, le=46, description="L: scans and past actions per input, one transformer position each (scans at 10 Hz; paper M_l = 5; public params.json:61 says 10, LfD_main.py:279 defaults to 20, run_main.slurm to 3).")
     horizon: int = Field(5, ge=1, le=46, description="N: future actions predicted at every position (actions at 10 Hz; paper M_a = 5; public params.json:69 says 5, LfD_main.py:280 defaults to 1, run_main.slurm to 10).")
 

@@ -1,6 +1,6 @@
 """Parameters of the ``render`` stage: the dataset's Zarr layout.
 
-The LiDAR itself is fixed by dataset format v1 (METHOD.md sections 7 and 9): 47 scans at 10 Hz,
+The LiDAR itself is fixed by dataset format v1 (docs/method.md sections 7 and 9): 47 scans at 10 Hz,
 720 beams over 270 degrees, 5 m range, so it is not configurable here.
 """
 

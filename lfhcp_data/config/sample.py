@@ -1,6 +1,6 @@
 """Parameters of the ``sample`` stage: g(K) through the critical points, and the augmentations.
 
-Defaults are the paper's (METHOD.md section 6). The public renderer
+Defaults are the paper's (docs/method.md section 6). The public renderer
 (``LfD_2D/render_demo_2D_mpi.py`` of ``Saadmaghani/LfH-CP`` at ``cbe19ed``) tests trajectories
 differently; each of its rules is an option set by ``pipelines/public.toml``: the tested steps
 (``check_steps``), the view axis (``fov_axis``) and the batch rule that drops a window
@@ -21,7 +21,7 @@ DEFAULT = TrajectoryParams()
 
 
 class SampleConfig(StrictModel):
-    """S2 obstacle-trajectory samples per accepted window (METHOD.md section 6)."""
+    """S2 obstacle-trajectory samples per accepted window (docs/method.md section 6)."""
 
     seed: int = Field(0, ge=0, le=MAX_SEED, description="Run seed; each draw of a window comes from SeedSequence(seed, (window, draw)) (draw = sample id under selection = random); under validity = public_batches a window's critical trajectories come from SeedSequence(seed, (window,)).")
     samples_per_window: int = Field(50, ge=1, le=100_000, description="S2: obstacle-trajectory samples per accepted window (samples; paper 50; the public renderer file's min_valid_samples_per_obs is 20, render_demo_2D_mpi.py:48).")
@@ -30,7 +30,7 @@ class SampleConfig(StrictModel):
     speed_max: float = Field(DEFAULT.speed_max, gt=0, le=20, description="Highest obstacle speed (m/s).")
     plan_clearance: float = Field(DEFAULT.plan_clearance, ge=0, le=10, description="A critical trajectory closer than this to the plan (surface to robot centre) at a tested step is rejected (m; paper; public render_demo_2D_mpi.py:49, 738-759).")
     fov_deg: float = Field(DEFAULT.fov_deg, gt=0, le=360, description="Field of view a critical obstacle must enter at some step (deg).")
-    fov_axis: Literal["heading", "velocity"] = Field(DEFAULT.fov_axis, description="Axis of the field of view: the robot's heading (METHOD.md) or its recorded velocity, window/plan_vel (public render_demo_2D_mpi.py:740, 766).")
+    fov_axis: Literal["heading", "velocity"] = Field(DEFAULT.fov_axis, description="Axis of the field of view: the robot's heading (docs/method.md section 6) or its recorded velocity, window/plan_vel (public render_demo_2D_mpi.py:740, 766).")
     check_steps: Literal["plan", "reference"] = Field(DEFAULT.check_steps, description="Steps at which a critical trajectory's clearance and view are tested: every plan step (paper) or only the 32 reference steps 0, 8, 15, ..., 232 (public render_demo_2D_mpi.py:484-485, 502, 535-540).")
     max_tries: int = Field(DEFAULT.max_tries, ge=1, le=100_000, description="per_sample: candidate trajectories drawn per obstacle and sample before the window is dropped; public_batches: candidates per obstacle in one batch (tries; public S_samples 100, render_demo_2D_mpi.py:58).")
     validity: Literal["per_sample", "public_batches"] = Field("per_sample", description=(

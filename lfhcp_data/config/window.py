@@ -1,4 +1,4 @@
-"""Parameters of the ``window`` stage (METHOD.md section 2)."""
+"""Parameters of the ``window`` stage (docs/method.md section 2)."""
 
 from __future__ import annotations
 

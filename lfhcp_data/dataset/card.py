@@ -38,7 +38,7 @@ def render_card(info: DatasetInfo, url: str) -> str:
         "## Source recordings\n\n" + (_table(["source", "sha256", "rows", "duration (s)"], [
             [f"`{s.source}`", f"`{s.sha256}`", f"{s.rows:,}", f"{s.duration_s:.1f}"] for s in info.sources
         ]) if info.sources else "Not recorded by the run."),
-        "## Coverage (DCS, METHOD.md section 8)\n\n" + _coverage(info),
+        "## Coverage (DCS, docs/method.md section 8)\n\n" + _coverage(info),
         "## How to load\n\n```python\nfrom lfhcp_data import LfHCPDataset\n\n"
         f'train = LfHCPDataset("{url}", split="train", history=5, horizon=5)\n'
         "loader = train.dataloader(batch_size=256, num_workers=2)  # chunk-aware shuffling\n"

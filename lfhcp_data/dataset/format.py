@@ -1,4 +1,4 @@
-"""Dataset format v1 (METHOD.md section 9): names, array specs, table schemas, version checks.
+"""Dataset format v1 (docs/method.md section 9): names, array specs, table schemas, version checks.
 
 A published version (and, minus ``dataset.json``, ``README.md`` and ``report.html``, a run's
 ``render/`` folder) is one folder or fsspec URL holding::
@@ -33,7 +33,7 @@ DATA_PATHS = (f"{DATASET_ZARR}/", SAMPLES_FILE)
 #: Everything a publish may leave in a version folder (used to clear an interrupted publish).
 DATASET_ENTRIES = frozenset({DATASET_JSON, DATASET_ZARR, SAMPLES_FILE, MANIFEST_FILE, README_FILE, REPORT_FILE})
 
-# Geometry of a sequence (METHOD.md section 7).
+# Geometry of a sequence (docs/method.md section 7).
 STEPS = 47  # scans per sequence: plan steps 0, 5, ..., 230 at 10 Hz
 BEAMS = 720  # beams from -135 to +135 degrees, both ends included
 MAX_RANGE_MM = 5000  # 5 m; also the value of a beam with no return

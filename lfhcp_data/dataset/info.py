@@ -51,7 +51,7 @@ class Counts(_Model):
 
 
 class DcsSubset(_Model):
-    """Dataset Coverage Score of one subset of the components r, theta, s, psi (METHOD.md section 8)."""
+    """Dataset Coverage Score of one subset of the components r, theta, s, psi (docs/method.md section 8)."""
 
     components: list[str]
     dcs: float = Field(description="Share of occupied joint bins, percent.")

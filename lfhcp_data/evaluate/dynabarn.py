@@ -22,7 +22,7 @@ on its border. No obstacle may come within ``start_clearance_m`` of the robot's 
 (a path is redrawn until it does not). The spread of segment speeds is not published for the
 paper's 60 worlds; the default 0.05-0.20 m/s is the range of the DynaBARN II port's example
 (``Akumar201/DynaBARN``, ``generate_polynomial.py``). The paper's Table III prints the first
-medium row's speeds as "[1.0, 0.5]"; METHOD.md section 11 reads it as 1.0-2.0, as here.
+medium row's speeds as "[1.0, 0.5]"; docs/method.md section 11 reads it as 1.0-2.0, as here.
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ class DynabarnConfig(StrictModel):
 
     seed: int = Field(0, ge=0, description="Generator seed; world i draws from SeedSequence([seed, i]).")
     tiers: tuple[Tier, ...] = Field(PAPER_TIERS, min_length=1, strict=False, description="Rows of worlds to make, in order (paper Table III).")
-    order_min: int = Field(1, ge=1, le=6, description="Lowest polynomial order of a path (METHOD.md section 11: 1-2).")
+    order_min: int = Field(1, ge=1, le=6, description="Lowest polynomial order of a path (docs/method.md section 11: 1-2).")
     order_max: int = Field(2, ge=1, le=6, description="Highest polynomial order of a path.")
     speed_std_min: float = Field(0.05, gt=0, le=10, description="Smallest per-obstacle spread of segment speeds (m/s; DynaBARN II port example).")
     speed_std_max: float = Field(0.20, gt=0, le=10, description="Largest per-obstacle spread of segment speeds (m/s).")

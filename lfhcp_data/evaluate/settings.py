@@ -15,7 +15,7 @@ class EvaluationSettings(StrictModel):
     """How episodes are simulated and how a learned planner is deployed (defaults: the protocol)."""
 
     control_hz: float = Field(20.0, gt=0, le=1000, description="Planner calls per second, commands held in between (Hz; run_policy.py line 26: update_dt 0.05 s).")
-    scan_every: int = Field(2, ge=1, le=100, description="Control steps per LiDAR scan (steps; 2 at 20 Hz: the dataset's 10 Hz scans, METHOD.md section 7).")
+    scan_every: int = Field(2, ge=1, le=100, description="Control steps per LiDAR scan (steps; 2 at 20 Hz: the dataset's 10 Hz scans, docs/method.md section 7).")
     substeps: int = Field(5, ge=1, le=100, description="Physics and contact checks per control step (steps; 5: every 0.01 s, under 4.5 cm of relative motion at 2 m/s each way).")
     footprint_length: float = Field(JACKAL_LENGTH, gt=0, le=10, description="Robot box along its heading (m; Jackal 0.508, Clearpath specification).")
     footprint_width: float = Field(JACKAL_WIDTH, gt=0, le=10, description="Robot box across its heading (m; Jackal 0.430).")

@@ -5,7 +5,7 @@ has a name and a tier (a free label, e.g. ``easy``), the robot's start pose and 
 protocol's numbers (goal tolerance, timeout, the distance that starts the clock, the optimal path
 length of the BARN score), walls as axis-aligned boxes and obstacles as circles moving through
 keyframes ``[t, x, y]`` that loop (``lfhcp_data.kernels.sim.keyframes``). Defaults are
-DynaBARN's protocol (METHOD.md section 11; ``Daffan/the-barn-challenge`` ``run.py``: start
+DynaBARN's protocol (docs/method.md section 11; ``Daffan/the-barn-challenge`` ``run.py``: start
 (11, 0) facing -x, goal 20 m ahead, success within 1 m, 100 s counted from the moment the robot
 has moved 0.1 m). Any file in this format can be evaluated, and every evaluation writes the worlds
 it ran beside its results, so a result can be replayed. The JSON Schema is

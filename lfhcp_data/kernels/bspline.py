@@ -1,4 +1,4 @@
-"""The uniform cubic B-spline of the plan (METHOD.md section 2).
+"""The uniform cubic B-spline of the plan (docs/method.md section 2).
 
 Knots ``k * dt`` for k = -3 ... 34 (38 knots) give C = 34 control points. The plan is sampled at
 233 times ``linspace(knot[3], knot[-4], 233)`` = 0 ... 4.65 s, and the 34 reference times

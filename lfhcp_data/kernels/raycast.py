@@ -1,4 +1,4 @@
-"""2D LiDAR rendering of circles and ellipses (METHOD.md section 7), vectorised and culled.
+"""2D LiDAR rendering of circles and ellipses (docs/method.md section 7), vectorised and culled.
 
 A scan is ``n_beams`` rays from the sensor at angles ``linspace(-fov/2, fov/2, n_beams)`` relative
 to its yaw, both ends included (720 beams over 270 degrees by default, so no beam points exactly

@@ -1,4 +1,4 @@
-"""Greedy forward selection of critical points and the acceptance rules (METHOD.md section 5).
+"""Greedy forward selection of critical points and the acceptance rules (docs/method.md section 5).
 
 Per window, given N sampled obstacles (centre and critical time t_crit each, present only at
 t_crit, i.e. a one-hot mask): round r decodes the plan once for every obstacle not chosen yet,

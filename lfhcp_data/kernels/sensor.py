@@ -1,4 +1,4 @@
-"""The LiDAR of dataset format v1 (METHOD.md section 7): 720 beams from -135 to +135 degrees, 5 m range.
+"""The LiDAR of dataset format v1 (docs/method.md section 7): 720 beams from -135 to +135 degrees, 5 m range.
 
 Constants only, so modules that need the sensor's geometry (screening, goals, the simulator) do not
 depend on the ray caster's code.

@@ -1,4 +1,4 @@
-"""Cut plans out of odometry (METHOD.md section 2): one window per base step, robot frame of the base pose.
+"""Cut plans out of odometry (docs/method.md section 2): one window per base step, robot frame of the base pose.
 
 A window with base step ``b`` reads odometry rows ``b - 8 ... b + 240`` (249 rows, the encoder input),
 its plan is rows ``b ... b + 232`` (233 rows) and its 34 reference points are the rows at the

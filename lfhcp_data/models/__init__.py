@@ -1,4 +1,4 @@
-"""The hallucination function h_psi and its training (METHOD.md section 4), free of run-directory logic.
+"""The hallucination function h_psi and its training (docs/method.md section 4), free of run-directory logic.
 
 Modules, in the order the data flows: ``plans`` (windows as tensors, the y-flip), ``hallucinator``
 (the network and its time masks), ``losses`` (every loss term), ``schedule`` (phases, tau and the

@@ -1,4 +1,4 @@
-"""The hallucination network h_psi (METHOD.md section 4): a window in, N obstacles with time masks out.
+"""The hallucination network h_psi (docs/method.md section 4): a window in, N obstacles with time masks out.
 
 A Conv1d encoder (channels [16, 32, 64], kernels [5, 5, 3], stride 2, leaky ReLU) reads the
 249-step window (x, y, vx, vy, robot frame) as 4 channels. Then N autoregressive linear heads:

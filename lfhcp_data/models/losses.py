@@ -1,4 +1,4 @@
-"""The training loss of h_psi, term by term (METHOD.md section 4; public code ``Hallucination.loss``).
+"""The training loss of h_psi, term by term (docs/method.md section 4; public code ``Hallucination.loss``).
 
 total = recon + w_prior * prior + w_obstacle * obstacle_overlap + w_plan * plan_overlap, with
 

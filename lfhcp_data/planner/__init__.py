@@ -1,4 +1,4 @@
-"""The paper's transformer motion planner trained on lfhcp datasets (issue 16, METHOD.md section 10).
+"""The paper's transformer motion planner trained on lfhcp datasets (issue 16, docs/method.md section 10).
 
 ``train_planner`` trains, evaluates and writes a model folder; ``load_planner`` reads one back.
 """

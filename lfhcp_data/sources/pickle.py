@@ -1,4 +1,4 @@
-"""The LfH pickle format (METHOD.md section 1), read without running anything in the file.
+"""The LfH pickle format (docs/method.md section 1), read without running anything in the file.
 
 A pickle is a program: loading one with :func:`pickle.load` can call any importable function.
 :class:`NumpyOnlyUnpickler` resolves only the globals numpy itself uses to rebuild arrays and

@@ -1,4 +1,4 @@
-"""Stage ``render``: LiDAR scans along every plan, written as dataset format v1 (METHOD.md section 9).
+"""Stage ``render``: LiDAR scans along every plan, written as dataset format v1 (docs/method.md section 9).
 
 1. Screen: drop critical sequences whose scans would all be max range (they teach nothing);
    open-space sequences are kept. Tasks of ``rows_per_shard`` candidates each evaluate their

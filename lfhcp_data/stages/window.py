@@ -1,4 +1,4 @@
-"""Stage ``window``: cut every plan (METHOD.md section 2) into Zarr arrays plus a Parquet index."""
+"""Stage ``window``: cut every plan (docs/method.md section 2) into Zarr arrays plus a Parquet index."""
 
 from __future__ import annotations
 

@@ -4,8 +4,8 @@ A problem is a unicycle path sampled at the 34 reference times (speed 0.3-1.2 m/
 range; a slowly varying turn rate; a little jitter) and N circles of radius 0.4-0.6 m: most placed
 near a reference point (within 1.1 m), some far from it (2.5-6 m), some overlapping an earlier one. Presence is all
 ones, one-hot at a time near where the obstacle was placed, or a soft Gumbel-softmax mask scaled
-to a maximum of 1 (as ``m = k / max(k)`` in METHOD.md section 4). Moving obstacles follow
-``S + V (t - t_crit)`` with speed 1-2 m/s (METHOD.md section 6).
+to a maximum of 1 (as ``m = k / max(k)`` in docs/method.md section 4). Moving obstacles follow
+``S + V (t - t_crit)`` with speed 1-2 m/s (docs/method.md section 6).
 """
 
 from __future__ import annotations

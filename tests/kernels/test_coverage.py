@@ -62,7 +62,7 @@ def test_paper_bins_match_table_one():
 
 def test_authors_grid_is_the_one_behind_the_published_numbers():
     # The notebook printed the Dyna-LfLH column of Table II; every value is a whole number of bins
-    # on the 73 x 19 x 73 x 11 grid (floor(span / res) + 1 equal bins), not on METHOD's 72 x 19 x 72 x 10.
+    # on the 73 x 19 x 73 x 11 grid (floor(span / res) + 1 equal bins), not on docs/method.md's 72 x 19 x 72 x 10.
     assert [b.n_bins for b in AUTHORS_BINS] == [19, 73, 11, 73]
     np.testing.assert_allclose(AUTHORS_BINS[1].edges, np.linspace(-180, 180, 74))
     printed = {("theta", "s"): 99.12826899128268, ("s", "psi"): 91.40722291407222,

@@ -1,6 +1,6 @@
 """The differentiable decoder d (lfhcp_data.kernels.decoder): exactness, gradients, robustness.
 
-The reference objective below is written here, from METHOD.md section 3 and the public code's
+The reference objective below is written here, from docs/method.md section 3 and the public code's
 ``CVX_Decoder``, independently of the kernel: the kernel's solution must be a stationary point of
 it (the objective is convex, so that makes it the minimiser) and must report its value.
 """
@@ -36,7 +36,7 @@ def reference_objective(
     presence: torch.Tensor,
     cfg: DecoderParams,
 ) -> torch.Tensor:
-    """f of METHOD.md section 3 for control points (B, 34, 2), straight from its formulas: (B,)."""
+    """f of docs/method.md section 3 for control points (B, 34, 2), straight from its formulas: (B,)."""
     per_point = centres if centres.dim() == 4 else centres[:, :, None].expand(-1, -1, C, -1)
     line = reference_pts[:, :1] + torch.linspace(0, 1, C, dtype=F64)[None, :, None] * (
         reference_pts[:, -1:] - reference_pts[:, :1]

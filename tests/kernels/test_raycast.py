@@ -1,4 +1,4 @@
-"""The LiDAR kernel against analytic cases and against the per-beam loop peer (METHOD.md section 7)."""
+"""The LiDAR kernel against analytic cases and against the per-beam loop peer (docs/method.md section 7)."""
 
 from __future__ import annotations
 

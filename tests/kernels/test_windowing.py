@@ -1,4 +1,4 @@
-"""Windowing against hand-computed frames (METHOD.md section 2)."""
+"""Windowing against hand-computed frames (docs/method.md section 2)."""
 
 from __future__ import annotations
 

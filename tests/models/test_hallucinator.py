@@ -1,4 +1,4 @@
-"""The network of METHOD.md section 4: sizes, autoregression, sampling and the time masks."""
+"""The network of docs/method.md section 4: sizes, autoregression, sampling and the time masks."""
 
 from __future__ import annotations
 

@@ -120,4 +120,4 @@ def test_the_real_recording_loads_with_world_frame_velocity(real_recording, conf
     assert np.median(body_error) > 0.1
     speed = np.linalg.norm(odom.vel[:, :2], axis=1)
     path_length = np.linalg.norm(np.diff(odom.pos[:, :2], axis=0), axis=1).sum()
-    assert 0.7 < speed.mean() < 0.9 and 400 < path_length < 420  # METHOD.md: about 0.8 m/s, 411 m
+    assert 0.7 < speed.mean() < 0.9 and 400 < path_length < 420  # docs/method.md: about 0.8 m/s, 411 m

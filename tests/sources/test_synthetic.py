@@ -11,7 +11,7 @@ from lfhcp_data.errors import InputError
 from lfhcp_data.kernels.frames import yaw_from_quat
 from lfhcp_data.sources import read_source
 
-PLAN_STEPS = 233  # METHOD.md section 2: the plan a window's mean speed is taken over
+PLAN_STEPS = 233  # docs/method.md section 2: the plan a window's mean speed is taken over
 
 
 def _synthetic(**changes) -> tuple:

@@ -7,7 +7,7 @@ import numpy as np
 from .base import Observation, goal_direction
 
 CRUISE_SPEED = 1.0
-"""m/s: about the recorded Jackal's cruise speed (METHOD.md section 1: about 0.8 m/s), so the row
+"""m/s: about the recorded Jackal's cruise speed (docs/method.md section 1: about 0.8 m/s), so the row
 shows what a planner that ignores the obstacles meets at a planner-like pace."""
 HEADING_GAIN = 2.0
 """rad/s of turn per rad of heading error."""

@@ -1,4 +1,4 @@
-"""Dataset Coverage Score kernels (METHOD.md section 8): pure numpy, no I/O.
+"""Dataset Coverage Score kernels (docs/method.md section 8): pure numpy, no I/O.
 
 The coverage stage turns every critical obstacle at every rendered step into the four components
 r, theta, s, psi (`obstacle_components`), stacks them as points (P, 4) and streams them, shard by

@@ -1,4 +1,4 @@
-"""The Dataset Coverage Score (METHOD.md section 8) and its two-obstacle extension, accumulated
+"""The Dataset Coverage Score (docs/method.md section 8) and its two-obstacle extension, accumulated
 over a stream of obstacle-steps.
 """
 

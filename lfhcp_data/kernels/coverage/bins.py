@@ -1,4 +1,4 @@
-"""Coverage bins (METHOD.md section 8, paper Table I): one `BinSpec` per component.
+"""Coverage bins (docs/method.md section 8, paper Table I): one `BinSpec` per component.
 
 The binning rule, for a value v of a component with bounds [low, high] and resolution res:
 
@@ -30,13 +30,13 @@ TABLE_I: dict[str, tuple[float, float, float]] = {
     "s": (1.0, 2.0, 0.1),
     "psi": (-180.0, 180.0, 5.0),
 }
-"""The paper's Table I, (low, high, resolution) per component in METHOD.md's order r, theta, s, psi:
+"""The paper's Table I, (low, high, resolution) per component in the order of docs/method.md section 8, r, theta, s, psi:
 PAPER_BINS below and the defaults of ``lfhcp_data.config.coverage.CoverageConfig``."""
 
 EDGE_TOLERANCE = 1e-6
 """Values this many bin widths (or fewer) below an interior edge fall in the bin above it."""
 
-_COUNT_TOLERANCE = 1e-9  # METHOD.md's bin count: ceil((high - low) / resolution - 1e-9)
+_COUNT_TOLERANCE = 1e-9  # the bin count of docs/method.md section 8: ceil((high - low) / resolution - 1e-9)
 
 Rule = Literal["method", "authors"]
 
@@ -45,7 +45,7 @@ Rule = Literal["method", "authors"]
 class BinSpec:
     """Bounds and resolution of one coverage component.
 
-    ``rule="method"`` (the default) is METHOD.md section 8: ``ceil((high - low) / resolution -
+    ``rule="method"`` (the default) is docs/method.md section 8: ``ceil((high - low) / resolution -
     1e-9)`` bins, edges ``low + k * resolution``, the last edge clipped at ``high`` (so the last
     bin may be narrower). ``rule="authors"`` is the grid the authors' notebook
     (``visualization/coverage_metric.ipynb``) printed: ``floor((high - low) / resolution) + 1``

@@ -1,4 +1,4 @@
-"""The four coverage components of an obstacle seen from the robot (METHOD.md section 8).
+"""The four coverage components of an obstacle seen from the robot (docs/method.md section 8).
 
 Frames: the window frame has x forward and y to the left of the robot at the plan start, angles
 counter-clockwise; the robot frame at a step is the window frame rotated by the robot's yaw and

@@ -5,7 +5,7 @@ point that fell in it, `NEVER` if none did. Everything the report needs follows 
 second pass over the data:
 
 - a bin is occupied when its id is below `NEVER`; a subset's occupancy is the projection of the
-  full grid (``min`` over the other axes), as METHOD.md section 8 requires;
+  full grid (``min`` over the other axes), as docs/method.md section 8 requires;
 - "only samples with id below S" is ``min_id < S``, for any S, so the samples-vs-coverage curve
   comes from the same array;
 - shards reduce with an elementwise minimum, which is associative and commutative, so the result

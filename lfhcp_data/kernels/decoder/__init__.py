@@ -1,4 +1,4 @@
-"""The differentiable decoder d: hallucinated obstacles in, the Ego-Planner plan out (METHOD.md section 3).
+"""The differentiable decoder d: hallucinated obstacles in, the Ego-Planner plan out (docs/method.md section 3).
 
 ``decode.solve`` minimises the public code's convex, piecewise-quadratic objective exactly and in
 batch (semi-smooth Newton on the free control points) and differentiates the minimiser implicitly.

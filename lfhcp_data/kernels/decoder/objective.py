@@ -1,4 +1,4 @@
-"""The decoder's objective, its gradient and its generalised Hessian (METHOD.md section 3).
+"""The decoder's objective, its gradient and its generalised Hessian (docs/method.md section 3).
 
 For control points Q (B, C, 2), C = 34, and raw differences dQ, d2Q, d3Q of Q along the points:
 

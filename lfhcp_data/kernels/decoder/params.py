@@ -1,5 +1,5 @@
 """The decoder's parameters as plain numbers: the Ego-Planner objective's weights and limits, and the
-solver's caps (METHOD.md section 3).
+solver's caps (docs/method.md section 3).
 
 Defaults are the public code's ``optimization_params`` (``LfH/params.json``) and its knot spacing.
 The configuration layer (:class:`lfhcp_data.config.decoder.DecoderConfig`) checks every range and

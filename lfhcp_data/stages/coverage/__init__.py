@@ -1,4 +1,4 @@
-"""Stage ``coverage``: the Dataset Coverage Score (METHOD.md section 8) of a rendered dataset.
+"""Stage ``coverage``: the Dataset Coverage Score (docs/method.md section 8) of a rendered dataset.
 
 One pass over the dataset, one task per shard (or per ``sequences_per_task`` sequences): a task
 reads only the obstacle arrays of its sequences (``pose``, ``obstacles``, ``obstacle_velocity``,

@@ -23,7 +23,7 @@ PAPER_TABLE_II: dict[tuple[str, ...], tuple[float, float]] = dict(zip(PAPER_SUBS
     (100.0, 89.47), (100.0, 100.0), (100.0, 100.0), (100.0, 100.0),
 ]))
 #: The authors' samples-vs-coverage curve: the polyline of ``visualization/media/dcs.pdf`` mapped through its
-#: axis ticks (METHOD.md section 8 rounds it to 24, 39, 62, 70). Each point is a render of its own S2.
+#: axis ticks (docs/method.md section 8 rounds it to 24, 39, 62, 70). Each point is a render of its own S2.
 PAPER_CURVE: tuple[tuple[int, float], ...] = ((10, 23.81), (20, 39.34), (50, 62.21), (100, 70.23))
 
 

@@ -45,7 +45,7 @@ class GridSpec:
 
     @classmethod
     def of(cls, config: CoverageConfig, authors_frame: bool = False) -> GridSpec:
-        """The grids a configuration asks for (its bounds and resolutions under METHOD.md's rule);
+        """The grids a configuration asks for (its bounds and resolutions under the rule of docs/method.md section 8);
         ``authors_frame``: whether the pass can fill the authors'-frame grid too."""
         bins = tuple(BinSpec(name, *_bounds(config, name)) for name in COMPONENTS)
         return cls(bins, config.random_obstacles, config.authors_grid, config.pairs, config.authors_frame and authors_frame)

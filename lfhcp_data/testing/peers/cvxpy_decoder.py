@@ -1,7 +1,7 @@
 """The public code's decoder d as a cvxpylayers problem: the oracle of our tests, the peer of our benchmark.
 
 This is the formulation of ``CVX_Decoder`` in the authors' ``LfH/solver.py``, rebuilt from its
-mathematics (METHOD.md section 3): control points Q (34 x 2) with Q[0] and Q[33] pinned to the first
+mathematics (docs/method.md section 3): control points Q (34 x 2) with Q[0] and Q[33] pinned to the first
 and last reference points, minimising
 
     ls * (sum acc^2 + sum jerk^2)
