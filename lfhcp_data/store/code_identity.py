@@ -6,10 +6,12 @@ reach ``a.b``, its parent packages (importing a module runs their ``__init__``) 
 that is a module; relative imports are resolved against the importing module; imports inside
 functions count (that code may run); imports under ``if TYPE_CHECKING:`` and inside a module-level
 ``__getattr__`` (PEP 562 lazy attributes, reached only by naming the attribute) do not. The identity
-is the sha256 of every reached module's source, by name, plus the versions of the third-party
-distributions those modules import whose output reaches the bytes (:data:`BYTES_PACKAGES`), plus an
-optional hand salt. Any edit to a reached module (a docstring too) changes it; an edit to a module
-no stage imports changes nothing. A stage defined outside the package (a plugin, a test) is
+is the sha256 of every reached module's normalised syntax tree, by name, plus the versions of the
+third-party distributions those modules import whose output reaches the bytes
+(:data:`BYTES_PACKAGES`), plus an optional hand salt. The tree is the module's ``ast`` without its
+docstrings (module, class, function and attribute ones), so comments, docstrings and formatting never make a stage
+stale, while any change to what the code does (a constant, a name, an expression) does; an edit to a
+module no stage imports changes nothing. A stage defined outside the package (a plugin, a test) is
 identified by its own module's source and the ``lfhcp_data`` modules it reaches; anything else it
 depends on needs its ``code_salt``.
 """
@@ -40,7 +42,7 @@ IMPLIED_PACKAGES = {"zarr": ("numcodecs",)}
 @dataclass(frozen=True)
 class CodeIdentity:
     """What a stage's output was computed by: ``sha256`` over ``modules`` (module name -> sha256 of its
-    source), ``packages`` (distribution -> version) and ``salt``."""
+    normalised syntax tree), ``packages`` (distribution -> version) and ``salt``."""
 
     sha256: str
     modules: dict[str, str]
@@ -120,10 +122,29 @@ def _modules_named(target: str) -> list[str]:
 
 @cache
 def _source_digest(module: str) -> str:
+    """The sha256 of ``module``'s syntax tree without docstrings (:func:`normalised_tree`)."""
     source = _source_file(module)
     if source is None:
         raise ValueError(f"{module} has no source file under {PACKAGE_DIR}")
-    return hashlib.sha256(source.read_bytes()).hexdigest()
+    return hashlib.sha256(normalised_tree(source.read_bytes(), str(source)).encode()).hexdigest()
+
+
+def normalised_tree(source: bytes | str, filename: str = "<source>") -> str:
+    """What a module's code does, as text: its ``ast.dump`` without positions and without string
+    statements (the docstrings of the module, its classes and functions, and attribute docstrings:
+    expressions that do nothing). Comments and layout are not in the tree; two sources with the same
+    result run the same code."""
+    tree = ast.parse(source, filename=filename)
+    for node in ast.walk(tree):
+        for name in ("body", "orelse", "finalbody"):
+            statements = getattr(node, name, None)
+            if isinstance(statements, list):
+                setattr(node, name, [s for s in statements if not _is_string_statement(s)])
+    return ast.dump(tree, annotate_fields=False, include_attributes=False)
+
+
+def _is_string_statement(statement: ast.AST) -> bool:
+    return isinstance(statement, ast.Expr) and isinstance(statement.value, ast.Constant) and isinstance(statement.value.value, str)
 
 
 @cache

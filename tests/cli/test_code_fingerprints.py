@@ -15,7 +15,7 @@ import pytest
 
 import lfhcp_data
 from lfhcp_data.dataset.publish import publish_run
-from lfhcp_data.store.code_identity import code_identity, reachable
+from lfhcp_data.store.code_identity import code_identity, normalised_tree, reachable
 from tests.runs import STAGES, invoke
 
 PACKAGE = Path(lfhcp_data.__file__).parent
@@ -43,6 +43,35 @@ def test_the_identity_covers_the_byte_relevant_packages_of_the_stage():
     assert "matplotlib" in code_identity("lfhcp_data.stages.report").packages
     salted = code_identity("lfhcp_data.stages.render", salt="x")
     assert salted.sha256 != code_identity("lfhcp_data.stages.render").sha256 and salted.modules == code_identity("lfhcp_data.stages.render").modules
+
+
+SOURCE = '''"""A module."""
+import math
+
+RADIUS = 0.5  # m
+
+
+class Disc:
+    """A disc."""
+
+    area_doc = 1
+    """The area, m^2."""
+
+    def area(self, r: float = RADIUS) -> float:
+        """pi r^2."""
+        return math.pi * r ** 2
+'''
+
+
+def test_the_tree_ignores_docstrings_comments_and_layout_and_sees_every_change_of_code():
+    cosmetic = (SOURCE.replace('"""A module."""', '"""Another text."""').replace("# m", "# metres, a comment")
+                .replace('"""The area, m^2."""', "").replace("return math.pi * r ** 2", "return (\n            math.pi * r**2\n        )")
+                .replace('"""pi r^2."""', '"""pi r squared, documented again."""'))
+    assert cosmetic != SOURCE and normalised_tree(cosmetic) == normalised_tree(SOURCE)
+    for change in (("RADIUS = 0.5", "RADIUS = 0.6"), ("r ** 2", "r ** 3"), ("area_doc = 1", "area_doc = 2"), ("float = RADIUS", "float = 1.0")):
+        assert normalised_tree(SOURCE.replace(*change)) != normalised_tree(SOURCE), change
+    # a string that is a value, not a statement, is code
+    assert normalised_tree("x = 'a'\n") != normalised_tree("x = 'b'\n")
 
 
 def status_with(package: Path | None, run: Path) -> dict[str, dict]:
@@ -77,8 +106,22 @@ def test_a_kernel_change_makes_its_stages_stale_and_a_module_no_stage_imports_ch
     assert after["coverage"]["reasons"]["inputs"] == ["render"] and after["coverage"]["reasons"]["code"] == []
     assert "lfhcp_data.kernels.raycast changed" in after["report"]["reasons"]["code"]
 
-    unrelated = edited_copy(tmp_path / "b", "lfhcp_data.loader", lambda t: t + "\n# a change no stage can see\n")
+    unrelated = edited_copy(tmp_path / "b", "lfhcp_data.loader", lambda t: t + "\nUNUSED = 1\n")
     assert {s: v["state"] for s, v in status_with(unrelated, tiny_run).items()} == dict.fromkeys(STAGES, "complete")
+
+
+def _cosmetic(text: str) -> str:
+    """A docstring rewritten, a comment added and a line re-wrapped: the same code."""
+    text = text.replace('"""', '"""Rewritten. ', 1)
+    text = text.replace("\n_CULL_SLACK = 1e-6", "\n# a comment added by a typo fix\n_CULL_SLACK = (\n    1e-6\n)")
+    return text
+
+
+@pytest.mark.integration
+def test_a_docstring_comment_or_layout_edit_leaves_every_stage_complete(tiny_run, tmp_path):
+    """Upgrading to a release whose only change in a kernel is cosmetic re-runs nothing."""
+    cosmetic = edited_copy(tmp_path, "lfhcp_data.kernels.raycast", _cosmetic)
+    assert {s: v["state"] for s, v in status_with(cosmetic, tiny_run).items()} == dict.fromkeys(STAGES, "complete")
 
 
 def test_status_names_the_config_keys_that_changed(tiny_run):
