@@ -33,7 +33,7 @@ from lfhcp_data.config.coverage import CoverageConfig
 from lfhcp_data.dataset.format import BEAMS, CRITICAL, MAX_RANGE_MM, RANDOM, SAMPLES_SCHEMA, STEPS
 from lfhcp_data.dataset.writer import create_dataset, write_samples, write_shard
 from lfhcp_data.kernels.coverage import COMPONENTS, PAPER_BINS, CoverageAccumulator, obstacle_components
-from lfhcp_data.stages.coverage import dataset_coverage
+from lfhcp_data.stages.coverage.stream import dataset_coverage
 
 CURVE = (1, 2, 5, 10, 20, 50)
 SLOTS, CRITICAL_SLOTS = 27, 21  # obstacle slots a sequence in the --stage dataset, the first 21 critical

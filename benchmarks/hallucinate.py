@@ -33,15 +33,15 @@ from rich.console import Console
 
 from lfhcp_data.config.filter import FilterConfig
 from lfhcp_data.config.pipeline import load_pipeline
-from lfhcp_data.kernels.selection import SelectionRules
+from lfhcp_data.kernels.selection_rules import SelectionRules
 from lfhcp_data.models.checkpoint import TrainedModel, load_model
+from lfhcp_data.models.critical import draw_and_select
 from lfhcp_data.models.reconstruct import critical_mask, phase_reconstructions
 from lfhcp_data.models.schedule import epoch_plan
 from lfhcp_data.models.training import Trainer
-from lfhcp_data.stages.filter import draw_and_select
-from lfhcp_data.stages.hallucinate import read_plans
 from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
+from lfhcp_data.stages.window_plans import read_plans
 from lfhcp_data.store.run import RunDir
 
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "jackal-odometry-1ms.p"

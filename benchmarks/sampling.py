@@ -31,7 +31,8 @@ from lfhcp_data.kernels.coverage import PAPER_BINS, obstacle_components
 from lfhcp_data.kernels.coverage.bins import flat_bins
 from lfhcp_data.kernels.scene import obstacle_states, scan_poses
 from lfhcp_data.layout import FILTER, WINDOW
-from lfhcp_data.stages.sample import MOTION_FIELDS, SCAN_STEPS, SampleInputs, Task, choose_draws, pool_windows, sample_windows
+from lfhcp_data.stages.motion_tables import MOTION_FIELDS
+from lfhcp_data.stages.sample import SCAN_STEPS, SampleInputs, Task, choose_draws, pool_windows, sample_windows
 
 TASK_WINDOWS = 64  # windows per task, as sample.windows_per_task's default
 

@@ -30,3 +30,7 @@ class DiskError(InputError):
 
 class StageError(LfhcpError):
     """A stage could not run (missing upstream output, lock held, ...)."""
+
+
+class RenamedKeyWarning(FutureWarning):
+    """A configuration key was given by the name it had before a rename: it still works, for now."""

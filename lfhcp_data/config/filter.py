@@ -14,13 +14,14 @@ from typing import Literal
 
 from pydantic import Field
 
+from ..kernels.selection_rules import SelectionRules
 from .base import MAX_SEED, StrictModel
 
 
 class FilterConfig(StrictModel):
     """Critical-point sampling, greedy forward selection and the acceptance rules."""
 
-    samples_per_window: int = Field(1, ge=1, le=1000, description="S1: independent draws of the N obstacles per window, each selected and judged on its own (draws; paper 1; public LfH/eval.py:333 sample_per_traj = 1).")
+    draws_per_window: int = Field(1, ge=1, le=1000, description="S1: independent draws of the N obstacles per window, each selected and judged on its own (draws; paper 1; public LfH/eval.py:333 sample_per_traj = 1).")
     time_from: Literal["sample", "argmax"] = Field("sample", description="t_crit: argmax of a hard Gumbel-softmax sample of the time logits (public LfH/eval.py:158, the starting tau set to the final one), or of the logits themselves.")
     max_obstacles: int = Field(7, ge=1, le=64, description="Nmax: most obstacles kept per window (obstacles; paper; public LfH/eval.py:341).")
     min_improvement: float = Field(0.01, ge=0, lt=1, description="A selection round must lower the loss by at least this share of the previous loss, else selection stops (fraction; paper 1 %; public LfH/eval.py:76-79, 343).")
@@ -36,3 +37,11 @@ class FilterConfig(StrictModel):
     window_stride: int = Field(1, ge=1, le=1000, description="Evaluate only the windows whose window_id is a multiple of this; the others are neither judged nor sampled (windows; paper 1: every window of the window stage; public 4 on stride-1 windows, LfH/eval.py:194, 334, while h_psi trains on all of them).")
     batch_windows: int = Field(256, ge=1, le=1_000_000, description="Windows decoded together, times their candidate obstacles, in each selection round (windows); never changes the result.")
     seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the location and time sampling.")
+
+    def rules(self) -> SelectionRules:
+        """The selection kernel's thresholds of this configuration."""
+        return SelectionRules(
+            max_obstacles=self.max_obstacles, min_improvement=self.min_improvement, max_loss_ratio=self.max_loss_ratio,
+            t_crit_clearance=self.t_crit_clearance, absolute_loss_keep=self.absolute_loss_keep, loss_ratio=self.loss_ratio,
+            keep_first_obstacle=self.keep_first_obstacle,
+        )

@@ -9,8 +9,10 @@ path. Overrides apply on top of the file with every default filled in, so one ne
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -18,8 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, Field, ValidationError
+from pydantic.fields import FieldInfo
 
-from ..errors import InputError
+from ..errors import InputError, RenamedKeyWarning
 from .base import StrictModel
 from .coverage import CoverageConfig
 from .filter import FilterConfig
@@ -32,6 +35,11 @@ from .sample import SampleConfig
 from .window import WindowConfig
 
 DEFAULT_PIPELINE = "quick"
+#: Keys renamed since an earlier release, (table, old name) -> new name. The old name is still read
+#: (pipeline files, ``--set``, a run's recorded pipeline) with a RenamedKeyWarning.
+RENAMED_KEYS: dict[tuple[str, str], str] = {
+    ("filter", "samples_per_window"): "draws_per_window",  # S1; sample.samples_per_window is S2
+}
 
 
 def shipped_pipelines() -> Any:
@@ -124,6 +132,7 @@ def apply_overrides(base: PipelineConfig, overrides: Sequence[str], label: str =
     origins: dict[tuple[str, ...], str] = {}
     for text in overrides:
         key_path, value = parse_override(text)
+        key_path = _current_path(key_path, f"--set {text}")
         _set_nested(table, key_path, value, text)
         origins[tuple(key_path)] = f"--set {text}"
     return validate_pipeline(table, label, origins)
@@ -138,27 +147,77 @@ def _set_nested(table: dict[str, Any], path: list[str], value: Any, origin: str)
     table[path[-1]] = value
 
 
+def _current_path(path: list[str], origin: str) -> list[str]:
+    """``path`` with a renamed key (RENAMED_KEYS) replaced by its new name, warning that it was used."""
+    new = RENAMED_KEYS.get((path[0], path[1])) if len(path) >= 2 else None
+    if new is None:
+        return path
+    _warn_renamed(origin, path[0], path[1], new)
+    return [path[0], new, *path[2:]]
+
+
+def _warn_renamed(origin: str, table: str, old: str, new: str) -> None:
+    warnings.warn(RenamedKeyWarning(f"{origin}: {table}.{old} is now called {table}.{new}; the old name still works but will be "
+                                    f"removed in a later release. Fix: write {table}.{new}"), stacklevel=3)
+
+
+def _renamed(raw: Mapping[str, Any], label: str) -> Mapping[str, Any]:
+    """``raw`` with every renamed key under its new name; giving both names is an error."""
+    for (table, old), new in RENAMED_KEYS.items():
+        section = raw.get(table)
+        if not isinstance(section, Mapping) or old not in section:
+            continue
+        if new in section:
+            raise InputError(label, f"{table}.{old}", f"is the old name of {table}.{new}, and both are given", f"keep {table}.{new} only")
+        _warn_renamed(label, table, old, new)
+        raw = {**raw, table: {(new if key == old else key): value for key, value in section.items()}}
+    return raw
+
+
 def validate_pipeline(raw: Mapping[str, Any], label: str, origins: Mapping[tuple[str, ...], str] | None = None) -> PipelineConfig:
     """The configuration of ``raw`` (nested dicts), or an InputError naming the file ``label`` (or,
-    for a key set by an override, that ``--set``: ``origins`` maps key paths to them) and the key."""
+    for a key set by an override, that ``--set``: ``origins`` maps key paths to them) and the key:
+    an unknown key with the nearest valid one, a bad value with the field's meaning and range."""
     origins = origins or {}
+    raw = _renamed(raw, label)
     try:
         return PipelineConfig.model_validate(raw)
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = [str(p) for p in err["loc"]]
         origin = next((o for key, o in origins.items() if tuple(loc[: len(key)]) == key or tuple(key[: len(loc)]) == tuple(loc)), label)
+        parent = _model_at(PipelineConfig, loc[:-1])
         if err["type"] == "extra_forbidden":
-            allowed = ", ".join(_allowed_keys(PipelineConfig, loc)) or "(none)"
-            raise InputError(origin, ".".join(loc), "unknown key", f"check the spelling; valid keys here: {allowed}") from None
-        raise InputError(origin, ".".join(loc), err["msg"], f"give a valid value (got {err.get('input')!r})") from None
+            raise InputError(origin, ".".join(loc), "unknown key", _spelling_fix(loc, sorted(parent.model_fields) if parent else [])) from None
+        field = parent.model_fields.get(loc[-1]) if parent else None
+        meaning = f"; {loc[-1]}: {_describe(field)}" if field is not None else ""
+        raise InputError(origin, ".".join(loc), f"{err['msg']} (got {err.get('input')!r}){meaning}", "give a value in that range") from None
 
 
-def _allowed_keys(model: type[BaseModel], loc: Sequence[str | int]) -> list[str]:
-    """The field names valid at the parent of ``loc`` (for 'did you mean' style messages)."""
+def _spelling_fix(loc: Sequence[str], allowed: list[str]) -> str:
+    """The fix for an unknown key: the nearest valid key(s), else where the list of keys is."""
+    near = difflib.get_close_matches(loc[-1], allowed, n=3, cutoff=0.6)
+    if near:
+        prefix = ".".join(loc[:-1])
+        return "did you mean " + " or ".join(f"{prefix}.{name}" for name in near) + "?"
+    table = ".".join(loc[:-1]) or "the top level"
+    return f"check the spelling; {table} has {len(allowed)} keys (lfhcp-data pipelines paper prints them all)" if allowed else "remove it"
+
+
+def _describe(field: FieldInfo) -> str:
+    """A field's meaning and range, for an error: 'the seed of ... (an integer, >= 0, <= 10)'."""
+    bounds = [f"{symbol} {getattr(m, attr)}" for m in field.metadata for attr, symbol in
+              (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")) if getattr(m, attr, None) is not None]
+    kind = getattr(field.annotation, "__name__", None) or str(field.annotation).replace("typing.", "")
+    detail = ", ".join([kind, *bounds])
+    return f"{(field.description or 'a value').rstrip('.')} ({detail})"
+
+
+def _model_at(model: type[BaseModel], path: Sequence[str | int]) -> type[BaseModel] | None:
+    """The configuration model of the table at ``path`` (None where it is no table)."""
     current: type[BaseModel] | None = model
-    for part in loc[:-1]:
+    for part in path:
         field = current.model_fields.get(str(part)) if current else None
         annotation = field.annotation if field else None
         current = annotation if isinstance(annotation, type) and issubclass(annotation, BaseModel) else None
-    return sorted(current.model_fields) if current else []
+    return current

@@ -36,7 +36,6 @@ The paper's reading is the default; two rules of the public code are options:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import torch
 import torch.nn.functional as F
@@ -44,17 +43,11 @@ import torch.nn.functional as F
 from lfhcp_data.kernels.bspline import N_CONTROL
 from lfhcp_data.kernels.decoder.decode import solve
 from lfhcp_data.kernels.decoder.params import DecoderParams
+from lfhcp_data.kernels.selection_rules import ACCEPTED, LOSS_RATIO, NO_USEFUL_OBSTACLE, TOO_CLOSE, SelectionRules
 
 ROUNDING = 1e-12
 """A round must gain more than this share of the window's baseline loss: smaller gains are float64
 rounding of an already exact reconstruction, not an improvement."""
-
-LossRatio = Literal["paper", "public"]
-
-REASONS = ("accepted", "no_useful_obstacle", "too_close_at_t_crit", "loss_ratio")
-"""Stable names of a window's outcome; ``Selection.reason`` indexes this tuple."""
-ACCEPTED, NO_USEFUL_OBSTACLE, TOO_CLOSE, LOSS_RATIO = range(len(REASONS))
-
 
 def reconstruction_error(
     plan_pos: torch.Tensor, plan_vel: torch.Tensor, positions: torch.Tensor, velocities: torch.Tensor
@@ -88,33 +81,6 @@ def chord_error(plan_pos: torch.Tensor) -> torch.Tensor:
     fraction = torch.linspace(0, 1, plan_pos.shape[1], dtype=plan_pos.dtype, device=plan_pos.device)[None, :, None]
     chord = plan_pos[:, :1] + fraction * (plan_pos[:, -1:] - plan_pos[:, :1])
     return ((chord - plan_pos) ** 2).sum(dim=(1, 2))
-
-
-@dataclass(frozen=True)
-class SelectionRules:
-    """The thresholds of selection and acceptance (FilterConfig's, as plain numbers)."""
-
-    max_obstacles: int = 7
-    min_improvement: float = 0.01
-    max_loss_ratio: float = 0.10
-    t_crit_clearance: float = 0.2
-    absolute_loss_keep: float | None = None
-    loss_ratio: LossRatio = "paper"
-    keep_first_obstacle: bool = False
-
-    def __post_init__(self) -> None:
-        if self.max_obstacles < 1:
-            raise ValueError(f"max_obstacles must be at least 1, got {self.max_obstacles}")
-        if not 0 <= self.min_improvement < 1:
-            raise ValueError(f"min_improvement must be in [0, 1), got {self.min_improvement}")
-        if not self.max_loss_ratio > 0:
-            raise ValueError(f"max_loss_ratio must be positive, got {self.max_loss_ratio}")
-        if self.t_crit_clearance < 0:
-            raise ValueError(f"t_crit_clearance must be non-negative, got {self.t_crit_clearance}")
-        if self.absolute_loss_keep is not None and not self.absolute_loss_keep > 0:
-            raise ValueError(f"absolute_loss_keep must be positive or None, got {self.absolute_loss_keep}")
-        if self.loss_ratio not in ("paper", "public"):
-            raise ValueError(f"loss_ratio must be 'paper' or 'public', got {self.loss_ratio!r}")
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from rich.table import Table
 from lfhcp_data.config.planner import PlannerConfig
 from lfhcp_data.dataset.reader import Dataset, as_dataset
 from lfhcp_data.errors import InputError
+from lfhcp_data.models.device import resolve_device
 from lfhcp_data.store.atomic import clean_temporaries, write_text
 
 from .card import PREDICTOR_NAMES, render_card
@@ -42,19 +43,6 @@ class TrainingSummary:
     wall_time_s: float
     metrics: PlannerMetrics
     datasets: tuple[DatasetRef, ...]
-
-
-def resolve_device(device: str | torch.device) -> torch.device:
-    """``cpu`` or ``cuda[:i]``, refusing a CUDA device this machine does not have."""
-    try:
-        resolved = torch.device(device)
-    except RuntimeError:
-        raise InputError("--device", "device", f"{device!r} is not a device", "use cpu or cuda") from None
-    if resolved.type == "cuda" and not torch.cuda.is_available():
-        raise InputError("--device", "device", "CUDA is not available on this machine", "use --device cpu")
-    if resolved.type not in ("cpu", "cuda"):
-        raise InputError("--device", "device", f"{resolved.type} is not supported", "use cpu or cuda")
-    return resolved
 
 
 def print_metrics(console: Console, metrics: PlannerMetrics) -> None:

@@ -1,7 +1,7 @@
 """Stage ``filter``: sample critical points from h_psi for every window, select and keep them.
 
 For each evaluated window (every one, or every ``window_stride``-th by window_id, as the public
-code evaluates every 4th of the stride-1 windows h_psi trained on), ``samples_per_window``
+code evaluates every 4th of the stride-1 windows h_psi trained on), ``draws_per_window`` (S1)
 independent draws (slots) of the N obstacles are made by the final network with one-hot masks
 (t_crit = argmax of the mask); each slot goes through the greedy forward selection and the
 acceptance rules of ``kernels.selection``, and a rejected slot is drawn again up to ``max_tries``
@@ -23,25 +23,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pyarrow as pa
-import torch
 
 from ..config.filter import FilterConfig
 from ..kernels.bspline import reference_times
-from ..kernels.selection import ACCEPTED, REASONS, SelectionRules, select
+from ..kernels.selection_rules import ACCEPTED, REASONS
 from ..layout import CRITICAL_POINTS, FILTER, FILTER_DRAWS, HALLUCINATE, HALLUCINATOR_MODEL, WINDOW
-from ..models.checkpoint import TrainedModel, load_model
-from ..models.hallucinator import MaskMode
-from ..models.plans import Plans
-from ..models.reconstruct import critical_mask, phase_reconstructions
+from ..models.device import resolve_device
 from ..progress import progress_bar
 from ..store.tables import described_field, write_parquet
 from .base import Stage, StageContext, StageResult
-from .hallucinate import read_plans, resolve_device
+from .window_plans import read_plans
 
 #: ``windows.parquet`` (FILTER_DRAWS): one row per (window, slot).
 DRAWS_SCHEMA = pa.schema([
     described_field("window_id", pa.int64(), "row of the window in window/windows.zarr"),
-    described_field("sample", pa.int32(), "slot of the window's draws, 0 ... samples_per_window - 1"),
+    described_field("sample", pa.int32(), "slot of the window's draws, 0 ... draws_per_window - 1"),
     described_field("baseline_loss", pa.float64(), "reconstruction loss of the obstacle-free decoded plan"),
     described_field("final_loss", pa.float64(), "reconstruction loss with the selected obstacles"),
     described_field("loss_ratio", pa.float64(), "the ratio filter.max_loss_ratio bounds (filter.loss_ratio's definition); NaN when both sides are 0"),
@@ -82,40 +78,6 @@ class _Columns:
         return pa.Table.from_pydict(data, schema=schema)
 
 
-def draw_and_select(trained: TrainedModel, slots: Plans, mode: MaskMode, rules: SelectionRules, max_tries: int, generator: torch.Generator) -> dict:
-    """Draw, select and judge every slot, redrawing rejected ones up to ``max_tries`` times.
-
-    Returns per-slot tensors (on the CPU): the selection's fields, the drawn centres (K, N, 2) and
-    t_crit (K, N) of the kept draw, and tries (K,).
-    """
-    config = trained.config
-    out: dict[str, torch.Tensor] = {}
-    pending = torch.arange(len(slots))
-    fallbacks = 0
-    for attempt in range(1, max_tries + 1):
-        batch = slots.take(pending)
-        with torch.no_grad():
-            drawn = trained.final(batch.encoder, mode, generator)
-        selection = select(batch.reference_pts, batch.plan_pos, batch.plan_vel, drawn.centres, drawn.t_crit,
-                           config.obstacle_radius, config.decoder.params(), rules)
-        fallbacks += selection.fallbacks
-        values = {
-            "order": selection.order, "loss_after": selection.loss_after, "n_selected": selection.n_selected,
-            "baseline_loss": selection.baseline_loss, "final_loss": selection.final_loss, "ratio": selection.ratio, "reason": selection.reason,
-            "centres": drawn.centres, "t_crit": drawn.t_crit, "tries": torch.full_like(selection.n_selected, attempt),
-        }
-        for name, value in values.items():
-            on_cpu = value.cpu()
-            if name not in out:
-                out[name] = torch.empty((len(slots), *on_cpu.shape[1:]), dtype=on_cpu.dtype)
-            out[name][pending] = on_cpu
-        pending = pending[~selection.accepted.cpu()]
-        if pending.numel() == 0:
-            break
-    out["fallbacks"] = torch.tensor(fallbacks)
-    return out
-
-
 def _add_rows(per_slot: _Columns, points: _Columns, ids: np.ndarray, s1: int, result: dict,
               p1_loss: np.ndarray, p2_loss: np.ndarray, times: np.ndarray) -> None:
     """Append one chunk's rows: windows ``ids`` (W,), S1 slots each, with ``draw_and_select``'s
@@ -145,22 +107,29 @@ class FilterStage(Stage[FilterConfig]):
 
     name = FILTER
     upstream = (WINDOW, HALLUCINATE)
+    uses = frozenset({"device"})
 
     def run(self, ctx: StageContext[FilterConfig]) -> StageResult:
+        import torch  # here, not at the top: listing or planning the stage loads no torch
+
+        from ..models.checkpoint import load_model
+        from ..models.critical import draw_and_select
+        from ..models.hallucinator import MaskMode
+        from ..models.reconstruct import critical_mask, phase_reconstructions
+
         config = ctx.config
-        device = resolve_device(ctx.options.device, ctx.options.console)
+        device = resolve_device(ctx.options.device)
         trained = load_model(ctx.upstream_dir(HALLUCINATE) / HALLUCINATOR_MODEL, device)
         plans = read_plans(ctx.upstream_dir(WINDOW), device)
         evaluated = torch.arange(0, len(plans), config.window_stride)
-        rules = SelectionRules(config.max_obstacles, config.min_improvement, config.max_loss_ratio, config.t_crit_clearance,
-                               config.absolute_loss_keep, config.loss_ratio, config.keep_first_obstacle)
+        rules = config.rules()
         mode = critical_mask(trained.config) if config.time_from == "sample" else MaskMode("argmax")
         draws = torch.Generator(device=device).manual_seed(config.seed)
         report = torch.Generator(device=device).manual_seed(config.seed + 1)
         times = reference_times(trained.config.decoder.knot_dt)
         per_slot, points = _Columns(), _Columns()
         fallbacks = 0
-        s1, n_windows, n_accepted = config.samples_per_window, len(evaluated), 0
+        s1, n_windows, n_accepted = config.draws_per_window, len(evaluated), 0
         with progress_bar(ctx.options.console, "filter", n_windows, unit="windows") as bar:
             for start in range(0, n_windows, config.batch_windows):
                 ids = evaluated[start : start + config.batch_windows]

@@ -16,26 +16,26 @@ the outputs are written.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
-import torch
-from rich.console import Console
 
 from ..config.hallucinate import HallucinateConfig
-from ..errors import InputError
-from ..layout import HALLUCINATE, HALLUCINATE_CHECKPOINT, HALLUCINATE_LOG, HALLUCINATOR_MODEL, RECONSTRUCTIONS, WINDOW, WINDOW_ARRAYS
-from ..models.checkpoint import save_model
-from ..models.hallucinator import Hallucinator
-from ..models.plans import Plans
-from ..models.reconstruct import phase_reconstructions
-from ..models.training import Trainer
+from ..layout import HALLUCINATE, HALLUCINATE_CHECKPOINT, HALLUCINATE_LOG, HALLUCINATOR_MODEL, RECONSTRUCTIONS, WINDOW
+from ..models.device import resolve_device
 from ..progress import progress_bar
-from ..store.arrays import create_array, open_group, open_new_group, read
+from ..store.arrays import create_array, open_new_group
 from ..store.atomic import remove, staged_path
 from ..store.location import StorePath
 from ..store.tables import described_field, write_parquet
 from .base import Stage, StageContext, StageResult
+from .window_plans import read_plans
+
+if TYPE_CHECKING:
+    import torch
+
+    from ..models.training import Trainer
 
 #: ``training_log.parquet``: one row per epoch; loss terms are unweighted batch means.
 TRAINING_LOG_SCHEMA = pa.schema([
@@ -77,31 +77,6 @@ RECONSTRUCTION_ARRAYS = {
 }
 
 
-def resolve_device(requested: str, console: Console) -> torch.device:
-    """The torch device to use: ``requested`` if it is there, else the CPU with a warning."""
-    try:
-        device = torch.device(requested)
-    except RuntimeError:
-        raise InputError("--device", requested, "not a torch device", "use cpu, cuda or cuda:N") from None
-    if device.type == "cuda" and not torch.cuda.is_available():
-        console.print(f"[yellow]warning:[/] --device {requested} asked for, but CUDA is not available; using cpu")
-        return torch.device("cpu")
-    return device
-
-
-def read_plans(window_dir: StorePath, device: torch.device) -> Plans:
-    """Every window of the ``window`` stage (row i = window_id i) as ``Plans`` on ``device``; a value that
-    is NaN or inf is refused naming the array and the window, before it reaches training or the decoder."""
-    group = open_group(window_dir / WINDOW_ARRAYS)
-    arrays = {name: read(group, name) for name in ("encoder", "plan_pos", "plan_vel", "reference_pts")}
-    for name, values in arrays.items():
-        bad = ~np.isfinite(values.reshape(len(values), -1)).all(axis=1)
-        if bad.any():
-            raise InputError(str(window_dir / WINDOW_ARRAYS), name, "holds NaN or inf", "re-run the window stage from a clean ingest",
-                             row=int(np.flatnonzero(bad)[0]))
-    return Plans.from_arrays(arrays, device)
-
-
 def _status(row: dict, total: int) -> str:
     tau = "" if math.isnan(row["tau"]) else f" tau {row['tau']:.3g}{' hard' if row['hard'] else ''}"
     return (f"epoch {row['epoch'] + 1}/{total} P{row['phase']}{tau} recon {row['recon_loss']:.3g} "
@@ -125,6 +100,11 @@ def _sample_windows(trainer: Trainer, count: int) -> np.ndarray:
 
 def _write_reconstructions(path: StorePath, trainer: Trainer, result_phase1: dict[str, torch.Tensor], config: HallucinateConfig) -> dict[str, float]:
     """Write ``reconstructions.zarr``; return the mean P1 and P2 losses of its windows."""
+    import torch
+
+    from ..models.hallucinator import Hallucinator
+    from ..models.reconstruct import phase_reconstructions
+
     ids = _sample_windows(trainer, config.reconstruction_windows)
     if not len(ids):  # nothing asked for: an empty group, so readers find the file
         with staged_path(path) as tmp:
@@ -158,10 +138,14 @@ class HallucinateStage(Stage[HallucinateConfig]):
 
     name = HALLUCINATE
     upstream = (WINDOW,)
+    uses = frozenset({"device"})
 
     def run(self, ctx: StageContext[HallucinateConfig]) -> StageResult:
+        from ..models.checkpoint import save_model  # torch loads when the stage runs, not when it is listed
+        from ..models.training import Trainer
+
         config = ctx.config
-        device = resolve_device(ctx.options.device, ctx.options.console)
+        device = resolve_device(ctx.options.device)
         plans = read_plans(ctx.upstream_dir(WINDOW), device)
         checkpoint = ctx.out / HALLUCINATE_CHECKPOINT
         trainer = Trainer(config, plans, device, checkpoint)

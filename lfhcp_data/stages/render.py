@@ -32,14 +32,14 @@ from ..kernels.raycast import render_scans_mm
 from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_steps, surely_seen
 from ..kernels.sensor import FOV_DEG, MAX_RANGE, N_BEAMS
 from ..layout import DATASET_ZARR, RENDER, SAMPLE, SAMPLE_OBSTACLES, SAMPLE_SEQUENCES, SAMPLES_FILE, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
-from ..progress import progress_bar
 from ..store.arrays import array, open_group
 from ..store.atomic import clean_temporaries
 from ..store.guard import BuildGuard
 from ..store.location import StorePath
 from ..store.tables import read_parquet, read_parquet_range
 from .base import Stage, StageContext, StageResult
-from .sample import MOTION_FIELDS
+from .motion_tables import MOTION_FIELDS
+from .partitioned import Span, run_spans, spans
 
 STEPS_AT = scan_steps()  # plan steps 0, 5, ..., 230
 if len(STEPS_AT) != STEPS:
@@ -183,6 +183,7 @@ class RenderStage(Stage[RenderConfig]):
 
     name = RENDER
     upstream = (WINDOW, SAMPLE)
+    uses = frozenset({"workers"})
 
     def run(self, ctx: StageContext[RenderConfig]) -> StageResult:
         config = ctx.config
@@ -190,40 +191,35 @@ class RenderStage(Stage[RenderConfig]):
         candidates = self._candidates(ctx, config)
         source = SceneSource(ctx.upstream_dir(SAMPLE), ctx.upstream_dir(WINDOW), config.obstacle_slots)
         window_ids = candidates.column("window_id").to_numpy()
-        block = config.rows_per_shard
         visible = np.zeros(len(candidates), bool)
         with ctx.options.open_executor() as executor:
-            with progress_bar(console, "render: screen", len(candidates), unit="sequences") as bar:
-                def screened(task: ScreenTask, seen: np.ndarray) -> None:
-                    visible[task.start : task.start + len(seen)] = seen
-                    bar.advance(len(seen))
+            def screened(span: Span, seen: np.ndarray) -> None:
+                visible[span.start : span.stop] = seen
 
-                executor.run(screen, (ScreenTask(source, a, window_ids[a : a + block]) for a in range(0, len(candidates), block)), screened)
+            run_spans(executor, console, "render: screen", "sequences", spans(len(candidates), config.rows_per_shard),
+                      lambda span: ScreenTask(source, span.start, window_ids[span.start : span.stop]), screen, on_result=screened)
             keep = np.flatnonzero(visible | (candidates.column("kind").to_numpy(zero_copy_only=False) == "open_space"))
             kept, n = candidates.take(pa.array(keep)), len(keep)
 
             zarr_path = ctx.out / DATASET_ZARR  # absolute, or a URL (RunDir): workers elsewhere write to it
             layout = create_dataset(zarr_path, n, config.obstacle_slots, config.rows_per_chunk, config.rows_per_shard,
                                     attributes={"lidar": {"beams": N_BEAMS, "fov_deg": FOV_DEG, "max_range_m": MAX_RANGE, "scan_steps": STEPS_AT.tolist()}})
-            todo = missing_shards(zarr_path)
+            missing = set(missing_shards(zarr_path))
 
-            def shard(i: int) -> ShardTask:
-                rows = keep[slice(*layout.shard_rows(i))]
-                return ShardTask(zarr_path, i, source, rows.astype(np.int64), window_ids[rows], ctx.guard)
+            def shard(span: Span) -> ShardTask:
+                rows = keep[span.start : span.stop]
+                return ShardTask(zarr_path, span.index, source, rows.astype(np.int64), window_ids[rows], ctx.guard)
 
-            done_rows = n - sum(np.subtract(*layout.shard_rows(i)[::-1]) for i in todo)
             written: list[FileRow] = []  # every shard file this run wrote, hashed by its writer
-            rendered = {"scans": 0}
-            with progress_bar(console, "render", n, unit="sequences") as bar:
-                bar.advance(done_rows)
-                t0 = time.perf_counter()
+            rendered, t0 = [0], time.perf_counter()
 
-                def finished(task: ShardTask, rows: list[FileRow]) -> None:
-                    written.extend(rows)
-                    rendered["scans"] += len(task.candidate_ids) * STEPS
-                    bar.advance(len(task.candidate_ids), status=f"{rendered['scans'] / max(time.perf_counter() - t0, 1e-9):,.0f} scans/s")
+            def finished(span: Span, rows: list[FileRow]) -> str:
+                written.extend(rows)
+                rendered[0] += span.size * STEPS
+                return f"{rendered[0] / max(time.perf_counter() - t0, 1e-9):,.0f} scans/s"
 
-                executor.run(render_shard, (shard(i) for i in todo), finished)
+            shards = [Span(i, *layout.shard_rows(i)) for i in range(layout.n_shards)]
+            run_spans(executor, console, "render", "sequences", shards, shard, render_shard, done=lambda span: span.index not in missing, on_result=finished)
         clean_temporaries(ctx.out)  # what attempts on workers that died left behind (their tasks ran again elsewhere)
 
         seed = ctx.upstream[SAMPLE].config["seed"]

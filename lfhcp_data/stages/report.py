@@ -24,7 +24,7 @@ from ..dataset.format import CRITICAL, MM_PER_M, RANDOM
 from ..errors import InputError
 from ..kernels.bspline import ODOM_HZ
 from ..kernels.frames import to_robot_frame
-from ..kernels.selection import ACCEPTED, REASONS
+from ..kernels.selection_rules import ACCEPTED, REASONS
 from ..kernels.sensor import FOV_DEG, MAX_RANGE
 from ..layout import (
     COVERAGE,
@@ -58,7 +58,7 @@ from ..store.arrays import array, open_group, read
 from ..store.tables import read_parquet
 from ..version import __version__
 from .base import Stage, StageContext, StageResult
-from .coverage import Coverage, load_coverage
+from .coverage.document import Coverage, load_coverage
 
 ACCEPTED_REASON = REASONS[ACCEPTED]  # the filter's reason of an accepted draw
 TABLE_II_RULES = (1, 5, 11)  # rows after which the paper's Table II draws a rule

@@ -57,12 +57,13 @@ from ..kernels.trajectories import (
     window_rng,
 )
 from ..layout import CRITICAL_POINTS, FILTER, FILTER_DRAWS, SAMPLE, SAMPLE_OBSTACLES, SAMPLE_OUTCOMES, SAMPLE_SEQUENCES, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
-from ..progress import progress_bar
 from ..store.arrays import open_group, read
 from ..store.guard import BuildGuard
 from ..store.location import StorePath, list_files, make_dirs
 from ..store.tables import read_parquet, write_parquet, write_parquet_stream
 from .base import Stage, StageContext, StageResult
+from .motion_tables import MOTION_FIELDS, OBSTACLES_SCHEMA, OUTCOMES_SCHEMA, SEQUENCES_SCHEMA
+from .partitioned import Span, run_spans, spans
 
 if TYPE_CHECKING:
     from ..executors import Executor
@@ -71,29 +72,6 @@ ROW_GROUP_ROWS = 65_536  # rows per Parquet row group of the three tables
 SCAN_STEPS = scan_steps()  # the plan steps the coverage of a candidate is scored at, as the rendered scans
 SELECTION_FILE = "selection.parquet"  # scratch: the coverage-guided choice, window_id -> draws in pick order
 
-MOTION_FIELDS = ("x", "y", "t0", "vx", "vy", "ax", "ay", "jx", "jy", "radius")
-
-SEQUENCES_SCHEMA = pa.schema([
-    pa.field("candidate_id", pa.int64(), nullable=False),
-    pa.field("window_id", pa.int64(), nullable=False),
-    pa.field("sample_id", pa.int32(), nullable=False),
-    pa.field("draw", pa.int32(), nullable=False, metadata={
-        "description": "the draw behind the sample: its generator is SeedSequence(seed, (window_id, draw)); sample_id unless sample.selection = coverage"}),
-    pa.field("kind", pa.string(), nullable=False),
-    pa.field("n_critical", pa.int16(), nullable=False),
-    pa.field("n_random", pa.int16(), nullable=False),
-])
-OBSTACLES_SCHEMA = pa.schema(
-    [pa.field("candidate_id", pa.int64(), nullable=False), pa.field("slot", pa.int16(), nullable=False),
-     pa.field("kind", pa.int8(), nullable=False)]
-    + [pa.field(name, pa.float64(), nullable=False) for name in MOTION_FIELDS]
-)
-OUTCOMES_SCHEMA = pa.schema([
-    pa.field("window_id", pa.int64(), nullable=False),
-    pa.field("critical_sequences", pa.int32(), nullable=False),
-    pa.field("open_space_sequences", pa.int32(), nullable=False),
-    pa.field("reason", pa.string(), nullable=True),
-])
 POOL_SCHEMA = pa.schema([
     pa.field("window_id", pa.int64(), nullable=False),
     pa.field("draw", pa.int32(), nullable=False),
@@ -354,6 +332,7 @@ class SampleStage(Stage[SampleConfig]):
 
     name = SAMPLE
     upstream = (WINDOW, FILTER)
+    uses = frozenset({"workers"})
 
     def run(self, ctx: StageContext[SampleConfig]) -> StageResult:
         config = ctx.config
@@ -362,31 +341,26 @@ class SampleStage(Stage[SampleConfig]):
             parts = ctx.scratch
             make_dirs(parts)
             inputs = SampleInputs.read(ctx.upstream_dir(WINDOW), ctx.upstream_dir(FILTER))
-            step = config.windows_per_task
-            spans = [(i, a, min(a + step, len(inputs.evaluated))) for i, a in enumerate(range(0, len(inputs.evaluated), step))]
-            done = set(list_files(parts))  # one listing, not a request per task on a URL store
+            windows = spans(len(inputs.evaluated), config.windows_per_task)
+            listed = set(list_files(parts))  # one listing, not a request per task on a URL store
             with ctx.options.open_executor() as executor:
-                draws = self._choose(ctx, inputs, spans, done, executor) if config.selection == "coverage" else {}
-                todo = [span for span in spans if _part_path(parts, span[0], 2).name not in done]
-                with progress_bar(ctx.options.console, "sample", len(inputs.evaluated), unit="windows") as bar:
-                    bar.advance(len(inputs.evaluated) - sum(b - a for _, a, b in todo))
-                    executor.run(sample_task, inputs.tasks(ctx, todo, draws), lambda task, windows: bar.advance(windows))
-            self._concatenate(parts, len(spans), final)
+                draws = self._choose(ctx, inputs, windows, listed, executor) if config.selection == "coverage" else {}
+                run_spans(executor, ctx.options.console, "sample", "windows", windows, lambda span: inputs.task(ctx, span, draws), sample_task,
+                          done=lambda span: _part_path(parts, span.index, 2).name in listed)
+            self._concatenate(parts, len(windows), final)
         # the scratch folder (and the choice in it) lasts until the stage commits, even past a kill after the tables
         curves = json.loads(read_parquet(ctx.scratch / SELECTION_FILE).schema.metadata[b"curves"]) if config.selection == "coverage" else None
         return self._summary(final, curves)
 
     @staticmethod
-    def _choose(ctx: StageContext[SampleConfig], inputs: SampleInputs, spans: list[tuple[int, int, int]], done: set[str],
+    def _choose(ctx: StageContext[SampleConfig], inputs: SampleInputs, windows: list[Span], listed: set[str],
                 executor: Executor) -> dict[int, tuple[int, ...]]:
         """The coverage-guided draws of every window: the pool pass (tasks), then the choice (here), both resumable."""
         parts, config = ctx.scratch, ctx.config
-        if SELECTION_FILE not in done:
-            todo = [span for span in spans if _pool_path(parts, span[0]).name not in done]
-            with progress_bar(ctx.options.console, "sample pools", len(inputs.evaluated), unit="windows") as bar:
-                bar.advance(len(inputs.evaluated) - sum(b - a for _, a, b in todo))
-                executor.run(pool_task, inputs.tasks(ctx, todo, {}), lambda task, windows: bar.advance(windows))
-            pools = [read_parquet(_pool_path(parts, i)) for i, _, _ in spans]
+        if SELECTION_FILE not in listed:
+            run_spans(executor, ctx.options.console, "sample pools", "windows", windows, lambda span: inputs.task(ctx, span, {}), pool_task,
+                      done=lambda span: _pool_path(parts, span.index).name in listed)
+            pools = [read_parquet(_pool_path(parts, span.index)) for span in windows]
             pool = pa.concat_tables(pools) if pools else POOL_SCHEMA.empty_table()
             ctx.guard.check()
             write_parquet(choose_draws(pool, config.samples_per_window), parts / SELECTION_FILE)
@@ -448,7 +422,7 @@ class SampleInputs:
         evaluated = np.unique(slots.column("window_id").to_numpy())
         first = slots.filter(slots.column("accepted")).group_by("window_id").aggregate([("sample", "min")])
         first = first.select(["window_id", "sample_min"]).rename_columns(["window_id", "sample"])
-        # A window's critical points are those of its first accepted draw: with filter.samples_per_window > 1
+        # A window's critical points are those of its first accepted draw: with filter.draws_per_window > 1
         # each draw is a whole answer of its own, and merging their points would make another one.
         points = read_parquet(filt / CRITICAL_POINTS).join(first, keys=["window_id", "sample"], join_type="inner")
         points = points.sort_by([("window_id", "ascending"), ("rank", "ascending")])
@@ -466,13 +440,12 @@ class SampleInputs:
         return WindowInput(w, w in self.accepted, xy[a:b], t_crit[a:b], p["plan_pos"][w].astype(np.float64), p["plan_yaw"][w].astype(np.float64),
                            p["cmd"][w].astype(np.float64), float(p["mean_speed"][w]), p["plan_vel"][w].astype(np.float64))
 
-    def tasks(self, ctx: StageContext[SampleConfig], spans: list[tuple[int, int, int]], draws: dict[int, tuple[int, ...]]) -> Iterator[Task]:
-        """The tasks of ``spans`` (task index, first and stop position in ``evaluated``), built as they are
-        submitted; ``draws`` maps a window to its chosen draws (coverage-guided; empty: draws 0 ... S2-1)."""
-        for index, a, b in spans:
-            ids = self.evaluated[a:b].tolist()
-            yield Task(index, tuple(self.window(w) for w in ids), ctx.config, ctx.scratch, ctx.guard,
-                       tuple(draws.get(w) for w in ids) if draws else None)
+    def task(self, ctx: StageContext[SampleConfig], span: Span, draws: dict[int, tuple[int, ...]]) -> Task:
+        """The task of the evaluated windows ``span`` covers; ``draws`` maps a window to its chosen draws
+        (coverage-guided; empty: draws 0 ... S2-1)."""
+        ids = self.evaluated[span.start : span.stop].tolist()
+        return Task(span.index, tuple(self.window(w) for w in ids), ctx.config, ctx.scratch, ctx.guard,
+                    tuple(draws.get(w) for w in ids) if draws else None)
 
 
 def _part_path(parts: StorePath, task: int, table: int) -> StorePath:

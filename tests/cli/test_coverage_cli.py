@@ -12,7 +12,7 @@ from lfhcp_data.cli import app
 from lfhcp_data.config.coverage import CoverageConfig
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.layout import COVERAGE_DOCUMENT
-from lfhcp_data.stages.coverage import dataset_coverage
+from lfhcp_data.stages.coverage.stream import dataset_coverage
 from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, write_synthetic
 from tests.dataset.conftest import build_run
 

@@ -104,3 +104,48 @@ def test_shipped_pipelines_are_package_data():
     assert {"quick", "paper"} <= set(pipeline_names())
     text, label = pipeline_text("paper")
     assert label == "paper.toml" and "[hallucinate]" in text
+
+
+def test_an_unknown_key_suggests_the_nearest_one_not_every_key():
+    with pytest.raises(InputError) as err:
+        load_pipeline("quick", ["sample.sample_per_window=3"])
+    assert "did you mean sample.samples_per_window?" in str(err.value)
+    assert "spawn_radius" not in str(err.value)  # not the list of every key of the table
+    with pytest.raises(InputError) as far:
+        load_pipeline("quick", ["sample.zzzz=3"])
+    assert "did you mean" not in str(far.value) and "pipelines paper" in str(far.value)
+
+
+def test_a_bad_value_says_the_fields_meaning_and_range():
+    with pytest.raises(InputError) as err:
+        load_pipeline("quick", ["filter.max_obstacles=0"])
+    message = str(err.value)
+    assert "filter.max_obstacles" in message and ">= 1" in message and "<= 64" in message and "Nmax" in message
+
+
+def test_the_old_name_of_s1_still_works_with_a_warning_and_both_names_are_refused(tmp_path):
+    from lfhcp_data.errors import RenamedKeyWarning
+
+    with pytest.warns(RenamedKeyWarning, match="filter.samples_per_window is now called filter.draws_per_window"):
+        assert load_pipeline("quick", ["filter.samples_per_window=3"]).config.filter.draws_per_window == 3
+    old = tmp_path / "old.toml"
+    old.write_text("[filter]\nsamples_per_window = 2\n")
+    with pytest.warns(RenamedKeyWarning, match="old.toml"):
+        assert load_pipeline(old).config.filter.draws_per_window == 2
+    both = tmp_path / "both.toml"
+    both.write_text("[filter]\nsamples_per_window = 2\ndraws_per_window = 2\n")
+    with pytest.raises(InputError, match="both.toml: filter.samples_per_window: is the old name of filter.draws_per_window"):
+        load_pipeline(both)
+    # sample.samples_per_window (S2) is not renamed
+    assert load_pipeline("quick", ["sample.samples_per_window=3"]).config.sample.samples_per_window == 3
+
+
+def test_shipped_pipelines_use_no_renamed_key():
+    import warnings
+
+    from lfhcp_data.config.pipeline import pipeline_names
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name in pipeline_names():
+            load_pipeline(name)

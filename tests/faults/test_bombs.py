@@ -24,7 +24,7 @@ from .support import array_meta, assert_probe_refused, assert_refused, edit_data
 CLI_MEMORY_CAP = 3_000_000_000  # bytes of heap for the CLI (its thread arenas reserve ~1.5 GB it never touches)
 PEAK_BOUND = 1_000_000_000  # bytes: an idle probe takes ~0.4 GB; every bomb here decodes to more than 2.7 GB
 LOADER = {"LfHCPDataset": "lfhcp_data.loader"}
-COVERAGE = {"dataset_coverage": "lfhcp_data.stages.coverage", "CoverageConfig": "lfhcp_data.config.coverage"}
+COVERAGE = {"dataset_coverage": "lfhcp_data.stages.coverage.stream", "CoverageConfig": "lfhcp_data.config.coverage"}
 VERIFY = {"verify_dataset": "lfhcp_data.dataset.verify"}
 
 

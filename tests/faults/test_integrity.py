@@ -83,7 +83,7 @@ def test_coverage_fails_on_a_flipped_bit_in_an_obstacles_chunk(dataset):
     """Today coverage bins the corrupted obstacle positions as if they were data."""
     from lfhcp_data.config.coverage import CoverageConfig
     from lfhcp_data.errors import LfhcpError
-    from lfhcp_data.stages.coverage import dataset_coverage
+    from lfhcp_data.stages.coverage.stream import dataset_coverage
 
     flip_inside_chunk(dataset, "obstacles", shard=0, chunk_in_shard=0)
     with pytest.raises(LfhcpError) as raised:

@@ -101,7 +101,7 @@ def test_coverage_refuses_a_missing_obstacles_shard(dataset):
     """dataset_coverage scores the NaN fill values of a deleted shard as 'no obstacle' today."""
     from lfhcp_data.config.coverage import CoverageConfig
     from lfhcp_data.errors import LfhcpError
-    from lfhcp_data.stages.coverage import dataset_coverage
+    from lfhcp_data.stages.coverage.stream import dataset_coverage
 
     shard_file(dataset, "obstacles", 1).unlink()
     with pytest.raises(LfhcpError) as raised:

@@ -24,7 +24,7 @@ HANG_TIMEOUT_S = 30.0
 PEAK_BOUND = 1_000_000_000  # bytes of resident memory a refusing reader stays below (an idle probe takes ~0.4 GB)
 VERIFY = {"verify_dataset": "lfhcp_data.dataset.verify"}
 LOADER = {"LfHCPDataset": "lfhcp_data.loader"}
-COVERAGE = {"dataset_coverage": "lfhcp_data.stages.coverage", "CoverageConfig": "lfhcp_data.config.coverage"}
+COVERAGE = {"dataset_coverage": "lfhcp_data.stages.coverage.stream", "CoverageConfig": "lfhcp_data.config.coverage"}
 
 
 def link_to_copy_outside(path: Path, outside: Path) -> Path:
@@ -138,7 +138,7 @@ def test_loader_refuses_a_shard_linked_outside_the_dataset(dataset, tmp_path):
 def test_coverage_refuses_a_shard_linked_outside_the_dataset(dataset, tmp_path):
     from lfhcp_data.config.coverage import CoverageConfig
     from lfhcp_data.errors import LfhcpError
-    from lfhcp_data.stages.coverage import dataset_coverage
+    from lfhcp_data.stages.coverage.stream import dataset_coverage
 
     link_to_copy_outside(shard_file(dataset, "obstacles", 0), tmp_path / "elsewhere")
     with pytest.raises(LfhcpError) as raised:

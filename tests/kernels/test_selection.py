@@ -13,16 +13,8 @@ import torch
 
 from lfhcp_data.kernels.decoder.decode import solve
 from lfhcp_data.kernels.decoder.params import DecoderParams
-from lfhcp_data.kernels.selection import (
-    ACCEPTED,
-    LOSS_RATIO,
-    NO_USEFUL_OBSTACLE,
-    REASONS,
-    TOO_CLOSE,
-    SelectionRules,
-    one_hot_presence,
-    select,
-)
+from lfhcp_data.kernels.selection import one_hot_presence, select
+from lfhcp_data.kernels.selection_rules import ACCEPTED, LOSS_RATIO, NO_USEFUL_OBSTACLE, REASONS, TOO_CLOSE, SelectionRules
 
 DECODER = DecoderParams()
 RADIUS = 0.5

@@ -24,21 +24,11 @@ from lfhcp_data.errors import InputError
 from lfhcp_data.kernels.coverage import AUTHORS_BINS, COMPONENTS, PAPER_BINS, PAPER_SUBSETS, CoverageAccumulator, obstacle_components, shift_bearings
 from lfhcp_data.layout import COVERAGE_DOCUMENT, COVERAGE_TABLE, FILTER_DRAWS, WINDOW_ARRAYS
 from lfhcp_data.stages.base import StageContext
-from lfhcp_data.stages.coverage import (
-    PAPER_TABLE_II,
-    CoverageStage,
-    CoverageTask,
-    Grids,
-    GridSpec,
-    dataset_coverage,
-    headline,
-    load_coverage,
-    open_source,
-    stream_grids,
-    summarize,
-    task_grids,
-)
 from lfhcp_data.stages.coverage.authors import window_yaw_deg
+from lfhcp_data.stages.coverage.document import PAPER_TABLE_II, headline, load_coverage
+from lfhcp_data.stages.coverage.grids import CoverageTask, Grids, GridSpec, task_grids
+from lfhcp_data.stages.coverage.stage import CoverageStage
+from lfhcp_data.stages.coverage.stream import dataset_coverage, open_source, stream_grids, summarize
 from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.store.manifest import StageManifest
 from lfhcp_data.store.run import RunDir

@@ -10,7 +10,7 @@ import pytest
 from rich.console import Console
 
 from lfhcp_data.config.pipeline import load_pipeline
-from lfhcp_data.kernels.selection import REASONS
+from lfhcp_data.kernels.selection_rules import REASONS
 from lfhcp_data.layout import CRITICAL_POINTS, FILTER_DRAWS
 from lfhcp_data.stages.options import RunOptions
 from lfhcp_data.stages.runner import run_stages
@@ -85,7 +85,7 @@ def test_the_same_config_gives_the_same_tables_and_retries_only_add_acceptances(
     assert again.fingerprint == manifest.fingerprint
     assert {name: (root / "filter" / name).read_bytes() for name in before} == before
 
-    retried = run(root, ["filter.samples_per_window=2", "filter.max_tries=3"], ["filter"])
+    retried = run(root, ["filter.draws_per_window=2", "filter.max_tries=3"], ["filter"])
     windows, points = tables(root)
     assert len(windows) == 2 * 157 and windows["sample"][:4].to_list() == [0, 1, 0, 1]
     assert windows["tries"].is_between(1, 3).all()

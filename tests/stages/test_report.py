@@ -21,7 +21,7 @@ from lfhcp_data.config.coverage import CoverageConfig
 from lfhcp_data.config.report import ReportConfig
 from lfhcp_data.layout import CRITICAL_POINTS, FILTER_DRAWS, HALLUCINATE_LOG, RECONSTRUCTIONS
 from lfhcp_data.stages.base import Stage, StageContext
-from lfhcp_data.stages.coverage import CoverageStage
+from lfhcp_data.stages.coverage.stage import CoverageStage
 from lfhcp_data.stages.filter import CRITICAL_POINTS_SCHEMA, DRAWS_SCHEMA
 from lfhcp_data.stages.hallucinate import RECONSTRUCTION_ARRAYS, TRAINING_LOG_SCHEMA
 from lfhcp_data.stages.options import RunOptions

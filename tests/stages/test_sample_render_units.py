@@ -12,8 +12,9 @@ from lfhcp_data.kernels.coverage import PAPER_BINS, obstacle_components
 from lfhcp_data.kernels.coverage.bins import flat_bins
 from lfhcp_data.kernels.scene import goal_vectors, obstacle_states, scan_poses
 from lfhcp_data.kernels.trajectories import odometry_times
+from lfhcp_data.stages.motion_tables import MOTION_FIELDS
 from lfhcp_data.stages.render import STEPS_AT, Scenes, has_return, scans_of
-from lfhcp_data.stages.sample import MOTION_FIELDS, Task, WindowInput, choose_draws, pool_windows, sample_windows
+from lfhcp_data.stages.sample import Task, WindowInput, choose_draws, pool_windows, sample_windows
 
 
 def straight_window(window_id: int, critical: bool = True, speed: float = 1.0) -> WindowInput:

@@ -106,7 +106,7 @@ def test_with_several_filter_draws_a_window_takes_the_points_of_its_first_accept
     run = tmp_path / "run"
     for name in ("ingest", "window", "hallucinate"):
         shutil.copytree(upstream / name, run / name)
-    draws = ("--set", "filter.samples_per_window=3")
+    draws = ("--set", "filter.draws_per_window=3")
     run_stage(run, "filter", *draws)
     run_stage(run, "sample", *draws)
     slots = pq.read_table(run / "filter" / "windows.parquet").to_pylist()

@@ -19,93 +19,9 @@ Outputs in ``<run>/coverage/``: ``coverage.json`` (:class:`Coverage`) and ``cove
 for any dataset folder or fsspec URL (a published version or a run's render folder): the CLI's
 ``lfhcp-data coverage DATASET``.
 
-Modules: ``document`` (the two output documents and the paper's numbers), ``grids`` (the grids of
-a pass and one task's work, run in workers), ``stream`` (opening a dataset, the parallel pass,
-the summary), ``authors`` (the diagnostic's recipe); this one holds the stage.
+Modules: ``stage`` (the stage), ``document`` (the two output documents, the paper's numbers and the
+console headline), ``grids`` (the grids of a pass and one task's work, run in workers), ``stream``
+(opening a dataset, the parallel pass, the summary), ``authors`` (the diagnostic's recipe). This
+package module imports none of them, so a module that reads only the document (the report) does
+not depend on the stage's code.
 """
-
-from __future__ import annotations
-
-from ...config.coverage import CoverageConfig
-from ...layout import COVERAGE, COVERAGE_DOCUMENT, COVERAGE_TABLE, FILTER, RENDER, WINDOW
-from ...store import atomic
-from ...store.tables import write_parquet
-from ..base import Stage, StageContext, StageResult
-from .authors import window_yaw_deg
-from .document import (
-    COVERAGE_SCHEMA,
-    PAPER_CURVE,
-    PAPER_TABLE_II,
-    Coverage,
-    coverage_table,
-    load_coverage,
-)
-from .grids import CoverageTask, Grids, GridSpec, task_grids
-from .stream import Source, dataset_coverage, open_source, stream_grids, summarize
-
-__all__ = [
-    "COVERAGE_SCHEMA",
-    "PAPER_CURVE",
-    "PAPER_TABLE_II",
-    "Coverage",
-    "CoverageStage",
-    "CoverageTask",
-    "GridSpec",
-    "Grids",
-    "Source",
-    "coverage_table",
-    "dataset_coverage",
-    "headline",
-    "load_coverage",
-    "open_source",
-    "stream_grids",
-    "summarize",
-    "task_grids",
-    "window_yaw_deg",
-]
-
-
-def headline(doc: Coverage) -> str:
-    """One line of the DCS for a console: the robot-frame headline, what it is not, and the diagnostic
-    beside the paper's 62.21 % only where it is computed the paper's way."""
-    paper = PAPER_TABLE_II[tuple(doc.subsets[0].components)][0]
-    line = (f"DCS {doc.dcs():.2f} % over r, theta, s, psi (robot frame, Table I grid, S2 = {doc.samples_per_window}; "
-            f"the paper's {paper:.2f} % is in the authors' frame at S2 = 50)")
-    frame = doc.authors_frame
-    if frame is not None:
-        line += f"; authors' frame (diagnostic) {frame.subsets[0].dcs:.2f} %"
-        line += f" (paper {frame.subsets[0].paper:.2f} %)" if frame.comparable else f" ({frame.differs}: not comparable with the paper)"
-    return line
-
-
-class CoverageStage(Stage[CoverageConfig]):
-    """Rendered obstacles -> DCS of all 15 component subsets, the samples curve, two-obstacle coverage
-    and the authors'-frame diagnostic."""
-
-    name = COVERAGE
-    upstream = (WINDOW, FILTER, RENDER)
-
-    def run(self, ctx: StageContext[CoverageConfig]) -> StageResult:
-        config = ctx.config
-        yaw = window_yaw_deg(ctx.upstream_dir(WINDOW), ctx.upstream_dir(FILTER)) if config.authors_frame else None
-        with ctx.options.open_executor() as executor:
-            render = ctx.upstream_dir(RENDER)
-            doc = dataset_coverage(str(render), config, console=ctx.options.console, executor=executor, window_yaw_deg=yaw)
-        atomic.write_text(ctx.out / COVERAGE_DOCUMENT, doc.model_dump_json(indent=2) + "\n")
-        write_parquet(coverage_table(doc), ctx.out / COVERAGE_TABLE)
-        four = doc.dcs()
-        line = f"coverage: {headline(doc)}, {doc.points['kept']:,} critical obstacle-steps in bounds"
-        counts: dict[str, float] = {"dcs": four, "obstacle_steps": float(doc.points["seen"]), "obstacle_steps_kept": float(doc.points["kept"])}
-        if doc.authors_grid is not None:
-            counts["dcs_authors_grid"] = doc.authors_grid.subsets[0].dcs
-            line += f"; authors' grid, robot frame {doc.authors_grid.subsets[0].dcs:.2f} %"
-        if doc.authors_frame is not None:
-            counts["dcs_authors_frame"] = doc.authors_frame.subsets[0].dcs
-        if doc.pairs is not None:
-            counts["dcs_pairs"] = doc.pairs.dcs
-            line += f"; two-obstacle {doc.pairs.dcs:.2f} %"
-        if doc.random is not None:
-            counts["dcs_random"] = doc.random.subsets[0].dcs
-        ctx.options.console.print(line, highlight=False, soft_wrap=True)
-        return StageResult(rows={"subsets": len(doc.subsets), "curve_points": len(doc.curve)}, counts=counts,
-                           extra={"samples_per_window": doc.samples_per_window})

@@ -203,3 +203,16 @@ def coverage_table(doc: Coverage) -> pa.Table:
         "paper_dyna_lflh_dcs": [r.paper_dyna_lflh for r in frame.subsets] if frame else [None] * len(joint),
     }
     return pa.Table.from_pydict(column, schema=COVERAGE_SCHEMA)
+
+
+def headline(doc: Coverage) -> str:
+    """One line of the DCS for a console: the robot-frame headline, what it is not, and the diagnostic
+    beside the paper's 62.21 % only where it is computed the paper's way."""
+    paper = PAPER_TABLE_II[tuple(doc.subsets[0].components)][0]
+    line = (f"DCS {doc.dcs():.2f} % over r, theta, s, psi (robot frame, Table I grid, S2 = {doc.samples_per_window}; "
+            f"the paper's {paper:.2f} % is in the authors' frame at S2 = 50)")
+    frame = doc.authors_frame
+    if frame is not None:
+        line += f"; authors' frame (diagnostic) {frame.subsets[0].dcs:.2f} %"
+        line += f" (paper {frame.subsets[0].paper:.2f} %)" if frame.comparable else f" ({frame.differs}: not comparable with the paper)"
+    return line

@@ -4,6 +4,7 @@ stream its sequences through parallel tasks, and summarise the merged grids as :
 from __future__ import annotations
 
 import math
+from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,8 +19,8 @@ from ...errors import InputError
 from ...executors import Executor, LocalExecutor
 from ...kernels.coverage import NEVER, PAPER_BINS, CoverageAccumulator, PairCoverageAccumulator
 from ...layout import DATASET_JSON, DATASET_ZARR, SAMPLES_FILE
-from ...progress import progress_bar
 from ...store.location import is_remote
+from ..partitioned import Span, run_spans, spans
 from . import authors
 from .document import PAPER_CURVE, PAPER_TABLE_II, AuthorsFrame, AuthorsGrid, BinsInfo, Coverage, CurvePoint, PairScores, PaperRow, Scores, SubsetDcs
 from .grids import CoverageTask, Grids, GridSpec, task_grids
@@ -80,19 +81,17 @@ def stream_grids(source: Source, config: CoverageConfig, workers: int = 1, conso
     yaw = sequence_yaw(source, window_yaw_deg) if spec.authors_frame and window_yaw_deg is not None else None
     total = spec.empty()
     step = config.sequences_per_task or source.layout.rows_per_shard
-    tasks = [CoverageTask(source.url, source.layout, a, min(a + step, source.n_sequences), source.sample_id[a : a + step], spec,
-                          None if yaw is None else yaw[a : a + step]) for a in range(0, source.n_sequences, step)]
-    with progress_bar(console or Console(quiet=True), "coverage", source.n_sequences, unit="sequences") as bar:
 
-        def merge(task: CoverageTask, arrays: dict[str, Any]) -> None:
-            total.merge(Grids.from_arrays(arrays))
-            bar.advance(task.stop - task.start)
+    def task(span: Span) -> CoverageTask:
+        return CoverageTask(source.url, source.layout, span.start, span.stop, source.sample_id[span.start : span.stop], spec,
+                            None if yaw is None else yaw[span.start : span.stop])
 
-        if executor is not None:
-            executor.run(task_grids, tasks, merge)
-        else:
-            with LocalExecutor(workers) as local:
-                local.run(task_grids, tasks, merge)
+    def merge(span: Span, arrays: dict[str, Any]) -> None:
+        total.merge(Grids.from_arrays(arrays))
+
+    with ExitStack() as stack:
+        pool = executor if executor is not None else stack.enter_context(LocalExecutor(workers))
+        run_spans(pool, console or Console(quiet=True), "coverage", "sequences", spans(source.n_sequences, step), task, task_grids, on_result=merge)
     if total.slots[2]:
         raise InputError(f"{source.url}/{DATASET_ZARR}", "obstacle_kind", f"{total.slots[2]} slots of unknown kind", "use 0 empty, 1 critical, 2 random")
     return total
