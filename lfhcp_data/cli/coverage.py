@@ -18,9 +18,10 @@ from rich.table import Table
 
 from ..config.run_pipeline import RunPipeline
 from ..layout import COVERAGE, COVERAGE_DOCUMENT, RENDER
-from ..stages.coverage import Coverage, dataset_coverage, headline, load_coverage
+from ..stages.coverage.document import Coverage, headline, load_coverage
+from ..stages.coverage.stream import dataset_coverage
 from ..stages.runner import run_stages
-from .options import Execution, JsonOpt, PipelineChoice, RunStore, command, console
+from .options import Cluster, JsonOpt, PipelineChoice, RunStore, Wait, Workers, command, console, run_options
 
 app = typer.Typer()
 
@@ -35,21 +36,21 @@ SECTION_ENDS = (0, 4, 10)  # Table II's rules: after 4, 3 and 2 components
 @app.command(name="coverage")
 @command
 def coverage(dataset: DatasetArg = None, *, against: AgainstOpt = None, store: RunStore, choice: PipelineChoice,
-             execution: Execution, as_json: JsonOpt = False) -> None:
+             wait: Wait, workers: Workers, cluster: Cluster, as_json: JsonOpt = False) -> None:
     """Dataset Coverage Score of all 15 component subsets (paper Table II), of DATASET or of the run."""
     run = store.run_dir()
     others = [url for url in (dataset, against) if url is not None]
     store.configure(*others)
-    run_options = execution.options()
+    options = run_options(wait, workers, cluster)
     scored: list[tuple[str, Coverage]] = []
-    with run_options.pool:  # one executor (one Dask cluster) for the run's coverage and the datasets'
+    with options.pool:  # one executor (one Dask cluster) for the run's coverage and the datasets'
         if dataset is None:
             pipeline = choice.resolve(run).pipeline
-            run_stages(run, pipeline.config, run_options, [COVERAGE], record=RunPipeline.of(pipeline))
+            run_stages(run, pipeline.config, options, [COVERAGE], record=RunPipeline.of(pipeline))
             scored.append((str(run.stage_dir(RENDER)), load_coverage(run.stage_dir(COVERAGE) / COVERAGE_DOCUMENT)))
         if others:
             config = choice.resolve(run, announce=False).pipeline.config.coverage
-            with run_options.open_executor() as pool:
+            with options.open_executor() as pool:
                 scored += [(url, dataset_coverage(url, config, console=console, executor=pool)) for url in others]
     if as_json:
         typer.echo(json.dumps([{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2))

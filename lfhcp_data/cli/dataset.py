@@ -73,7 +73,10 @@ def publish(
 @command
 def verify(dest: DestArg, *, quick: Annotated[bool, typer.Option("--quick", help="Check sizes and metadata only, not sha256.")] = False,
            storage: Storage) -> None:
-    """Check every file of a published version (or a run's render folder, or a planner folder) against its manifest; exit 1 if any is bad."""
+    """Check every file of a published version, a run's render folder or a planner folder against its manifest.
+
+    Exits 1, naming each problem, if any file is missing, changed or unsafe to read.
+    """
     storage.configure(dest)
     report = verify_dataset(dest, quick=quick, console=console)
     out = Console(soft_wrap=True)

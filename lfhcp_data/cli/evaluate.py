@@ -1,33 +1,30 @@
-"""``evaluate``: closed-loop navigation of planners among moving obstacles (DynaBARN's protocol), versioned.
-
-The output folder is an artefact folder (:mod:`lfhcp_data.store.artefact`): keyed by a fingerprint of
-the evaluation's code, its settings, the worlds' content and each learned planner's fingerprint, so
-the same command twice is a no-op and any change runs it again.
-"""
+"""``evaluate``: closed-loop navigation of planners among moving obstacles (DynaBARN's protocol), versioned
+(:func:`lfhcp_data.evaluate.artefact.evaluate_folder`)."""
 
 from __future__ import annotations
 
-import hashlib
+import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
 from ..errors import InputError
-from ..evaluate.planners import BUILTIN
-from ..evaluate.run import DYNABARN_LIKE, evaluate, load_worlds
-from ..evaluate.settings import EvaluationSettings
+from ..evaluate.artefact import evaluate_folder
+from ..evaluate.run import DYNABARN_LIKE
 from ..evaluate.summary import EvaluationSummary
-from ..layout import EVALUATION_SUMMARY
-from ..store.artefact import ArtefactFolder, Built, build_artefact
-from ..store.location import StorePath
-from .options import Execution, command, console
+from .options import Workers, command, console
 
 app = typer.Typer()
 
-PlannersArg = Annotated[list[str], typer.Argument(help="Planners: straight, dwa, or a folder train-planner wrote (repeatable).", show_default=False)]
+PlannersArg = Annotated[list[str], typer.Argument(
+    help="Planners: straight, dwa, another registered name, an import path package.module:factory, or a folder train-planner wrote.",
+    show_default=False)]
+PlannerOptionOpt = Annotated[list[str] | None, typer.Option(
+    "--planner-option", help="[PLANNER:]KEY=VALUE, a keyword option of a planner's factory (values read as JSON when they parse); "
+    "PLANNER may be left out when one planner is not a folder (repeatable).")]
 
 
 @app.command(name="evaluate")
@@ -40,35 +37,46 @@ def evaluate_command(
     trials: Annotated[int, typer.Option("--trials", min=1, help="Trials per world and planner (paper: 2).")] = 2,
     seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of the generated worlds and of each trial's obstacle start times.")] = 0,
     safety: Annotated[bool, typer.Option("--safety/--no-safety", help="The deployment's safety check (stop, then back up) for learned planners.")] = True,
-    execution: Execution,
+    planner_option: PlannerOptionOpt = None,
+    workers: Workers,
 ) -> None:
-    """Run every planner over every world in closed loop and write the results; print success, collision and timeout rates."""
-    settings = EvaluationSettings()
-    resolved = load_worlds(worlds, seed)  # a bad worlds file fails here, before any folder is touched
-    inputs = {"worlds": hashlib.sha256(resolved.model_dump_json().encode()).hexdigest(), **{f"planner{i}": _planner_fingerprint(p) for i, p in enumerate(planners)}}
-    config = {"planners": planners, "worlds": worlds, "trials": trials, "seed": seed, "safety": safety, "settings": settings.model_dump(mode="json")}
-    options = execution.options()
+    """Run every planner over every world in closed loop and write the results.
 
-    def build(folder: StorePath) -> Built:
-        with options.pool, options.open_executor() as pool:
-            summary = evaluate(planners, worlds, folder, trials=trials, seed=seed, safety=safety, executor=pool, console=console, settings=settings)
-        every = {p.planner: next(g for g in p.groups if g.group == "all") for p in summary.planners}
-        return Built(rows={"episodes": sum(g.episodes for g in every.values())},
-                     counts={f"success.{name}": g.success.rate for name, g in every.items()})
-
-    manifest, built = build_artefact(out, "evaluate", "lfhcp_data.evaluate.run", config, inputs, build)
-    console.print(f"[green]✓[/] evaluate: {'done' if built else 'complete, skipped'} ({manifest.fingerprint[:12]}) -> {out}", highlight=False)
-    print_summary(Console(), EvaluationSummary.model_validate_json((Path(out) / EVALUATION_SUMMARY).read_text()))
+    Prints success, collision and timeout rates with 95 % intervals per planner and tier; the same
+    command twice is a no-op, any change (planner, worlds, settings) runs it again.
+    """
+    options = planner_options(planner_option or [], planners)
+    done = evaluate_folder(planners, out, worlds=worlds, trials=trials, seed=seed, safety=safety, workers=workers.n_workers,
+                           planner_options=options, console=console)
+    console.print(f"[green]✓[/] evaluate: {'done' if done.built else 'complete, skipped'} ({done.manifest.fingerprint[:12]}) -> {out}", highlight=False)
+    print_summary(Console(), done.summary)
 
 
-def _planner_fingerprint(name: str) -> str:
-    """A built-in planner by name (its code is the evaluation's), a planner folder by its build's fingerprint."""
-    if name in BUILTIN:
-        return name
-    manifest = ArtefactFolder(name).manifest()
-    if manifest is None:
-        raise InputError(name, "planner", "not a complete planner folder (no _COMPLETE manifest)", "give a folder lfhcp-data train-planner finished, or straight, dwa")
-    return manifest.fingerprint
+def planner_options(items: list[str], planners: list[str]) -> dict[str, dict[str, Any]]:
+    """``--planner-option [PLANNER:]KEY=VALUE`` items as planner -> options. PLANNER is everything
+    before the last colon (an import path has one too); without it, the only planner given by name
+    or import path."""
+    found: dict[str, dict[str, Any]] = {}
+    for item in items:
+        head, sep, raw = item.rpartition("=")
+        planner, _, key = head.rpartition(":")
+        if not sep or not key.isidentifier():
+            raise InputError("--planner-option", item, "not [PLANNER:]KEY=VALUE", "write e.g. --planner-option dwa:max_speed=1.0")
+        if not planner:
+            named = [p for p in planners if ":" in p or not _is_folder(p)]
+            if len(named) != 1:
+                raise InputError("--planner-option", item, f"{len(named)} planners could take it", "prefix the planner: --planner-option PLANNER:KEY=VALUE")
+            planner = named[0]
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        found.setdefault(planner, {})[key] = value
+    return found
+
+
+def _is_folder(name: str) -> bool:
+    return Path(name).is_dir()
 
 
 def print_summary(out: Console, summary: EvaluationSummary) -> None:

@@ -9,8 +9,9 @@ A command names the option groups it takes as keyword parameters typed with a gr
 
 so a new command states only what is new. The groups: :class:`Storage` (``--storage-option``),
 :class:`RunStore` (``--run`` and ``--storage-option``), :class:`PipelineChoice` (``--pipeline``,
-``--set``) and :class:`Execution` (``--wait``, ``--workers``, ``--device``, ``--executor``,
-``--scheduler``).
+``--set``), :class:`Wait` (``--wait``), :class:`Workers` (``--workers``), :class:`Cluster`
+(``--executor``, ``--scheduler``) and :class:`Device` (``--device``): a command takes only the
+groups whose options it uses.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ import inspect
 import json
 import os
 import re
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Annotated, Any, TypeVar, cast, get_type_hints
 
@@ -28,9 +30,10 @@ import typer
 from rich.console import Console
 
 from ..config.run_pipeline import ChosenPipeline, RunPipeline, choose_pipeline
-from ..errors import InputError, LfhcpError
+from ..errors import InputError, LfhcpError, RenamedKeyWarning
 from ..executors import ExecutorKind, check_executor
 from ..layout import RUN_PIPELINE
+from ..models.device import check_device_name, resolve_device
 from ..stages.options import RunOptions
 from ..stages.staleness import config_changes
 from ..store.location import configure_storage
@@ -40,7 +43,6 @@ console = Console(stderr=True)
 
 DEFAULT_RUN = "runs/default"
 DEFAULT_WORKERS = os.cpu_count() or 1
-DEVICE = re.compile(r"^(cpu|cuda(:\d+)?|mps)$")
 #: --storage-option keys shown as given in recorded command lines; every other value is a secret.
 PUBLIC_STORAGE_KEYS = frozenset({"endpoint_url", "region_name", "anon", "use_ssl", "requester_pays", "version_aware"})
 
@@ -57,7 +59,7 @@ def key_values(items: list[str] | None, flag: str = "--storage-option") -> dict[
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise InputError(flag, item, "not KEY=VALUE", f"write e.g. {flag} endpoint_url=http://127.0.0.1:9000")
+            raise InputError(flag, item, "not KEY=VALUE", f"write {flag} KEY=VALUE")
         try:
             parsed[key] = json.loads(value)
         except json.JSONDecodeError:
@@ -138,22 +140,54 @@ def _described(record: RunPipeline) -> str:
 
 
 @dataclass(frozen=True)
-class Execution:
-    """``--wait``, ``--workers``, ``--device``, ``--executor``, ``--scheduler``: how the stages run."""
+class Wait:
+    """``--wait``: how long a command that writes a run waits for another process holding it."""
 
     wait_s: float
-    workers: int
-    device: str
-    executor: str
-    scheduler: str | None
 
-    def options(self, **extra: Any) -> RunOptions:
-        """Run options with the CLI's console; a device or executor that cannot work fails here, before any stage runs."""
-        if not DEVICE.match(self.device):
-            raise InputError("--device", self.device, "not a torch device", "use cpu, cuda or cuda:N")
-        check_executor(self.executor, self.scheduler, connect=True)
-        return RunOptions(console=console, wait_s=self.wait_s, workers=self.workers, device=self.device,
-                          executor=self.executor, scheduler=self.scheduler, **extra)
+
+@dataclass(frozen=True)
+class Workers:
+    """``--workers``: worker processes for parallel tasks."""
+
+    n_workers: int
+
+
+@dataclass(frozen=True)
+class Cluster:
+    """``--executor`` and ``--scheduler``: where parallel stage tasks run."""
+
+    executor_kind: str
+    scheduler_address: str | None
+
+
+@dataclass(frozen=True)
+class Device:
+    """``--device``: the torch device of training and decoding."""
+
+    device_name: str
+
+
+def run_options(wait: Wait, workers: Workers | None = None, cluster: Cluster | None = None, device: Device | None = None,
+                **extra: Any) -> RunOptions:
+    """Run options with the CLI's console from the groups a command takes (the others at their defaults);
+    a device or executor that cannot work fails here, before any stage runs."""
+    values: dict[str, Any] = {"wait_s": wait.wait_s, **extra}
+    if workers is not None:
+        values["workers"] = workers.n_workers
+    if device is not None:
+        values["device"] = checked_device(device.device_name)
+    if cluster is not None:
+        check_executor(cluster.executor_kind, cluster.scheduler_address, connect=True)
+        values.update(executor=cluster.executor_kind, scheduler=cluster.scheduler_address)
+    return RunOptions(console=console, **values)
+
+
+def checked_device(device: str) -> str:
+    """``device`` once it names a device this machine has (torch is imported only for a CUDA one)."""
+    if check_device_name(device) != "cpu":
+        resolve_device(device)
+    return device
 
 
 def _param(name: str, annotation: Any, default: Any) -> inspect.Parameter:
@@ -172,24 +206,53 @@ GROUPS: dict[type, tuple[list[inspect.Parameter], Callable[..., Any]]] = {
                                                                 "Default: the one the run was made with, else quick.", show_default=False)], None),
         _param("set_", Annotated[list[str] | None, typer.Option("--set", help="Override one parameter, e.g. --set window.stride=1 (repeatable).")], None),
     ], lambda pipeline, set_: PipelineChoice(pipeline, tuple(set_ or ()))),
-    Execution: ([
-        _param("wait", Annotated[float, typer.Option("--wait", min=0, help="Seconds to wait if another process holds the run.")], 0.0),
-        _param("workers", Annotated[int, typer.Option("--workers", min=1, help="Worker processes for parallel stages (default: all cores).")], DEFAULT_WORKERS),
-        _param("device", Annotated[str, typer.Option("--device", help="Torch device for training and decoding: cpu, or cuda when present.")], "cpu"),
-        _param("executor", Annotated[ExecutorKind, typer.Option("--executor", help="Where sample, render and coverage run their tasks: local processes, "
-                                                                 "a running Dask cluster (with --scheduler), or a Dask LocalCluster of --workers workers on 127.0.0.1.")], "local"),
-        _param("scheduler", Annotated[str | None, typer.Option("--scheduler", help="The Dask scheduler of --executor dask: tcp://HOST:PORT, or a scheduler file.")], None),
-    ], lambda wait, workers, device, executor, scheduler: Execution(wait_s=wait, workers=workers, device=device, executor=executor, scheduler=scheduler)),
+    Wait: ([_param("wait_s", Annotated[float, typer.Option("--wait", min=0, help="Seconds to wait if another process holds the run.")], 0.0)],
+           Wait),
+    Workers: ([_param("n_workers", Annotated[int, typer.Option("--workers", min=1, help="Worker processes for parallel tasks.", show_default="all cores")],
+                      DEFAULT_WORKERS)], Workers),
+    Cluster: ([
+        _param("executor_kind", Annotated[ExecutorKind, typer.Option("--executor", help="Where parallel tasks run: local processes, a running Dask "
+                                                                 "cluster (with --scheduler), or a Dask LocalCluster of --workers workers on 127.0.0.1.")], "local"),
+        _param("scheduler_address", Annotated[str | None, typer.Option("--scheduler", help="The Dask scheduler of --executor dask: tcp://HOST:PORT, or a scheduler file.")], None),
+    ], Cluster),
+    Device: ([_param("device_name", Annotated[str, typer.Option("--device", help="Torch device of training and decoding: cpu, cuda or cuda:N.")], "cpu")],
+             Device),
 }
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def command(func: F) -> F:
-    """Give ``func`` the options of every group it asks for, and report LfhcpErrors as one red line (exit 1)."""
+#: reStructuredText roles (:class:`X`, :func:`x`) and inline literals (``x``) of docstrings.
+_RST_ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
+_RST_LITERAL = re.compile(r"``([^`]+)``")
+
+
+def plain_text(doc: str) -> str:
+    """A docstring as help text: reStructuredText markup removed (``x`` and :class:`x` become x), and
+    each paragraph on one line, for the help to wrap at the terminal's width."""
+    paragraphs = inspect.cleandoc(doc).split("\n\n")
+    text = "\n\n".join(" ".join(line.strip() for line in paragraph.splitlines()) for paragraph in paragraphs)
+    return _RST_LITERAL.sub(r"\1", _RST_ROLE.sub(r"\1", text))
+
+
+_default_showwarning = warnings.showwarning
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int, file: Any = None, line: str | None = None) -> None:
+    """Our own warnings as one yellow line on the console (no source line); any other as Python shows it."""
+    if issubclass(category, RenamedKeyWarning):
+        console.print(f"[yellow]warning:[/] {message}", highlight=False, soft_wrap=True)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)
+
+
+def command(func: F, groups: Mapping[str, type] | None = None) -> F:
+    """Give ``func`` the options of every group it asks for (by parameter type, and ``groups``: parameter
+    name -> group, passed as keywords to a ``**kwargs`` function), report LfhcpErrors as one red line
+    (exit 1), and give Typer its docstring as plain text."""
     hints = get_type_hints(func, include_extras=True)
-    own = inspect.signature(func).parameters
-    wanted = {name: hints[name] for name in own if hints.get(name) in GROUPS}
+    own = {name: p for name, p in inspect.signature(func).parameters.items() if p.kind is not inspect.Parameter.VAR_KEYWORD}
+    wanted = {name: hints[name] for name in own if hints.get(name) in GROUPS} | dict(groups or {})
     params = [p.replace(annotation=hints.get(name, p.annotation)) for name, p in own.items() if name not in wanted]
     for group in wanted.values():
         params += GROUPS[group][0]
@@ -197,10 +260,13 @@ def command(func: F) -> F:
     @functools.wraps(func)
     def wrapper(**kwargs: Any) -> Any:
         try:
-            for name, group in wanted.items():
-                group_params, build = GROUPS[group]
-                kwargs[name] = build(**{p.name: kwargs.pop(p.name) for p in group_params})
-            return func(**kwargs)
+            with warnings.catch_warnings():
+                warnings.simplefilter("always", RenamedKeyWarning)
+                warnings.showwarning = _show_warning
+                for name, group in wanted.items():
+                    group_params, build = GROUPS[group]
+                    kwargs[name] = build(**{p.name: kwargs.pop(p.name) for p in group_params})
+                return func(**kwargs)
         except LfhcpError as exc:
             console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
             raise typer.Exit(1) from None
@@ -208,6 +274,7 @@ def command(func: F) -> F:
             raise typer.Exit(130) from None
 
     params.sort(key=lambda p: p.kind)  # Typer's arguments (positional) first, then the options
+    wrapper.__doc__ = plain_text(func.__doc__ or "")
     typed = cast(F, wrapper)  # functools.wraps keeps func's type at run time; mypy cannot see that
     typed.__signature__ = inspect.Signature(params)  # type: ignore[attr-defined]
     typed.__annotations__ = {p.name: p.annotation for p in params}

@@ -15,7 +15,10 @@ app = typer.Typer()
 @app.command()
 @command
 def pipelines(name: Annotated[str | None, typer.Argument(help="A pipeline to print as TOML (e.g. paper); without it, list them.", show_default=False)] = None) -> None:
-    """List the shipped pipelines (their first comment line), or print one to copy and edit: lfhcp-data pipelines paper > mine.toml."""
+    """List the shipped pipelines, or print one to copy and edit: lfhcp-data pipelines paper > mine.toml.
+
+    The list shows each pipeline's first comment line.
+    """
     if name is not None:
         load_pipeline(name)  # refuses an unknown name, and a file that does not validate
         typer.echo(pipeline_text(name)[0], nl=False)

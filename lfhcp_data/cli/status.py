@@ -8,6 +8,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from ..errors import InputError
 from ..stages.options import RunOptions
 from ..stages.runner import plan_stages
 from ..stages.staleness import config_changes
@@ -22,10 +23,15 @@ STATE_STYLE = {StageState.COMPLETE: "green", StageState.STALE: "yellow", StageSt
 @app.command()
 @command
 def status(*, store: RunStore, choice: PipelineChoice, as_json: JsonOpt = False) -> None:
-    """Show each stage's state for the pipeline (default: the one the run was made with): complete, stale
-    (and why: code, config or inputs), partial or missing."""
+    """Show each stage's state: complete, stale (and why: code, config or inputs), partial or missing.
+
+    The states are those of the pipeline asked for; by default, the one the run was made with.
+    """
     run = store.run_dir()
-    chosen = choice.resolve(run, announce=not as_json)
+    chosen = choice.resolve(run, announce=not as_json)  # a bad pipeline or --set is reported first
+    if not run.exists():
+        raise InputError(store.run, "--run", "no run here (no pipeline.json and no stage folder)",
+                         f"give the --run of an existing run, or make one with lfhcp-data generate --run {store.run}")
     plans = plan_stages(run, chosen.pipeline.config, RunOptions(console=console))
     stages = []
     for p in plans:

@@ -80,14 +80,17 @@ class Stage(ABC, Generic[ConfigT]):
     name: ClassVar[str]
     upstream: ClassVar[tuple[str, ...]] = ()
     code_salt: ClassVar[str] = ""
+    #: What the stage's work uses of the run's options besides the run itself: "device" (a torch
+    #: device), "workers" (parallel tasks on an executor). Its command offers only those options.
+    uses: ClassVar[frozenset[str]] = frozenset()
 
     def config(self, pipeline: PipelineConfig) -> ConfigT:
         """This stage's table of the pipeline configuration."""
         table: ConfigT = getattr(pipeline, self.name)
         return table
 
-    def input_fingerprints(self, run: RunDir, upstream_fingerprints: dict[str, str], options: RunOptions) -> dict[str, str] | None:
-        """Fingerprints of what the stage reads; None when they cannot be known yet."""
+    def input_fingerprints(self, run: RunDir, config: ConfigT, upstream_fingerprints: dict[str, str], options: RunOptions) -> dict[str, str] | None:
+        """Fingerprints of what the stage reads (under its ``config``); None when they cannot be known yet."""
         return dict(upstream_fingerprints)
 
     @abstractmethod

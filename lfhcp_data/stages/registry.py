@@ -7,7 +7,7 @@ function imports only that stage (render and sample workers never import torch).
 from __future__ import annotations
 
 from .base import Stage
-from .coverage import CoverageStage
+from .coverage.stage import CoverageStage
 from .filter import FilterStage
 from .hallucinate import HallucinateStage
 from .ingest import IngestStage
@@ -26,4 +26,3 @@ PIPELINE: tuple[Stage, ...] = (
     CoverageStage(),
     ReportStage(),
 )
-STAGES: dict[str, Stage] = {stage.name: stage for stage in PIPELINE}

@@ -24,7 +24,7 @@ from pydantic import ValidationError
 
 from ..config.run_pipeline import RunPipeline
 from ..errors import InputError
-from ..layout import RUN_PIPELINE
+from ..layout import MARKERS, RUN_PIPELINE
 from . import atomic
 from .artefact import ArtefactFolder, StageState
 from .hashing import Hashed
@@ -39,6 +39,16 @@ class RunDir:
         root = store_path(root, storage_options)
         # Absolute on disk: the paths a stage derives from it go into tasks that run on other machines.
         self.root = root if is_remote(root) else root.absolute()
+
+    def exists(self) -> bool:
+        """Whether a run is here: the folder holds its pipeline record, or a folder some stage began."""
+        try:
+            if not self.root.is_dir():
+                return False
+            return (self.root / RUN_PIPELINE).exists() or any(
+                child.is_dir() and any((child / marker).exists() for marker in MARKERS) for child in self.root.iterdir())
+        except OSError:
+            return False
 
     def pipeline_record(self) -> RunPipeline | None:
         """The pipeline the run was last made with (``pipeline.json``), None for a run without one."""

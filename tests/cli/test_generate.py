@@ -44,7 +44,8 @@ def stage_commands(run: Path, *extra: str) -> list:
 
 def test_stage_commands_then_noop_then_changed_parameter_reruns_window_only(tmp_path):
     run = tmp_path / "run"
-    assert status(run)["ingest"]["state"] == "missing"
+    nothing = invoke("status", "--run", str(run), *SMALL)
+    assert nothing.exit_code == 1 and "no run here" in nothing.output
     for result in stage_commands(run):
         assert result.exit_code == 0, result.output
     s1 = status(run)

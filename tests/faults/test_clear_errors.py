@@ -58,8 +58,10 @@ def test_a_single_nested_override_is_applied():
 def test_a_single_nested_override_changes_the_coverage_fingerprint_only(tmp_path):
     """Through the CLI: ``status`` accepts the override, and it changes only what depends on coverage."""
 
+    assert invoke("ingest", "--run", str(tmp_path / "run"), *SMALL).code == 0  # status needs a run
+
     def fingerprints(*extra: str) -> dict[str, str]:
-        outcome = invoke("status", "--run", str(tmp_path / "run"), "--json", *extra)
+        outcome = invoke("status", "--run", str(tmp_path / "run"), "--json", *SMALL, *extra)
         assert outcome.code == 0 and outcome.exception is None, outcome.output
         return {s["name"]: s["fingerprint"] for s in json.loads(outcome.output[outcome.output.index("{"):])["stages"]}
 
