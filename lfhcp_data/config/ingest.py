@@ -90,6 +90,13 @@ class PhysicalLimits(StrictModel):
 class IngestConfig(StrictModel):
     """Everything the ``ingest`` stage needs to turn one odometry source into a uniform table."""
 
+    source_format: str | None = Field(
+        None,
+        pattern=r"^[A-Za-z_][\w.-]*(:[A-Za-z_][\w.]*)?$",
+        description="The format every source is read with: a registered name (pickle, parquet, csv, rosbag, or one a "
+        "distribution registers in the entry-point group lfhcp_data.sources) or an import path package.module:FORMAT. "
+        "None: the first registered format that matches each source (by suffix).",
+    )
     rate_hz: float = Field(
         50.0,
         ge=50,

@@ -27,7 +27,7 @@ from .worlds import WorldsFile, worlds_json
 
 EPISODES_SCHEMA = pa.schema([
     described_field("planner", pa.string(), "The planner as named on the command line."),
-    described_field("kind", pa.string(), "straight, dwa or learned."),
+    described_field("kind", pa.string(), "learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...)."),
     described_field("safety", pa.bool_(), "Whether the deployment's safety check was on."),
     described_field("world", pa.int32(), "Index of the world in worlds.json."),
     described_field("world_name", pa.string(), "Name of the world."),

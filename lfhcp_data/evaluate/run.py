@@ -9,9 +9,10 @@ the robot starts, redrawn while one is within ``start_clearance_m`` of the footp
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rich.console import Console
@@ -91,23 +92,40 @@ def evaluate(
     executor: Executor | None = None,
     console: Console | None = None,
     settings: EvaluationSettings | None = None,
+    planner_options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> EvaluationSummary:
-    """Evaluate each planner (``straight``, ``dwa`` or a planner folder) over ``trials`` trials of
-    every world (``dynabarn-like`` or a worlds JSON file) and write the results into ``out``.
+    """Evaluate each planner (a registered name such as ``straight`` or ``dwa``, an import path
+    ``package.module:factory``, or a planner folder) over ``trials`` trials of every world
+    (``dynabarn-like`` or a worlds JSON file) and write the results into ``out``.
 
-    ``safety`` switches the learned planners' safety check; ``executor`` (default a local pool of
-    ``workers`` processes, closed at the end) runs the tasks; ``console`` shows a progress bar.
-    Bad arguments and bad worlds files raise InputError naming the argument or the file and field.
+    ``safety`` switches the learned planners' safety check; ``planner_options`` (planner -> keyword
+    options of its factory); ``executor`` (default a local pool of ``workers`` processes, closed at
+    the end) runs the tasks; ``console`` shows a progress bar. Bad arguments and bad worlds files
+    raise InputError naming the argument or the file and field.
     """
     settings = settings or EvaluationSettings()
+    check_trials(trials)
+    specs = planner_specs(planners, safety, planner_options)
+    return run_evaluation(specs, load_worlds(worlds, seed), out, trials=trials, seed=seed, workers=workers, executor=executor, console=console, settings=settings)
+
+
+def check_trials(trials: int) -> None:
+    """Refuse fewer than one trial per world, before anything is loaded."""
     if trials < 1:
         raise InputError("evaluate", "trials", f"is {trials}", "give --trials 1 or more")
+
+
+def planner_specs(planners: Sequence[str], safety: bool, planner_options: Mapping[str, Mapping[str, Any]] | None = None) -> list[PlannerSpec]:
+    """The checked spec of every planner, in order (see :func:`evaluate`)."""
+    options = dict(planner_options or {})
     if not planners:
-        raise InputError("evaluate", "planners", "none given", "name at least one planner: straight, dwa or a planner folder")
+        raise InputError("evaluate", "planners", "none given", "name at least one planner: straight, dwa, package.module:factory or a planner folder")
     if len(set(planners)) != len(planners):
         raise InputError("evaluate", "planners", "a planner is named twice", "name each planner once")
-    specs = [planner_spec(name, safety=safety) for name in planners]
-    return run_evaluation(specs, load_worlds(worlds, seed), out, trials=trials, seed=seed, workers=workers, executor=executor, console=console, settings=settings)
+    unknown = sorted(set(options) - set(planners))
+    if unknown:
+        raise InputError("evaluate", "--planner-option", f"options for {', '.join(unknown)}, which is not evaluated", "name the planner as it is given")
+    return [planner_spec(name, safety=safety, options=options.get(name)) for name in planners]
 
 
 def run_evaluation(

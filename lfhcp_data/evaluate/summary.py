@@ -59,7 +59,7 @@ class PlannerSummary(StrictModel):
     """One planner's rows."""
 
     planner: str = Field(description="The planner as named on the command line.")
-    kind: str = Field(description="straight, dwa or learned.")
+    kind: str = Field(description="learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...).")
     safety: bool = Field(description="Whether the deployment's safety check was on (learned planners only).")
     groups: list[GroupSummary] = Field(description="Per tier in the worlds' order, then 'all'.")
 

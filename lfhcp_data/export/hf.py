@@ -33,6 +33,7 @@ from ..store.location import StorePath
 from . import cards
 from .columns import Column, schema, table
 from .files import write_parquet, write_small
+from .format import ExportFormat
 from .options import MIB, HfOptions
 from .order import EXPORT_SPLITS, ExportOrder, export_order
 from .reader import ChunkReader
@@ -121,3 +122,6 @@ def _card(info: DatasetInfo, order: ExportOrder, columns: list[Column]) -> str:
         cards.provenance(info, order.bounds, "rows"),
     ]
     return "\n\n".join(body) + "\n"
+
+
+HF = ExportFormat(HfOptions, export_hf, "Parquet files for Hugging Face datasets: one row per sequence, scans as Array2D")

@@ -45,6 +45,7 @@ from ..store.location import StorePath
 from . import cards
 from .columns import Column, schema, table
 from .files import WrittenFile, parquet_bytes, write_parquet, write_small
+from .format import ExportFormat
 from .options import MIB, LeRobotOptions
 from .order import ExportOrder, export_order
 from .reader import ChunkReader
@@ -309,3 +310,6 @@ def _names(names: list[str] | None) -> str:
     if not names:
         return ""
     return ", ".join(names) if len(names) <= 4 else f"{names[0]} .. {names[-1]}"
+
+
+LEROBOT = ExportFormat(LeRobotOptions, export_lerobot, "a LeRobot v3.0 dataset: one episode per sequence, 47 frames at 10 fps")

@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
+from pydantic import BaseModel, ValidationError
 from rich.console import Console
 
 from ..dataset.reader import open_dataset
 from ..errors import InputError
 from ..store.location import StorePath, store_path
-from .hf import export_hf
-from .lerobot import export_lerobot
-from .options import HfOptions, LeRobotOptions
+from .format import EXPORTERS, ExportFormat
 from .summary import ExportSummary
-
-FORMATS: dict[str, type[LeRobotOptions] | type[HfOptions]] = {"lerobot": LeRobotOptions, "hf": HfOptions}
 
 
 def export_dataset(
@@ -25,29 +23,48 @@ def export_dataset(
     storage_options: dict[str, Any] | None = None,
     dest_options: dict[str, Any] | None = None,
     console: Console | None = None,
-    options: LeRobotOptions | HfOptions | None = None,
+    options: BaseModel | Mapping[str, Any] | None = None,
 ) -> ExportSummary:
-    """Export the published version at ``url`` as ``fmt`` ("lerobot" or "hf") into the folder or URL ``dest``.
+    """Export the published version at ``url`` as ``fmt`` (a name of :data:`EXPORTERS`, e.g. "lerobot"
+    or "hf", or an import path of an ExportFormat) into the folder or URL ``dest``.
 
     ``storage_options`` / ``dest_options`` go to fsspec for the source and the destination.
-    ``options`` default to the format's defaults (LeRobotOptions, HfOptions). The export streams
-    chunk by chunk (memory does not grow with the dataset), shows a progress bar on ``console``,
-    and resumes an interrupted export into the same ``dest`` to the bytes of an uninterrupted one.
+    ``options`` are the format's options (its model, or a mapping of its keys; default: its
+    defaults). The export streams chunk by chunk (memory does not grow with the dataset), shows a
+    progress bar on ``console``, and resumes an interrupted export into the same ``dest`` to the
+    bytes of an uninterrupted one.
     """
-    if fmt not in FORMATS:
-        raise InputError("--format", "format", f"{fmt!r} is not an export format", f"use one of {', '.join(FORMATS)}")
-    options = options if options is not None else FORMATS[fmt]()
-    if not isinstance(options, FORMATS[fmt]):
-        raise InputError("export_dataset", "options", f"{type(options).__name__} are not options of the {fmt} format", f"pass {FORMATS[fmt].__name__}")
+    export_format = EXPORTERS.load(fmt)
+    if not isinstance(export_format, ExportFormat):
+        raise InputError(fmt, "--format", f"{EXPORTERS.path(fmt)} is a {type(export_format).__name__}, not an ExportFormat",
+                         "register an lfhcp_data.export.format.ExportFormat")
+    chosen = format_options(export_format, fmt, options)
     dataset = open_dataset(url, storage_options)
     if dataset.info.counts.sequences == 0:
         raise InputError(url, "counts.sequences", "the dataset holds no sequences", "export a dataset that has some")
     console = console or Console(stderr=True, quiet=True)
     target = store_path(dest, dest_options)
     _refuse_inside(store_path(dataset.url), target, dest)
-    if isinstance(options, LeRobotOptions):  # the format's own options: checked above
-        return export_lerobot(dataset, target, options, console)
-    return export_hf(dataset, target, options, console)
+    return export_format.write(dataset, target, chosen, console)
+
+
+def format_options(export_format: ExportFormat, fmt: str, options: BaseModel | Mapping[str, Any] | None) -> BaseModel:
+    """The format's options from its model, a mapping of its keys (each error names ``--option KEY``), or None (its defaults)."""
+    if isinstance(options, BaseModel):
+        if not isinstance(options, export_format.options):
+            raise InputError("export_dataset", "options", f"{type(options).__name__} are not options of the {fmt} format",
+                             f"pass {export_format.options.__name__}")
+        return options
+    known = ", ".join(export_format.options.model_fields)
+    unknown = sorted(set(options or {}) - set(export_format.options.model_fields))
+    if unknown:
+        raise InputError(f"--option {unknown[0]}", fmt, "not an option of this format", f"give options of the {fmt} format: {known}")
+    try:
+        return export_format.options.model_validate(dict(options or {}))
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(part) for part in err["loc"]) or "options"
+        raise InputError(f"--option {key}", fmt, f"{err['msg']} (got {err.get('input')!r})", f"give options of the {fmt} format: {known}") from None
 
 
 def _refuse_inside(source: StorePath, dest: StorePath, label: str) -> None:

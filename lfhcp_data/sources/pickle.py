@@ -21,6 +21,7 @@ import numpy as np
 
 from lfhcp_data.config.ingest import IngestConfig
 from lfhcp_data.errors import InputError
+from lfhcp_data.sources.formats import SourceFormat, has_suffix
 from lfhcp_data.sources.odometry import Odometry
 from lfhcp_data.sources.validate import Label, RawOdometry, check_file, check_present, validate
 
@@ -144,3 +145,6 @@ def read_pickle(path: Path, config: IngestConfig) -> Odometry:
 def _columns(key: str, width: int) -> Label:
     """The label of a (T, width) pickle array: ``key`` and ``key[:, i]``."""
     return Label(key, tuple(f"{key}[:, {i}]" for i in range(width)))
+
+
+PICKLE = SourceFormat(read_pickle, has_suffix(".p", ".pkl", ".pickle"), "the LfH pickle: float32 arrays pos, ori, vel, ang_vel, cmd_vel, cmd_ang_vel at 50 Hz")

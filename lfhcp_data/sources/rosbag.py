@@ -29,6 +29,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from lfhcp_data.config.ingest import IngestConfig
 from lfhcp_data.errors import InputError
+from lfhcp_data.sources.formats import SourceFormat
 from lfhcp_data.sources.odometry import Odometry
 from lfhcp_data.sources.validate import Label, RawOdometry, check_file, validate
 
@@ -186,3 +187,11 @@ def _labels(odom_topic: str, cmd_topic: str | None, types: Mapping[str, str | No
 def _listing(types: Mapping[str, str | None]) -> str:
     """``topic (type)`` for every topic of a bag, or 'none'."""
     return ", ".join(f"{name} ({msgtype})" for name, msgtype in sorted(types.items())) or "none"
+
+
+def is_rosbag(path: Path) -> bool:
+    """A ROS 1 bag, a ROS 2 bag directory or a ROS 2 storage file (rosbags matches the suffixes exactly)."""
+    return is_ros2_directory(path) or (path.is_file() and (path.suffix == ROS1_SUFFIX or path.suffix in ROS2_SUFFIXES))
+
+
+ROSBAG = SourceFormat(read_rosbag, is_rosbag, "a ROS 1 bag, or a ROS 2 bag folder or storage file, with a nav_msgs/Odometry topic")

@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 
 from lfhcp_data.config.ingest import IngestConfig
 from lfhcp_data.errors import InputError
+from lfhcp_data.sources.formats import SourceFormat, has_suffix
 from lfhcp_data.sources.odometry import FIELD_COLUMNS, ODOMETRY_COLUMNS, Odometry, numeric_column
 from lfhcp_data.sources.validate import Label, RawOdometry, check_file, check_present, validate
 
@@ -114,3 +115,7 @@ def _is_number(text: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+PARQUET = SourceFormat(read_parquet, has_suffix(".parquet"), "a Parquet table of the odometry columns")
+CSV = SourceFormat(read_csv, has_suffix(".csv"), "a CSV table of the odometry columns")

@@ -10,9 +10,10 @@ import pyarrow as pa
 from ..config.ingest import IngestConfig
 from ..errors import InputError
 from ..layout import INGEST, ODOMETRY_TABLE
-from ..sources import read_source
+from ..sources import SOURCES, read_source, source_format
 from ..sources.odometry import ODOMETRY_SCHEMA, to_table
-from ..store.hashing import sha256_tree
+from ..store.code_identity import code_identity
+from ..store.hashing import fingerprint, sha256_tree
 from ..store.run import RunDir
 from ..store.tables import write_parquet
 from .base import Stage, StageContext, StageResult
@@ -59,6 +60,16 @@ def recorded_fingerprint(recorded: dict) -> str:
     return source_fingerprint(source)
 
 
+def format_fingerprint(source: str, config: IngestConfig) -> str | None:
+    """What identifies the code that reads ``source``: its format's import path and the identity of
+    that format's module (None for synthetic)."""
+    name = source_format(source, config)
+    if name is None:
+        return None
+    path = SOURCES.path(name)
+    return fingerprint("source-format", code_identity(path.partition(":")[0]).sha256, {"format": path}, {})
+
+
 class IngestStage(Stage[IngestConfig]):
     """Sources -> ``odometry.parquet`` (column ``recording`` + the 16 odometry columns)."""
 
@@ -75,13 +86,21 @@ class IngestStage(Stage[IngestConfig]):
             return tuple(s["source"] for s in built.extra["sources"])
         return (SYNTHETIC,)
 
-    def input_fingerprints(self, run: RunDir, upstream_fingerprints: dict[str, str], options: RunOptions) -> dict[str, str]:
-        """The sources' content hashes; a run's recorded sources are checked again (re-hashed when their
-        size or modification time changed), so an edited recording makes ingest stale."""
+    def input_fingerprints(self, run: RunDir, config: IngestConfig, upstream_fingerprints: dict[str, str], options: RunOptions) -> dict[str, str]:
+        """Each source's content hash and the code of the format that reads it. A run's recorded sources
+        are checked again (re-hashed when their size or modification time changed), so an edited
+        recording makes ingest stale, as does a change to a format's code (a plugin's too: its
+        module is not in ingest's code identity)."""
         manifest = run.manifest(self.name)
-        if not options.sources and manifest is not None:
-            return {f"source{i}": recorded_fingerprint(s) for i, s in enumerate(manifest.extra["sources"])}
-        return {f"source{i}": source_fingerprint(s) for i, s in enumerate(self.sources(options, manifest))}
+        recorded = manifest.extra["sources"] if not options.sources and manifest is not None else None
+        found = {}
+        for i, source in enumerate(self.sources(options, manifest)):
+            found[f"source{i}"] = recorded_fingerprint(recorded[i]) if recorded else source_fingerprint(source)
+            gone = recorded is not None and source != SYNTHETIC and not Path(source).exists()  # kept as recorded, as its hash
+            code = recorded[i].get("format_fingerprint") if recorded and gone else format_fingerprint(source, config)
+            if code is not None:
+                found[f"format{i}"] = code
+        return found
 
     def run(self, ctx: StageContext[IngestConfig]) -> StageResult:
         config = ctx.config
@@ -93,6 +112,8 @@ class IngestStage(Stage[IngestConfig]):
             described.append({
                 "source": source,
                 "sha256": ctx.inputs[f"source{i}"],  # hashed once, when the run was planned
+                "format": source_format(source, config),
+                "format_fingerprint": ctx.inputs.get(f"format{i}"),
                 "rows": table.num_rows,
                 "duration_s": float(odom.t[-1] - odom.t[0]),
                 **source_stat(source),  # how a later plan sees, without hashing, that it is unchanged

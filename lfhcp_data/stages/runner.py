@@ -21,7 +21,7 @@ from ..store.run import RunDir
 from ..version import __version__
 from .base import Stage, StageContext
 from .options import RunOptions
-from .registry import PIPELINE, STAGES
+from .registry import PIPELINE
 from .staleness import StaleReasons, stale_reasons
 
 
@@ -40,17 +40,18 @@ class StagePlan:
     reasons: StaleReasons | None
 
 
-def plan_stages(run: RunDir, pipeline: PipelineConfig, options: RunOptions) -> list[StagePlan]:
-    """Expected fingerprints of every stage, computed from the code, the configuration and the
-    inputs (nothing runs)."""
+def plan_stages(run: RunDir, pipeline: PipelineConfig, options: RunOptions, stages: Sequence[Stage] = PIPELINE) -> list[StagePlan]:
+    """Expected fingerprints of every stage of ``stages`` (in order; default the package's pipeline),
+    computed from the code, the configuration and the inputs (nothing runs)."""
     expected: dict[str, str | None] = {}
     plans = []
-    for stage in PIPELINE:
+    for stage in stages:
         ups = {name: fp for name in stage.upstream if (fp := expected.get(name)) is not None}
+        table = stage.config(pipeline)
         inputs = None
         if len(ups) == len(stage.upstream):  # every upstream's fingerprint is known
-            inputs = stage.input_fingerprints(run, ups, options)
-        config = stage.config(pipeline).model_dump(mode="json")
+            inputs = stage.input_fingerprints(run, table, ups, options)
+        config = table.model_dump(mode="json")
         code = code_identity(type(stage).__module__, stage.code_salt)
         fp = None if inputs is None else fingerprint(stage.name, code.sha256, config, inputs)
         expected[stage.name] = fp
@@ -111,9 +112,14 @@ def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: S
 
 
 def run_stages(
-    run: RunDir, pipeline: PipelineConfig, options: RunOptions, names: Sequence[str] | None = None, record: RunPipeline | None = None
+    run: RunDir, pipeline: PipelineConfig, options: RunOptions, names: Sequence[str] | None = None, record: RunPipeline | None = None,
+    stages: Sequence[Stage] = PIPELINE,
 ) -> list[StageManifest]:
-    """Run the named stages (default: all) in pipeline order under the run lock.
+    """Run the named stages (default: all) of ``stages`` in their order under the run lock.
+
+    ``stages`` defaults to the package's pipeline; a pipeline with a stage of its own passes its
+    list (each stage after its upstream; one outside the package overrides ``Stage.config`` when
+    its table is not part of PipelineConfig).
 
     ``record`` (the pipeline's source and overrides) is written to the run's ``pipeline.json``
     first, so later commands on the run default to it. A named stage whose upstream is missing or
@@ -121,10 +127,13 @@ def run_stages(
     so upstream always runs first. The parallel stages share one executor (a Dask cluster starts
     once), closed when the run ends.
     """
-    wanted = list(names) if names is not None else [s.name for s in PIPELINE]
-    unknown = [n for n in wanted if n not in STAGES]
+    known = [s.name for s in stages]
+    if len(set(known)) != len(known):
+        raise StageError(f"stages: {known}: a name appears twice. Fix: give each stage its own name")
+    wanted = list(names) if names is not None else known
+    unknown = [n for n in wanted if n not in known]
     if unknown:
-        raise StageError(f"stages: {unknown}: unknown. Fix: use some of {list(STAGES)}")
+        raise StageError(f"stages: {unknown}: unknown. Fix: use some of {known}")
     manifests: list[StageManifest] = []
     current = "run"
     try:
@@ -132,8 +141,8 @@ def run_stages(
             if record is not None:
                 run.record_pipeline(record)
             # Planned once: fingerprints follow from the configuration, and a stage changes only its own folder.
-            plans = {p.stage.name: p for p in plan_stages(run, pipeline, options)}
-            for current in [s.name for s in PIPELINE if s.name in wanted]:
+            plans = {p.stage.name: p for p in plan_stages(run, pipeline, options, stages)}
+            for current in [name for name in known if name in wanted]:
                 try:
                     manifests.append(_run_one(run, pipeline, options, plans[current], lock))
                 except KeyboardInterrupt:

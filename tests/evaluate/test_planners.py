@@ -99,5 +99,5 @@ def test_safety_check_stops_then_backs_up_and_the_buffer_keeps_the_policy_output
 
 def test_open_planner_wraps_learned_planners_in_the_safety_check_when_asked():
     for safety, kind in ((True, SafetyGuard), (False, LearnedPlanner)):
-        with open_planner(PlannerSpec("stub", "learned", goal_seeker, safety=safety), SETTINGS) as planner:
+        with open_planner(PlannerSpec("stub", "learned", policy=goal_seeker, safety=safety), SETTINGS) as planner:
             assert isinstance(planner, kind)

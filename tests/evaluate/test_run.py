@@ -28,7 +28,7 @@ FILES = (EVALUATION_EPISODES, EVALUATION_TRAJECTORIES, EVALUATION_SUMMARY, EVALU
 
 
 def specs() -> list[PlannerSpec]:
-    return [planner_spec("straight", safety=True), planner_spec("dwa", safety=True), PlannerSpec("stub", "learned", goal_seeker, safety=True)]
+    return [planner_spec("straight", safety=True), planner_spec("dwa", safety=True), PlannerSpec("stub", "learned", policy=goal_seeker, safety=True)]
 
 
 @pytest.mark.integration  # worker processes

@@ -117,7 +117,7 @@ def test_refusals(split_dataset: str, tmp_path: Path):
         export_dataset(split_dataset, "hf", str(tmp_path / "other"), options=HfOptions(row_group_mb=2))
     with pytest.raises(InputError, match="inside the dataset being exported"):
         export_dataset(split_dataset, "hf", f"{split_dataset}/hf")
-    with pytest.raises(InputError, match="'csv' is not an export format"):
+    with pytest.raises(InputError, match="csv: export format: no export format of that name"):
         export_dataset(split_dataset, "csv", str(tmp_path / "x"))
     with pytest.raises(InputError, match="are not options of the hf format"):
         export_dataset(split_dataset, "hf", str(tmp_path / "x"), options=LeRobotOptions())

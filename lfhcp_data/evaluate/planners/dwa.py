@@ -19,6 +19,7 @@ base_local_planner does.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -55,6 +56,11 @@ class DwaParameters:
     cost_scaling: float = 10.0
     local_goal_m: float = 5.0
     beam_stride: int = 4
+
+
+def dwa_planner(**parameters: Any) -> DwaPlanner:
+    """The ``dwa`` planner, with any of :class:`DwaParameters` changed (``--planner-option max_speed=2``)."""
+    return DwaPlanner(DwaParameters(**parameters))
 
 
 class DwaPlanner:
