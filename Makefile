@@ -3,6 +3,8 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# pytest-xdist workers of make test and make test-fast (auto: one per core)
+TEST_WORKERS ?= auto
 
 .PHONY: setup demo test test-fast test-wheel lint schemas experiment fidelity clean
 
@@ -22,18 +24,19 @@ demo: setup
 # Everything: lint and types, unit and integration tests, the interop checks with real clients,
 # and the wheel installed on its own.
 test: setup lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 	bash .ci/check-wheel
 
 # Unit tests only: no whole pipeline, no Dask cluster, no S3 server, no cvxpy oracle, no training.
 test-fast: setup
-	$(BIN)/python -m pytest -m "not integration and not interop"
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile -m "not integration and not interop"
 
 test-wheel: setup
 	bash .ci/check-wheel
 
 lint: setup
 	$(BIN)/ruff check lfhcp_data tests benchmarks experiments
+	$(BIN)/ruff format --check lfhcp_data tests benchmarks experiments
 	$(BIN)/mypy
 
 schemas: setup

@@ -45,7 +45,10 @@ def codecs() -> list[tuple[str, object]]:
         ("zstd level 3", ZstdCodec(level=3)),
         ("blosc-zstd 1 + bitshuffle", BloscCodec(cname="zstd", clevel=1, shuffle=BloscShuffle.bitshuffle)),
         ("blosc-zstd 3 + bitshuffle", BloscCodec(cname="zstd", clevel=3, shuffle=BloscShuffle.bitshuffle)),
-        ("blosc-zstd 3 + byte shuffle", compressors()[0]),  # the choice without its checksum: what crc32c costs
+        (
+            "blosc-zstd 3 + byte shuffle",
+            compressors()[0],
+        ),  # the choice without its checksum: what crc32c costs
         ("blosc-zstd 3 + byte shuffle + crc32c", compressors()),
     ]
 
@@ -57,8 +60,14 @@ def measure(data: np.ndarray, codec: object, repeats: int) -> tuple[float, float
     for _attempt in range(repeats + 1):  # the first run warms up and is not timed
         store: dict = {}
         array = zarr.create_array(
-            store=MemoryStore(store), shape=data.shape, dtype=data.dtype, chunks=chunks, shards=data.shape,
-            compressors=codec, fill_value=0, zarr_format=3,
+            store=MemoryStore(store),
+            shape=data.shape,
+            dtype=data.dtype,
+            chunks=chunks,
+            shards=data.shape,
+            compressors=codec,
+            fill_value=0,
+            zarr_format=3,
         ).with_config(WRITE_CONFIG)
         start = time.perf_counter()
         array[:] = data
@@ -73,10 +82,14 @@ def measure(data: np.ndarray, codec: object, repeats: int) -> tuple[float, float
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--sequences", type=int, default=256, help="sequences encoded (default 256)")
     parser.add_argument("--repeats", type=int, default=5, help="timed writes and reads per codec (default 5)")
-    parser.add_argument("--open-space-every", type=int, default=5, help="every n-th window has no obstacles (default 5)")
+    parser.add_argument(
+        "--open-space-every", type=int, default=5, help="every n-th window has no obstacles (default 5)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     if args.sequences < DEFAULT_ROWS_PER_CHUNK or args.sequences % DEFAULT_ROWS_PER_CHUNK:
@@ -86,27 +99,44 @@ def main(argv: list[str] | None = None) -> None:
     numcodecs.blosc.set_nthreads(1)
     zarr.config.set({"threading.max_workers": 1, "async.concurrency": 1})
 
-    spec = SyntheticSpec(windows=-(-args.sequences // 4), samples_per_window=4, open_space_every=args.open_space_every, seed=args.seed)
+    spec = SyntheticSpec(
+        windows=-(-args.sequences // 4),
+        samples_per_window=4,
+        open_space_every=args.open_space_every,
+        seed=args.seed,
+    )
     arrays = synthetic_arrays(spec, 0, args.sequences)
     scans, obstacles = arrays["scans"], arrays["obstacles"]
-    print(f"{args.sequences} synthetic sequences (1 window in {args.open_space_every} open space), "
-          f"{(scans == MAX_RANGE_MM).mean() * 100:.0f} % of beams at max range; scans {scans.nbytes / MB:.1f} MB "
-          f"raw in chunks of {DEFAULT_ROWS_PER_CHUNK} sequences ({scans[:DEFAULT_ROWS_PER_CHUNK].nbytes / MB:.1f} MB); "
-          f"one thread, medians of {args.repeats}")
+    print(
+        f"{args.sequences} synthetic sequences (1 window in {args.open_space_every} open space), "
+        f"{(scans == MAX_RANGE_MM).mean() * 100:.0f} % of beams at max range; scans {scans.nbytes / MB:.1f} MB "
+        f"raw in chunks of {DEFAULT_ROWS_PER_CHUNK} sequences ({scans[:DEFAULT_ROWS_PER_CHUNK].nbytes / MB:.1f} MB); "
+        f"one thread, medians of {args.repeats}"
+    )
 
     results = [(label, *measure(scans, codec, args.repeats)) for label, codec in codecs()]
     *_, (_, _, base_write, base_read) = results
-    print(f"{'scans (uint16)':<38} {'ratio':>6} {'write MB/s':>11} {'read MB/s':>10} {'write time':>11} {'read time':>10}")
+    print(
+        f"{'scans (uint16)':<38} {'ratio':>6} {'write MB/s':>11} {'read MB/s':>10} {'write time':>11} {'read time':>10}"
+    )
     for i, (label, ratio, write, read) in enumerate(results):
         mark = "   <- chosen (writer.compressor), baseline" if i == len(results) - 1 else ""
-        print(f"{label:<38} {ratio:6.2f} {scans.nbytes / MB / write:11.0f} {scans.nbytes / MB / read:10.0f} "
-              f"{write / base_write:10.2f}x {read / base_read:9.2f}x{mark}")
+        print(
+            f"{label:<38} {ratio:6.2f} {scans.nbytes / MB / write:11.0f} {scans.nbytes / MB / read:10.0f} "
+            f"{write / base_write:10.2f}x {read / base_read:9.2f}x{mark}"
+        )
 
     parts = []
-    for label, codec in (("zstd 3", ZstdCodec(level=3)), ("blosc-zstd 3 + byte shuffle + crc32c (chosen)", compressors())):
+    for label, codec in (
+        ("zstd 3", ZstdCodec(level=3)),
+        ("blosc-zstd 3 + byte shuffle + crc32c (chosen)", compressors()),
+    ):
         ratio, _, _ = measure(obstacles, codec, 1)
         parts.append(f"{label} {ratio:.2f}")
-    print(f"obstacles (float32, {np.isnan(obstacles[..., 0]).mean() * 100:.0f} % empty slots NaN) ratio: " + ", ".join(parts))
+    print(
+        f"obstacles (float32, {np.isnan(obstacles[..., 0]).mean() * 100:.0f} % empty slots NaN) ratio: "
+        + ", ".join(parts)
+    )
 
 
 if __name__ == "__main__":

@@ -41,10 +41,14 @@ SLOTS, CRITICAL_SLOTS = 27, 21  # obstacle slots a sequence in the --stage datas
 
 def random_chunk(rng: np.random.Generator, n: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
     """Components (n, 4) r, theta, s, psi and sample ids (n,) int32."""
-    points = np.column_stack([
-        rng.uniform(0.0, 3.0, n), rng.uniform(-180.0, 180.0, n),
-        rng.uniform(0.9, 2.1, n), rng.uniform(-180.0, 180.0, n),
-    ])
+    points = np.column_stack(
+        [
+            rng.uniform(0.0, 3.0, n),
+            rng.uniform(-180.0, 180.0, n),
+            rng.uniform(0.9, 2.1, n),
+            rng.uniform(-180.0, 180.0, n),
+        ]
+    )
     return points, rng.integers(0, samples, n, dtype=np.int32)
 
 
@@ -52,8 +56,12 @@ def random_geometry(rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
     """Robot poses (n, 3), obstacle centres (n, 2) and velocities (n, 2), radii (n,)."""
     pose = np.column_stack([rng.normal(0, 1, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
     heading, speed = rng.uniform(-np.pi, np.pi, n), rng.uniform(1, 2, n)
-    return (pose, pose[:, :2] + rng.normal(0, 2, (n, 2)),
-            np.column_stack([speed * np.cos(heading), speed * np.sin(heading)]), np.full(n, 0.5))
+    return (
+        pose,
+        pose[:, :2] + rng.normal(0, 2, (n, 2)),
+        np.column_stack([speed * np.cos(heading), speed * np.sin(heading)]),
+        np.full(n, 0.5),
+    )
 
 
 def write_dataset(folder: Path, critical_steps: int, samples: int, seed: int) -> int:
@@ -68,22 +76,48 @@ def write_dataset(folder: Path, critical_steps: int, samples: int, seed: int) ->
         a, b = layout.shard_rows(i)
         rng = np.random.default_rng([seed, i])
         m = b - a
-        pose = np.concatenate([rng.uniform(-2, 2, (m, STEPS, 2)), rng.uniform(-np.pi, np.pi, (m, STEPS, 1))], axis=-1)
-        bearing, dist = rng.uniform(-np.pi, np.pi, (m, SLOTS, STEPS)), rng.uniform(0.5, 3.5, (m, SLOTS, STEPS))
+        pose = np.concatenate(
+            [rng.uniform(-2, 2, (m, STEPS, 2)), rng.uniform(-np.pi, np.pi, (m, STEPS, 1))], axis=-1
+        )
+        bearing, dist = (
+            rng.uniform(-np.pi, np.pi, (m, SLOTS, STEPS)),
+            rng.uniform(0.5, 3.5, (m, SLOTS, STEPS)),
+        )
         heading, speed = rng.uniform(-np.pi, np.pi, (m, SLOTS, 1)), rng.uniform(1, 2, (m, SLOTS, 1))
-        write_shard(folder / "dataset.zarr", i, {
-            "scans": np.full((m, STEPS, BEAMS), MAX_RANGE_MM, np.uint16), "pose": pose,
-            "cmd": np.zeros((m, STEPS, 2)), "goal": np.zeros((m, STEPS, 2)),
-            "obstacles": pose[:, None, :, :2] + dist[..., None] * np.stack([np.cos(bearing), np.sin(bearing)], -1),
-            "obstacle_velocity": np.broadcast_to(speed[..., None] * np.stack([np.cos(heading), np.sin(heading)], -1), (m, SLOTS, STEPS, 2)),
-            "obstacle_kind": np.broadcast_to(kind, (m, SLOTS)), "obstacle_radius": np.full((m, SLOTS), 0.5),
-        })
+        write_shard(
+            folder / "dataset.zarr",
+            i,
+            {
+                "scans": np.full((m, STEPS, BEAMS), MAX_RANGE_MM, np.uint16),
+                "pose": pose,
+                "cmd": np.zeros((m, STEPS, 2)),
+                "goal": np.zeros((m, STEPS, 2)),
+                "obstacles": pose[:, None, :, :2]
+                + dist[..., None] * np.stack([np.cos(bearing), np.sin(bearing)], -1),
+                "obstacle_velocity": np.broadcast_to(
+                    speed[..., None] * np.stack([np.cos(heading), np.sin(heading)], -1), (m, SLOTS, STEPS, 2)
+                ),
+                "obstacle_kind": np.broadcast_to(kind, (m, SLOTS)),
+                "obstacle_radius": np.full((m, SLOTS), 0.5),
+            },
+        )
     ids = np.arange(n)
-    write_samples(folder / "samples.parquet", pa.table({
-        "sequence_id": ids, "window_id": ids // samples, "sample_id": ids % samples, "kind": ["critical"] * n,
-        "n_critical": np.full(n, CRITICAL_SLOTS), "n_random": np.full(n, SLOTS - CRITICAL_SLOTS), "seed": np.zeros(n, np.uint64),
-        "recording": np.zeros(n, np.int32), "base_step": ids,
-    }).cast(SAMPLES_SCHEMA))
+    write_samples(
+        folder / "samples.parquet",
+        pa.table(
+            {
+                "sequence_id": ids,
+                "window_id": ids // samples,
+                "sample_id": ids % samples,
+                "kind": ["critical"] * n,
+                "n_critical": np.full(n, CRITICAL_SLOTS),
+                "n_random": np.full(n, SLOTS - CRITICAL_SLOTS),
+                "seed": np.zeros(n, np.uint64),
+                "recording": np.zeros(n, np.int32),
+                "base_step": ids,
+            }
+        ).cast(SAMPLES_SCHEMA),
+    )
     return n
 
 
@@ -101,8 +135,10 @@ def stage_benchmark(points: int, samples: int, seed: int, folder: Path) -> None:
         t0 = time.perf_counter()
         doc = dataset_coverage(str(folder), config, workers=workers)
         wall = time.perf_counter() - t0
-        print(f"stage pass, {label}, {workers} worker(s): {wall:7.3f} s  ({doc.points['seen']:,} critical obstacle-steps, "
-              f"{doc.points['seen'] / wall / 1e6:.1f} M/s; DCS {doc.dcs():.3f} %)")
+        print(
+            f"stage pass, {label}, {workers} worker(s): {wall:7.3f} s  ({doc.points['seen']:,} critical obstacle-steps, "
+            f"{doc.points['seen'] / wall / 1e6:.1f} M/s; DCS {doc.dcs():.3f} %)"
+        )
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -113,9 +149,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--geometry", action="store_true", help="also time obstacle_components")
     parser.add_argument("--repeats", type=int, default=1, help="timed runs of each part; medians are printed")
-    parser.add_argument("--skip-peer", action="store_true", help="do not time np.histogramdd (the peer, run by default)")
-    parser.add_argument("--stage", action="store_true", help="also time the coverage stage's pass over a written dataset")
-    parser.add_argument("--dataset", type=Path, help="folder for the --stage dataset (kept and reused); default a temporary one")
+    parser.add_argument(
+        "--skip-peer", action="store_true", help="do not time np.histogramdd (the peer, run by default)"
+    )
+    parser.add_argument(
+        "--stage", action="store_true", help="also time the coverage stage's pass over a written dataset"
+    )
+    parser.add_argument(
+        "--dataset",
+        type=Path,
+        help="folder for the --stage dataset (kept and reused); default a temporary one",
+    )
     args = parser.parse_args(argv)
 
     rng = np.random.default_rng(args.seed)
@@ -138,9 +182,11 @@ def main(argv: list[str] | None = None) -> None:
     t_update, t_table, t_curve = (statistics.median(r[i] for r in runs) for i in range(3))
 
     points = acc.points()
-    print(f"{args.points:,} obstacle-steps in {len(chunks)} chunks of {args.chunk:,}; "
-          f"kept {points['kept']:,} ({points['kept'] / args.points * 100:.1f} %), out of bounds {points['out_of_bounds']:,}; "
-          f"medians of {args.repeats} run(s)")
+    print(
+        f"{args.points:,} obstacle-steps in {len(chunks)} chunks of {args.chunk:,}; "
+        f"kept {points['kept']:,} ({points['kept'] / args.points * 100:.1f} %), out of bounds {points['out_of_bounds']:,}; "
+        f"medians of {args.repeats} run(s)"
+    )
     print(f"bins + update      {t_update:7.3f} s  ({t_update / args.points * 1e9:.1f} ns/point)")
     print(f"15-subset table    {t_table:7.3f} s")
     print(f"curve ({len(CURVE)} points)   {t_curve:7.3f} s")
@@ -162,10 +208,14 @@ def main(argv: list[str] | None = None) -> None:
             peer_times.append(time.perf_counter() - t0)
         t_peer = statistics.median(peer_times)
         worst = max(abs(a - b) for a, (_, b) in zip(peer, table))
-        print(f"peer np.histogramdd {t_peer:7.3f} s (table only, no curve); "
-              f"largest DCS difference {worst:.2e} % (edge-tolerance cases only)")
-        print(f"peer / ours        {t_peer / (t_update + t_table):7.1f}x  (bins, update and table; ours also keeps "
-              "the smallest sample id per bin for the curve)")
+        print(
+            f"peer np.histogramdd {t_peer:7.3f} s (table only, no curve); "
+            f"largest DCS difference {worst:.2e} % (edge-tolerance cases only)"
+        )
+        print(
+            f"peer / ours        {t_peer / (t_update + t_table):7.1f}x  (bins, update and table; ours also keeps "
+            "the smallest sample id per bin for the curve)"
+        )
 
     if args.geometry:
         geometry = [random_geometry(rng, n) for n in sizes]
@@ -175,7 +225,9 @@ def main(argv: list[str] | None = None) -> None:
             for pose, pos, vel, radius in geometry:
                 np.stack(obstacle_components(pose, pos, vel, radius), axis=-1)
             geometry_times.append(time.perf_counter() - t0)
-        print(f"obstacle_components + stack {statistics.median(geometry_times):7.3f} s  (poses -> components (P, 4))")
+        print(
+            f"obstacle_components + stack {statistics.median(geometry_times):7.3f} s  (poses -> components (P, 4))"
+        )
 
     if args.stage:
         del chunks

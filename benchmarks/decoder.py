@@ -47,21 +47,32 @@ def _target(batch: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
     )
 
 
-def _plan_loss(positions: torch.Tensor, velocities: torch.Tensor, target: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+def _plan_loss(
+    positions: torch.Tensor, velocities: torch.Tensor, target: tuple[torch.Tensor, torch.Tensor]
+) -> torch.Tensor:
     return ((positions - target[0]) ** 2).mean() + ((velocities - target[1]) ** 2).mean()
 
 
-def _ours(problem: DecoderProblem, target: tuple[torch.Tensor, torch.Tensor]) -> tuple[float, float, torch.Tensor, int]:
+def _ours(
+    problem: DecoderProblem, target: tuple[torch.Tensor, torch.Tensor]
+) -> tuple[float, float, torch.Tensor, int]:
     """One forward + backward of our decoder: wall and CPU seconds, control points (B, 34, 2), fallbacks."""
     centres = problem.obstacle_centres.clone().requires_grad_(True)
     presence = problem.presence.clone().requires_grad_(True)
     start, start_cpu = time.perf_counter(), time.process_time()
     result = solve(problem.reference_pts, centres, problem.obstacle_radii, presence)
     _plan_loss(result.positions, result.velocities, target).backward()
-    return time.perf_counter() - start, time.process_time() - start_cpu, result.control_points.detach(), result.fallbacks
+    return (
+        time.perf_counter() - start,
+        time.process_time() - start_cpu,
+        result.control_points.detach(),
+        result.fallbacks,
+    )
 
 
-def _peer(layer, problem: DecoderProblem, target: tuple[torch.Tensor, torch.Tensor]) -> tuple[float, torch.Tensor]:
+def _peer(
+    layer, problem: DecoderProblem, target: tuple[torch.Tensor, torch.Tensor]
+) -> tuple[float, torch.Tensor]:
     """One forward + backward of the cvxpylayers formulation: seconds, control points (b, 34, 2)."""
     basis = basis_matrices()
     position = torch.as_tensor(basis.position.copy())
@@ -75,7 +86,9 @@ def _peer(layer, problem: DecoderProblem, target: tuple[torch.Tensor, torch.Tens
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--batch", type=int, default=128, help="samples per batch (default 128)")
     parser.add_argument("--obstacles", type=int, default=10, help="obstacles per sample (default 10)")
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")

@@ -76,7 +76,9 @@ def _cpu_seconds() -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--planner", type=Path, help="a train-planner folder (default: an untrained model)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--full", action="store_true", help="also run the whole 60 x 2 evaluation")
@@ -86,23 +88,38 @@ def main() -> None:
     worst_episode_s = 100.0 + settings.start_wait_s
     with tempfile.TemporaryDirectory() as scratch:
         learned = str(args.planner or untrained_folder(Path(scratch)))
-        print(f"one task of {settings.episodes_per_task} lockstep episodes on one core, median of {args.repeats}:")
+        print(
+            f"one task of {settings.episodes_per_task} lockstep episodes on one core, median of {args.repeats}:"
+        )
         rates = {}
         for name in ("straight", "dwa", learned):
             wall, cpu, simulated = task_rate(name, settings, args.repeats)
             rates[name] = cpu
             label = "learned" if name == learned else name
-            print(f"  {label:9s} {wall:7.1f} simulated s per wall s, {cpu:7.1f} per CPU s ({simulated:7.1f} s simulated)")
+            print(
+                f"  {label:9s} {wall:7.1f} simulated s per wall s, {cpu:7.1f} per CPU s ({simulated:7.1f} s simulated)"
+            )
         worst = WORLDS * TRIALS * worst_episode_s
         projected = worst / (rates[learned] * 2)
-        print(f"projected 60 x 2 evaluation of the learned planner on 2 cores, every episode a timeout: {projected:6.1f} s (target < 300 s)")
+        print(
+            f"projected 60 x 2 evaluation of the learned planner on 2 cores, every episode a timeout: {projected:6.1f} s (target < 300 s)"
+        )
         if args.full:
             start, start_cpu = time.perf_counter(), _cpu_seconds()
-            summary = evaluate([learned], "dynabarn-like", Path(scratch) / "out", trials=TRIALS, workers=args.workers, settings=settings)
+            summary = evaluate(
+                [learned],
+                "dynabarn-like",
+                Path(scratch) / "out",
+                trials=TRIALS,
+                workers=args.workers,
+                settings=settings,
+            )
             wall, cpu = time.perf_counter() - start, _cpu_seconds() - start_cpu
             overall = summary.planners[0].groups[-1]
-            print(f"measured: the whole 60 x 2 evaluation with {args.workers} workers: {wall:6.1f} s wall, {cpu:6.1f} CPU s in all "
-                  f"({cpu / 2:6.1f} s on 2 free cores); success {overall.success.count}, collision {overall.collision.count}, timeout {overall.timeout.count}")
+            print(
+                f"measured: the whole 60 x 2 evaluation with {args.workers} workers: {wall:6.1f} s wall, {cpu:6.1f} CPU s in all "
+                f"({cpu / 2:6.1f} s on 2 free cores); success {overall.success.count}, collision {overall.collision.count}, timeout {overall.timeout.count}"
+            )
 
 
 if __name__ == "__main__":

@@ -81,20 +81,26 @@ def time_steps(trainer: Trainer, epoch: int, steps: int) -> tuple[float, float, 
 def filter_rate(trained: TrainedModel, trainer: Trainer, n_windows: int) -> tuple[float, float]:
     """Windows per second of the filter stage's per-window work, and its acceptance rate there."""
     config = FilterConfig()
-    rules = SelectionRules(config.max_obstacles, config.min_improvement, config.max_loss_ratio, config.t_crit_clearance)
+    rules = SelectionRules(
+        config.max_obstacles, config.min_improvement, config.max_loss_ratio, config.t_crit_clearance
+    )
     draws, report = torch.Generator().manual_seed(0), torch.Generator().manual_seed(1)
     accepted = 0
     start = time.perf_counter()
     for first in range(0, n_windows, config.batch_windows):
         chunk = trainer.plans.take(torch.arange(first, min(n_windows, first + config.batch_windows)))
         phase_reconstructions(trained.phase1, trained.final, chunk, trained.config, report)
-        result = draw_and_select(trained, chunk, critical_mask(trained.config), rules, config.max_tries, draws)
+        result = draw_and_select(
+            trained, chunk, critical_mask(trained.config), rules, config.max_tries, draws
+        )
         accepted += int((result["reason"] == 0).sum())
     return n_windows / (time.perf_counter() - start), accepted / n_windows
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--recording", type=Path, default=DEFAULT)
     parser.add_argument("--model", type=Path, default=None, help="start from this hallucinate/model.pt")
     parser.add_argument("--steps", type=int, default=8, help="timed steps per regime")
@@ -107,7 +113,12 @@ def main() -> None:
 
     config = load_pipeline("paper").config
     with tempfile.TemporaryDirectory() as tmp:
-        run_stages(RunDir(tmp), config, RunOptions(sources=(str(args.recording),), console=Console(quiet=True)), ["ingest", "window"])
+        run_stages(
+            RunDir(tmp),
+            config,
+            RunOptions(sources=(str(args.recording),), console=Console(quiet=True)),
+            ["ingest", "window"],
+        )
         plans = read_plans(Path(tmp) / "window", torch.device("cpu"))
     hallucinate = config.hallucinate
     trainer = Trainer(hallucinate, plans, torch.device("cpu"))
@@ -116,27 +127,39 @@ def main() -> None:
         trained = load_model(args.model)
         trainer.model.load_state_dict(trained.final.state_dict())
 
-    print(f"recording: {args.recording.name}, {len(plans):,} windows at stride {config.window.stride}; "
-          f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average {os.getloadavg()[0]:.2f}")
+    print(
+        f"recording: {args.recording.name}, {len(plans):,} windows at stride {config.window.stride}; "
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads, load average {os.getloadavg()[0]:.2f}"
+    )
     print(f"weights: {args.model if args.model else 'untrained (seeded initialisation)'}")
-    print(f"paper schedule: {hallucinate.phase1_epochs} + {hallucinate.phase2_epochs} epochs x "
-          f"{hallucinate.batches_per_epoch} steps, batch {hallucinate.batch_size}, N = {hallucinate.n_obstacles}")
+    print(
+        f"paper schedule: {hallucinate.phase1_epochs} + {hallucinate.phase2_epochs} epochs x "
+        f"{hallucinate.batches_per_epoch} steps, batch {hallucinate.batch_size}, N = {hallucinate.n_obstacles}"
+    )
     projected = 0.0
     all_steps: list[float] = []
     for label, epoch, epochs in regimes(hallucinate):
         step_s, cpu_s, val_s = time_steps(trainer, epoch, args.steps)
         all_steps += [step_s] * epochs
         projected += epochs * (hallucinate.batches_per_epoch * step_s + val_s)
-        print(f"  {label:34s} step median {1000 * step_s:7.1f} ms (CPU {1000 * cpu_s:6.1f} ms)   "
-              f"validation {1000 * val_s:6.1f} ms   x {epochs} epochs")
-    print(f"median training step over the schedule: {1000 * statistics.median(all_steps):.1f} ms (target < 70 ms)")
-    print(f"projected paper schedule: {projected / 60:.1f} min (target < 30 min); load average now {os.getloadavg()[0]:.2f}")
+        print(
+            f"  {label:34s} step median {1000 * step_s:7.1f} ms (CPU {1000 * cpu_s:6.1f} ms)   "
+            f"validation {1000 * val_s:6.1f} ms   x {epochs} epochs"
+        )
+    print(
+        f"median training step over the schedule: {1000 * statistics.median(all_steps):.1f} ms (target < 70 ms)"
+    )
+    print(
+        f"projected paper schedule: {projected / 60:.1f} min (target < 30 min); load average now {os.getloadavg()[0]:.2f}"
+    )
 
     if trained is None:  # the briefly trained network stands in for both phases
         trained = TrainedModel(hallucinate, trainer.model.eval(), trainer.model)
     rate, acceptance = filter_rate(trained, trainer, min(args.filter_windows, len(plans)))
-    print(f"filter: {rate:,.1f} windows/s over {min(args.filter_windows, len(plans))} windows "
-          f"(acceptance there {100 * acceptance:.1f} %) -> {len(plans) / rate:.0f} s for all {len(plans):,}")
+    print(
+        f"filter: {rate:,.1f} windows/s over {min(args.filter_windows, len(plans))} windows "
+        f"(acceptance there {100 * acceptance:.1f} %) -> {len(plans) / rate:.0f} s for all {len(plans):,}"
+    )
 
 
 if __name__ == "__main__":

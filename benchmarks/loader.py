@@ -57,7 +57,9 @@ class PublicCodeH5Dataset(Dataset):
         self.path = path
         with h5py.File(path, "r") as f:
             rows, steps = f["laser"].shape[:2]
-        self.total_required = HISTORY + (HORIZON - 1) + 1  # sequence_length + future_cmd_pred + autoregressive
+        self.total_required = (
+            HISTORY + (HORIZON - 1) + 1
+        )  # sequence_length + future_cmd_pred + autoregressive
         self.l_sequences = steps - self.total_required + 1
         self.length = rows * self.l_sequences
         self.file: h5py.File | None = None
@@ -72,12 +74,14 @@ class PublicCodeH5Dataset(Dataset):
         traj, seq = divmod(int(idx), self.l_sequences)
         return {
             "goal": self.file["goal"][traj, seq + HISTORY],
-            "laser": self.file["laser"][traj, seq + 1: seq + HISTORY + 1],
-            "cmd": self.file["cmd"][traj, seq: seq + HISTORY + HORIZON],
+            "laser": self.file["laser"][traj, seq + 1 : seq + HISTORY + 1],
+            "cmd": self.file["cmd"][traj, seq : seq + HISTORY + HORIZON],
         }
 
     def __getitem__(self, idx: int) -> dict[str, torch.Tensor]:
-        return {k: torch.from_numpy(v.astype(np.float32)) for k, v in self.read(idx).items()}  # their ToTensor
+        return {
+            k: torch.from_numpy(v.astype(np.float32)) for k, v in self.read(idx).items()
+        }  # their ToTensor
 
 
 def build(folder: Path, sequences: int) -> tuple[str, Path]:
@@ -86,8 +90,19 @@ def build(folder: Path, sequences: int) -> tuple[str, Path]:
     store = RunDir(folder / "run")
     out = store.begin("render", "0" * 64)
     write_synthetic(out, spec)
-    store.commit(StageManifest(stage="render", code=CodeRecord.of(code_identity("lfhcp_data.stages.render")), fingerprint="0" * 64, config={}, inputs={}, outputs=[],
-                               wall_time_s=0.0, package_version="bench", created_at=datetime.now(UTC)))
+    store.commit(
+        StageManifest(
+            stage="render",
+            code=CodeRecord.of(code_identity("lfhcp_data.stages.render")),
+            fingerprint="0" * 64,
+            config={},
+            inputs={},
+            outputs=[],
+            wall_time_s=0.0,
+            package_version="bench",
+            created_at=datetime.now(UTC),
+        )
+    )
     url = publish_run(store.root, str(folder / "published"), "1.0.0", command="benchmarks/loader.py").url
 
     group = zarr.open_group(f"{url}/dataset.zarr", mode="r")
@@ -97,13 +112,19 @@ def build(folder: Path, sequences: int) -> tuple[str, Path]:
         sets = None
         for w in range(spec.windows):  # one pickle per window in the public code, appended in order
             rows = slice(2 * w, 2 * w + 2)
-            demo = {"laser": scans[rows].astype(np.float64) / MM_PER_M, "goal": goal[rows].astype(np.float64), "cmd": cmd[rows].astype(np.float64)}
+            demo = {
+                "laser": scans[rows].astype(np.float64) / MM_PER_M,
+                "goal": goal[rows].astype(np.float64),
+                "cmd": cmd[rows].astype(np.float64),
+            }
             if sets is None:
-                sets = {k: f.create_dataset(k, data=v, maxshape=(None, *v.shape[1:])) for k, v in demo.items()}
+                sets = {
+                    k: f.create_dataset(k, data=v, maxshape=(None, *v.shape[1:])) for k, v in demo.items()
+                }
                 continue
             for k, v in demo.items():
                 sets[k].resize(sets[k].shape[0] + len(v), axis=0)
-                sets[k][-len(v):] = v
+                sets[k][-len(v) :] = v
     return url, h5
 
 
@@ -121,7 +142,9 @@ def rate(loader: DataLoader, batches: int) -> float:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--sequences", type=int, default=4096)
     parser.add_argument("--batches", type=int, default=60)
     parser.add_argument("--repeats", type=int, default=3)
@@ -135,18 +158,35 @@ def main() -> None:
         peer_ds = PublicCodeH5Dataset(h5)
         assert len(ours_ds) == len(peer_ds)
         zarr_mb = sum(p.stat().st_size for p in Path(url).rglob("*") if p.is_file()) / 1e6
-        print(f"{args.sequences:,} sequences, {len(ours_ds):,} items; Zarr {zarr_mb:,.0f} MB, HDF5 {h5.stat().st_size / 1e6:,.0f} MB "
-              f"(built in {time.perf_counter() - start:.0f} s)")
+        print(
+            f"{args.sequences:,} sequences, {len(ours_ds):,} items; Zarr {zarr_mb:,.0f} MB, HDF5 {h5.stat().st_size / 1e6:,.0f} MB "
+            f"(built in {time.perf_counter() - start:.0f} s)"
+        )
         batches = min(args.batches, len(ours_ds) // BATCH - 2)
         ours, peer = [], []
         for repeat in range(args.repeats):
-            ours.append(rate(ours_ds.dataloader(batch_size=BATCH, num_workers=args.workers, seed=repeat), batches))
+            ours.append(
+                rate(ours_ds.dataloader(batch_size=BATCH, num_workers=args.workers, seed=repeat), batches)
+            )
             generator = torch.Generator().manual_seed(repeat)
-            peer.append(rate(DataLoader(peer_ds, batch_size=BATCH, shuffle=True, num_workers=args.workers, generator=generator), batches))
+            peer.append(
+                rate(
+                    DataLoader(
+                        peer_ds, batch_size=BATCH, shuffle=True, num_workers=args.workers, generator=generator
+                    ),
+                    batches,
+                )
+            )
     fmt = ", ".join
-    print(f"LfHCPDataset (Zarr, chunk sampler)   median {statistics.median(ours):9,.0f} samples/s  (runs: {fmt(f'{r:,.0f}' for r in ours)})")
-    print(f"public code (HDF5 row by row, h5py)  median {statistics.median(peer):9,.0f} samples/s  (runs: {fmt(f'{r:,.0f}' for r in peer)})")
-    print(f"ratio {statistics.median(ours) / statistics.median(peer):.1f}x  (batch {BATCH}, {args.workers} workers, {batches} batches per run)")
+    print(
+        f"LfHCPDataset (Zarr, chunk sampler)   median {statistics.median(ours):9,.0f} samples/s  (runs: {fmt(f'{r:,.0f}' for r in ours)})"
+    )
+    print(
+        f"public code (HDF5 row by row, h5py)  median {statistics.median(peer):9,.0f} samples/s  (runs: {fmt(f'{r:,.0f}' for r in peer)})"
+    )
+    print(
+        f"ratio {statistics.median(ours) / statistics.median(peer):.1f}x  (batch {BATCH}, {args.workers} workers, {batches} batches per run)"
+    )
 
 
 if __name__ == "__main__":

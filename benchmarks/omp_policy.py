@@ -59,12 +59,16 @@ def run(way: str, repeats: int) -> dict:
     env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "OMP_NUM_THREADS")}
     env.update(extra)
     code = SNIPPET.format(imports=imports, repeats=repeats)
-    out = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, env=env, check=True)
+    out = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True, env=env, check=True
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--load", type=int, default=2, help="busy processes running beside the measurement")
     parser.add_argument("--repeats", type=int, default=30, help="timed forward+backward passes per way")
     args = parser.parse_args()
@@ -77,11 +81,15 @@ def main() -> None:
         for way in ("library", "cli", "spinning"):  # each in a fresh interpreter, one after the other
             result = run(way, args.repeats)
             medians[way] = statistics.median(result["times"]) * 1e3
-            print(f"{way:9s} {medians[way]:8.1f} ms median over {args.repeats} passes ({result['threads']} torch threads, load {args.load})")
+            print(
+                f"{way:9s} {medians[way]:8.1f} ms median over {args.repeats} passes ({result['threads']} torch threads, load {args.load})"
+            )
     finally:
         for p in loaders:
             p.terminate()
-    print(f"library / cli = {medians['library'] / medians['cli']:.2f}x; spinning / library = {medians['spinning'] / medians['library']:.2f}x")
+    print(
+        f"library / cli = {medians['library'] / medians['cli']:.2f}x; spinning / library = {medians['spinning'] / medians['library']:.2f}x"
+    )
 
 
 if __name__ == "__main__":

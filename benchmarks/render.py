@@ -67,15 +67,23 @@ def kernel_section(args: argparse.Namespace) -> None:
     diff_q = int(np.abs(quantise_mm(ours).astype(int) - quantise_mm(loop).astype(int)).max())
     hits = float((loop < 5.0).mean()) * 100
 
-    print(f"scenes: {args.obstacles} circles of r = {RADIUS} m per scan, centres 0.65-6 m away, "
-          f"720 beams over 270 deg, 5 m range; one thread; {hits:.0f} % of beams hit")
-    print(f"raycast.render_scans : {args.scans:6d} scans x {args.repeats} repeats, "
-          f"median {ours_s:8.4f} s -> {ours_rate:10,.0f} scans/s per core")
-    print(f"per-beam loop peer   : {args.loop_scans:6d} scans x {args.loop_repeats} repeats, "
-          f"median {loop_s:8.4f} s -> {loop_rate:10,.1f} scans/s per core")
+    print(
+        f"scenes: {args.obstacles} circles of r = {RADIUS} m per scan, centres 0.65-6 m away, "
+        f"720 beams over 270 deg, 5 m range; one thread; {hits:.0f} % of beams hit"
+    )
+    print(
+        f"raycast.render_scans : {args.scans:6d} scans x {args.repeats} repeats, "
+        f"median {ours_s:8.4f} s -> {ours_rate:10,.0f} scans/s per core"
+    )
+    print(
+        f"per-beam loop peer   : {args.loop_scans:6d} scans x {args.loop_repeats} repeats, "
+        f"median {loop_s:8.4f} s -> {loop_rate:10,.1f} scans/s per core"
+    )
     print(f"ratio                : {ours_rate / loop_rate:,.0f}x (target >= {TARGET_RATIO}x)")
-    print(f"max |kernel - loop|  : {diff_mm:.4f} mm as float32 ranges, {diff_q} mm after quantise_mm "
-          f"({args.loop_scans} scans x 720 beams)")
+    print(
+        f"max |kernel - loop|  : {diff_mm:.4f} mm as float32 ranges, {diff_q} mm after quantise_mm "
+        f"({args.loop_scans} scans x 720 beams)"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:

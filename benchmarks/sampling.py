@@ -32,14 +32,26 @@ from lfhcp_data.kernels.coverage.bins import flat_bins
 from lfhcp_data.kernels.scene import obstacle_states, scan_poses
 from lfhcp_data.layout import FILTER, WINDOW
 from lfhcp_data.stages.motion_tables import MOTION_FIELDS
-from lfhcp_data.stages.sample import SCAN_STEPS, SampleInputs, Task, choose_draws, pool_windows, sample_windows
+from lfhcp_data.stages.sample import (
+    SCAN_STEPS,
+    SampleInputs,
+    Task,
+    choose_draws,
+    pool_windows,
+    sample_windows,
+)
 
 TASK_WINDOWS = 64  # windows per task, as sample.windows_per_task's default
 
 
-def run_selection(inputs: SampleInputs, windows: list[int], config: SampleConfig) -> tuple[pa.Table, pa.Table]:
+def run_selection(
+    inputs: SampleInputs, windows: list[int], config: SampleConfig
+) -> tuple[pa.Table, pa.Table]:
     """The stage's work for ``windows`` in this process: (sequences, obstacles), candidate ids global."""
-    spans = [tuple(inputs.window(w) for w in windows[a : a + TASK_WINDOWS]) for a in range(0, len(windows), TASK_WINDOWS)]
+    spans = [
+        tuple(inputs.window(w) for w in windows[a : a + TASK_WINDOWS])
+        for a in range(0, len(windows), TASK_WINDOWS)
+    ]
     draws: dict[int, tuple[int, ...]] = {}
     if config.selection == "coverage":
         pool = pa.concat_tables([pool_windows(Task(i, ws, config)) for i, ws in enumerate(spans)])
@@ -49,7 +61,9 @@ def run_selection(inputs: SampleInputs, windows: list[int], config: SampleConfig
         draws = {int(ids[a]): tuple(int(d) for d in picks[a : a + n]) for a in range(0, len(ids), n)}
     sequences, obstacles, offset = [], [], 0
     for i, ws in enumerate(spans):
-        seqs, obs, _ = sample_windows(Task(i, ws, config, draws=tuple(draws.get(w.window_id) for w in ws) if draws else None))
+        seqs, obs, _ = sample_windows(
+            Task(i, ws, config, draws=tuple(draws.get(w.window_id) for w in ws) if draws else None)
+        )
         sequences.append(seqs.set_column(0, "candidate_id", pa.array(seqs.column(0).to_numpy() + offset)))
         obstacles.append(obs.set_column(0, "candidate_id", pa.array(obs.column(0).to_numpy() + offset)))
         offset += seqs.num_rows
@@ -63,7 +77,11 @@ def dcs(inputs: SampleInputs, sequences: pa.Table, obstacles: pa.Table) -> float
     window = sequences.column("window_id").to_numpy()[critical.column("candidate_id").to_numpy()]
     xy, v, a, j = (np.stack([f[p + "x"], f[p + "y"]], axis=-1) for p in ("", "v", "a", "j"))
     pos, vel = obstacle_states(xy, f["t0"], v, a, j, SCAN_STEPS)  # (k, 47, 2)
-    pose = scan_poses(inputs.plans["plan_pos"][window].astype(np.float64), inputs.plans["plan_yaw"][window].astype(np.float64), SCAN_STEPS)
+    pose = scan_poses(
+        inputs.plans["plan_pos"][window].astype(np.float64),
+        inputs.plans["plan_yaw"][window].astype(np.float64),
+        SCAN_STEPS,
+    )
     points = np.stack(obstacle_components(pose, pos, vel, f["radius"][:, None]), axis=-1).reshape(-1, 4)
     binned = flat_bins(points, PAPER_BINS)
     n_bins = int(np.prod([b.n_bins for b in PAPER_BINS]))
@@ -73,22 +91,34 @@ def dcs(inputs: SampleInputs, sequences: pa.Table, obstacles: pa.Table) -> float
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run", type=Path, help="a run folder whose window and filter stages are complete")
-    parser.add_argument("--s2", type=int, nargs="+", default=[10, 50], help="samples per window to compare at")
-    parser.add_argument("--pool-factor", type=int, default=4, help="sample.pool_factor of the coverage-guided selection")
+    parser.add_argument(
+        "--s2", type=int, nargs="+", default=[10, 50], help="samples per window to compare at"
+    )
+    parser.add_argument(
+        "--pool-factor", type=int, default=4, help="sample.pool_factor of the coverage-guided selection"
+    )
     parser.add_argument("--repeats", type=int, default=3, help="timed runs of each selection (medians)")
-    parser.add_argument("--windows", type=int, default=None, help="only the first N accepted windows (default: all)")
-    parser.add_argument("--pipeline", default="paper", help="the pipeline whose [sample] table is used (default paper)")
+    parser.add_argument(
+        "--windows", type=int, default=None, help="only the first N accepted windows (default: all)"
+    )
+    parser.add_argument(
+        "--pipeline", default="paper", help="the pipeline whose [sample] table is used (default paper)"
+    )
     args = parser.parse_args()
 
     inputs = SampleInputs.read(args.run / WINDOW, args.run / FILTER)
     windows = [int(w) for w in inputs.evaluated if int(w) in inputs.accepted][: args.windows]
     base = load_pipeline(args.pipeline).config.sample
-    print(f"{args.run}: {len(windows):,} accepted windows, [sample] of {args.pipeline}.toml, pool_factor {args.pool_factor}, one process")
+    print(
+        f"{args.run}: {len(windows):,} accepted windows, [sample] of {args.pipeline}.toml, pool_factor {args.pool_factor}, one process"
+    )
     print(f"{'S2':>4} {'selection':>9} {'sequences':>10} {'DCS (%)':>8} {'time (s)':>9}")
     for s2 in args.s2:
         result: dict[str, tuple[float, float]] = {}
         for selection in ("random", "coverage"):
-            config = base.model_copy(update={"samples_per_window": s2, "selection": selection, "pool_factor": args.pool_factor})
+            config = base.model_copy(
+                update={"samples_per_window": s2, "selection": selection, "pool_factor": args.pool_factor}
+            )
             config = SampleConfig.model_validate(config.model_dump())
             times = []
             for _ in range(args.repeats):
@@ -97,9 +127,13 @@ def main() -> None:
                 times.append(time.perf_counter() - start)
             critical = int((sequences.column("kind").to_numpy(zero_copy_only=False) == "critical").sum())
             result[selection] = (dcs(inputs, sequences, obstacles), statistics.median(times))
-            print(f"{s2:>4} {selection:>9} {critical:>10,} {result[selection][0]:>8.2f} {result[selection][1]:>9.1f}")
+            print(
+                f"{s2:>4} {selection:>9} {critical:>10,} {result[selection][0]:>8.2f} {result[selection][1]:>9.1f}"
+            )
         (d_random, t_random), (d_cover, t_cover) = result["random"], result["coverage"]
-        print(f"     S2 = {s2}: coverage - random {d_cover - d_random:+.2f} points of DCS; time coverage / random {t_cover / t_random:.2f}x")
+        print(
+            f"     S2 = {s2}: coverage - random {d_cover - d_random:+.2f} points of DCS; time coverage / random {t_cover / t_random:.2f}x"
+        )
 
 
 if __name__ == "__main__":

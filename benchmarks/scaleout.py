@@ -50,9 +50,15 @@ from lfhcp_data.store.run import RunDir  # noqa: E402
 
 #: tests/cli/test_generate.py's TINY training schedule (a token hallucinator: seconds, not hours).
 TINY_TRAINING = [
-    "hallucinate.phase1_epochs=2", "hallucinate.phase2_epochs=2", "hallucinate.tau_anneal_epochs=1",
-    "hallucinate.batch_size=16", "hallucinate.batches_per_epoch=1", "hallucinate.validation_windows=8",
-    "hallucinate.reconstruction_windows=2", "hallucinate.n_obstacles=3", "hallucinate.checkpoint_every=1",
+    "hallucinate.phase1_epochs=2",
+    "hallucinate.phase2_epochs=2",
+    "hallucinate.tau_anneal_epochs=1",
+    "hallucinate.batch_size=16",
+    "hallucinate.batches_per_epoch=1",
+    "hallucinate.validation_windows=8",
+    "hallucinate.reconstruction_windows=2",
+    "hallucinate.n_obstacles=3",
+    "hallucinate.checkpoint_every=1",
 ]
 UPSTREAM = ["ingest", "window", "hallucinate", "filter", "sample"]
 QUIET = Console(quiet=True)
@@ -65,7 +71,9 @@ class TimedExecutor:
     inner: Executor
     seconds: list[float]
 
-    def run(self, fn: Callable[[Any], Any], tasks: Iterable[Any], on_result: Callable[[Any, Any], Any]) -> None:
+    def run(
+        self, fn: Callable[[Any], Any], tasks: Iterable[Any], on_result: Callable[[Any, Any], Any]
+    ) -> None:
         start = time.perf_counter()
         self.inner.run(fn, tasks, on_result)
         self.seconds.append(time.perf_counter() - start)
@@ -88,8 +96,13 @@ class TimedOptions(RunOptions):
 
 def build(root: Path, args: argparse.Namespace) -> tuple[RunDir, Any]:
     """The run every configuration renders from, complete through stage ``sample``."""
-    overrides = [f"ingest.synthetic.duration_s={args.duration}", *TINY_TRAINING, "filter.max_loss_ratio=10",
-                 f"sample.samples_per_window={args.samples}", f"render.rows_per_shard={args.rows_per_shard}"]
+    overrides = [
+        f"ingest.synthetic.duration_s={args.duration}",
+        *TINY_TRAINING,
+        "filter.max_loss_ratio=10",
+        f"sample.samples_per_window={args.samples}",
+        f"render.rows_per_shard={args.rows_per_shard}",
+    ]
     config = load_pipeline("quick", overrides).config
     run = RunDir(root / "run")
     run_stages(run, config, RunOptions(console=QUIET, workers=os.cpu_count() or 1), UPSTREAM)
@@ -104,7 +117,13 @@ def render_once(run: RunDir, config: Any, options: TimedOptions) -> tuple[float,
     (manifest,) = run_stages(run, config, options, ["render"])
     wall = time.perf_counter() - start
     screen, shards = options.task_seconds[phases:]
-    return wall, screen, shards, manifest.rows["sequences"], (run.stage_dir("render") / "manifest.parquet").read_bytes()
+    return (
+        wall,
+        screen,
+        shards,
+        manifest.rows["sequences"],
+        (run.stage_dir("render") / "manifest.parquet").read_bytes(),
+    )
 
 
 @dataclass
@@ -126,8 +145,10 @@ class Row:
         return self.sequences / self.task_s
 
     def line(self) -> str:
-        return (f"{self.label:<14} stage {self.wall_s:6.2f} s = tasks {self.task_s:6.2f} s (screen {100 * self.screen_s / self.task_s:3.0f} %) "
-                f"+ driver {self.wall_s - self.task_s:5.2f} s | tasks {self.rate:7.1f} seq/s, stage {self.sequences / self.wall_s:7.1f} seq/s")
+        return (
+            f"{self.label:<14} stage {self.wall_s:6.2f} s = tasks {self.task_s:6.2f} s (screen {100 * self.screen_s / self.task_s:3.0f} %) "
+            f"+ driver {self.wall_s - self.task_s:5.2f} s | tasks {self.rate:7.1f} seq/s, stage {self.sequences / self.wall_s:7.1f} seq/s"
+        )
 
 
 def measure(run: RunDir, config: Any, configs: dict[str, TimedOptions], repeats: int) -> list[Row]:
@@ -145,22 +166,38 @@ def measure(run: RunDir, config: Any, configs: dict[str, TimedOptions], repeats:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--duration", type=float, default=60.0, help="synthetic recording length (s)")
     parser.add_argument("--samples", type=int, default=50, help="S2, samples per accepted window")
-    parser.add_argument("--rows-per-shard", type=int, default=128, help="sequences per render task (a multiple of 32)")
+    parser.add_argument(
+        "--rows-per-shard", type=int, default=128, help="sequences per render task (a multiple of 32)"
+    )
     parser.add_argument("--repeats", type=int, default=3, help="timed renders per configuration")
     args = parser.parse_args(argv)
 
     with tempfile.TemporaryDirectory(prefix="lfhcp-scaleout-") as tmp, ExitStack() as clusters:
         start = time.perf_counter()
         run, config = build(Path(tmp), args)
-        print(f"built the run through sample in {time.perf_counter() - start:.1f} s; {os.cpu_count()} cores visible")
+        print(
+            f"built the run through sample in {time.perf_counter() - start:.1f} s; {os.cpu_count()} cores visible"
+        )
         configs = {f"local pool x{n}": TimedOptions(console=QUIET, workers=n) for n in (1, 2)}
         for label, n in (("dask x1", 1), ("dask x2", 2)):
-            cluster = clusters.enter_context(LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"))
+            cluster = clusters.enter_context(
+                LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0",
+                )
+            )
             configs[label] = TimedOptions(console=QUIET, executor="dask", scheduler=cluster.scheduler_address)
-            render_once(run, config, configs[label])  # warm: workers import the package once, as on a long-lived cluster
+            render_once(
+                run, config, configs[label]
+            )  # warm: workers import the package once, as on a long-lived cluster
         rows = measure(run, config, configs, args.repeats)
         clusters.close()
         start = time.perf_counter()
@@ -168,15 +205,21 @@ def main(argv: list[str] | None = None) -> None:
             started = time.perf_counter() - start
 
     by = {r.label: r for r in rows}
-    print(f"render: {rows[0].sequences:,} sequences ({rows[0].sequences * 47:,} scans) in shards of {args.rows_per_shard}; "
-          f"medians of {args.repeats} interleaved rounds; identical manifest.parquet in every run")
+    print(
+        f"render: {rows[0].sequences:,} sequences ({rows[0].sequences * 47:,} scans) in shards of {args.rows_per_shard}; "
+        f"medians of {args.repeats} interleaved rounds; identical manifest.parquet in every run"
+    )
     for r in rows:
         print(r.line())
     for name in ("local pool", "dask"):
         one, two = by[f"{name} x1"], by[f"{name} x2"]
-        print(f"scaling {name:<10} x2/x1: tasks {two.rate / one.rate:.2f}x, stage {one.wall_s / two.wall_s:.2f}x")
-    print(f"dask / local pool (tasks): x1 {by['dask x1'].rate / by['local pool x1'].rate:.2f}x, "
-          f"x2 {by['dask x2'].rate / by['local pool x2'].rate:.2f}x")
+        print(
+            f"scaling {name:<10} x2/x1: tasks {two.rate / one.rate:.2f}x, stage {one.wall_s / two.wall_s:.2f}x"
+        )
+    print(
+        f"dask / local pool (tasks): x1 {by['dask x1'].rate / by['local pool x1'].rate:.2f}x, "
+        f"x2 {by['dask x2'].rate / by['local pool x2'].rate:.2f}x"
+    )
     print(f"dask-local cluster start and close (2 workers), paid once per run: {started:.1f} s")
 
 

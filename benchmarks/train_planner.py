@@ -33,7 +33,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from loader import PublicCodeH5Dataset, build  # benchmarks/loader.py: the public HDF5 reads, and the same sequences as a v1 dataset and that HDF5
+from loader import (  # benchmarks/loader.py: the public HDF5 reads, and the same sequences as a v1 dataset and that HDF5
+    PublicCodeH5Dataset,
+    build,
+)
 from torch.utils.data import DataLoader
 
 import lfhcp_data  # noqa: F401  (first: it sets OMP_WAIT_POLICY before torch loads)
@@ -82,7 +85,12 @@ class PublicForwardModel(MotionPlannerTransformer):
 Step = Callable[[object], int]  # trains on one loader batch, returns its items
 
 
-def ours_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer, config: PlannerConfig, generator: torch.Generator) -> Step:
+def ours_step(
+    model: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    config: PlannerConfig,
+    generator: torch.Generator,
+) -> Step:
     def step(raw: object) -> int:
         batch = augmented(PlannerBatch.from_loader(raw), config, generator)  # type: ignore[arg-type]
         loss = planner_loss(model(batch.scans, batch.past_actions, batch.goal), batch.targets())
@@ -91,6 +99,7 @@ def ours_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer, config: 
         torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip_norm)
         optimizer.step()
         return len(batch)
+
     return step
 
 
@@ -106,6 +115,7 @@ def public_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer) -> Ste
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         optimizer.step()
         return len(cmd)
+
     return step
 
 
@@ -126,7 +136,9 @@ def measure(batches: Iterator[object], step: Step, warmup: int, steps: int) -> t
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--sequences", type=int, default=2048)
     parser.add_argument("--steps", type=int, default=12)
     parser.add_argument("--warmup", type=int, default=2)
@@ -143,28 +155,55 @@ def main() -> None:
         url, h5 = build(Path(tmp), args.sequences)
         sources = open_sources([url], "all", config, cache_chunks=config.shuffle_chunks + CACHE_MARGIN)
         peer_data = PublicRenderDataset(h5)
-        print(f"{args.sequences:,} sequences, {sources.items:,} items; batch {args.batch}, {args.threads} torch threads, "
-              f"{args.workers} / {args.peer_workers} loader workers (ours / public)")
+        print(
+            f"{args.sequences:,} sequences, {sources.items:,} items; batch {args.batch}, {args.threads} torch threads, "
+            f"{args.workers} / {args.peer_workers} loader workers (ours / public)"
+        )
         needed = args.warmup + args.steps
         for repeat in range(args.repeats):
             for name, runs in results.items():
                 torch.manual_seed(repeat)
-                model = (PublicForwardModel if name == "public, public forward" else MotionPlannerTransformer)(config).train()
+                model = (
+                    PublicForwardModel if name == "public, public forward" else MotionPlannerTransformer
+                )(config).train()
                 optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
                 if name == "ours":
-                    loader = training_loader(sources, batch_counts(sources, args.batch), repeat, config.shuffle_chunks, start_cursors(1), 0, needed, args.workers)
+                    loader = training_loader(
+                        sources,
+                        batch_counts(sources, args.batch),
+                        repeat,
+                        config.shuffle_chunks,
+                        start_cursors(1),
+                        0,
+                        needed,
+                        args.workers,
+                    )
                     step = ours_step(model, optimizer, config, torch.Generator().manual_seed(repeat))
                 else:
-                    loader = DataLoader(peer_data, batch_size=args.batch, shuffle=True, num_workers=args.peer_workers,
-                                        generator=torch.Generator().manual_seed(repeat))
+                    loader = DataLoader(
+                        peer_data,
+                        batch_size=args.batch,
+                        shuffle=True,
+                        num_workers=args.peer_workers,
+                        generator=torch.Generator().manual_seed(repeat),
+                    )
                     step = public_step(model, optimizer)
                 runs.append(measure(iter(loader), step, args.warmup, args.steps))
-                print(f"  repeat {repeat}: {name:24s} {runs[-1][0]:7.1f} samples/s, waiting {100 * runs[-1][1]:5.1f} %")
-    median = {name: (statistics.median(r for r, _ in runs), statistics.median(w for _, w in runs)) for name, runs in results.items()}
+                print(
+                    f"  repeat {repeat}: {name:24s} {runs[-1][0]:7.1f} samples/s, waiting {100 * runs[-1][1]:5.1f} %"
+                )
+    median = {
+        name: (statistics.median(r for r, _ in runs), statistics.median(w for _, w in runs))
+        for name, runs in results.items()
+    }
     for name, (rate, wait) in median.items():
-        print(f"{name:26s} median {rate:7.1f} samples/s ({args.batch / rate:5.2f} s/step), waiting for data {100 * wait:5.1f} % of step time")
-    print(f"ratio ours / public loop, same model: {median['ours'][0] / median['public'][0]:.2f}x; "
-          f"ours / public loop with the public forward: {median['ours'][0] / median['public, public forward'][0]:.2f}x")
+        print(
+            f"{name:26s} median {rate:7.1f} samples/s ({args.batch / rate:5.2f} s/step), waiting for data {100 * wait:5.1f} % of step time"
+        )
+    print(
+        f"ratio ours / public loop, same model: {median['ours'][0] / median['public'][0]:.2f}x; "
+        f"ours / public loop with the public forward: {median['ours'][0] / median['public, public forward'][0]:.2f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -30,7 +30,9 @@ DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "jackal-odom
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--recording", type=Path, default=DEFAULT)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--peer-windows", type=int, default=2000)
@@ -65,16 +67,28 @@ def main() -> None:
     start = time.perf_counter()
     ours = cut_windows(pos, ori, vel, cmd, bases)
     ours_rate = len(bases) / (time.perf_counter() - start)
-    diff = max(float(np.abs(ours.plan_pos - np.stack([p["plan_pos"] for p in peer])).max()),
-               float(np.abs(ours.encoder - np.stack([p["encoder"] for p in peer])).max()))
+    diff = max(
+        float(np.abs(ours.plan_pos - np.stack([p["plan_pos"] for p in peer])).max()),
+        float(np.abs(ours.encoder - np.stack([p["encoder"] for p in peer])).max()),
+    )
 
     print(f"recording: {args.recording.name}, {len(pos):,} steps, {n:,} windows at stride 1")
-    print(f"ingest  median {statistics.median(ingest_s):6.2f} s  (runs: {', '.join(f'{s:.2f}' for s in ingest_s)})")
-    print(f"window  median {statistics.median(window_s):6.2f} s  (runs: {', '.join(f'{s:.2f}' for s in window_s)})")
+    print(
+        f"ingest  median {statistics.median(ingest_s):6.2f} s  (runs: {', '.join(f'{s:.2f}' for s in ingest_s)})"
+    )
+    print(
+        f"window  median {statistics.median(window_s):6.2f} s  (runs: {', '.join(f'{s:.2f}' for s in window_s)})"
+    )
     print(f"total   {total:6.2f} s  -> {n / total:,.0f} windows/s (target: < 10 s)")
-    print(f"public-code loop (scipy Rotation per window, arrays only, no writing): {peer_rate:,.0f} windows/s")
-    print(f"ours, compute only (all window arrays, same windows): {ours_rate:,.0f} windows/s -> {ours_rate / peer_rate:.1f}x the peer")
-    print(f"whole stage (ingest + all arrays + Zarr writing) vs peer compute only: {n / total / peer_rate:.2f}x")
+    print(
+        f"public-code loop (scipy Rotation per window, arrays only, no writing): {peer_rate:,.0f} windows/s"
+    )
+    print(
+        f"ours, compute only (all window arrays, same windows): {ours_rate:,.0f} windows/s -> {ours_rate / peer_rate:.1f}x the peer"
+    )
+    print(
+        f"whole stage (ingest + all arrays + Zarr writing) vs peer compute only: {n / total / peer_rate:.2f}x"
+    )
     print(f"max |ours - peer| over {len(bases)} windows: {diff:.2e} m")
 
 

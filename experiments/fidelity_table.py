@@ -65,7 +65,10 @@ def read_run(run: Path) -> RunFigures:
         raise SystemExit(f"{run}: no pipeline.json; is this a run folder made by `lfhcp-data generate`?")
     hallucinate = record.config["hallucinate"]
     figures = RunFigures(
-        run.name, record.pipeline, int(hallucinate["seed"]), int(hallucinate["phase1_epochs"]) + int(hallucinate["phase2_epochs"]),
+        run.name,
+        record.pipeline,
+        int(hallucinate["seed"]),
+        int(hallucinate["phase1_epochs"]) + int(hallucinate["phase2_epochs"]),
         tuple(sorted(o for o in record.overrides if not o.startswith("hallucinate.seed="))),
     )
     if (filtered := store.manifest("filter")) is not None:
@@ -73,7 +76,9 @@ def read_run(run: Path) -> RunFigures:
         near = filtered.counts.get("ratio_within_1pct_of_threshold")
         figures.near_threshold = None if near is None else int(near)
         table = pq.read_table(run / "filter" / "windows.parquet", columns=["window_id", "accepted"])
-        figures.verdicts = dict(zip(table.column("window_id").to_pylist(), table.column("accepted").to_pylist()))
+        figures.verdicts = dict(
+            zip(table.column("window_id").to_pylist(), table.column("accepted").to_pylist())
+        )
     if (sampled := store.manifest("sample")) is not None:
         figures.windows_sampled = int(sampled.counts["windows_sampled"])
     if (rendered := store.manifest("render")) is not None:
@@ -98,17 +103,26 @@ def _cell(values: list, pattern: str) -> str:
 def table(runs: list[RunFigures]) -> str:
     """The markdown table of the finished runs, a row per (pipeline, overrides but the seed), the
     overrides of each row, and the verdict disagreements of each pair of seeds."""
-    finished = sorted((r for r in runs if r.finished), key=lambda r: (r.pipeline, r.epochs, r.overrides, r.seed))
+    finished = sorted(
+        (r for r in runs if r.finished), key=lambda r: (r.pipeline, r.epochs, r.overrides, r.seed)
+    )
     groups: dict[tuple[str, tuple[str, ...]], list[RunFigures]] = {}
     for figures in finished:
         groups.setdefault((figures.pipeline, figures.overrides), []).append(figures)
-    lines = ["| row | pipeline | h_psi epochs | seeds | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
-             "|---" * (len(COLUMNS) + 4) + "|"]
+    lines = [
+        "| row | pipeline | h_psi epochs | seeds | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
+        "|---" * (len(COLUMNS) + 4) + "|",
+    ]
     for number, members in enumerate(groups.values(), start=1):
         first = members[0]
-        cells = [_cell([getattr(m, key) for m in members if getattr(m, key) is not None], pattern) for key, _, pattern in COLUMNS]
+        cells = [
+            _cell([getattr(m, key) for m in members if getattr(m, key) is not None], pattern)
+            for key, _, pattern in COLUMNS
+        ]
         seeds = ", ".join(str(m.seed) for m in members)
-        lines.append(f"| {number} | `{first.pipeline}` | {first.epochs:,} | {seeds} | " + " | ".join(cells) + " |")
+        lines.append(
+            f"| {number} | `{first.pipeline}` | {first.epochs:,} | {seeds} | " + " | ".join(cells) + " |"
+        )
     lines.append("")
     for number, members in enumerate(groups.values(), start=1):
         overrides = " ".join(f"--set {o}" for o in members[0].overrides) or "none"
@@ -116,7 +130,9 @@ def table(runs: list[RunFigures]) -> str:
         for a, b in combinations(members, 2):
             shared = a.verdicts.keys() & b.verdicts.keys()
             differ = sum(a.verdicts[w] != b.verdicts[w] for w in shared)
-            lines.append(f"  - seeds {a.seed} and {b.seed}: {differ:,} of {len(shared):,} filter verdicts differ")
+            lines.append(
+                f"  - seeds {a.seed} and {b.seed}: {differ:,} of {len(shared):,} filter verdicts differ"
+            )
     unfinished = [r.run for r in runs if not r.finished]
     if unfinished:
         lines.append(f"- unfinished, left out: {', '.join(sorted(unfinished))}")

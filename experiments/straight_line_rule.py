@@ -34,16 +34,30 @@ def count(run: Path) -> dict[str, int]:
         raise SystemExit(f"{run}: its filter stage is not complete")
     config = manifest.config
     if (config["loss_ratio"], config["max_loss_ratio"], config["absolute_loss_keep"]) != ("public", 0.1, 5.0):
-        raise SystemExit(f"{run}: its filter does not use the public ratio rules (filter.loss_ratio, max_loss_ratio, absolute_loss_keep)")
-    table = pq.read_table(run / "filter" / "windows.parquet", columns=["window_id", "final_loss", "loss_ratio", "accepted"])
+        raise SystemExit(
+            f"{run}: its filter does not use the public ratio rules (filter.loss_ratio, max_loss_ratio, absolute_loss_keep)"
+        )
+    table = pq.read_table(
+        run / "filter" / "windows.parquet", columns=["window_id", "final_loss", "loss_ratio", "accepted"]
+    )
     ids = table.column("window_id").to_numpy()
     plans = zarr.open_array(run / "window" / "windows.zarr" / "plan_pos", mode="r")
-    chord = chord_error(torch.from_numpy(np.asarray(plans.get_orthogonal_selection((ids,)), dtype=np.float64))).numpy()
+    chord = chord_error(
+        torch.from_numpy(np.asarray(plans.get_orthogonal_selection((ids,)), dtype=np.float64))
+    ).numpy()
     final = table.column("final_loss").to_numpy()
     accepted = table.column("accepted").to_numpy()
-    low_loss_only = accepted & (table.column("loss_ratio").to_numpy() > config["max_loss_ratio"]) & (final <= config["absolute_loss_keep"])
+    low_loss_only = (
+        accepted
+        & (table.column("loss_ratio").to_numpy() > config["max_loss_ratio"])
+        & (final <= config["absolute_loss_keep"])
+    )
     dropped = low_loss_only & (final > chord)
-    return {"accepted": int(accepted.sum()), "kept_by_low_loss_only": int(low_loss_only.sum()), "dropped_by_the_rule": int(dropped.sum())}
+    return {
+        "accepted": int(accepted.sum()),
+        "kept_by_low_loss_only": int(low_loss_only.sum()),
+        "dropped_by_the_rule": int(dropped.sum()),
+    }
 
 
 if __name__ == "__main__":

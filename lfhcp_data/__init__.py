@@ -21,17 +21,20 @@ from typing import Any
 if "OMP_WAIT_POLICY" not in os.environ:
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
     if "torch" in sys.modules:
-        warnings.warn("torch was imported before lfhcp_data, so its OpenMP threads keep spinning when idle; "
-                      "import lfhcp_data first, or set OMP_WAIT_POLICY=PASSIVE before starting Python", stacklevel=2)
+        warnings.warn(
+            "torch was imported before lfhcp_data, so its OpenMP threads keep spinning when idle; "
+            "import lfhcp_data first, or set OMP_WAIT_POLICY=PASSIVE before starting Python",
+            stacklevel=2,
+        )
 
-from .version import __version__
+from lfhcp_data.version import __version__
 
 __all__ = ["LfHCPDataset", "__version__"]
 
 
 def __getattr__(name: str) -> Any:
     if name == "LfHCPDataset":
-        from .loader import LfHCPDataset
+        from lfhcp_data.loader import LfHCPDataset
 
         return LfHCPDataset
     raise AttributeError(f"module 'lfhcp_data' has no attribute {name!r}")

@@ -13,7 +13,9 @@ from __future__ import annotations
 MANIFEST = "manifest.json"  # the folder's StageManifest, written just before the completion marker
 COMPLETE = "_COMPLETE"  # completion marker, holding the fingerprint; written last
 BUILDING = "_BUILDING"  # the fingerprint the folder is being built for (partial work may be resumed)
-SCRATCH = "_scratch"  # resumable work in progress: kept for its fingerprint, never an output, dropped at commit
+SCRATCH = (
+    "_scratch"  # resumable work in progress: kept for its fingerprint, never an output, dropped at commit
+)
 TMP_PREFIX = ".tmp-"  # prefix of files and folders not yet renamed into place
 MARKERS = frozenset({MANIFEST, COMPLETE, BUILDING})
 

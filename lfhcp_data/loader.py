@@ -32,13 +32,13 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from .dataset.format import BEAMS, MM_PER_M, SEQUENCE_KINDS, STEPS
-from .dataset.info import SPLITS, SplitDefaults
-from .dataset.reader import CheckedArrays, as_dataset
-from .dataset.reader import Dataset as OpenedDataset
-from .dataset.splits import split_windows, windows_of
-from .errors import InputError
-from .layout import SAMPLES_FILE
+from lfhcp_data.dataset.format import BEAMS, MM_PER_M, SEQUENCE_KINDS, STEPS
+from lfhcp_data.dataset.info import SPLITS, SplitDefaults
+from lfhcp_data.dataset.reader import CheckedArrays, as_dataset
+from lfhcp_data.dataset.reader import Dataset as OpenedDataset
+from lfhcp_data.dataset.splits import split_windows, windows_of
+from lfhcp_data.errors import InputError
+from lfhcp_data.layout import SAMPLES_FILE
 
 READ_ARRAYS = ("scans", "cmd", "goal")
 
@@ -72,26 +72,54 @@ class LfHCPDataset(Dataset):
         self.dataset = as_dataset(path_or_url, storage_options)
         info = self.dataset.info
         if split not in (*SPLITS, "all"):
-            raise InputError("LfHCPDataset", "split", f"{split!r} is not a split", "use train, val, test or all")
+            raise InputError(
+                "LfHCPDataset", "split", f"{split!r} is not a split", "use train, val, test or all"
+            )
         if history < 1 or horizon < 1 or history + horizon > STEPS:
-            raise InputError("LfHCPDataset", "history", f"history {history} + horizon {horizon} must be >= 1 each and <= {STEPS}", "use e.g. history=5, horizon=5")
+            raise InputError(
+                "LfHCPDataset",
+                "history",
+                f"history {history} + horizon {horizon} must be >= 1 each and <= {STEPS}",
+                "use e.g. history=5, horizon=5",
+            )
         if kinds is not None and (not kinds or set(kinds) - set(SEQUENCE_KINDS)):
-            raise InputError("LfHCPDataset", "kinds", f"{list(kinds)} is not a non-empty list of sequence kinds", f"use some of {', '.join(SEQUENCE_KINDS)}")
-        overrides = {k: v for k, v in (("fractions", fractions), ("seed", seed), ("block_steps", block_steps)) if v is not None}
+            raise InputError(
+                "LfHCPDataset",
+                "kinds",
+                f"{list(kinds)} is not a non-empty list of sequence kinds",
+                f"use some of {', '.join(SEQUENCE_KINDS)}",
+            )
+        overrides = {
+            k: v
+            for k, v in (("fractions", fractions), ("seed", seed), ("block_steps", block_steps))
+            if v is not None
+        }
         try:
             self.splits = SplitDefaults.model_validate({**info.splits.model_dump(), **overrides})
         except ValueError as exc:
-            raise InputError("LfHCPDataset", "fractions", str(exc).splitlines()[-1], "give train, val and test fractions summing to 1") from None
+            raise InputError(
+                "LfHCPDataset",
+                "fractions",
+                str(exc).splitlines()[-1],
+                "give train, val and test fractions summing to 1",
+            ) from None
         self.split, self.history, self.horizon = split, history, horizon
         self.rows_per_chunk = info.rows_per_chunk
         self.cache_chunks = max(1, cache_chunks)
 
-        samples = self.dataset.samples(["window_id", "recording", "base_step", *(["kind"] if kinds is not None else [])])
+        samples = self.dataset.samples(
+            ["window_id", "recording", "base_step", *(["kind"] if kinds is not None else [])]
+        )
         window_id = samples.column("window_id").to_numpy()
         if split == "all":
             self.sequences = np.arange(samples.num_rows, dtype=np.int64)
         else:
-            ids, rec, base = windows_of(window_id, samples.column("recording").to_numpy(), samples.column("base_step").to_numpy(), f"{self.dataset.url}/{SAMPLES_FILE}")
+            ids, rec, base = windows_of(
+                window_id,
+                samples.column("recording").to_numpy(),
+                samples.column("base_step").to_numpy(),
+                f"{self.dataset.url}/{SAMPLES_FILE}",
+            )
             chosen = split_windows(ids, rec, base, self.splits)[split]
             self.sequences = np.flatnonzero(np.isin(window_id, chosen)).astype(np.int64)
         if kinds is not None:
@@ -149,8 +177,10 @@ class LfHCPDataset(Dataset):
         floats = torch.empty(b * (h * BEAMS + 2 * h + 2 + 2 * f), dtype=torch.float32)
         ints = torch.stack([torch.from_numpy(seq), torch.from_numpy(t)])
         sizes = [b * h * BEAMS, b * h * 2, b * 2, b * f * 2]
-        scans_t, past_t, goal_t, future_t = (part.view(shape) for part, shape in zip(
-            torch.split(floats, sizes), [(b, h, BEAMS), (b, h, 2), (b, 2), (b, f, 2)]))
+        scans_t, past_t, goal_t, future_t = (
+            part.view(shape)
+            for part, shape in zip(torch.split(floats, sizes), [(b, h, BEAMS), (b, h, 2), (b, 2), (b, f, 2)])
+        )
         scans, past, goal, future = scans_t.numpy(), past_t.numpy(), goal_t.numpy(), future_t.numpy()
         chunk = seq // self.rows_per_chunk
         for c in np.unique(chunk):
@@ -163,12 +193,21 @@ class LfHCPDataset(Dataset):
             goal[sel] = data["goal"][row[:, 0], ts[:, 0]]
             future[sel] = data["cmd"][row, ts + np.arange(f)]
         scans /= np.float32(MM_PER_M)  # mm -> m
-        return {"scans": scans_t, "past_actions": past_t, "goal": goal_t, "future_actions": future_t, "sequence": ints[0], "step": ints[1]}
+        return {
+            "scans": scans_t,
+            "past_actions": past_t,
+            "goal": goal_t,
+            "future_actions": future_t,
+            "sequence": ints[0],
+            "step": ints[1],
+        }
 
     def _chunk(self, c: int) -> dict[str, np.ndarray]:
         """Decoded scans (R, 47, 720) uint16, cmd (R, 47, 2) and goal (R, 47, 2) of chunk ``c`` (LRU cached)."""
         if self._pid != os.getpid():
-            self._arrays = self.dataset.arrays()  # metadata checked against format v1 in every process that reads
+            self._arrays = (
+                self.dataset.arrays()
+            )  # metadata checked against format v1 in every process that reads
             self._cache.clear()
             self._pid = os.getpid()
         if c in self._cache:
@@ -183,12 +222,23 @@ class LfHCPDataset(Dataset):
             self._cache.popitem(last=False)
         return data
 
-    def sampler(self, shuffle: bool = True, seed: int = 0, mix_chunks: int | None = None) -> ChunkShuffleSampler:
+    def sampler(
+        self, shuffle: bool = True, seed: int = 0, mix_chunks: int | None = None
+    ) -> ChunkShuffleSampler:
         """A ChunkShuffleSampler over this dataset (``mix_chunks`` defaults to ``cache_chunks``)."""
-        return ChunkShuffleSampler(self, shuffle=shuffle, seed=seed, mix_chunks=mix_chunks or self.cache_chunks)
+        return ChunkShuffleSampler(
+            self, shuffle=shuffle, seed=seed, mix_chunks=mix_chunks or self.cache_chunks
+        )
 
-    def dataloader(self, batch_size: int = 256, num_workers: int = 2, shuffle: bool = True, seed: int = 0,
-                   drop_last: bool = False, **kwargs: Any) -> DataLoader:
+    def dataloader(
+        self,
+        batch_size: int = 256,
+        num_workers: int = 2,
+        shuffle: bool = True,
+        seed: int = 0,
+        drop_last: bool = False,
+        **kwargs: Any,
+    ) -> DataLoader:
         """A DataLoader of batches (dicts as in ``batch``) in ChunkShuffleSampler order.
 
         Batches come from a ChunkBatchSampler dealt to the ``num_workers`` workers so each decodes
@@ -196,7 +246,9 @@ class LfHCPDataset(Dataset):
         runs with ``batch_size=None``: no per-item collation). Call ``loader.sampler.set_epoch(e)``
         before epoch e for a new order. ``kwargs`` go to DataLoader.
         """
-        batches = ChunkBatchSampler(self.sampler(shuffle, seed), batch_size, workers=max(1, num_workers), drop_last=drop_last)
+        batches = ChunkBatchSampler(
+            self.sampler(shuffle, seed), batch_size, workers=max(1, num_workers), drop_last=drop_last
+        )
         return DataLoader(self, batch_size=None, sampler=batches, num_workers=num_workers, **kwargs)
 
 
@@ -211,8 +263,12 @@ class ChunkShuffleSampler(Sampler[int]):
         self.n = len(dataset)
         self.shuffle, self.seed, self.mix_chunks, self.epoch = shuffle, seed, max(1, mix_chunks), 0
         # Items of one sequence are contiguous and sequences ascend, so each chunk's items are a range.
-        self.chunk_ids, first_sequence = np.unique(dataset.sequences // dataset.rows_per_chunk, return_index=True)
-        self.bounds = np.append(first_sequence * len(dataset.steps), self.n)  # chunk k: items bounds[k] .. bounds[k+1]-1
+        self.chunk_ids, first_sequence = np.unique(
+            dataset.sequences // dataset.rows_per_chunk, return_index=True
+        )
+        self.bounds = np.append(
+            first_sequence * len(dataset.steps), self.n
+        )  # chunk k: items bounds[k] .. bounds[k+1]-1
 
     def set_epoch(self, epoch: int) -> None:
         """Use the order of another epoch."""
@@ -232,7 +288,9 @@ class ChunkShuffleSampler(Sampler[int]):
         """Item indices of chunks in ``order``, in groups of ``mix_chunks`` chunks, each group shuffled."""
         groups = []
         for g in range(0, len(order), self.mix_chunks):
-            items = np.concatenate([np.arange(self.bounds[k], self.bounds[k + 1]) for k in order[g:g + self.mix_chunks]])
+            items = np.concatenate(
+                [np.arange(self.bounds[k], self.bounds[k + 1]) for k in order[g : g + self.mix_chunks]]
+            )
             if rng is not None:
                 rng.shuffle(items)
             groups.append(items)
@@ -253,8 +311,15 @@ class ChunkBatchSampler(Sampler[list[int]]):
     last; each stream ends with its own partial batch unless ``drop_last``.
     """
 
-    def __init__(self, sampler: ChunkShuffleSampler, batch_size: int, workers: int = 1, drop_last: bool = False):
-        self.sampler, self.batch_size, self.workers, self.drop_last = sampler, batch_size, max(1, workers), drop_last
+    def __init__(
+        self, sampler: ChunkShuffleSampler, batch_size: int, workers: int = 1, drop_last: bool = False
+    ):
+        self.sampler, self.batch_size, self.workers, self.drop_last = (
+            sampler,
+            batch_size,
+            max(1, workers),
+            drop_last,
+        )
 
     def set_epoch(self, epoch: int) -> None:
         """Use the order of another epoch."""
@@ -264,16 +329,20 @@ class ChunkBatchSampler(Sampler[list[int]]):
         order, rng = self.sampler.order()
         streams = []
         for w in range(self.workers):
-            groups = self.sampler.groups(order[w::self.workers], rng)  # chunks dealt one by one: streams differ by <= 1 chunk
+            groups = self.sampler.groups(
+                order[w :: self.workers], rng
+            )  # chunks dealt one by one: streams differ by <= 1 chunk
             items = np.concatenate(groups) if groups else np.zeros(0, np.int64)
-            cut = range(0, len(items) - (len(items) % self.batch_size if self.drop_last else 0), self.batch_size)
-            streams.append([items[i:i + self.batch_size] for i in cut])
+            cut = range(
+                0, len(items) - (len(items) % self.batch_size if self.drop_last else 0), self.batch_size
+            )
+            streams.append([items[i : i + self.batch_size] for i in cut])
         return streams
 
     def __len__(self) -> int:
         order, _ = self.sampler.order()
         sizes = np.diff(self.sampler.bounds)
-        items = [int(sizes[order[w::self.workers]].sum()) for w in range(self.workers)]
+        items = [int(sizes[order[w :: self.workers]].sum()) for w in range(self.workers)]
         return sum(n // self.batch_size if self.drop_last else -(-n // self.batch_size) for n in items)
 
     def __iter__(self) -> Iterator[list[int]]:

@@ -70,4 +70,3 @@ class Bar:
             self._progress.update(self._task, advance=n)
         else:
             self._progress.update(self._task, advance=n, status=status)
-

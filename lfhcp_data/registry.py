@@ -20,7 +20,7 @@ import importlib.metadata
 import re
 from typing import Any, Generic, TypeVar
 
-from .errors import InputError
+from lfhcp_data.errors import InputError
 
 T = TypeVar("T")
 
@@ -36,10 +36,17 @@ def load_object(path: str, what: str = "object") -> Any:
     try:
         found: Any = importlib.import_module(module_name)
     except ImportError as exc:
-        raise InputError(path, what, f"module {module_name} cannot be imported ({exc})", "install the package that provides it, or fix the path") from None
+        raise InputError(
+            path,
+            what,
+            f"module {module_name} cannot be imported ({exc})",
+            "install the package that provides it, or fix the path",
+        ) from None
     for part in attribute.split("."):
         if not hasattr(found, part):
-            raise InputError(path, what, f"{module_name} has no attribute {attribute}", "check the attribute's name")
+            raise InputError(
+                path, what, f"{module_name} has no attribute {attribute}", "check the attribute's name"
+            )
         found = getattr(found, part)
     return found
 
@@ -56,7 +63,9 @@ class Registry(Generic[T]):
     def register(self, name: str, path: str) -> None:
         """Make ``name`` stand for the object at the import path ``path`` (imported only when used)."""
         if not IMPORT_PATH.match(path):
-            raise ValueError(f"{self.kind} {name!r}: {path!r} is not an import path (package.module:attribute)")
+            raise ValueError(
+                f"{self.kind} {name!r}: {path!r} is not an import path (package.module:attribute)"
+            )
         self._paths[name] = path
 
     def _read_entry_points(self) -> None:
@@ -78,9 +87,13 @@ class Registry(Generic[T]):
             return self._paths[name_or_path]
         if IMPORT_PATH.match(name_or_path):
             return name_or_path
-        raise InputError(name_or_path, self.kind, f"no {self.kind} of that name",
-                         f"use one of {', '.join(self.names())}, an import path package.module:attribute, "
-                         f"or install a distribution that registers one in the entry-point group {self.group}")
+        raise InputError(
+            name_or_path,
+            self.kind,
+            f"no {self.kind} of that name",
+            f"use one of {', '.join(self.names())}, an import path package.module:attribute, "
+            f"or install a distribution that registers one in the entry-point group {self.group}",
+        )
 
     def load(self, name_or_path: str) -> T:
         """The object a registered name or an import path stands for."""

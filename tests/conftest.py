@@ -11,7 +11,9 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as lfhcp_data sets it; tests import torch first in places
+os.environ.setdefault(
+    "OMP_WAIT_POLICY", "PASSIVE"
+)  # as lfhcp_data sets it; tests import torch first in places
 #: Fixtures that make a test an integration test (a pipeline run or a server), whatever its module says.
 INTEGRATION_FIXTURES = frozenset({"tiny_run", "tiny_run_template", "s3_server"})
 
@@ -21,6 +23,8 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if INTEGRATION_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.integration)
+
+
 SHARED_RECORDING = REPO.parent / "shared" / "data" / "jackal-odometry-1ms.p"
 
 
@@ -34,10 +38,21 @@ def shared_recording() -> Path:
 
 @pytest.fixture(scope="session")
 def tiny_run_template(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The TINY run (tests/runs.py), every stage complete, built once per session: never modify it."""
+    """The TINY run (tests/runs.py), every stage complete, built once per test run and shared by
+    every pytest-xdist worker (the first to ask builds it under a lock): never modify it."""
+    from filelock import FileLock
+
     from tests.runs import build_tiny_run
 
-    return build_tiny_run(tmp_path_factory.mktemp("tiny") / "run")
+    if os.environ.get("PYTEST_XDIST_WORKER") is None:
+        return build_tiny_run(tmp_path_factory.mktemp("tiny") / "run")
+    shared = tmp_path_factory.getbasetemp().parent  # this test run's folder, above every worker's own
+    run = shared / "tiny" / "run"
+    with FileLock(str(shared / "tiny.lock")):
+        if not (run / "report" / "_COMPLETE").is_file():
+            shutil.rmtree(run.parent, ignore_errors=True)  # a build a failed worker left half done
+            build_tiny_run(run)
+    return run
 
 
 @pytest.fixture

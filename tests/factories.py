@@ -57,7 +57,9 @@ def trajectory(t: np.ndarray) -> dict[str, np.ndarray]:
     vel = np.column_stack([0.75 * np.cos(0.25 * t) + 0.8, -0.4 * np.sin(0.2 * t), 0.01 * np.cos(t)])
     yaw = 0.4 * t + 0.5 * np.sin(0.7 * t)
     ori = quat_from_euler(0.05 * np.sin(1.3 * t), 0.04 * np.cos(0.9 * t), yaw)
-    ang_vel = np.column_stack([0.065 * np.cos(1.3 * t), -0.036 * np.sin(0.9 * t), 0.4 + 0.35 * np.cos(0.7 * t)])
+    ang_vel = np.column_stack(
+        [0.065 * np.cos(1.3 * t), -0.036 * np.sin(0.9 * t), 0.4 + 0.35 * np.cos(0.7 * t)]
+    )
     return {
         "pos": pos,
         "ori": ori,
@@ -115,7 +117,9 @@ def write_ros1_bag(path: Path, data: Mapping[str, np.ndarray], **options: object
     return path
 
 
-def write_ros2_bag(path: Path, data: Mapping[str, np.ndarray], storage: str = "sqlite3", **options: object) -> Path:
+def write_ros2_bag(
+    path: Path, data: Mapping[str, np.ndarray], storage: str = "sqlite3", **options: object
+) -> Path:
     """Write a recording as a ROS 2 bag directory at ``path``, storage ``sqlite3`` or ``mcap``."""
     typestore = get_typestore(Stores.ROS2_HUMBLE)
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
@@ -161,7 +165,10 @@ def _write_bag(
     Time, Header = types["builtin_interfaces/msg/Time"], types["std_msgs/msg/Header"]
     Vector3, Point, Quaternion = (types[f"geometry_msgs/msg/{n}"] for n in ("Vector3", "Point", "Quaternion"))
     Pose, Twist = types["geometry_msgs/msg/Pose"], types[TWIST_TYPE]
-    PoseCov, TwistCov = types["geometry_msgs/msg/PoseWithCovariance"], types["geometry_msgs/msg/TwistWithCovariance"]
+    PoseCov, TwistCov = (
+        types["geometry_msgs/msg/PoseWithCovariance"],
+        types["geometry_msgs/msg/TwistWithCovariance"],
+    )
     Odometry, TwistStamped = types[ODOM_TYPE], types[TWIST_STAMPED_TYPE]
 
     steps = len(data["pos"])
@@ -175,7 +182,9 @@ def _write_bag(
         return Header(seq=seq, stamp=stamp, frame_id=frame) if ros1 else Header(stamp=stamp, frame_id=frame)
 
     odom_connections = [add_connection(topic, ODOM_TYPE) for topic in odom_topics]
-    cmd_connection = add_connection(cmd_topic, TWIST_STAMPED_TYPE if cmd_stamped else TWIST_TYPE) if cmd_topic else None
+    cmd_connection = (
+        add_connection(cmd_topic, TWIST_STAMPED_TYPE if cmd_stamped else TWIST_TYPE) if cmd_topic else None
+    )
     for topic, msgtype in (other_topics or {}).items():
         add_connection(topic, msgtype)
     publishes = np.zeros(steps, dtype=bool)
@@ -186,10 +195,14 @@ def _write_bag(
             header=header(ns, "odom", i),
             child_frame_id="base_link",
             pose=PoseCov(
-                pose=Pose(position=Point(x=pos[i, 0], y=pos[i, 1], z=pos[i, 2]), orientation=Quaternion(*ori[i])),
+                pose=Pose(
+                    position=Point(x=pos[i, 0], y=pos[i, 1], z=pos[i, 2]), orientation=Quaternion(*ori[i])
+                ),
                 covariance=np.zeros(36),
             ),
-            twist=TwistCov(twist=Twist(linear=Vector3(*lin[i]), angular=Vector3(*ang[i])), covariance=np.zeros(36)),
+            twist=TwistCov(
+                twist=Twist(linear=Vector3(*lin[i]), angular=Vector3(*ang[i])), covariance=np.zeros(36)
+            ),
         )
         for connection in odom_connections:
             write(connection, recorded, msg)
@@ -199,10 +212,14 @@ def _write_bag(
             write(cmd_connection, recorded, command)
 
 
-def assert_same_odometry(actual: Odometry, expected: Odometry, atol: float = 1e-12, relative_t: bool = False) -> None:
+def assert_same_odometry(
+    actual: Odometry, expected: Odometry, atol: float = 1e-12, relative_t: bool = False
+) -> None:
     """Two recordings agree column by column; with relative_t, t is compared from its start (to 1 us)."""
     t_actual = actual.t - actual.t[0] if relative_t else actual.t
     t_expected = expected.t - expected.t[0] if relative_t else expected.t
     np.testing.assert_allclose(t_actual, t_expected, rtol=0, atol=1e-6 if relative_t else 0, err_msg="t")
     for name in ("pos", "ori", "vel", "ang_vel", "cmd_v", "cmd_w"):
-        np.testing.assert_allclose(getattr(actual, name), getattr(expected, name), rtol=0, atol=atol, err_msg=name)
+        np.testing.assert_allclose(
+            getattr(actual, name), getattr(expected, name), rtol=0, atol=atol, err_msg=name
+        )

@@ -15,10 +15,17 @@ SMALL = ["--set", "ingest.synthetic.duration_s=30"]
 TINY = SMALL + [
     f"--set={key}"
     for key in (
-        "hallucinate.phase1_epochs=2", "hallucinate.phase2_epochs=2", "hallucinate.tau_anneal_epochs=1",
-        "hallucinate.batch_size=16", "hallucinate.batches_per_epoch=1", "hallucinate.validation_windows=8",
-        "hallucinate.reconstruction_windows=2", "hallucinate.n_obstacles=3", "hallucinate.checkpoint_every=1",
-        "sample.samples_per_window=2", "render.rows_per_shard=64",
+        "hallucinate.phase1_epochs=2",
+        "hallucinate.phase2_epochs=2",
+        "hallucinate.tau_anneal_epochs=1",
+        "hallucinate.batch_size=16",
+        "hallucinate.batches_per_epoch=1",
+        "hallucinate.validation_windows=8",
+        "hallucinate.reconstruction_windows=2",
+        "hallucinate.n_obstacles=3",
+        "hallucinate.checkpoint_every=1",
+        "sample.samples_per_window=2",
+        "render.rows_per_shard=64",
     )
 ]
 STAGES = ["ingest", "window", "hallucinate", "filter", "sample", "render", "coverage", "report"]

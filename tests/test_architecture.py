@@ -27,4 +27,6 @@ def test_schemas_folder_is_up_to_date():
     on_disk = {p.name: p.read_text() for p in shipped_schemas().iterdir() if p.name.endswith(".json")}
     stale = sorted(n for n in expected if on_disk.get(n) != expected[n])
     extra = sorted(set(on_disk) - set(expected))
-    assert not stale and not extra, f"schemas/ is out of date ({stale} differ, {extra} unexpected): run `make schemas`"
+    assert not stale and not extra, (
+        f"schemas/ is out of date ({stale} differ, {extra} unexpected): run `make schemas`"
+    )

@@ -1,5 +1,5 @@
 """``python -m lfhcp_data.cli`` runs the command line (used by tests that kill a real process)."""
 
-from . import main
+from lfhcp_data.cli import main
 
 main()

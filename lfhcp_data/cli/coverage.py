@@ -16,27 +16,51 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..config.run_pipeline import RunPipeline
-from ..layout import COVERAGE, COVERAGE_DOCUMENT, RENDER
-from ..stages.coverage.document import Coverage, headline, load_coverage
-from ..stages.coverage.stream import dataset_coverage
-from ..stages.runner import run_stages
-from .options import Cluster, JsonOpt, PipelineChoice, RunStore, Wait, Workers, command, console, run_options
+from lfhcp_data.cli.options import (
+    Cluster,
+    JsonOpt,
+    PipelineChoice,
+    RunStore,
+    Wait,
+    Workers,
+    command,
+    console,
+    run_options,
+)
+from lfhcp_data.config.run_pipeline import RunPipeline
+from lfhcp_data.layout import COVERAGE, COVERAGE_DOCUMENT, RENDER
+from lfhcp_data.stages.coverage.document import Coverage, headline, load_coverage
+from lfhcp_data.stages.coverage.stream import dataset_coverage
+from lfhcp_data.stages.runner import run_stages
 
 app = typer.Typer()
 
 DatasetArg = Annotated[
     str | None,
-    typer.Argument(help="A dataset: a published version or a run's render folder, path or fsspec URL. Without it: the run's stage 'coverage'.", show_default=False),
+    typer.Argument(
+        help="A dataset: a published version or a run's render folder, path or fsspec URL. Without it: the run's stage 'coverage'.",
+        show_default=False,
+    ),
 ]
-AgainstOpt = Annotated[str | None, typer.Option("--against", help="A second dataset (folder or URL), printed side by side.")]
+AgainstOpt = Annotated[
+    str | None, typer.Option("--against", help="A second dataset (folder or URL), printed side by side.")
+]
 SECTION_ENDS = (0, 4, 10)  # Table II's rules: after 4, 3 and 2 components
 
 
 @app.command(name="coverage")
 @command
-def coverage(dataset: DatasetArg = None, *, against: AgainstOpt = None, store: RunStore, choice: PipelineChoice,
-             wait: Wait, workers: Workers, cluster: Cluster, as_json: JsonOpt = False) -> None:
+def coverage(
+    dataset: DatasetArg = None,
+    *,
+    against: AgainstOpt = None,
+    store: RunStore,
+    choice: PipelineChoice,
+    wait: Wait,
+    workers: Workers,
+    cluster: Cluster,
+    as_json: JsonOpt = False,
+) -> None:
     """Dataset Coverage Score of all 15 component subsets (paper Table II), of DATASET or of the run."""
     run = store.run_dir()
     others = [url for url in (dataset, against) if url is not None]
@@ -47,13 +71,21 @@ def coverage(dataset: DatasetArg = None, *, against: AgainstOpt = None, store: R
         if dataset is None:
             pipeline = choice.resolve(run).pipeline
             run_stages(run, pipeline.config, options, [COVERAGE], record=RunPipeline.of(pipeline))
-            scored.append((str(run.stage_dir(RENDER)), load_coverage(run.stage_dir(COVERAGE) / COVERAGE_DOCUMENT)))
+            scored.append(
+                (str(run.stage_dir(RENDER)), load_coverage(run.stage_dir(COVERAGE) / COVERAGE_DOCUMENT))
+            )
         if others:
             config = choice.resolve(run, announce=False).pipeline.config.coverage
             with options.open_executor() as pool:
-                scored += [(url, dataset_coverage(url, config, console=console, executor=pool)) for url in others]
+                scored += [
+                    (url, dataset_coverage(url, config, console=console, executor=pool)) for url in others
+                ]
     if as_json:
-        typer.echo(json.dumps([{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2))
+        typer.echo(
+            json.dumps(
+                [{"dataset": url, "coverage": doc.model_dump(mode="json")} for url, doc in scored], indent=2
+            )
+        )
         return
     print_coverage(Console(), scored)
 
@@ -62,8 +94,12 @@ def print_coverage(out: Console, scored: list[tuple[str, Coverage]]) -> None:
     """Table II for one dataset (with the authors'-grid and paper columns) or two side by side, then the curve."""
     labels = [chr(ord("A") + i) for i in range(len(scored))]
     for label, (url, doc) in zip(labels, scored):
-        out.print(f"{label}: {url}  ({doc.sequences:,} sequences, S2 = {doc.samples_per_window}, "
-                  f"{doc.points['kept']:,} of {doc.points['seen']:,} critical obstacle-steps in bounds)", highlight=False, soft_wrap=True)
+        out.print(
+            f"{label}: {url}  ({doc.sequences:,} sequences, S2 = {doc.samples_per_window}, "
+            f"{doc.points['kept']:,} of {doc.points['seen']:,} critical obstacle-steps in bounds)",
+            highlight=False,
+            soft_wrap=True,
+        )
     out.print(subset_table(labels, [doc for _, doc in scored]))
     out.print(curve_table(labels, [doc for _, doc in scored]))
     for label, (_, doc) in zip(labels, scored):

@@ -11,16 +11,18 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..dataset.info import SPLITS, SplitDefaults
-from ..dataset.publish import publish_run
-from ..dataset.reader import open_dataset
-from ..dataset.verify import verify_dataset
-from ..errors import InputError
-from .options import JsonOpt, RunStore, Storage, command, console, redacted
+from lfhcp_data.cli.options import JsonOpt, RunStore, Storage, command, console, redacted
+from lfhcp_data.dataset.info import SPLITS, SplitDefaults
+from lfhcp_data.dataset.publish import publish_run
+from lfhcp_data.dataset.reader import open_dataset
+from lfhcp_data.dataset.verify import verify_dataset
+from lfhcp_data.errors import InputError
 
 app = typer.Typer()
 
-DestArg = Annotated[str, typer.Argument(help="A published version: folder or fsspec URL (e.g. s3://bucket/prefix/1.0.0).")]
+DestArg = Annotated[
+    str, typer.Argument(help="A published version: folder or fsspec URL (e.g. s3://bucket/prefix/1.0.0).")
+]
 
 
 def parse_splits(text: str | None, seed: int | None) -> SplitDefaults:
@@ -32,24 +34,37 @@ def parse_splits(text: str | None, seed: int | None) -> SplitDefaults:
         except ValueError:
             parts = []
         if len(parts) != len(SPLITS):
-            raise InputError("--splits", text, "needs three numbers: train, val, test", "write e.g. --splits 0.8,0.1,0.1")
+            raise InputError(
+                "--splits", text, "needs three numbers: train, val, test", "write e.g. --splits 0.8,0.1,0.1"
+            )
         values["fractions"] = dict(zip(SPLITS, parts))
     if seed is not None:
         values["seed"] = seed
     try:
         return SplitDefaults.model_validate(values)
     except ValueError as exc:
-        raise InputError("--splits", text or "", str(exc).splitlines()[-1], "give non-negative fractions summing to 1") from None
+        raise InputError(
+            "--splits", text or "", str(exc).splitlines()[-1], "give non-negative fractions summing to 1"
+        ) from None
 
 
 @app.command()
 @command
 def publish(
     *,
-    to: Annotated[str, typer.Option("--to", help="Folder or fsspec URL; version X.Y.Z is written to DEST/X.Y.Z/.")],
-    version: Annotated[str, typer.Option("--version", help="Dataset version, semver X.Y.Z; immutable once published.")],
-    licence: Annotated[str | None, typer.Option("--licence", help="Licence of the data (default: config's licence, else CC-BY-4.0).")] = None,
-    splits: Annotated[str | None, typer.Option("--splits", help="Default train,val,test fractions, e.g. 0.8,0.1,0.1.")] = None,
+    to: Annotated[
+        str, typer.Option("--to", help="Folder or fsspec URL; version X.Y.Z is written to DEST/X.Y.Z/.")
+    ],
+    version: Annotated[
+        str, typer.Option("--version", help="Dataset version, semver X.Y.Z; immutable once published.")
+    ],
+    licence: Annotated[
+        str | None,
+        typer.Option("--licence", help="Licence of the data (default: config's licence, else CC-BY-4.0)."),
+    ] = None,
+    splits: Annotated[
+        str | None, typer.Option("--splits", help="Default train,val,test fractions, e.g. 0.8,0.1,0.1.")
+    ] = None,
     split_seed: Annotated[int | None, typer.Option("--split-seed", help="Default seed of the split.")] = None,
     store: RunStore,
 ) -> None:
@@ -60,19 +75,38 @@ def publish(
             words += [flag, str(value)]
     words += [f"--storage-option={key}={value}" for key, value in store.storage_options.items()]
     store.configure(to)
-    result = publish_run(store.run_dir(), to, version, licence=licence, splits=parse_splits(splits, split_seed),
-                         command=shlex.join(redacted(words)), console=console)
+    result = publish_run(
+        store.run_dir(),
+        to,
+        version,
+        licence=licence,
+        splits=parse_splits(splits, split_seed),
+        command=shlex.join(redacted(words)),
+        console=console,
+    )
     c = result.info.counts
     if result.status == "unchanged":
-        console.print(f"[green]✓[/] {result.url}: already published with this content ({result.info.fingerprint[:12]}), nothing to do", soft_wrap=True)
+        console.print(
+            f"[green]✓[/] {result.url}: already published with this content ({result.info.fingerprint[:12]}), nothing to do",
+            soft_wrap=True,
+        )
     else:
-        console.print(f"[green]✓[/] published {result.url}: {c.sequences:,} sequences, {c.scans:,} scans, fingerprint {result.info.fingerprint[:12]}", soft_wrap=True)
+        console.print(
+            f"[green]✓[/] published {result.url}: {c.sequences:,} sequences, {c.scans:,} scans, fingerprint {result.info.fingerprint[:12]}",
+            soft_wrap=True,
+        )
 
 
 @app.command()
 @command
-def verify(dest: DestArg, *, quick: Annotated[bool, typer.Option("--quick", help="Check sizes and metadata only, not sha256.")] = False,
-           storage: Storage) -> None:
+def verify(
+    dest: DestArg,
+    *,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Check sizes and metadata only, not sha256.")
+    ] = False,
+    storage: Storage,
+) -> None:
     """Check every file of a published version, a run's render folder or a planner folder against its manifest.
 
     Exits 1, naming each problem, if any file is missing, changed or unsafe to read.
@@ -82,12 +116,18 @@ def verify(dest: DestArg, *, quick: Annotated[bool, typer.Option("--quick", help
     out = Console(soft_wrap=True)
     mode = "sizes and metadata" if quick else "sha256, sizes and metadata"
     if report.ok:
-        out.print(f"[green]✓ intact[/] {report.url} ({report.kind}): {report.files} files, {report.bytes / 1e6:,.1f} MB, {mode} checked", soft_wrap=True)
+        out.print(
+            f"[green]✓ intact[/] {report.url} ({report.kind}): {report.files} files, {report.bytes / 1e6:,.1f} MB, {mode} checked",
+            soft_wrap=True,
+        )
         return
     for p in report.problems:
         out.print(f"[red]✗[/] {p.file}: {p.problem}", highlight=False, soft_wrap=True)
-    out.print(f"[bold red]{len(report.problems)} problem(s)[/] in {report.url} ({mode} checked)", soft_wrap=True)
+    out.print(
+        f"[bold red]{len(report.problems)} problem(s)[/] in {report.url} ({mode} checked)", soft_wrap=True
+    )
     raise typer.Exit(1)
+
 
 @app.command()
 @command
@@ -99,15 +139,33 @@ def inspect(dest: DestArg, *, as_json: JsonOpt = False, storage: Storage) -> Non
     stored = sum(r.bytes for r in rows)
     raw = sum(_nbytes(a.dtype, a.shape) for a in info.arrays.values())
     if as_json:
-        typer.echo(json.dumps({**info.model_dump(mode="json"), "files": len(rows), "bytes": stored, "array_bytes_uncompressed": raw}, indent=2))
+        typer.echo(
+            json.dumps(
+                {
+                    **info.model_dump(mode="json"),
+                    "files": len(rows),
+                    "bytes": stored,
+                    "array_bytes_uncompressed": raw,
+                },
+                indent=2,
+            )
+        )
         return
     out = Console(soft_wrap=True)
     c = info.counts
-    out.print(f"[bold]{dataset.url}[/]  version [bold]{info.version}[/]  format {info.format}  licence {info.licence}")
-    out.print(f"fingerprint {info.fingerprint}  published {info.created_at:%Y-%m-%d %H:%M} UTC by lfhcp-data {info.package_version}")
-    out.print(f"{c.sequences:,} sequences from {c.windows:,} windows ({c.critical_sequences:,} critical, {c.open_space_sequences:,} open-space), "
-              f"{c.scans:,} scans, {c.critical_obstacles:,} critical and {c.random_obstacles:,} random obstacles")
-    out.print(f"{len(rows)} files, {stored / 1e6:,.1f} MB stored ({raw / max(stored, 1):.1f}x smaller than the raw arrays)")
+    out.print(
+        f"[bold]{dataset.url}[/]  version [bold]{info.version}[/]  format {info.format}  licence {info.licence}"
+    )
+    out.print(
+        f"fingerprint {info.fingerprint}  published {info.created_at:%Y-%m-%d %H:%M} UTC by lfhcp-data {info.package_version}"
+    )
+    out.print(
+        f"{c.sequences:,} sequences from {c.windows:,} windows ({c.critical_sequences:,} critical, {c.open_space_sequences:,} open-space), "
+        f"{c.scans:,} scans, {c.critical_obstacles:,} critical and {c.random_obstacles:,} random obstacles"
+    )
+    out.print(
+        f"{len(rows)} files, {stored / 1e6:,.1f} MB stored ({raw / max(stored, 1):.1f}x smaller than the raw arrays)"
+    )
     arrays = Table(title="dataset.zarr")
     for col in ("array", "dtype", "shape", "chunk", "shard"):
         arrays.add_column(col)

@@ -11,20 +11,29 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..errors import InputError
-from ..evaluate.artefact import evaluate_folder
-from ..evaluate.run import DYNABARN_LIKE
-from ..evaluate.summary import EvaluationSummary
-from .options import Workers, command, console
+from lfhcp_data.cli.options import Workers, command, console
+from lfhcp_data.errors import InputError
+from lfhcp_data.evaluate.artefact import evaluate_folder
+from lfhcp_data.evaluate.run import DYNABARN_LIKE
+from lfhcp_data.evaluate.summary import EvaluationSummary
 
 app = typer.Typer()
 
-PlannersArg = Annotated[list[str], typer.Argument(
-    help="Planners: straight, dwa, another registered name, an import path package.module:factory, or a folder train-planner wrote.",
-    show_default=False)]
-PlannerOptionOpt = Annotated[list[str] | None, typer.Option(
-    "--planner-option", help="[PLANNER:]KEY=VALUE, a keyword option of a planner's factory (values read as JSON when they parse); "
-    "PLANNER may be left out when one planner is not a folder (repeatable).")]
+PlannersArg = Annotated[
+    list[str],
+    typer.Argument(
+        help="Planners: straight, dwa, another registered name, an import path package.module:factory, or a folder train-planner wrote.",
+        show_default=False,
+    ),
+]
+PlannerOptionOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--planner-option",
+        help="[PLANNER:]KEY=VALUE, a keyword option of a planner's factory (values read as JSON when they parse); "
+        "PLANNER may be left out when one planner is not a folder (repeatable).",
+    ),
+]
 
 
 @app.command(name="evaluate")
@@ -32,11 +41,35 @@ PlannerOptionOpt = Annotated[list[str] | None, typer.Option(
 def evaluate_command(
     planners: PlannersArg,
     *,
-    out: Annotated[str, typer.Option("--out", help="Folder of the results (episodes, trajectories, summary, worlds, page, manifest).")],
-    worlds: Annotated[str, typer.Option("--worlds", help=f"{DYNABARN_LIKE} (the paper's 60 worlds, generated from --seed) or a worlds JSON file.")] = DYNABARN_LIKE,
-    trials: Annotated[int, typer.Option("--trials", min=1, help="Trials per world and planner (paper: 2).")] = 2,
-    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of the generated worlds and of each trial's obstacle start times.")] = 0,
-    safety: Annotated[bool, typer.Option("--safety/--no-safety", help="The deployment's safety check (stop, then back up) for learned planners.")] = True,
+    out: Annotated[
+        str,
+        typer.Option(
+            "--out", help="Folder of the results (episodes, trajectories, summary, worlds, page, manifest)."
+        ),
+    ],
+    worlds: Annotated[
+        str,
+        typer.Option(
+            "--worlds",
+            help=f"{DYNABARN_LIKE} (the paper's 60 worlds, generated from --seed) or a worlds JSON file.",
+        ),
+    ] = DYNABARN_LIKE,
+    trials: Annotated[
+        int, typer.Option("--trials", min=1, help="Trials per world and planner (paper: 2).")
+    ] = 2,
+    seed: Annotated[
+        int,
+        typer.Option(
+            "--seed", min=0, help="Seed of the generated worlds and of each trial's obstacle start times."
+        ),
+    ] = 0,
+    safety: Annotated[
+        bool,
+        typer.Option(
+            "--safety/--no-safety",
+            help="The deployment's safety check (stop, then back up) for learned planners.",
+        ),
+    ] = True,
     planner_option: PlannerOptionOpt = None,
     workers: Workers,
 ) -> None:
@@ -46,9 +79,21 @@ def evaluate_command(
     command twice is a no-op, any change (planner, worlds, settings) runs it again.
     """
     options = planner_options(planner_option or [], planners)
-    done = evaluate_folder(planners, out, worlds=worlds, trials=trials, seed=seed, safety=safety, workers=workers.n_workers,
-                           planner_options=options, console=console)
-    console.print(f"[green]✓[/] evaluate: {'done' if done.built else 'complete, skipped'} ({done.manifest.fingerprint[:12]}) -> {out}", highlight=False)
+    done = evaluate_folder(
+        planners,
+        out,
+        worlds=worlds,
+        trials=trials,
+        seed=seed,
+        safety=safety,
+        workers=workers.n_workers,
+        planner_options=options,
+        console=console,
+    )
+    console.print(
+        f"[green]✓[/] evaluate: {'done' if done.built else 'complete, skipped'} ({done.manifest.fingerprint[:12]}) -> {out}",
+        highlight=False,
+    )
     print_summary(Console(), done.summary)
 
 
@@ -61,11 +106,21 @@ def planner_options(items: list[str], planners: list[str]) -> dict[str, dict[str
         head, sep, raw = item.rpartition("=")
         planner, _, key = head.rpartition(":")
         if not sep or not key.isidentifier():
-            raise InputError("--planner-option", item, "not [PLANNER:]KEY=VALUE", "write e.g. --planner-option dwa:max_speed=1.0")
+            raise InputError(
+                "--planner-option",
+                item,
+                "not [PLANNER:]KEY=VALUE",
+                "write e.g. --planner-option dwa:max_speed=1.0",
+            )
         if not planner:
             named = [p for p in planners if ":" in p or not _is_folder(p)]
             if len(named) != 1:
-                raise InputError("--planner-option", item, f"{len(named)} planners could take it", "prefix the planner: --planner-option PLANNER:KEY=VALUE")
+                raise InputError(
+                    "--planner-option",
+                    item,
+                    f"{len(named)} planners could take it",
+                    "prefix the planner: --planner-option PLANNER:KEY=VALUE",
+                )
             planner = named[0]
         try:
             value = json.loads(raw)
@@ -81,12 +136,22 @@ def _is_folder(name: str) -> bool:
 
 def print_summary(out: Console, summary: EvaluationSummary) -> None:
     """One table: per planner and tier, success, collision and timeout rates (95 % intervals), time and score."""
-    table = Table(title=f"closed loop: {summary.worlds} worlds x {summary.trials} trials ({summary.worlds_source})")
+    table = Table(
+        title=f"closed loop: {summary.worlds} worlds x {summary.trials} trials ({summary.worlds_source})"
+    )
     for col in ("planner", "tier", "episodes", "success %", "collision %", "timeout %", "time s", "score"):
         table.add_column(col, justify="left" if col in ("planner", "tier") else "right")
     for planner in summary.planners:
         for g in planner.groups:
             rate = lambda r: f"{100 * r.rate:.1f} [{100 * r.low:.0f}, {100 * r.high:.0f}]"  # noqa: E731
-            table.add_row(planner.planner, g.group, str(g.episodes), rate(g.success), rate(g.collision), rate(g.timeout),
-                          "" if g.time_s.mean is None else f"{g.time_s.mean:.1f}", "" if g.score.mean is None else f"{g.score.mean:.3f}")
+            table.add_row(
+                planner.planner,
+                g.group,
+                str(g.episodes),
+                rate(g.success),
+                rate(g.collision),
+                rate(g.timeout),
+                "" if g.time_s.mean is None else f"{g.time_s.mean:.1f}",
+                "" if g.score.mean is None else f"{g.score.mean:.3f}",
+            )
     out.print(table)

@@ -29,27 +29,34 @@ from typing import Annotated, Any, TypeVar, cast, get_type_hints
 import typer
 from rich.console import Console
 
-from ..config.run_pipeline import ChosenPipeline, RunPipeline, choose_pipeline
-from ..errors import InputError, LfhcpError, RenamedKeyWarning
-from ..executors import ExecutorKind, check_executor
-from ..layout import RUN_PIPELINE
-from ..models.device import check_device_name, resolve_device
-from ..stages.options import RunOptions
-from ..stages.staleness import config_changes
-from ..store.location import configure_storage
-from ..store.run import RunDir
+from lfhcp_data.config.run_pipeline import ChosenPipeline, RunPipeline, choose_pipeline
+from lfhcp_data.errors import InputError, LfhcpError, RenamedKeyWarning
+from lfhcp_data.executors import ExecutorKind, check_executor
+from lfhcp_data.layout import RUN_PIPELINE
+from lfhcp_data.models.device import check_device_name, resolve_device
+from lfhcp_data.stages.options import RunOptions
+from lfhcp_data.stages.staleness import config_changes
+from lfhcp_data.store.location import configure_storage
+from lfhcp_data.store.run import RunDir
 
 console = Console(stderr=True)
 
 DEFAULT_RUN = "runs/default"
 DEFAULT_WORKERS = os.cpu_count() or 1
 #: --storage-option keys shown as given in recorded command lines; every other value is a secret.
-PUBLIC_STORAGE_KEYS = frozenset({"endpoint_url", "region_name", "anon", "use_ssl", "requester_pays", "version_aware"})
+PUBLIC_STORAGE_KEYS = frozenset(
+    {"endpoint_url", "region_name", "anon", "use_ssl", "requester_pays", "version_aware"}
+)
 
-StorageOpt = Annotated[list[str] | None, typer.Option(
-    "--storage-option", help="fsspec option KEY=VALUE for every URL of the command (the run store, datasets, destinations), "
-    "e.g. endpoint_url=http://127.0.0.1:9000 (repeatable). Values reach the filesystems through fsspec's configuration, "
-    "never a manifest, a log or a task.")]
+StorageOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--storage-option",
+        help="fsspec option KEY=VALUE for every URL of the command (the run store, datasets, destinations), "
+        "e.g. endpoint_url=http://127.0.0.1:9000 (repeatable). Values reach the filesystems through fsspec's configuration, "
+        "never a manifest, a log or a task.",
+    ),
+]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for scripts instead of tables.")]
 
 
@@ -126,12 +133,20 @@ class PipelineChoice:
     def resolve(self, run: RunDir, announce: bool = True) -> ChosenPipeline:
         """The pipeline this command uses on ``run``; with ``announce``, say which keys differ from the
         run's record before anything is written."""
-        chosen = choose_pipeline(run.pipeline_record(), str(run.root / RUN_PIPELINE), self.pipeline, self.overrides)
+        chosen = choose_pipeline(
+            run.pipeline_record(), str(run.root / RUN_PIPELINE), self.pipeline, self.overrides
+        )
         if announce and chosen.differs and chosen.recorded is not None:
             changes = config_changes(chosen.recorded.config, chosen.pipeline.config.model_dump(mode="json"))
-            shown = "; ".join(f"{c.key} {c.old!r} -> {c.new!r}" for c in changes[:8]) + (f"; and {len(changes) - 8} more" if len(changes) > 8 else "")
-            console.print(f"[yellow]note:[/] run {run.root} was made with pipeline {_described(chosen.recorded)}; this command uses "
-                          f"{_described(RunPipeline.of(chosen.pipeline))}, which differs in {len(changes)} key(s): {shown}", highlight=False, soft_wrap=True)
+            shown = "; ".join(f"{c.key} {c.old!r} -> {c.new!r}" for c in changes[:8]) + (
+                f"; and {len(changes) - 8} more" if len(changes) > 8 else ""
+            )
+            console.print(
+                f"[yellow]note:[/] run {run.root} was made with pipeline {_described(chosen.recorded)}; this command uses "
+                f"{_described(RunPipeline.of(chosen.pipeline))}, which differs in {len(changes)} key(s): {shown}",
+                highlight=False,
+                soft_wrap=True,
+            )
         return chosen
 
 
@@ -168,8 +183,13 @@ class Device:
     device_name: str
 
 
-def run_options(wait: Wait, workers: Workers | None = None, cluster: Cluster | None = None, device: Device | None = None,
-                **extra: Any) -> RunOptions:
+def run_options(
+    wait: Wait,
+    workers: Workers | None = None,
+    cluster: Cluster | None = None,
+    device: Device | None = None,
+    **extra: Any,
+) -> RunOptions:
     """Run options with the CLI's console from the groups a command takes (the others at their defaults);
     a device or executor that cannot work fails here, before any stage runs."""
     values: dict[str, Any] = {"wait_s": wait.wait_s, **extra}
@@ -196,27 +216,129 @@ def _param(name: str, annotation: Any, default: Any) -> inspect.Parameter:
 
 #: Each group: its CLI parameters (name, annotated type, default) and how their values make the group.
 GROUPS: dict[type, tuple[list[inspect.Parameter], Callable[..., Any]]] = {
-    Storage: ([_param("storage_option", StorageOpt, None)], lambda storage_option: Storage(key_values(storage_option))),
-    RunStore: ([
-        _param("run", Annotated[str, typer.Option("--run", help="Run store holding one folder per stage: a folder, or an fsspec URL every worker can reach (s3://bucket/runs/x).")], DEFAULT_RUN),
-        _param("storage_option", StorageOpt, None),
-    ], lambda run, storage_option: RunStore(run, key_values(storage_option))),
-    PipelineChoice: ([
-        _param("pipeline", Annotated[str | None, typer.Option("--pipeline", help="Pipeline TOML: a name (lfhcp-data pipelines lists them) or a path. "
-                                                                "Default: the one the run was made with, else quick.", show_default=False)], None),
-        _param("set_", Annotated[list[str] | None, typer.Option("--set", help="Override one parameter, e.g. --set window.stride=1 (repeatable).")], None),
-    ], lambda pipeline, set_: PipelineChoice(pipeline, tuple(set_ or ()))),
-    Wait: ([_param("wait_s", Annotated[float, typer.Option("--wait", min=0, help="Seconds to wait if another process holds the run.")], 0.0)],
-           Wait),
-    Workers: ([_param("n_workers", Annotated[int, typer.Option("--workers", min=1, help="Worker processes for parallel tasks.", show_default="all cores")],
-                      DEFAULT_WORKERS)], Workers),
-    Cluster: ([
-        _param("executor_kind", Annotated[ExecutorKind, typer.Option("--executor", help="Where parallel tasks run: local processes, a running Dask "
-                                                                 "cluster (with --scheduler), or a Dask LocalCluster of --workers workers on 127.0.0.1.")], "local"),
-        _param("scheduler_address", Annotated[str | None, typer.Option("--scheduler", help="The Dask scheduler of --executor dask: tcp://HOST:PORT, or a scheduler file.")], None),
-    ], Cluster),
-    Device: ([_param("device_name", Annotated[str, typer.Option("--device", help="Torch device of training and decoding: cpu, cuda or cuda:N.")], "cpu")],
-             Device),
+    Storage: (
+        [_param("storage_option", StorageOpt, None)],
+        lambda storage_option: Storage(key_values(storage_option)),
+    ),
+    RunStore: (
+        [
+            _param(
+                "run",
+                Annotated[
+                    str,
+                    typer.Option(
+                        "--run",
+                        help="Run store holding one folder per stage: a folder, or an fsspec URL every worker can reach (s3://bucket/runs/x).",
+                    ),
+                ],
+                DEFAULT_RUN,
+            ),
+            _param("storage_option", StorageOpt, None),
+        ],
+        lambda run, storage_option: RunStore(run, key_values(storage_option)),
+    ),
+    PipelineChoice: (
+        [
+            _param(
+                "pipeline",
+                Annotated[
+                    str | None,
+                    typer.Option(
+                        "--pipeline",
+                        help="Pipeline TOML: a name (lfhcp-data pipelines lists them) or a path. "
+                        "Default: the one the run was made with, else quick.",
+                        show_default=False,
+                    ),
+                ],
+                None,
+            ),
+            _param(
+                "set_",
+                Annotated[
+                    list[str] | None,
+                    typer.Option(
+                        "--set", help="Override one parameter, e.g. --set window.stride=1 (repeatable)."
+                    ),
+                ],
+                None,
+            ),
+        ],
+        lambda pipeline, set_: PipelineChoice(pipeline, tuple(set_ or ())),
+    ),
+    Wait: (
+        [
+            _param(
+                "wait_s",
+                Annotated[
+                    float,
+                    typer.Option("--wait", min=0, help="Seconds to wait if another process holds the run."),
+                ],
+                0.0,
+            )
+        ],
+        Wait,
+    ),
+    Workers: (
+        [
+            _param(
+                "n_workers",
+                Annotated[
+                    int,
+                    typer.Option(
+                        "--workers",
+                        min=1,
+                        help="Worker processes for parallel tasks.",
+                        show_default="all cores",
+                    ),
+                ],
+                DEFAULT_WORKERS,
+            )
+        ],
+        Workers,
+    ),
+    Cluster: (
+        [
+            _param(
+                "executor_kind",
+                Annotated[
+                    ExecutorKind,
+                    typer.Option(
+                        "--executor",
+                        help="Where parallel tasks run: local processes, a running Dask "
+                        "cluster (with --scheduler), or a Dask LocalCluster of --workers workers on 127.0.0.1.",
+                    ),
+                ],
+                "local",
+            ),
+            _param(
+                "scheduler_address",
+                Annotated[
+                    str | None,
+                    typer.Option(
+                        "--scheduler",
+                        help="The Dask scheduler of --executor dask: tcp://HOST:PORT, or a scheduler file.",
+                    ),
+                ],
+                None,
+            ),
+        ],
+        Cluster,
+    ),
+    Device: (
+        [
+            _param(
+                "device_name",
+                Annotated[
+                    str,
+                    typer.Option(
+                        "--device", help="Torch device of training and decoding: cpu, cuda or cuda:N."
+                    ),
+                ],
+                "cpu",
+            )
+        ],
+        Device,
+    ),
 }
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -238,7 +360,14 @@ def plain_text(doc: str) -> str:
 _default_showwarning = warnings.showwarning
 
 
-def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int, file: Any = None, line: str | None = None) -> None:
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
     """Our own warnings as one yellow line on the console (no source line); any other as Python shows it."""
     if issubclass(category, RenamedKeyWarning):
         console.print(f"[yellow]warning:[/] {message}", highlight=False, soft_wrap=True)
@@ -251,9 +380,15 @@ def command(func: F, groups: Mapping[str, type] | None = None) -> F:
     name -> group, passed as keywords to a ``**kwargs`` function), report LfhcpErrors as one red line
     (exit 1), and give Typer its docstring as plain text."""
     hints = get_type_hints(func, include_extras=True)
-    own = {name: p for name, p in inspect.signature(func).parameters.items() if p.kind is not inspect.Parameter.VAR_KEYWORD}
+    own = {
+        name: p
+        for name, p in inspect.signature(func).parameters.items()
+        if p.kind is not inspect.Parameter.VAR_KEYWORD
+    }
     wanted = {name: hints[name] for name in own if hints.get(name) in GROUPS} | dict(groups or {})
-    params = [p.replace(annotation=hints.get(name, p.annotation)) for name, p in own.items() if name not in wanted]
+    params = [
+        p.replace(annotation=hints.get(name, p.annotation)) for name, p in own.items() if name not in wanted
+    ]
     for group in wanted.values():
         params += GROUPS[group][0]
 

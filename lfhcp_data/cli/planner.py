@@ -7,12 +7,12 @@ from typing import Annotated
 
 import typer
 
-from ..config.pipeline import DEFAULT_PIPELINE, load_pipeline
-from ..dataset.publish import run_dataset
-from ..dataset.reader import Dataset
-from ..planner.artefact import planner_folder
-from ..store.run import RunDir
-from .options import Device, PipelineChoice, Storage, checked_device, command, console
+from lfhcp_data.cli.options import Device, PipelineChoice, Storage, checked_device, command, console
+from lfhcp_data.config.pipeline import DEFAULT_PIPELINE, load_pipeline
+from lfhcp_data.dataset.publish import run_dataset
+from lfhcp_data.dataset.reader import Dataset
+from lfhcp_data.planner.artefact import planner_folder
+from lfhcp_data.store.run import RunDir
 
 app = typer.Typer()
 
@@ -20,10 +20,28 @@ app = typer.Typer()
 @app.command(name="train-planner")
 @command
 def train_planner_command(
-    datasets: Annotated[list[str] | None, typer.Argument(help="Published datasets (folders or fsspec URLs), mixed as planner.dataset_weights says.", show_default=False)] = None,
+    datasets: Annotated[
+        list[str] | None,
+        typer.Argument(
+            help="Published datasets (folders or fsspec URLs), mixed as planner.dataset_weights says.",
+            show_default=False,
+        ),
+    ] = None,
     *,
-    out: Annotated[str, typer.Option("--out", help="The planner folder (local): weights, config, training log, metrics, card, manifest.")],
-    run: Annotated[str | None, typer.Option("--run", help="Also train on this run's rendered dataset (unpublished); its pipeline's [planner] table is the default.")] = None,
+    out: Annotated[
+        str,
+        typer.Option(
+            "--out",
+            help="The planner folder (local): weights, config, training log, metrics, card, manifest.",
+        ),
+    ],
+    run: Annotated[
+        str | None,
+        typer.Option(
+            "--run",
+            help="Also train on this run's rendered dataset (unpublished); its pipeline's [planner] table is the default.",
+        ),
+    ] = None,
     device: Device,
     choice: PipelineChoice,
     storage: Storage,
@@ -44,4 +62,7 @@ def train_planner_command(
         config = load_pipeline(choice.pipeline or DEFAULT_PIPELINE, choice.overrides).config.planner
 
     manifest, built = planner_folder(sources, out, config, device=device.device_name, console=console)
-    console.print(f"[green]✓[/] train-planner: {'done' if built else 'complete, skipped'} ({manifest.fingerprint[:12]}) -> {out}", highlight=False)
+    console.print(
+        f"[green]✓[/] train-planner: {'done' if built else 'complete, skipped'} ({manifest.fingerprint[:12]}) -> {out}",
+        highlight=False,
+    )

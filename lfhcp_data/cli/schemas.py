@@ -15,17 +15,17 @@ from typing import Annotated, Any
 import pyarrow as pa
 import typer
 
-from ..config.pipeline import PipelineConfig
-from ..dataset.format import MANIFEST_SCHEMA, SAMPLES_SCHEMA
-from ..dataset.info import DatasetInfo
-from ..evaluate.results import EPISODES_SCHEMA, TRAJECTORIES_SCHEMA
-from ..evaluate.summary import EvaluationSummary
-from ..evaluate.worlds import WorldsFile
-from ..layout import EVALUATION_EPISODES, EVALUATION_TRAJECTORIES
-from ..stages.coverage.document import COVERAGE_SCHEMA, Coverage
-from ..stages.ingest import ODOMETRY_TABLE_SCHEMA
-from ..stages.window import INDEX_SCHEMA
-from ..store.manifest import StageManifest
+from lfhcp_data.config.pipeline import PipelineConfig
+from lfhcp_data.dataset.format import MANIFEST_SCHEMA, SAMPLES_SCHEMA
+from lfhcp_data.dataset.info import DatasetInfo
+from lfhcp_data.evaluate.results import EPISODES_SCHEMA, TRAJECTORIES_SCHEMA
+from lfhcp_data.evaluate.summary import EvaluationSummary
+from lfhcp_data.evaluate.worlds import WorldsFile
+from lfhcp_data.layout import EVALUATION_EPISODES, EVALUATION_TRAJECTORIES
+from lfhcp_data.stages.coverage.document import COVERAGE_SCHEMA, Coverage
+from lfhcp_data.stages.ingest import ODOMETRY_TABLE_SCHEMA
+from lfhcp_data.stages.window import INDEX_SCHEMA
+from lfhcp_data.store.manifest import StageManifest
 
 app = typer.Typer()
 
@@ -58,7 +58,9 @@ def _exports() -> dict[str, Callable[[], dict[str, Any]]]:
         "worlds.schema.json": WorldsFile.model_json_schema,
         "evaluation-summary.schema.json": EvaluationSummary.model_json_schema,
         "evaluation-episodes.schema.json": lambda: arrow_schema_json(EPISODES_SCHEMA, EVALUATION_EPISODES),
-        "evaluation-trajectories.schema.json": lambda: arrow_schema_json(TRAJECTORIES_SCHEMA, EVALUATION_TRAJECTORIES),
+        "evaluation-trajectories.schema.json": lambda: arrow_schema_json(
+            TRAJECTORIES_SCHEMA, EVALUATION_TRAJECTORIES
+        ),
     }
 
 
@@ -78,7 +80,14 @@ def write_all(folder: Path) -> list[Path]:
 
 
 @app.command()
-def schemas(folder: Annotated[Path | None, typer.Argument(help="Where to write every schema; without it, list the shipped ones.", show_default=False)] = None) -> None:
+def schemas(
+    folder: Annotated[
+        Path | None,
+        typer.Argument(
+            help="Where to write every schema; without it, list the shipped ones.", show_default=False
+        ),
+    ] = None,
+) -> None:
     """The JSON Schemas of manifests, configuration, tables and documents: list them, or write them to FOLDER."""
     if folder is None:
         for entry in sorted(shipped_schemas().iterdir(), key=lambda e: e.name):

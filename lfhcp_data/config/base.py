@@ -15,4 +15,6 @@ class StrictModel(BaseModel):
     Tuple-valued fields declare ``strict=False`` so that TOML and JSON arrays (lists) fill them.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, strict=True, allow_inf_nan=False)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, validate_default=True, strict=True, allow_inf_nan=False
+    )

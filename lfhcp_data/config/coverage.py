@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from pydantic import Field, field_validator, model_validator
 
-from ..kernels.coverage.bins import TABLE_I
-from .base import StrictModel
+from lfhcp_data.config.base import StrictModel
+from lfhcp_data.kernels.coverage.bins import TABLE_I
 
 
 class ComponentBins(StrictModel):
@@ -25,7 +25,9 @@ class ComponentBins(StrictModel):
         if not self.high > self.low:
             raise ValueError(f"high ({self.high}) must exceed low ({self.low})")
         if (self.high - self.low) / self.resolution > 100_000:
-            raise ValueError(f"{(self.high - self.low) / self.resolution:.0f} bins is more than 100,000 per component")
+            raise ValueError(
+                f"{(self.high - self.low) / self.resolution:.0f} bins is more than 100,000 per component"
+            )
         return self
 
 
@@ -64,16 +66,30 @@ class CoverageConfig(StrictModel):
         default_factory=lambda: [1, 2, 5, 10, 20, 50],
         description="S of the samples-vs-coverage curve (sample ids below S); those below the dataset's S2 are kept and S2 is added.",
     )
-    pairs: bool = Field(True, description="Also score the (r, theta) of the two nearest critical obstacles at each step (multi-obstacle coverage).")
-    random_obstacles: bool = Field(True, description="Also score the random (augmentation) obstacles, separately from the headline.")
-    authors_grid: bool = Field(True, description="Also score on the authors' notebook grid (19 x 73 x 11 x 73 bins over r, theta, s, psi for Table I; visualization/coverage_metric.ipynb), in the robot frame.")
-    authors_frame: bool = Field(True, description=(
-        "Also score the authors'-frame diagnostic, the likeliest way the paper's Table II was computed (the public DCS function is unpublished): theta and psi turned by each window's world "
-        "base yaw, as the public renderer's coverage inputs were (sd_psi saved before the base yaw is removed, LfD_2D/render_demo_2D_mpi.py:317-321), "
-        "on the authors' grid, over every 4th accepted window (render_demo_2D_mpi.py:32, 899) and sample ids below 50 (the paper's S2). Not a "
-        "robot-frame DCS. Needs the run's window and filter stages: a published dataset reports it as null, with the reason."))
+    pairs: bool = Field(
+        True,
+        description="Also score the (r, theta) of the two nearest critical obstacles at each step (multi-obstacle coverage).",
+    )
+    random_obstacles: bool = Field(
+        True, description="Also score the random (augmentation) obstacles, separately from the headline."
+    )
+    authors_grid: bool = Field(
+        True,
+        description="Also score on the authors' notebook grid (19 x 73 x 11 x 73 bins over r, theta, s, psi for Table I; visualization/coverage_metric.ipynb), in the robot frame.",
+    )
+    authors_frame: bool = Field(
+        True,
+        description=(
+            "Also score the authors'-frame diagnostic, the likeliest way the paper's Table II was computed (the public DCS function is unpublished): theta and psi turned by each window's world "
+            "base yaw, as the public renderer's coverage inputs were (sd_psi saved before the base yaw is removed, LfD_2D/render_demo_2D_mpi.py:317-321), "
+            "on the authors' grid, over every 4th accepted window (render_demo_2D_mpi.py:32, 899) and sample ids below 50 (the paper's S2). Not a "
+            "robot-frame DCS. Needs the run's window and filter stages: a published dataset reports it as null, with the reason."
+        ),
+    )
     sequences_per_task: int | None = Field(
-        None, ge=1, le=1_000_000,
+        None,
+        ge=1,
+        le=1_000_000,
         description="Sequences read per parallel task (sequences); None = one dataset shard. Never changes the result.",
     )
 
@@ -81,5 +97,7 @@ class CoverageConfig(StrictModel):
     @classmethod
     def _counts(cls, value: list[int]) -> list[int]:
         if not value or any(s < 1 for s in value) or sorted(set(value)) != value:
-            raise ValueError("curve_samples must be positive sample counts in increasing order, without repeats")
+            raise ValueError(
+                "curve_samples must be positive sample counts in increasing order, without repeats"
+            )
         return value

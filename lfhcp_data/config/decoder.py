@@ -12,9 +12,9 @@ from typing import Any
 
 from pydantic import Field, field_validator
 
-from ..kernels.bspline import KNOT_DT as KNOT_DT_S
-from ..kernels.decoder.params import DecoderParams
-from .base import StrictModel
+from lfhcp_data.config.base import StrictModel
+from lfhcp_data.kernels.bspline import KNOT_DT as KNOT_DT_S
+from lfhcp_data.kernels.decoder.params import DecoderParams
 
 DEFAULT = DecoderParams()
 
@@ -28,7 +28,9 @@ class DecoderConfig(StrictModel):
         description="ls: weight of sum(acc^2 + jerk^2), the raw 2nd and 3rd differences of the control points (1/m^2).",
     )
     collision_weight: float = Field(
-        DEFAULT.collision_weight, ge=0.0, description="lc: weight of the squared collision hinges, in m (1/m^2)."
+        DEFAULT.collision_weight,
+        ge=0.0,
+        description="lc: weight of the squared collision hinges, in m (1/m^2).",
     )
     feasibility_weight: float = Field(
         DEFAULT.feasibility_weight,
@@ -38,10 +40,16 @@ class DecoderConfig(StrictModel):
             "(a dimensionless multiplier, the public code's lambda_feasibility)."
         ),
     )
-    max_velocity: float = Field(DEFAULT.max_velocity, ge=0.0, description="vmax: per-axis velocity limit (m/s).")
-    max_acceleration: float = Field(DEFAULT.max_acceleration, ge=0.0, description="amax: per-axis acceleration limit (m/s^2).")
+    max_velocity: float = Field(
+        DEFAULT.max_velocity, ge=0.0, description="vmax: per-axis velocity limit (m/s)."
+    )
+    max_acceleration: float = Field(
+        DEFAULT.max_acceleration, ge=0.0, description="amax: per-axis acceleration limit (m/s^2)."
+    )
     clearance: float = Field(
-        DEFAULT.clearance, ge=0.0, description="Distance kept from an obstacle's surface, also widening the activation test (m)."
+        DEFAULT.clearance,
+        ge=0.0,
+        description="Distance kept from an obstacle's surface, also widening the activation test (m).",
     )
     knot_dt: float = Field(
         KNOT_DT_S,
@@ -54,7 +62,10 @@ class DecoderConfig(StrictModel):
         ),
     )
     max_iterations: int = Field(
-        DEFAULT.max_iterations, ge=1, le=10_000, description="Newton steps before a sample falls back to the obstacle-free plan (steps)."
+        DEFAULT.max_iterations,
+        ge=1,
+        le=10_000,
+        description="Newton steps before a sample falls back to the obstacle-free plan (steps).",
     )
     undamped_steps: int = Field(
         DEFAULT.undamped_steps,
@@ -74,9 +85,16 @@ class DecoderConfig(StrictModel):
     def params(self) -> DecoderParams:
         """The kernel's parameters of this configuration."""
         return DecoderParams(
-            smoothness_weight=self.smoothness_weight, collision_weight=self.collision_weight, feasibility_weight=self.feasibility_weight,
-            max_velocity=self.max_velocity, max_acceleration=self.max_acceleration, clearance=self.clearance, knot_dt=self.knot_dt,
-            max_iterations=self.max_iterations, undamped_steps=self.undamped_steps, step_tolerance=self.step_tolerance,
+            smoothness_weight=self.smoothness_weight,
+            collision_weight=self.collision_weight,
+            feasibility_weight=self.feasibility_weight,
+            max_velocity=self.max_velocity,
+            max_acceleration=self.max_acceleration,
+            clearance=self.clearance,
+            knot_dt=self.knot_dt,
+            max_iterations=self.max_iterations,
+            undamped_steps=self.undamped_steps,
+            step_tolerance=self.step_tolerance,
         )
 
     @field_validator("knot_dt", mode="before")

@@ -17,7 +17,9 @@ class SyntheticConfig(StrictModel):
     first-order lag under acceleration limits.
     """
 
-    seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the random goals, speeds and stops (integer).")
+    seed: int = Field(
+        0, ge=0, le=MAX_SEED, description="Seed of the random goals, speeds and stops (integer)."
+    )
     duration_s: float = Field(
         120.0, gt=0, le=86_400, description="Length of the recording, s (120 s = 6,000 steps at 50 Hz)."
     )
@@ -63,7 +65,9 @@ class SyntheticConfig(StrictModel):
             ("stop_min_s", "stop_max_s"),
         ):
             if getattr(self, low) > getattr(self, high):
-                raise ValueError(f"{low} ({getattr(self, low)}) must not exceed {high} ({getattr(self, high)})")
+                raise ValueError(
+                    f"{low} ({getattr(self, low)}) must not exceed {high} ({getattr(self, high)})"
+                )
         if self.cruise_speed_max > self.max_speed:
             raise ValueError(
                 f"cruise_speed_max ({self.cruise_speed_max}) must not exceed max_speed ({self.max_speed})"
@@ -81,10 +85,18 @@ class PhysicalLimits(StrictModel):
     """
 
     max_position: float = Field(1e7, gt=0, le=1e9, description="Largest |x|, |y| or |z| of a position (m).")
-    max_speed: float = Field(10.0, gt=0, le=1e4, description="Largest norm of a linear velocity (m/s; Jackal 2.0).")
-    max_angular_rate: float = Field(20.0, gt=0, le=1e4, description="Largest norm of an angular velocity (rad/s; Jackal about 4).")
-    max_command_speed: float = Field(10.0, gt=0, le=1e4, description="Largest |commanded linear velocity| (m/s).")
-    max_command_angular_rate: float = Field(20.0, gt=0, le=1e4, description="Largest |commanded angular velocity| (rad/s).")
+    max_speed: float = Field(
+        10.0, gt=0, le=1e4, description="Largest norm of a linear velocity (m/s; Jackal 2.0)."
+    )
+    max_angular_rate: float = Field(
+        20.0, gt=0, le=1e4, description="Largest norm of an angular velocity (rad/s; Jackal about 4)."
+    )
+    max_command_speed: float = Field(
+        10.0, gt=0, le=1e4, description="Largest |commanded linear velocity| (m/s)."
+    )
+    max_command_angular_rate: float = Field(
+        20.0, gt=0, le=1e4, description="Largest |commanded angular velocity| (rad/s)."
+    )
 
 
 class IngestConfig(StrictModel):
@@ -147,7 +159,9 @@ class IngestConfig(StrictModel):
     synthetic: SyntheticConfig = Field(
         default_factory=SyntheticConfig, description="The simulated robot of the synthetic source."
     )
-    limits: PhysicalLimits = Field(default_factory=PhysicalLimits, description="Physical bounds every recording's values must keep.")
+    limits: PhysicalLimits = Field(
+        default_factory=PhysicalLimits, description="Physical bounds every recording's values must keep."
+    )
 
     @model_validator(mode="after")
     def _gap_covers_a_period(self) -> IngestConfig:

@@ -22,17 +22,17 @@ from typing import Any
 from pydantic import BaseModel, Field, ValidationError
 from pydantic.fields import FieldInfo
 
-from ..errors import InputError, RenamedKeyWarning
-from .base import StrictModel
-from .coverage import CoverageConfig
-from .filter import FilterConfig
-from .hallucinate import HallucinateConfig
-from .ingest import IngestConfig
-from .planner import PlannerConfig
-from .render import RenderConfig
-from .report import ReportConfig
-from .sample import SampleConfig
-from .window import WindowConfig
+from lfhcp_data.config.base import StrictModel
+from lfhcp_data.config.coverage import CoverageConfig
+from lfhcp_data.config.filter import FilterConfig
+from lfhcp_data.config.hallucinate import HallucinateConfig
+from lfhcp_data.config.ingest import IngestConfig
+from lfhcp_data.config.planner import PlannerConfig
+from lfhcp_data.config.render import RenderConfig
+from lfhcp_data.config.report import ReportConfig
+from lfhcp_data.config.sample import SampleConfig
+from lfhcp_data.config.window import WindowConfig
+from lfhcp_data.errors import InputError, RenamedKeyWarning
 
 DEFAULT_PIPELINE = "quick"
 #: Keys renamed since an earlier release, (table, old name) -> new name. The old name is still read
@@ -52,13 +52,27 @@ class PipelineConfig(StrictModel):
 
     ingest: IngestConfig = Field(default_factory=IngestConfig, description="Odometry ingest and resampling.")
     window: WindowConfig = Field(default_factory=WindowConfig, description="Windowing of plans.")
-    hallucinate: HallucinateConfig = Field(default_factory=HallucinateConfig, description="Training of the hallucination network h_psi.")
-    filter: FilterConfig = Field(default_factory=FilterConfig, description="Critical-point sampling, selection and filtering.")
-    sample: SampleConfig = Field(default_factory=SampleConfig, description="Obstacle trajectories through the critical points, and augmentation.")
-    render: RenderConfig = Field(default_factory=RenderConfig, description="LiDAR rendering into dataset format v1.")
-    coverage: CoverageConfig = Field(default_factory=CoverageConfig, description="Dataset Coverage Score: bins, curve and extra scores.")
+    hallucinate: HallucinateConfig = Field(
+        default_factory=HallucinateConfig, description="Training of the hallucination network h_psi."
+    )
+    filter: FilterConfig = Field(
+        default_factory=FilterConfig, description="Critical-point sampling, selection and filtering."
+    )
+    sample: SampleConfig = Field(
+        default_factory=SampleConfig,
+        description="Obstacle trajectories through the critical points, and augmentation.",
+    )
+    render: RenderConfig = Field(
+        default_factory=RenderConfig, description="LiDAR rendering into dataset format v1."
+    )
+    coverage: CoverageConfig = Field(
+        default_factory=CoverageConfig, description="Dataset Coverage Score: bins, curve and extra scores."
+    )
     report: ReportConfig = Field(default_factory=ReportConfig, description="The self-contained HTML report.")
-    planner: PlannerConfig = Field(default_factory=PlannerConfig, description="train-planner: the transformer planner trained on a dataset (not a stage of the run; no stage's fingerprint covers it).")
+    planner: PlannerConfig = Field(
+        default_factory=PlannerConfig,
+        description="train-planner: the transformer planner trained on a dataset (not a stage of the run; no stage's fingerprint covers it).",
+    )
 
 
 @dataclass(frozen=True)
@@ -72,7 +86,11 @@ class Pipeline:
 
 def pipeline_names() -> list[str]:
     """The names of the pipelines shipped with the package, sorted."""
-    return sorted(entry.name.removesuffix(".toml") for entry in shipped_pipelines().iterdir() if entry.name.endswith(".toml"))
+    return sorted(
+        entry.name.removesuffix(".toml")
+        for entry in shipped_pipelines().iterdir()
+        if entry.name.endswith(".toml")
+    )
 
 
 def pipeline_text(name_or_path: str | Path) -> tuple[str, str]:
@@ -80,11 +98,21 @@ def pipeline_text(name_or_path: str | Path) -> tuple[str, str]:
     candidate = Path(name_or_path)
     if candidate.suffix == ".toml" or candidate.exists():
         if not candidate.is_file():
-            raise InputError(str(candidate), "--pipeline", "no such pipeline file", f"give a path to a .toml file or a name: {', '.join(pipeline_names())}")
+            raise InputError(
+                str(candidate),
+                "--pipeline",
+                "no such pipeline file",
+                f"give a path to a .toml file or a name: {', '.join(pipeline_names())}",
+            )
         return _decode(candidate.read_bytes(), str(candidate)), str(candidate)
     shipped = shipped_pipelines() / f"{name_or_path}.toml"
     if not shipped.is_file():
-        raise InputError(str(name_or_path), "--pipeline", "unknown pipeline name", f"use one of: {', '.join(pipeline_names())}, or a path to a .toml file")
+        raise InputError(
+            str(name_or_path),
+            "--pipeline",
+            "unknown pipeline name",
+            f"use one of: {', '.join(pipeline_names())}, or a path to a .toml file",
+        )
     return _decode(shipped.read_bytes(), f"{name_or_path}.toml"), f"{name_or_path}.toml"
 
 
@@ -92,7 +120,9 @@ def _decode(data: bytes, label: str) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise InputError(label, "encoding", f"not UTF-8 text (byte {exc.start})", "save the pipeline file as UTF-8") from None
+        raise InputError(
+            label, "encoding", f"not UTF-8 text (byte {exc.start})", "save the pipeline file as UTF-8"
+        ) from None
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -103,7 +133,12 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     key, sep, raw = text.partition("=")
     path = [part.strip() for part in key.split(".")]
     if not sep or len(path) < 2 or not all(path):
-        raise InputError("--set", text, "an override must look like stage.key=value", "write for example --set window.stride=1")
+        raise InputError(
+            "--set",
+            text,
+            "an override must look like stage.key=value",
+            "write for example --set window.stride=1",
+        )
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
@@ -119,7 +154,9 @@ def load_pipeline(name_or_path: str | Path = DEFAULT_PIPELINE, overrides: Sequen
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(label, "toml", f"not valid TOML ({exc})", "fix the syntax at the line shown") from None
+        raise InputError(
+            label, "toml", f"not valid TOML ({exc})", "fix the syntax at the line shown"
+        ) from None
     base = validate_pipeline(raw, label)
     return Pipeline(str(name_or_path), tuple(overrides), apply_overrides(base, overrides))
 
@@ -142,7 +179,9 @@ def _set_nested(table: dict[str, Any], path: list[str], value: Any, origin: str)
     for part in path[:-1]:
         node = table.setdefault(part, {})
         if not isinstance(node, dict):
-            raise InputError("--set", origin, f"{part} is a value, not a table", "override a key inside a table")
+            raise InputError(
+                "--set", origin, f"{part} is a value, not a table", "override a key inside a table"
+            )
         table = node
     table[path[-1]] = value
 
@@ -157,8 +196,13 @@ def _current_path(path: list[str], origin: str) -> list[str]:
 
 
 def _warn_renamed(origin: str, table: str, old: str, new: str) -> None:
-    warnings.warn(RenamedKeyWarning(f"{origin}: {table}.{old} is now called {table}.{new}; the old name still works but will be "
-                                    f"removed in a later release. Fix: write {table}.{new}"), stacklevel=3)
+    warnings.warn(
+        RenamedKeyWarning(
+            f"{origin}: {table}.{old} is now called {table}.{new}; the old name still works but will be "
+            f"removed in a later release. Fix: write {table}.{new}"
+        ),
+        stacklevel=3,
+    )
 
 
 def _renamed(raw: Mapping[str, Any], label: str) -> Mapping[str, Any]:
@@ -168,13 +212,20 @@ def _renamed(raw: Mapping[str, Any], label: str) -> Mapping[str, Any]:
         if not isinstance(section, Mapping) or old not in section:
             continue
         if new in section:
-            raise InputError(label, f"{table}.{old}", f"is the old name of {table}.{new}, and both are given", f"keep {table}.{new} only")
+            raise InputError(
+                label,
+                f"{table}.{old}",
+                f"is the old name of {table}.{new}, and both are given",
+                f"keep {table}.{new} only",
+            )
         _warn_renamed(label, table, old, new)
         raw = {**raw, table: {(new if key == old else key): value for key, value in section.items()}}
     return raw
 
 
-def validate_pipeline(raw: Mapping[str, Any], label: str, origins: Mapping[tuple[str, ...], str] | None = None) -> PipelineConfig:
+def validate_pipeline(
+    raw: Mapping[str, Any], label: str, origins: Mapping[tuple[str, ...], str] | None = None
+) -> PipelineConfig:
     """The configuration of ``raw`` (nested dicts), or an InputError naming the file ``label`` (or,
     for a key set by an override, that ``--set``: ``origins`` maps key paths to them) and the key:
     an unknown key with the nearest valid one, a bad value with the field's meaning and range."""
@@ -185,13 +236,30 @@ def validate_pipeline(raw: Mapping[str, Any], label: str, origins: Mapping[tuple
     except ValidationError as exc:
         err = exc.errors()[0]
         loc = [str(p) for p in err["loc"]]
-        origin = next((o for key, o in origins.items() if tuple(loc[: len(key)]) == key or tuple(key[: len(loc)]) == tuple(loc)), label)
+        origin = next(
+            (
+                o
+                for key, o in origins.items()
+                if tuple(loc[: len(key)]) == key or tuple(key[: len(loc)]) == tuple(loc)
+            ),
+            label,
+        )
         parent = _model_at(PipelineConfig, loc[:-1])
         if err["type"] == "extra_forbidden":
-            raise InputError(origin, ".".join(loc), "unknown key", _spelling_fix(loc, sorted(parent.model_fields) if parent else [])) from None
+            raise InputError(
+                origin,
+                ".".join(loc),
+                "unknown key",
+                _spelling_fix(loc, sorted(parent.model_fields) if parent else []),
+            ) from None
         field = parent.model_fields.get(loc[-1]) if parent else None
         meaning = f"; {loc[-1]}: {_describe(field)}" if field is not None else ""
-        raise InputError(origin, ".".join(loc), f"{err['msg']} (got {err.get('input')!r}){meaning}", "give a value in that range") from None
+        raise InputError(
+            origin,
+            ".".join(loc),
+            f"{err['msg']} (got {err.get('input')!r}){meaning}",
+            "give a value in that range",
+        ) from None
 
 
 def _spelling_fix(loc: Sequence[str], allowed: list[str]) -> str:
@@ -201,13 +269,21 @@ def _spelling_fix(loc: Sequence[str], allowed: list[str]) -> str:
         prefix = ".".join(loc[:-1])
         return "did you mean " + " or ".join(f"{prefix}.{name}" for name in near) + "?"
     table = ".".join(loc[:-1]) or "the top level"
-    return f"check the spelling; {table} has {len(allowed)} keys (lfhcp-data pipelines paper prints them all)" if allowed else "remove it"
+    return (
+        f"check the spelling; {table} has {len(allowed)} keys (lfhcp-data pipelines paper prints them all)"
+        if allowed
+        else "remove it"
+    )
 
 
 def _describe(field: FieldInfo) -> str:
     """A field's meaning and range, for an error: 'the seed of ... (an integer, >= 0, <= 10)'."""
-    bounds = [f"{symbol} {getattr(m, attr)}" for m in field.metadata for attr, symbol in
-              (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")) if getattr(m, attr, None) is not None]
+    bounds = [
+        f"{symbol} {getattr(m, attr)}"
+        for m in field.metadata
+        for attr, symbol in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<"))
+        if getattr(m, attr, None) is not None
+    ]
     kind = getattr(field.annotation, "__name__", None) or str(field.annotation).replace("typing.", "")
     detail = ", ".join([kind, *bounds])
     return f"{(field.description or 'a value').rstrip('.')} ({detail})"

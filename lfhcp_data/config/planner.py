@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from .base import MAX_SEED, StrictModel
+from lfhcp_data.config.base import MAX_SEED, StrictModel
 
 SequenceKind = Literal["critical", "open_space"]
 
@@ -21,59 +21,207 @@ class PlannerConfig(StrictModel):
     """The planner's architecture, its training data and augmentation, the optimiser and the schedule."""
 
     # The windows (docs/method.md section 10).
-    history: int = Field(5, ge=1, le=46, description="L: scans and past actions per input, one transformer position each (scans at 10 Hz; paper M_l = 5; public params.json:61 says 10, LfD_main.py:279 defaults to 20, run_main.slurm to 3).")
-    horizon: int = Field(5, ge=1, le=46, description="N: future actions predicted at every position (actions at 10 Hz; paper M_a = 5; public params.json:69 says 5, LfD_main.py:280 defaults to 1, run_main.slurm to 10).")
+    history: int = Field(
+        5,
+        ge=1,
+        le=46,
+        description="L: scans and past actions per input, one transformer position each (scans at 10 Hz; paper M_l = 5; public params.json:61 says 10, LfD_main.py:279 defaults to 20, run_main.slurm to 3).",
+    )
+    horizon: int = Field(
+        5,
+        ge=1,
+        le=46,
+        description="N: future actions predicted at every position (actions at 10 Hz; paper M_a = 5; public params.json:69 says 5, LfD_main.py:280 defaults to 1, run_main.slurm to 10).",
+    )
 
     # The network (LfD_2D/models.py:23-93, sizes from params.json:57-70).
-    cnn_channels: tuple[int, ...] = Field((16, 32), strict=False, min_length=1, max_length=8, description="Output channels of the per-scan Conv1d layers, each kernel cnn_kernel, padding cnn_kernel // 2, then ReLU (channels; params.json:67, models.py:54-57; paper: a 2-layer 1D CNN).")
-    cnn_kernel: int = Field(5, ge=1, le=63, description="Kernel of every per-scan Conv1d layer (beams; params.json:68; paper: kernel size 5).")
-    embed_dim: int = Field(256, ge=4, le=4096, description="Transformer width d_model, the scan and past-action embedding (features; params.json:62; paper: 256-dimensional latent space). The goal MLP is embed_dim // 4 wide (models.py:79-83).")
-    heads: int = Field(2, ge=1, le=64, description="Attention heads per encoder layer (heads; params.json:63; paper: two attention heads).")
-    layers: int = Field(2, ge=1, le=64, description="Post-norm TransformerEncoder layers (layers; params.json:64; paper: two encoder layers).")
-    feedforward: int = Field(256, ge=2, le=16384, description="Feed-forward width of each encoder layer; the head's first hidden layer is feedforward // 2 (features; params.json:65, models.py:87; paper: 256-dimensional feed-forward network).")
-    dropout: float = Field(0.1, ge=0, lt=1, description="Dropout after the positional encoding, inside the encoder layers and in the head (probability; params.json:66, models.py:65, 72, 89, 92).")
+    cnn_channels: tuple[int, ...] = Field(
+        (16, 32),
+        strict=False,
+        min_length=1,
+        max_length=8,
+        description="Output channels of the per-scan Conv1d layers, each kernel cnn_kernel, padding cnn_kernel // 2, then ReLU (channels; params.json:67, models.py:54-57; paper: a 2-layer 1D CNN).",
+    )
+    cnn_kernel: int = Field(
+        5,
+        ge=1,
+        le=63,
+        description="Kernel of every per-scan Conv1d layer (beams; params.json:68; paper: kernel size 5).",
+    )
+    embed_dim: int = Field(
+        256,
+        ge=4,
+        le=4096,
+        description="Transformer width d_model, the scan and past-action embedding (features; params.json:62; paper: 256-dimensional latent space). The goal MLP is embed_dim // 4 wide (models.py:79-83).",
+    )
+    heads: int = Field(
+        2,
+        ge=1,
+        le=64,
+        description="Attention heads per encoder layer (heads; params.json:63; paper: two attention heads).",
+    )
+    layers: int = Field(
+        2,
+        ge=1,
+        le=64,
+        description="Post-norm TransformerEncoder layers (layers; params.json:64; paper: two encoder layers).",
+    )
+    feedforward: int = Field(
+        256,
+        ge=2,
+        le=16384,
+        description="Feed-forward width of each encoder layer; the head's first hidden layer is feedforward // 2 (features; params.json:65, models.py:87; paper: 256-dimensional feed-forward network).",
+    )
+    dropout: float = Field(
+        0.1,
+        ge=0,
+        lt=1,
+        description="Dropout after the positional encoding, inside the encoder layers and in the head (probability; params.json:66, models.py:65, 72, 89, 92).",
+    )
 
     # Augmentation and clipping (LfD_2D/dataloader.py:232-273, LfD_main.py:109-110).
-    flip_probability: float = Field(0.5, ge=0, le=1, description="Chance that a training item is mirrored: beams reversed, omega of every action and the goal's y negated (probability; dataloader.py:239-250).")
-    max_range: float = Field(5.0, gt=0, le=100, description="Scans are clipped to this range before noise, in training, validation and test (m; params.json:30, dataloader.py:254-262).")
-    noise_sigma: float = Field(0.03, ge=0, le=10, description="Standard deviation of the Gaussian noise added to every training beam after clipping (m; params.json:32, dataloader.py:265-273).")
+    flip_probability: float = Field(
+        0.5,
+        ge=0,
+        le=1,
+        description="Chance that a training item is mirrored: beams reversed, omega of every action and the goal's y negated (probability; dataloader.py:239-250).",
+    )
+    max_range: float = Field(
+        5.0,
+        gt=0,
+        le=100,
+        description="Scans are clipped to this range before noise, in training, validation and test (m; params.json:30, dataloader.py:254-262).",
+    )
+    noise_sigma: float = Field(
+        0.03,
+        ge=0,
+        le=10,
+        description="Standard deviation of the Gaussian noise added to every training beam after clipping (m; params.json:32, dataloader.py:265-273).",
+    )
 
     # The data (several datasets and both sequence kinds may be mixed).
-    kinds: tuple[SequenceKind, ...] = Field(("critical", "open_space"), strict=False, min_length=1, max_length=2, description="Sequence kinds (samples.parquet kind) trained, validated and tested on (the public code trains on a critical-point and an open-space demo folder, params.json:4-7).")
-    kind_weights: tuple[float, ...] = Field((), strict=False, max_length=2, description="Share of every training batch drawn from each kind of `kinds`, in that order (relative weights); empty: in proportion to the kinds' training items, as the public code's concatenated folders are (dataloader.py:49-94).")
-    shuffle_chunks: int = Field(128, ge=1, le=100_000, description="Chunks the training order mixes at any time (a sliding chunk shuffle, lfhcp_data.planner.mixing): a batch draws from about this many chunks (with 50 samples a window and 32 sequences a chunk, about 0.64 windows each), and every loader process caches as many decoded chunks, about 2.3 MB each (chunks).")
-    split_block_steps: int = Field(0, ge=0, le=100_000_000, description="Odometry steps per block of windows assigned to one split (steps; 0: each dataset's own default, dataset.json splits.block_steps, 2,490 as published). A short recording needs smaller blocks for val and test to get windows.")
-    dataset_weights: tuple[float, ...] = Field((), strict=False, max_length=64, description="Share of every training batch drawn from each DATASET, in command-line order (relative weights); empty: in proportion to their training items (the public code concatenates its folders, dataloader.py:49-94).")
+    kinds: tuple[SequenceKind, ...] = Field(
+        ("critical", "open_space"),
+        strict=False,
+        min_length=1,
+        max_length=2,
+        description="Sequence kinds (samples.parquet kind) trained, validated and tested on (the public code trains on a critical-point and an open-space demo folder, params.json:4-7).",
+    )
+    kind_weights: tuple[float, ...] = Field(
+        (),
+        strict=False,
+        max_length=2,
+        description="Share of every training batch drawn from each kind of `kinds`, in that order (relative weights); empty: in proportion to the kinds' training items, as the public code's concatenated folders are (dataloader.py:49-94).",
+    )
+    shuffle_chunks: int = Field(
+        128,
+        ge=1,
+        le=100_000,
+        description="Chunks the training order mixes at any time (a sliding chunk shuffle, lfhcp_data.planner.mixing): a batch draws from about this many chunks (with 50 samples a window and 32 sequences a chunk, about 0.64 windows each), and every loader process caches as many decoded chunks, about 2.3 MB each (chunks).",
+    )
+    split_block_steps: int = Field(
+        0,
+        ge=0,
+        le=100_000_000,
+        description="Odometry steps per block of windows assigned to one split (steps; 0: each dataset's own default, dataset.json splits.block_steps, 2,490 as published). A short recording needs smaller blocks for val and test to get windows.",
+    )
+    dataset_weights: tuple[float, ...] = Field(
+        (),
+        strict=False,
+        max_length=64,
+        description="Share of every training batch drawn from each DATASET, in command-line order (relative weights); empty: in proportion to their training items (the public code concatenates its folders, dataloader.py:49-94).",
+    )
 
     # Optimisation (LfD_main.py:131, 169, 188).
-    batch_size: int = Field(512, ge=1, le=65_536, description="Items per optimiser step (items; params.json:11).")
-    learning_rate: float = Field(3e-4, gt=0, le=1, description="Adam learning rate, constant: no weight decay, no scheduler (params.json:14, LfD_main.py:131).")
-    grad_clip_norm: float = Field(1.0, gt=0, le=1e6, description="Gradients are clipped to this total L2 norm before each step (params.json:36, LfD_main.py:188).")
-    steps: int = Field(300_000, ge=1, le=100_000_000, description="Optimiser steps of the whole run (steps; public: 30,000 epochs of 10 batches, params.json:10-12).")
+    batch_size: int = Field(
+        512, ge=1, le=65_536, description="Items per optimiser step (items; params.json:11)."
+    )
+    learning_rate: float = Field(
+        3e-4,
+        gt=0,
+        le=1,
+        description="Adam learning rate, constant: no weight decay, no scheduler (params.json:14, LfD_main.py:131).",
+    )
+    grad_clip_norm: float = Field(
+        1.0,
+        gt=0,
+        le=1e6,
+        description="Gradients are clipped to this total L2 norm before each step (params.json:36, LfD_main.py:188).",
+    )
+    steps: int = Field(
+        300_000,
+        ge=1,
+        le=100_000_000,
+        description="Optimiser steps of the whole run (steps; public: 30,000 epochs of 10 batches, params.json:10-12).",
+    )
 
     # Schedule of the side work: log, validation, checkpoints, test.
-    log_every: int = Field(10, ge=1, le=1_000_000, description="Steps per training_log row: mean train loss and grad norm, samples/s over the interval (steps).")
-    validate_every: int = Field(5000, ge=1, le=100_000_000, description="Steps between validation losses, and after the last step; a multiple of log_every (steps; public test_freq 500 epochs = 5,000 steps, params.json:17).")
-    val_batches: int = Field(8, ge=1, le=100_000, description="Validation items: this many batches of batch_size, drawn once (seeded, spread over the whole val split, mixed as training is) and reused at every validation (batches).")
-    checkpoint_every: int = Field(1000, ge=1, le=100_000_000, description="Steps between resumable checkpoints, and after the last step; a multiple of log_every (steps).")
-    test_batches: int = Field(0, ge=0, le=10_000_000, description="Test items for the final metrics: 0 = every item of the test split; else this many batches of batch_size, a seeded subset spread over the split (batches).")
+    log_every: int = Field(
+        10,
+        ge=1,
+        le=1_000_000,
+        description="Steps per training_log row: mean train loss and grad norm, samples/s over the interval (steps).",
+    )
+    validate_every: int = Field(
+        5000,
+        ge=1,
+        le=100_000_000,
+        description="Steps between validation losses, and after the last step; a multiple of log_every (steps; public test_freq 500 epochs = 5,000 steps, params.json:17).",
+    )
+    val_batches: int = Field(
+        8,
+        ge=1,
+        le=100_000,
+        description="Validation items: this many batches of batch_size, drawn once (seeded, spread over the whole val split, mixed as training is) and reused at every validation (batches).",
+    )
+    checkpoint_every: int = Field(
+        1000,
+        ge=1,
+        le=100_000_000,
+        description="Steps between resumable checkpoints, and after the last step; a multiple of log_every (steps).",
+    )
+    test_batches: int = Field(
+        0,
+        ge=0,
+        le=10_000_000,
+        description="Test items for the final metrics: 0 = every item of the test split; else this many batches of batch_size, a seeded subset spread over the split (batches).",
+    )
 
     # Reproducibility and speed.
-    seed: int = Field(0, ge=0, le=MAX_SEED, description="Seed of the initial weights, the data order, dropout, the flips and the noise, and the validation and test subsets.")
-    deterministic: bool = Field(True, description="Use torch's deterministic algorithms, so a resumed run ends with the weights of an uninterrupted one (same machine, device and thread count).")
-    loader_workers: int = Field(1, ge=0, le=64, description="DataLoader worker processes gathering training batches; changes speed only, never the batches (processes; public LfD_main.py:337 uses SLURM_CPUS_PER_TASK).")
+    seed: int = Field(
+        0,
+        ge=0,
+        le=MAX_SEED,
+        description="Seed of the initial weights, the data order, dropout, the flips and the noise, and the validation and test subsets.",
+    )
+    deterministic: bool = Field(
+        True,
+        description="Use torch's deterministic algorithms, so a resumed run ends with the weights of an uninterrupted one (same machine, device and thread count).",
+    )
+    loader_workers: int = Field(
+        1,
+        ge=0,
+        le=64,
+        description="DataLoader worker processes gathering training batches; changes speed only, never the batches (processes; public LfD_main.py:337 uses SLURM_CPUS_PER_TASK).",
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> PlannerConfig:
         if self.history + self.horizon > 47:
-            raise ValueError(f"history ({self.history}) + horizon ({self.horizon}) must not exceed the 47 scans of a sequence")
+            raise ValueError(
+                f"history ({self.history}) + horizon ({self.horizon}) must not exceed the 47 scans of a sequence"
+            )
         if self.cnn_kernel % 2 == 0:
-            raise ValueError(f"cnn_kernel ({self.cnn_kernel}) must be odd, so padding cnn_kernel // 2 keeps the 720 beams")
+            raise ValueError(
+                f"cnn_kernel ({self.cnn_kernel}) must be odd, so padding cnn_kernel // 2 keeps the 720 beams"
+            )
         if self.embed_dim % self.heads:
             raise ValueError(f"embed_dim ({self.embed_dim}) must be divisible by heads ({self.heads})")
         for name in ("validate_every", "checkpoint_every"):
             if getattr(self, name) % self.log_every:
-                raise ValueError(f"{name} ({getattr(self, name)}) must be a multiple of log_every ({self.log_every})")
+                raise ValueError(
+                    f"{name} ({getattr(self, name)}) must be a multiple of log_every ({self.log_every})"
+                )
         if len(set(self.kinds)) != len(self.kinds):
             raise ValueError(f"kinds {list(self.kinds)} name a kind twice")
         if self.kind_weights and len(self.kind_weights) != len(self.kinds):

@@ -14,7 +14,13 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from .pipeline import DEFAULT_PIPELINE, Pipeline, apply_overrides, load_pipeline, validate_pipeline
+from lfhcp_data.config.pipeline import (
+    DEFAULT_PIPELINE,
+    Pipeline,
+    apply_overrides,
+    load_pipeline,
+    validate_pipeline,
+)
 
 RUN_PIPELINE_FORMAT = "lfhcp-run-pipeline/1"
 
@@ -32,7 +38,11 @@ class RunPipeline(BaseModel):
     @classmethod
     def of(cls, pipeline: Pipeline) -> RunPipeline:
         """The record of a resolved pipeline."""
-        return cls(pipeline=pipeline.source, overrides=list(pipeline.overrides), config=pipeline.config.model_dump(mode="json"))
+        return cls(
+            pipeline=pipeline.source,
+            overrides=list(pipeline.overrides),
+            config=pipeline.config.model_dump(mode="json"),
+        )
 
 
 @dataclass(frozen=True)
@@ -45,10 +55,14 @@ class ChosenPipeline:
     @property
     def differs(self) -> bool:
         """Whether the chosen configuration is not the one the run was last made with."""
-        return self.recorded is not None and self.recorded.config != self.pipeline.config.model_dump(mode="json")
+        return self.recorded is not None and self.recorded.config != self.pipeline.config.model_dump(
+            mode="json"
+        )
 
 
-def choose_pipeline(recorded: RunPipeline | None, record_label: str, pipeline: str | None, overrides: Sequence[str]) -> ChosenPipeline:
+def choose_pipeline(
+    recorded: RunPipeline | None, record_label: str, pipeline: str | None, overrides: Sequence[str]
+) -> ChosenPipeline:
     """The pipeline of a command: ``pipeline`` (a name or path) with ``overrides`` when given; else the
     run's recorded one with ``overrides`` on top; else the default pipeline."""
     if pipeline is not None or recorded is None:

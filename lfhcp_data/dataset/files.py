@@ -13,11 +13,11 @@ from dataclasses import dataclass
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..errors import InputError
-from ..layout import DATASET_JSON, LOCK, MANIFEST_FILE, MARKERS, PUBLISH_CLAIM, TMP_PREFIX
-from ..store.hashing import hash_files
-from ..store.location import StorePath, list_files
-from .format import MANIFEST_SCHEMA, is_data_path
+from lfhcp_data.dataset.format import MANIFEST_SCHEMA, is_data_path
+from lfhcp_data.errors import InputError
+from lfhcp_data.layout import DATASET_JSON, LOCK, MANIFEST_FILE, MARKERS, PUBLISH_CLAIM, TMP_PREFIX
+from lfhcp_data.store.hashing import hash_files
+from lfhcp_data.store.location import StorePath, list_files
 
 #: Names never listed in a manifest: the manifest itself, dataset.json (it holds the manifest's
 #: hash) and the run store's own files (stage manifest, markers, lock).
@@ -40,11 +40,16 @@ class FileRow:
 def listed(rel: str) -> bool:
     """Whether a relative POSIX path belongs in a manifest (not a marker, temporary or the manifest)."""
     parts = rel.split("/")
-    return rel not in UNLISTED and not any(p.startswith(TMP_PREFIX) or p.endswith(ZARR_PARTIAL) for p in parts)
+    return rel not in UNLISTED and not any(
+        p.startswith(TMP_PREFIX) or p.endswith(ZARR_PARTIAL) for p in parts
+    )
 
 
-def folder_rows(folder: StorePath, progress: Callable[[int], None] | None = None,
-                known: Mapping[str, FileRow] | None = None) -> list[FileRow]:
+def folder_rows(
+    folder: StorePath,
+    progress: Callable[[int], None] | None = None,
+    known: Mapping[str, FileRow] | None = None,
+) -> list[FileRow]:
     """Manifest rows of every listed file under ``folder`` (a path or URL), hashed on HASH_THREADS threads.
 
     A file of ``known`` (rows its writer hashed) whose size matches is not read again.
@@ -57,11 +62,14 @@ def folder_rows(folder: StorePath, progress: Callable[[int], None] | None = None
 def manifest_table(rows: Iterable[FileRow]) -> pa.Table:
     """``manifest.parquet``'s table: rows sorted by path, MANIFEST_SCHEMA."""
     ordered = sorted(rows)
-    return pa.Table.from_pydict({
-        "path": [r.path for r in ordered],
-        "bytes": [r.bytes for r in ordered],
-        "sha256": [r.sha256 for r in ordered],
-    }, schema=MANIFEST_SCHEMA)
+    return pa.Table.from_pydict(
+        {
+            "path": [r.path for r in ordered],
+            "bytes": [r.bytes for r in ordered],
+            "sha256": [r.sha256 for r in ordered],
+        },
+        schema=MANIFEST_SCHEMA,
+    )
 
 
 def manifest_bytes(rows: Iterable[FileRow]) -> bytes:
@@ -74,7 +82,12 @@ def manifest_bytes(rows: Iterable[FileRow]) -> bytes:
 def parse_manifest(table: pa.Table, file: str) -> list[FileRow]:
     """Manifest rows of a table read from ``file``, refusing a table of another schema."""
     if not table.schema.equals(MANIFEST_SCHEMA, check_metadata=False):
-        raise InputError(file, "schema", f"columns {table.schema.names} differ from path, bytes, sha256", "re-publish the dataset")
+        raise InputError(
+            file,
+            "schema",
+            f"columns {table.schema.names} differ from path, bytes, sha256",
+            "re-publish the dataset",
+        )
     cols = table.to_pydict()
     return [FileRow(p, int(b), s) for p, b, s in zip(cols["path"], cols["bytes"], cols["sha256"])]
 

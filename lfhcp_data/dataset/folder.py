@@ -30,11 +30,11 @@ from zarr.abc.store import ByteRequest
 from zarr.core.buffer import Buffer, BufferPrototype
 from zarr.storage import WrapperStore
 
-from ..errors import InputError
-from ..layout import DATASET_ZARR
-from ..store.arrays import zarr_store
-from ..store.location import StorePath, is_remote, list_files, store_path
-from .format import Layout
+from lfhcp_data.dataset.format import Layout
+from lfhcp_data.errors import InputError
+from lfhcp_data.layout import DATASET_ZARR
+from lfhcp_data.store.arrays import zarr_store
+from lfhcp_data.store.location import StorePath, is_remote, list_files, store_path
 
 MAX_METADATA_BYTES = 1 << 20  # a zarr.json of format v1 is a few kB
 EMPTY_ENTRY = np.uint64(2**64 - 1)  # a sharding index entry (offset, size) of a chunk that was never written
@@ -48,7 +48,11 @@ class DatasetFolder:
         self.label = str(url).rstrip("/") or "/"
 
     def __getstate__(self) -> dict[str, Any]:
-        return {"_root": self._root, "_pid": -1, "label": self.label}  # the listing is made again where the object lands
+        return {
+            "_root": self._root,
+            "_pid": -1,
+            "label": self.label,
+        }  # the listing is made again where the object lands
 
     @property
     def root(self) -> StorePath:
@@ -76,10 +80,16 @@ class DatasetFolder:
         rel = _normal(rel, self.label)
         size = self.files.get(rel)
         if size is None:
-            raise InputError(f"{self.label}/{rel}", "file", "missing", "point at a complete dataset, or re-publish it")
+            raise InputError(
+                f"{self.label}/{rel}", "file", "missing", "point at a complete dataset, or re-publish it"
+            )
         if size > limit:
-            raise InputError(f"{self.label}/{rel}", "file", f"{size:,} bytes, more than the {limit:,} a dataset of format v1 holds there",
-                             "re-publish the dataset; this file was not written by lfhcp-data")
+            raise InputError(
+                f"{self.label}/{rel}",
+                "file",
+                f"{size:,} bytes, more than the {limit:,} a dataset of format v1 holds there",
+                "re-publish the dataset; this file was not written by lfhcp-data",
+            )
         if is_remote(self.root):
             return (self.root / rel).read_bytes()[: limit + 1]
         return _read_regular(Path(self.root) / rel, limit, f"{self.label}/{rel}")
@@ -88,7 +98,9 @@ class DatasetFolder:
         """File ``rel`` opened for streaming (to hash it); on disk a regular file opened without following a link."""
         rel = _normal(rel, self.label)
         if rel not in self.files:
-            raise InputError(f"{self.label}/{rel}", "file", "missing", "point at a complete dataset, or re-publish it")
+            raise InputError(
+                f"{self.label}/{rel}", "file", "missing", "point at a complete dataset, or re-publish it"
+            )
         if is_remote(self.root):
             return (self.root / rel).open("rb")
         fd = _open_regular(Path(self.root) / rel, f"{self.label}/{rel}")
@@ -99,7 +111,9 @@ class DatasetFolder:
         rel = _normal(rel, self.label)
         size = self.files.get(rel)
         if size is None:
-            raise InputError(f"{self.label}/{rel}", "file", "missing", "point at a complete dataset, or re-publish it")
+            raise InputError(
+                f"{self.label}/{rel}", "file", "missing", "point at a complete dataset, or re-publish it"
+            )
         if is_remote(self.root):
             return bytes(self.root.fs.cat_file((self.root / rel).path, start=max(0, size - n)))
         fd = _open_regular(Path(self.root) / rel, f"{self.label}/{rel}")
@@ -112,14 +126,24 @@ class DatasetFolder:
         """``dataset.zarr`` opened read-only through a GuardedStore."""
         inner = zarr_store(self.root / DATASET_ZARR, read_only=True)
         prefix = f"{DATASET_ZARR}/"
-        chunks = {rel[len(prefix):]: size for rel, size in self.files.items() if rel.startswith(prefix)}
+        chunks = {rel[len(prefix) :]: size for rel, size in self.files.items() if rel.startswith(prefix)}
         if "zarr.json" not in chunks:
-            raise InputError(f"{self.label}/{DATASET_ZARR}/zarr.json", "file", "missing: no Zarr group here", "point at a dataset of format v1")
+            raise InputError(
+                f"{self.label}/{DATASET_ZARR}/zarr.json",
+                "file",
+                "missing: no Zarr group here",
+                "point at a dataset of format v1",
+            )
         store = GuardedStore(inner, chunks, f"{self.label}/{DATASET_ZARR}", local=not is_remote(self.root))
         try:
             return zarr.open_group(store=store, mode="r", zarr_format=3)
         except (ValueError, TypeError, KeyError) as exc:
-            raise InputError(f"{self.label}/{DATASET_ZARR}/zarr.json", "metadata", f"not a Zarr v3 group ({exc})", "re-publish the dataset") from None
+            raise InputError(
+                f"{self.label}/{DATASET_ZARR}/zarr.json",
+                "metadata",
+                f"not a Zarr v3 group ({exc})",
+                "re-publish the dataset",
+            ) from None
 
 
 def shard_of(key: str) -> int | None:
@@ -139,7 +163,7 @@ def empty_chunks(data: bytes, layout: Layout, shard: int) -> np.ndarray:
     start, stop = layout.shard_rows(shard)
     if len(data) < index_bytes(layout):  # too short to hold its index: every chunk of the shard is lost
         return np.arange(-(-(stop - start) // layout.rows_per_chunk))
-    entries = np.frombuffer(data[-index_bytes(layout):-4], dtype="<u8").reshape(-1, 2)
+    entries = np.frombuffer(data[-index_bytes(layout) : -4], dtype="<u8").reshape(-1, 2)
     inside = -(-(stop - start) // layout.rows_per_chunk)
     return np.flatnonzero((entries[:inside] == EMPTY_ENTRY).all(axis=1))
 
@@ -148,15 +172,22 @@ def missing_chunk_error(label: str, layout: Layout, shard: int, chunk: int) -> I
     """The error for chunk ``chunk`` of shard ``shard`` absent from the shard file ``label``."""
     first = layout.shard_rows(shard)[0] + chunk * layout.rows_per_chunk
     last = min(layout.shard_rows(shard)[1], first + layout.rows_per_chunk) - 1
-    return InputError(label, "chunk", f"chunk {chunk} of shard {shard} (sequences {first}..{last}) is missing from its index "
-                      "(it would read as fill values)", "restore the file, or re-publish the dataset; lfhcp-data verify lists every missing one")
+    return InputError(
+        label,
+        "chunk",
+        f"chunk {chunk} of shard {shard} (sequences {first}..{last}) is missing from its index "
+        "(it would read as fill values)",
+        "restore the file, or re-publish the dataset; lfhcp-data verify lists every missing one",
+    )
 
 
 def _normal(rel: str, label: str) -> str:
     """``rel`` as a clean relative POSIX path inside the folder, or an InputError."""
     path = PurePosixPath(rel)
     if path.is_absolute() or ".." in path.parts or not path.parts:
-        raise InputError(f"{label}/{rel}", "path", "leads outside the dataset", "a dataset refers to its own files only")
+        raise InputError(
+            f"{label}/{rel}", "path", "leads outside the dataset", "a dataset refers to its own files only"
+        )
     return path.as_posix()
 
 
@@ -168,7 +199,12 @@ def _plain_files(root: Path, label: str) -> dict[str, int]:
         return list_files(root)
     except InputError as exc:
         rel = Path(exc.file).relative_to(root).as_posix()
-        raise InputError(f"{label}/{rel}", exc.field, exc.problem, "a dataset holds plain files only: replace it by the file, or re-publish") from None
+        raise InputError(
+            f"{label}/{rel}",
+            exc.field,
+            exc.problem,
+            "a dataset holds plain files only: replace it by the file, or re-publish",
+        ) from None
 
 
 def _open_regular(path: Path, label: str) -> int:
@@ -176,7 +212,9 @@ def _open_regular(path: Path, label: str) -> int:
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
     except OSError as exc:
-        raise InputError(label, "file", f"cannot be read ({exc.strerror})", "a dataset holds plain, readable files only") from None
+        raise InputError(
+            label, "file", f"cannot be read ({exc.strerror})", "a dataset holds plain, readable files only"
+        ) from None
     if not stat.S_ISREG(os.fstat(fd).st_mode):
         os.close(fd)
         raise InputError(label, "file", "is not a regular file", "a dataset holds plain files only")
@@ -192,7 +230,12 @@ def _read_regular(path: Path, limit: int, label: str) -> bytes:
     finally:
         os.close(fd)
     if len(data) > limit:
-        raise InputError(label, "file", f"larger than the {limit:,} bytes a dataset of format v1 holds there", "re-publish the dataset")
+        raise InputError(
+            label,
+            "file",
+            f"larger than the {limit:,} bytes a dataset of format v1 holds there",
+            "re-publish the dataset",
+        )
     return data
 
 
@@ -217,25 +260,41 @@ class GuardedStore(WrapperStore[Any]):
         if size is None:
             if metadata:
                 return False
-            raise InputError(f"{self._label}/{key}", "chunk", "missing although the array's shape includes it (it would read as fill values)",
-                             "restore the file, or re-publish the dataset; lfhcp-data verify lists every missing one")
+            raise InputError(
+                f"{self._label}/{key}",
+                "chunk",
+                "missing although the array's shape includes it (it would read as fill values)",
+                "restore the file, or re-publish the dataset; lfhcp-data verify lists every missing one",
+            )
         if metadata and size > MAX_METADATA_BYTES:
-            raise InputError(f"{self._label}/{key}", "metadata", f"{size:,} bytes, more than the {MAX_METADATA_BYTES:,} any format v1 document takes",
-                             "re-publish the dataset")
+            raise InputError(
+                f"{self._label}/{key}",
+                "metadata",
+                f"{size:,} bytes, more than the {MAX_METADATA_BYTES:,} any format v1 document takes",
+                "re-publish the dataset",
+            )
         if self._local:
             mode = (Path(self._store.root) / key).lstat().st_mode
             if not stat.S_ISREG(mode):
-                raise InputError(f"{self._label}/{key}", "file", "is not a plain file any more", "re-publish the dataset")
+                raise InputError(
+                    f"{self._label}/{key}", "file", "is not a plain file any more", "re-publish the dataset"
+                )
         return True
 
-    async def get(self, key: str, prototype: BufferPrototype, byte_range: ByteRequest | None = None) -> Buffer | None:
+    async def get(
+        self, key: str, prototype: BufferPrototype, byte_range: ByteRequest | None = None
+    ) -> Buffer | None:
         if not self._check(key):
             return None
         return await self._store.get(key, prototype, byte_range)
 
-    async def get_partial_values(self, prototype: BufferPrototype, key_ranges: Iterable[tuple[str, ByteRequest | None]]) -> list[Buffer | None]:
+    async def get_partial_values(
+        self, prototype: BufferPrototype, key_ranges: Iterable[tuple[str, ByteRequest | None]]
+    ) -> list[Buffer | None]:
         ranges = list(key_ranges)
         readable = [self._check(key) for key, _ in ranges]
-        values = await self._store.get_partial_values(prototype, [kr for kr, ok in zip(ranges, readable) if ok])
+        values = await self._store.get_partial_values(
+            prototype, [kr for kr, ok in zip(ranges, readable) if ok]
+        )
         found = iter(values)
         return [next(found) if ok else None for ok in readable]

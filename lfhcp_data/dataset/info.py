@@ -17,8 +17,8 @@ import numpy as np
 import pyarrow as pa
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from ..store.hashing import canonical_json
-from .format import FORMAT_VERSION, SEMVER, STEPS, WINDOW_SPAN_STEPS
+from lfhcp_data.dataset.format import FORMAT_VERSION, SEMVER, STEPS, WINDOW_SPAN_STEPS
+from lfhcp_data.store.hashing import canonical_json
 
 SHA256 = r"^[0-9a-f]{64}$"
 SPLITS = ("train", "val", "test")
@@ -85,8 +85,13 @@ class StageLineage(_Model):
     """Identity of one stage output the dataset descends from."""
 
     fingerprint: str = Field(pattern=SHA256)
-    code_version: str = Field(description="sha256 of the code the stage ran: its modules' sources and the versions of the packages in code_packages (lfhcp-data 0.1.0 wrote a hand-set number here).")
-    code_packages: dict[str, str] = Field(default_factory=dict, description="Third-party distributions whose output reaches the stage's bytes -> version.")
+    code_version: str = Field(
+        description="sha256 of the code the stage ran: its modules' sources and the versions of the packages in code_packages (lfhcp-data 0.1.0 wrote a hand-set number here)."
+    )
+    code_packages: dict[str, str] = Field(
+        default_factory=dict,
+        description="Third-party distributions whose output reaches the stage's bytes -> version.",
+    )
     inputs: dict[str, str] = Field(description="Upstream stage fingerprints or source hashes.")
     package_version: str
 
@@ -97,12 +102,20 @@ class SplitDefaults(_Model):
     fractions: dict[str, float] = Field(default_factory=lambda: {"train": 0.8, "val": 0.1, "test": 0.1})
     seed: int = Field(0, ge=0, description="Seed of the block shuffle.")
     block_steps: int = Field(2490, ge=1, description="Odometry steps per block of windows assigned together.")
-    gap_steps: int = Field(WINDOW_SPAN_STEPS, ge=WINDOW_SPAN_STEPS, description="Minimum base-step distance between windows of different splits.")
+    gap_steps: int = Field(
+        WINDOW_SPAN_STEPS,
+        ge=WINDOW_SPAN_STEPS,
+        description="Minimum base-step distance between windows of different splits.",
+    )
 
     @field_validator("fractions")
     @classmethod
     def _fractions(cls, value: dict[str, float]) -> dict[str, float]:
-        if set(value) != set(SPLITS) or any(v < 0 for v in value.values()) or abs(sum(value.values()) - 1) > 1e-9:
+        if (
+            set(value) != set(SPLITS)
+            or any(v < 0 for v in value.values())
+            or abs(sum(value.values()) - 1) > 1e-9
+        ):
             raise ValueError("fractions need keys train, val, test, non-negative, summing to 1")
         return value
 
@@ -112,7 +125,9 @@ class DatasetInfo(_Model):
 
     format: str = Field(FORMAT_VERSION, description="Format version, lfhcp-dataset/<major>.")
     version: str = Field(description="Dataset version (semver X.Y.Z); immutable once published.")
-    fingerprint: str = Field(pattern=SHA256, description="sha256 over the manifest rows of dataset.zarr/** and samples.parquet.")
+    fingerprint: str = Field(
+        pattern=SHA256, description="sha256 over the manifest rows of dataset.zarr/** and samples.parquet."
+    )
     manifest_sha256: str = Field(pattern=SHA256, description="sha256 of manifest.parquet's bytes.")
     package_version: str = Field(description="lfhcp-data version that published it.")
     created_at: datetime = Field(description="UTC time of publishing.")
@@ -125,7 +140,9 @@ class DatasetInfo(_Model):
     arrays: dict[str, ArrayInfo]
     sources: list[SourceRecording] = Field(description="The odometry recordings, with their hashes.")
     config: dict[str, dict[str, Any]] = Field(description="Every stage's fully resolved configuration.")
-    lineage: dict[str, StageLineage] = Field(description="Every stage's identity, by stage name, in run order.")
+    lineage: dict[str, StageLineage] = Field(
+        description="Every stage's identity, by stage name, in run order."
+    )
     dcs: DcsSummary | None = Field(description="Coverage summary; null when the run has no coverage stage.")
     splits: SplitDefaults = Field(default_factory=SplitDefaults)
     checksum: str = Field("", description="sha256 of the canonical JSON of every other key of dataset.json.")

@@ -28,8 +28,22 @@ from typing import Any
 from pydantic import ValidationError
 from rich.console import Console
 
-from ..errors import InputError, LfhcpError, StageError
-from ..layout import (
+from lfhcp_data.dataset.card import render_card
+from lfhcp_data.dataset.files import FileRow, data_rows, manifest_bytes, parse_manifest
+from lfhcp_data.dataset.folder import DatasetFolder
+from lfhcp_data.dataset.format import SEMVER
+from lfhcp_data.dataset.info import (
+    DatasetInfo,
+    DcsSummary,
+    SourceRecording,
+    SplitDefaults,
+    StageLineage,
+    counts_of,
+)
+from lfhcp_data.dataset.reader import MAX_INFO_BYTES, Dataset, array_infos, json_object, parse_info
+from lfhcp_data.dataset.verify import verify_dataset
+from lfhcp_data.errors import InputError, LfhcpError, StageError
+from lfhcp_data.layout import (
     COVERAGE,
     COVERAGE_DOCUMENT,
     DATASET_JSON,
@@ -46,22 +60,15 @@ from ..layout import (
     TMP_PREFIX,
     VERSION_FOLDER,
 )
-from ..progress import progress_bar
-from ..store import atomic
-from ..store.arrays import open_group
-from ..store.hashing import files_digest, sha256_file
-from ..store.location import StorePath, configure_storage, is_remote, make_dirs, store_path
-from ..store.manifest import StageManifest
-from ..store.run import RunDir
-from ..store.tables import read_parquet
-from ..version import __version__
-from .card import render_card
-from .files import FileRow, data_rows, manifest_bytes, parse_manifest
-from .folder import DatasetFolder
-from .format import SEMVER
-from .info import DatasetInfo, DcsSummary, SourceRecording, SplitDefaults, StageLineage, counts_of
-from .reader import MAX_INFO_BYTES, Dataset, array_infos, json_object, parse_info
-from .verify import verify_dataset
+from lfhcp_data.progress import progress_bar
+from lfhcp_data.store import atomic
+from lfhcp_data.store.arrays import open_group
+from lfhcp_data.store.hashing import files_digest, sha256_file
+from lfhcp_data.store.location import StorePath, configure_storage, is_remote, make_dirs, store_path
+from lfhcp_data.store.manifest import StageManifest
+from lfhcp_data.store.run import RunDir
+from lfhcp_data.store.tables import read_parquet
+from lfhcp_data.version import __version__
 
 DEFAULT_LICENCE = "CC-BY-4.0"
 #: The version a run's unpublished render output reads as (run_dataset): a pre-release of 0.0.0.
@@ -91,16 +98,31 @@ def publish_run(
     """Publish the complete render stage of ``run`` as ``<dest>/<version>/`` (see the module notes)."""
     console = console or Console(stderr=True, quiet=True)
     if not SEMVER.match(version):
-        raise InputError("--version", "version", f"{version!r} is not a semantic version", "give X.Y.Z, e.g. 1.0.0")
+        raise InputError(
+            "--version", "version", f"{version!r} is not a semantic version", "give X.Y.Z, e.g. 1.0.0"
+        )
     store = run if isinstance(run, RunDir) else RunDir(run)
     render_dir = store.stage_dir(RENDER)
     manifests = _stage_manifests(store)
     if RENDER not in manifests:
-        raise StageError(f"{render_dir}: stage: render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first")
-    data = data_rows(parse_manifest(read_parquet(render_dir / MANIFEST_FILE), str(render_dir / MANIFEST_FILE)))
+        raise StageError(
+            f"{render_dir}: stage: render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first"
+        )
+    data = data_rows(
+        parse_manifest(read_parquet(render_dir / MANIFEST_FILE), str(render_dir / MANIFEST_FILE))
+    )
 
     url = VERSION_FOLDER.format(dest=str(dest).rstrip("/"), version=version)
-    info = _describe(manifests, store, render_dir, data, version, licence, splits or SplitDefaults(), command or shlex.join(sys.argv))
+    info = _describe(
+        manifests,
+        store,
+        render_dir,
+        data,
+        version,
+        licence,
+        splits or SplitDefaults(),
+        command or shlex.join(sys.argv),
+    )
     card = render_card(info, url).encode()
     report = store.stage_dir(REPORT) / REPORT_PAGE
     report_row = _report_row(manifests.get(REPORT), report)
@@ -109,8 +131,12 @@ def publish_run(
     info = info.model_copy(update={"manifest_sha256": _sha(manifest)})
 
     if info.counts.sequences == 0:
-        raise InputError(str(render_dir / SAMPLES_FILE), "rows", "the run rendered no sequences, so there is nothing to publish",
-                         "check the run's filter and sample counts (lfhcp-data status, the report) and generate again")
+        raise InputError(
+            str(render_dir / SAMPLES_FILE),
+            "rows",
+            "the run rendered no sequences, so there is nothing to publish",
+            "check the run's filter and sample counts (lfhcp-data status, the report) and generate again",
+        )
     configure_storage(url, storage_options or {})
     target = store_path(url)
     existing = DatasetFolder(url).files
@@ -119,7 +145,9 @@ def publish_run(
     check = verify_dataset(str(render_dir), console=console)
     if not check.ok:
         listing = "; ".join(f"{p.file}: {p.problem}" for p in check.problems[:5])
-        raise LfhcpError(f"{render_dir}: manifest.parquet: the render output does not match it ({listing}). Fix: delete {render_dir} and run render again")
+        raise LfhcpError(
+            f"{render_dir}: manifest.parquet: the render output does not match it ({listing}). Fix: delete {render_dir} and run render again"
+        )
     ours = [r.path for r in listed] + [MANIFEST_FILE, DATASET_JSON]
     _claim(target, existing, url, info.fingerprint, ours)
     copies = [(render_dir / r.path, r) for r in data] + ([(report, report_row)] if report_row else [])
@@ -140,10 +168,16 @@ def run_dataset(run: RunDir | str) -> Dataset:
     render_dir = store.stage_dir(RENDER)
     manifests = _stage_manifests(store)
     if RENDER not in manifests:
-        raise StageError(f"{render_dir}: stage: render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first")
+        raise StageError(
+            f"{render_dir}: stage: render is not complete. Fix: run `lfhcp-data generate --run {store.root}` first"
+        )
     store.check_plain(RENDER)
-    data = data_rows(parse_manifest(read_parquet(render_dir / MANIFEST_FILE), str(render_dir / MANIFEST_FILE)))
-    info = _describe(manifests, store, render_dir, data, RUN_VERSION, None, SplitDefaults(), shlex.join(sys.argv))
+    data = data_rows(
+        parse_manifest(read_parquet(render_dir / MANIFEST_FILE), str(render_dir / MANIFEST_FILE))
+    )
+    info = _describe(
+        manifests, store, render_dir, data, RUN_VERSION, None, SplitDefaults(), shlex.join(sys.argv)
+    )
     url = str(render_dir) if is_remote(render_dir) else str(render_dir.absolute())
     return Dataset(url, info, DatasetFolder(url))
 
@@ -168,11 +202,23 @@ def _report_row(manifest: StageManifest | None, report: StorePath) -> FileRow | 
         return None
     size = report.stat().st_size
     recorded = next((o for o in manifest.outputs if o.path == report.name), None)
-    return FileRow(REPORT_FILE, size, recorded.sha256 if recorded is not None and recorded.bytes == size else sha256_file(report))
+    return FileRow(
+        REPORT_FILE,
+        size,
+        recorded.sha256 if recorded is not None and recorded.bytes == size else sha256_file(report),
+    )
 
 
-def _describe(manifests: dict[str, StageManifest], store: RunDir, render_dir: StorePath, data: list[FileRow], version: str,
-              licence: str | None, splits: SplitDefaults, command: str) -> DatasetInfo:
+def _describe(
+    manifests: dict[str, StageManifest],
+    store: RunDir,
+    render_dir: StorePath,
+    data: list[FileRow],
+    version: str,
+    licence: str | None,
+    splits: SplitDefaults,
+    command: str,
+) -> DatasetInfo:
     """DatasetInfo of the run (manifest_sha256 still to be filled in)."""
     stages = sorted(manifests.values(), key=lambda m: m.created_at)
     config = {m.stage: m.config for m in stages}
@@ -196,10 +242,20 @@ def _describe(manifests: dict[str, StageManifest], store: RunDir, render_dir: St
         rows_per_chunk=group.attrs["rows_per_chunk"],
         rows_per_shard=group.attrs["rows_per_shard"],
         arrays=array_infos(group),
-        sources=[SourceRecording.model_validate(s) for s in (ingest.extra.get("sources", []) if ingest else [])],
+        sources=[
+            SourceRecording.model_validate(s) for s in (ingest.extra.get("sources", []) if ingest else [])
+        ],
         config=config,
-        lineage={m.stage: StageLineage(fingerprint=m.fingerprint, code_version=m.code.sha256, code_packages=m.code.packages, inputs=m.inputs,
-                                       package_version=m.package_version) for m in stages},
+        lineage={
+            m.stage: StageLineage(
+                fingerprint=m.fingerprint,
+                code_version=m.code.sha256,
+                code_packages=m.code.packages,
+                inputs=m.inputs,
+                package_version=m.package_version,
+            )
+            for m in stages
+        },
         dcs=dcs,
         splits=splits,
     )
@@ -210,12 +266,20 @@ def _dcs(document: dict[str, Any], file: str) -> DcsSummary:
     subsets = document.get("subsets")
     if not isinstance(subsets, list):
         raise InputError(file, "subsets", "missing or not a list", "re-run the coverage stage")
-    four = [s.get("dcs") for s in subsets if isinstance(s, dict) and sorted(s.get("components", [])) == ["psi", "r", "s", "theta"]]
+    four = [
+        s.get("dcs")
+        for s in subsets
+        if isinstance(s, dict) and sorted(s.get("components", [])) == ["psi", "r", "s", "theta"]
+    ]
     try:
-        return DcsSummary.model_validate({"dcs": four[0] if four else None, "subsets": subsets, "curve": document.get("curve", [])})
+        return DcsSummary.model_validate(
+            {"dcs": four[0] if four else None, "subsets": subsets, "curve": document.get("curve", [])}
+        )
     except ValidationError as exc:
         err = exc.errors()[0]
-        raise InputError(file, ".".join(str(x) for x in err["loc"]), err["msg"], "re-run the coverage stage") from None
+        raise InputError(
+            file, ".".join(str(x) for x in err["loc"]), err["msg"], "re-run the coverage stage"
+        ) from None
 
 
 def _config_licence(config: dict[str, dict[str, Any]]) -> str | None:
@@ -227,18 +291,31 @@ def _config_licence(config: dict[str, dict[str, Any]]) -> str | None:
     return None
 
 
-def _published(target: StorePath, existing: dict[str, int], url: str, info: DatasetInfo) -> DatasetInfo | None:
+def _published(
+    target: StorePath, existing: dict[str, int], url: str, info: DatasetInfo
+) -> DatasetInfo | None:
     """The info already published there if its content is this one; None if nothing is; else refuse."""
     label = f"{url}/{DATASET_JSON}"
     if DATASET_JSON not in existing:
         return None
     try:
-        old = parse_info(json_object(DatasetFolder(url).read_bytes(DATASET_JSON, MAX_INFO_BYTES), label), label)
+        old = parse_info(
+            json_object(DatasetFolder(url).read_bytes(DATASET_JSON, MAX_INFO_BYTES), label), label
+        )
     except InputError as exc:
-        raise InputError(label, exc.field, f"version {info.version} exists but its dataset.json is unreadable ({exc.problem})", "publish under a new version; versions are immutable") from None
+        raise InputError(
+            label,
+            exc.field,
+            f"version {info.version} exists but its dataset.json is unreadable ({exc.problem})",
+            "publish under a new version; versions are immutable",
+        ) from None
     if old.fingerprint != info.fingerprint:
-        raise InputError(label, "fingerprint", f"version {info.version} is already published with other content ({old.fingerprint[:12]}, this run: {info.fingerprint[:12]})",
-                         "publish under a new version (e.g. bump X.Y.Z); a published version never changes")
+        raise InputError(
+            label,
+            "fingerprint",
+            f"version {info.version} is already published with other content ({old.fingerprint[:12]}, this run: {info.fingerprint[:12]})",
+            "publish under a new version (e.g. bump X.Y.Z); a published version never changes",
+        )
     if PUBLISH_CLAIM in existing:  # killed after dataset.json, before the claim went: the version is whole
         atomic.remove(target / PUBLISH_CLAIM)
     return old
@@ -249,23 +326,40 @@ def _claim(target: StorePath, existing: dict[str, int], url: str, fingerprint: s
     interrupted publish can be told from a folder someone else filled. A non-empty folder is accepted
     only with a claim of an earlier publish, and only if every file in it is one that claim lists;
     nothing this package did not write is ever deleted or overwritten."""
-    theirs = sorted(rel for rel in existing if rel != PUBLISH_CLAIM and not rel.split("/")[-1].startswith(TMP_PREFIX))
+    theirs = sorted(
+        rel for rel in existing if rel != PUBLISH_CLAIM and not rel.split("/")[-1].startswith(TMP_PREFIX)
+    )
     if theirs:
         if PUBLISH_CLAIM not in existing:
-            raise InputError(url, "folder", f"exists and holds {len(theirs)} file(s) no publish of lfhcp-data wrote ({', '.join(theirs[:3])})",
-                             "publish to an empty folder: choose another --to or --version, or empty it yourself")
-        claim = json_object(DatasetFolder(url).read_bytes(PUBLISH_CLAIM, MAX_INFO_BYTES), f"{url}/{PUBLISH_CLAIM}")
+            raise InputError(
+                url,
+                "folder",
+                f"exists and holds {len(theirs)} file(s) no publish of lfhcp-data wrote ({', '.join(theirs[:3])})",
+                "publish to an empty folder: choose another --to or --version, or empty it yourself",
+            )
+        claim = json_object(
+            DatasetFolder(url).read_bytes(PUBLISH_CLAIM, MAX_INFO_BYTES), f"{url}/{PUBLISH_CLAIM}"
+        )
         claimed = set(claim.get("files", []))
         foreign = [rel for rel in theirs if rel not in claimed]
         if foreign:
-            raise InputError(url, "folder", f"holds {len(foreign)} file(s) the interrupted publish there did not write ({', '.join(foreign[:3])})",
-                             "move them away, or publish to another --to or --version")
-        if claim.get("fingerprint") != fingerprint:  # an interrupted publish of other content: its files, and only those, go
+            raise InputError(
+                url,
+                "folder",
+                f"holds {len(foreign)} file(s) the interrupted publish there did not write ({', '.join(foreign[:3])})",
+                "move them away, or publish to another --to or --version",
+            )
+        if (
+            claim.get("fingerprint") != fingerprint
+        ):  # an interrupted publish of other content: its files, and only those, go
             for rel in theirs:
                 atomic.remove(target / rel)
             existing.clear()
     make_dirs(target)
-    atomic.write_bytes(target / PUBLISH_CLAIM, json.dumps({"fingerprint": fingerprint, "files": sorted(files)}, indent=1).encode())
+    atomic.write_bytes(
+        target / PUBLISH_CLAIM,
+        json.dumps({"fingerprint": fingerprint, "files": sorted(files)}, indent=1).encode(),
+    )
 
 
 def _upload(dest: StorePath, files: list[tuple[StorePath, FileRow]], console: Console) -> None:
@@ -288,6 +382,10 @@ def _check_sizes(target: StorePath, url: str, rows: list[FileRow]) -> None:
     found = DatasetFolder(url).files
     wrong = [r.path for r in rows if found.get(r.path) != r.bytes]
     if wrong:
-        raise LfhcpError(f"{target}: files: {len(wrong)} did not arrive intact ({wrong[:3]}). Fix: run the same publish again")
+        raise LfhcpError(
+            f"{target}: files: {len(wrong)} did not arrive intact ({wrong[:3]}). Fix: run the same publish again"
+        )
     if DATASET_ZARR + "/zarr.json" not in found:
-        raise LfhcpError(f"{target}: dataset.zarr/zarr.json: missing after the upload. Fix: run the same publish again")
+        raise LfhcpError(
+            f"{target}: dataset.zarr/zarr.json: missing after the upload. Fix: run the same publish again"
+        )

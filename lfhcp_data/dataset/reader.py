@@ -23,15 +23,21 @@ import pyarrow.parquet as pq
 import zarr
 from pydantic import ValidationError
 
-from ..errors import InputError
-from ..layout import DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
-from ..store.arrays import read
-from ..store.location import configure_storage, is_remote
-from .checks import check_array_metadata, check_layout, check_samples
-from .files import FileRow, parse_manifest
-from .folder import MAX_METADATA_BYTES, DatasetFolder, empty_chunks, index_bytes, missing_chunk_error
-from .format import ARRAY_SPECS, ARRAYS, DATASET_ENTRIES, SEMVER, Layout, check_format
-from .info import ArrayInfo, DatasetInfo
+from lfhcp_data.dataset.checks import check_array_metadata, check_layout, check_samples
+from lfhcp_data.dataset.files import FileRow, parse_manifest
+from lfhcp_data.dataset.folder import (
+    MAX_METADATA_BYTES,
+    DatasetFolder,
+    empty_chunks,
+    index_bytes,
+    missing_chunk_error,
+)
+from lfhcp_data.dataset.format import ARRAY_SPECS, ARRAYS, DATASET_ENTRIES, SEMVER, Layout, check_format
+from lfhcp_data.dataset.info import ArrayInfo, DatasetInfo
+from lfhcp_data.errors import InputError
+from lfhcp_data.layout import DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
+from lfhcp_data.store.arrays import read
+from lfhcp_data.store.location import configure_storage, is_remote
 
 MAX_INFO_BYTES = 16 << 20  # dataset.json: the configuration, lineage and counts take a few hundred kB
 
@@ -55,7 +61,9 @@ def parse_info(document: dict[str, Any], label: str) -> DatasetInfo:
     except ValidationError as exc:
         err = exc.errors()[0]
         where = ".".join(str(p) for p in err["loc"]) or "dataset.json"
-        raise InputError(label, where, err["msg"], "re-publish the dataset (dataset.json must not be edited)") from None
+        raise InputError(
+            label, where, err["msg"], "re-publish the dataset (dataset.json must not be edited)"
+        ) from None
     check_layout(info.counts.sequences, info.k_slots, info.rows_per_chunk, info.rows_per_shard, label)
     return info
 
@@ -64,14 +72,37 @@ def _missing_info(folder: DatasetFolder) -> InputError:
     """The error for a folder without dataset.json, with the most useful fix for what is there."""
     url, label = folder.label, f"{folder.label}/{DATASET_JSON}"
     if not folder.files and not folder.root.exists():
-        return InputError(url, "path", "no such folder", "give the folder (or URL) of a published dataset version")
+        return InputError(
+            url, "path", "no such folder", "give the folder (or URL) of a published dataset version"
+        )
     names = {rel.split("/", 1)[0] for rel in folder.files}
-    versions = sorted({name for rel in folder.files if (name := rel.split("/", 1)[0]) and SEMVER.match(name) and rel == f"{name}/{DATASET_JSON}"})
+    versions = sorted(
+        {
+            name
+            for rel in folder.files
+            if (name := rel.split("/", 1)[0]) and SEMVER.match(name) and rel == f"{name}/{DATASET_JSON}"
+        }
+    )
     if versions:
-        return InputError(label, "file", "missing: this is the parent of published versions", f"point at a version folder, e.g. {url}/{versions[-1]} (versions: {', '.join(versions)})")
+        return InputError(
+            label,
+            "file",
+            "missing: this is the parent of published versions",
+            f"point at a version folder, e.g. {url}/{versions[-1]} (versions: {', '.join(versions)})",
+        )
     if names & (DATASET_ENTRIES - {DATASET_JSON}):
-        return InputError(label, "file", "missing: the dataset is incomplete (a publish is in progress or was interrupted)", "wait for the publish to finish, or run lfhcp-data publish again")
-    return InputError(label, "file", "missing: not a published lfhcp dataset", "publish one with lfhcp-data publish --run RUN --to DEST --version X.Y.Z")
+        return InputError(
+            label,
+            "file",
+            "missing: the dataset is incomplete (a publish is in progress or was interrupted)",
+            "wait for the publish to finish, or run lfhcp-data publish again",
+        )
+    return InputError(
+        label,
+        "file",
+        "missing: not a published lfhcp dataset",
+        "publish one with lfhcp-data publish --run RUN --to DEST --version X.Y.Z",
+    )
 
 
 @dataclass
@@ -118,14 +149,23 @@ def layout_of(folder: DatasetFolder, info: DatasetInfo | None) -> Layout:
     if info is not None:
         return Layout(info.counts.sequences, info.k_slots, info.rows_per_chunk, info.rows_per_shard)
     label = f"{folder.label}/{DATASET_ZARR}/zarr.json"
-    attributes = json_object(folder.read_bytes(f"{DATASET_ZARR}/zarr.json", MAX_METADATA_BYTES), label).get("attributes")
+    attributes = json_object(folder.read_bytes(f"{DATASET_ZARR}/zarr.json", MAX_METADATA_BYTES), label).get(
+        "attributes"
+    )
     if not isinstance(attributes, dict):
-        raise InputError(label, "attributes", "missing", "point at a dataset of format v1 (a published version or a run's render folder)")
+        raise InputError(
+            label,
+            "attributes",
+            "missing",
+            "point at a dataset of format v1 (a published version or a run's render folder)",
+        )
     check_format(attributes.get("format"), label)
     values = [attributes.get(key) for key in ("n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard")]
     n, k, chunk, shard = (v if isinstance(v, int) and not isinstance(v, bool) else None for v in values)
     if n is None or k is None or chunk is None or shard is None:
-        raise InputError(label, "attributes", f"layout {values} is not four integers", "re-render the dataset")
+        raise InputError(
+            label, "attributes", f"layout {values} is not four integers", "re-render the dataset"
+        )
     check_layout(n, k, chunk, shard, label)
     return Layout(n, k, chunk, shard)
 
@@ -137,9 +177,19 @@ def checked_group(folder: DatasetFolder, layout: Layout) -> zarr.Group:
         rel = f"{DATASET_ZARR}/{spec.name}/zarr.json"
         label = f"{folder.label}/{rel}"
         if not folder.exists(rel):
-            raise InputError(label, "array", f"{spec.name} missing", "point at a dataset of format v1, or re-publish it")
+            raise InputError(
+                label, "array", f"{spec.name} missing", "point at a dataset of format v1, or re-publish it"
+            )
         document = json_object(folder.read_bytes(rel, MAX_METADATA_BYTES), label)
-        check_array_metadata(spec.name, document, layout.n_sequences, layout.k_slots, layout.rows_per_chunk, layout.rows_per_shard, label)
+        check_array_metadata(
+            spec.name,
+            document,
+            layout.n_sequences,
+            layout.k_slots,
+            layout.rows_per_chunk,
+            layout.rows_per_shard,
+            label,
+        )
     return folder.group()
 
 
@@ -164,8 +214,12 @@ class CheckedArrays:
             except InputError:
                 raise
             except Exception as exc:  # zarr and its codecs raise many kinds for a corrupt chunk
-                raise InputError(f"{self.folder.label}/{DATASET_ZARR}/{name}", "chunk", f"sequences {start}..{stop - 1} cannot be decoded "
-                                 f"({type(exc).__name__}: {exc})", "restore the file (lfhcp-data verify names every bad one) or re-publish the dataset") from None
+                raise InputError(
+                    f"{self.folder.label}/{DATASET_ZARR}/{name}",
+                    "chunk",
+                    f"sequences {start}..{stop - 1} cannot be decoded ({type(exc).__name__}: {exc})",
+                    "restore the file (lfhcp-data verify names every bad one) or re-publish the dataset",
+                ) from None
         return out
 
     def _check_present(self, name: str, start: int, stop: int) -> None:
@@ -179,8 +233,12 @@ class CheckedArrays:
             rel = f"{DATASET_ZARR}/{name}/c/{shard}" + "/0" * trailing
             label = f"{self.folder.label}/{rel}"
             if not self.folder.exists(rel):
-                raise InputError(label, "chunk", f"shard {shard} missing although the array's shape includes it (it would read as fill values)",
-                                 "restore the file, or re-publish the dataset; lfhcp-data verify lists every missing one")
+                raise InputError(
+                    label,
+                    "chunk",
+                    f"shard {shard} missing although the array's shape includes it (it would read as fill values)",
+                    "restore the file, or re-publish the dataset; lfhcp-data verify lists every missing one",
+                )
             gaps = empty_chunks(self.folder.read_tail(rel, index_bytes(layout)), layout, shard)
             first, last = layout.shard_rows(shard)
             wanted = range(max(start, first) - first, min(stop, last) - first)
@@ -222,7 +280,9 @@ def open_dataset(url: str, storage_options: dict[str, Any] | None = None) -> Dat
     return Dataset(folder.label if is_remote(folder.root) else str(folder.root.absolute()), info, folder)
 
 
-def as_dataset(source: str | os.PathLike[str] | Dataset, storage_options: dict[str, Any] | None = None) -> Dataset:
+def as_dataset(
+    source: str | os.PathLike[str] | Dataset, storage_options: dict[str, Any] | None = None
+) -> Dataset:
     """``source`` itself when it is already an opened Dataset (e.g. a run's render output,
     ``publish.run_dataset``), else the published version at that path or URL (:func:`open_dataset`)."""
     return source if isinstance(source, Dataset) else open_dataset(str(source), storage_options)
@@ -233,5 +293,7 @@ def array_infos(group: zarr.Group) -> dict[str, ArrayInfo]:
     infos = {}
     for name, array in sorted(group.arrays()):
         shards = array.shards or array.chunks
-        infos[name] = ArrayInfo(dtype=str(array.dtype), shape=list(array.shape), chunks=list(array.chunks), shards=list(shards))
+        infos[name] = ArrayInfo(
+            dtype=str(array.dtype), shape=list(array.shape), chunks=list(array.chunks), shards=list(shards)
+        )
     return infos

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
-from .info import SPLITS, SplitDefaults
+from lfhcp_data.dataset.info import SPLITS, SplitDefaults
+from lfhcp_data.errors import InputError
 
 #: Recording offset in the combined sort key; far above any base step, so keys of two recordings
 #: are never within a gap of each other.
@@ -36,7 +36,10 @@ def split_windows(
     """
     window_id = np.asarray(window_id, np.int64)
     key = np.asarray(recording, np.int64) * RECORDING_STRIDE + np.asarray(base_step, np.int64)
-    block = np.asarray(recording, np.int64) * RECORDING_STRIDE + np.asarray(base_step, np.int64) // splits.block_steps
+    block = (
+        np.asarray(recording, np.int64) * RECORDING_STRIDE
+        + np.asarray(base_step, np.int64) // splits.block_steps
+    )
     blocks, block_of, sizes = np.unique(block, return_inverse=True, return_counts=True)
     order = np.random.default_rng(splits.seed).permutation(len(blocks))
     target = {name: splits.fractions[name] * len(window_id) for name in SPLITS}
@@ -68,7 +71,9 @@ def _far_from(keys: np.ndarray, claimed: np.ndarray, gap: int) -> np.ndarray:
     return np.minimum(after, before) >= gap
 
 
-def windows_of(window_id: np.ndarray, recording: np.ndarray, base_step: np.ndarray, file: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def windows_of(
+    window_id: np.ndarray, recording: np.ndarray, base_step: np.ndarray, file: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The distinct windows of per-sequence columns, refusing a window with two origins.
 
     Inputs: (n,) arrays from ``samples.parquet``; outputs: (W,) arrays sorted by window id.
@@ -79,5 +84,11 @@ def windows_of(window_id: np.ndarray, recording: np.ndarray, base_step: np.ndarr
     bad = (np.asarray(recording) != rec[inverse]) | (np.asarray(base_step) != base[inverse])
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
-        raise InputError(file, "window_id", "one window id with two (recording, base_step) origins", "re-render the dataset", row=row)
+        raise InputError(
+            file,
+            "window_id",
+            "one window id with two (recording, base_step) origins",
+            "re-render the dataset",
+            row=row,
+        )
     return ids, rec, base

@@ -32,18 +32,27 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from rich.console import Console
 
-from ..errors import InputError
-from ..layout import DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
-from ..layout import MANIFEST as STAGE_MANIFEST
-from ..progress import progress_bar
-from ..store.hashing import HASH_THREADS, files_digest, sha256_stream
-from ..store.location import configure_storage
-from .files import FileRow, data_rows, listed, parse_manifest
-from .folder import DatasetFolder, empty_chunks, index_bytes, missing_chunk_error, shard_of
-from .format import ARRAYS, CRITICAL, RANDOM, Layout
-from .info import DatasetInfo, counts_of, json_checksum
-from .reader import MAX_INFO_BYTES, CheckedArrays, array_infos, checked_group, json_object, layout_of, parse_info, read_samples
-from .writer import shard_keys
+from lfhcp_data.dataset.files import FileRow, data_rows, listed, parse_manifest
+from lfhcp_data.dataset.folder import DatasetFolder, empty_chunks, index_bytes, missing_chunk_error, shard_of
+from lfhcp_data.dataset.format import ARRAYS, CRITICAL, RANDOM, Layout
+from lfhcp_data.dataset.info import DatasetInfo, counts_of, json_checksum
+from lfhcp_data.dataset.reader import (
+    MAX_INFO_BYTES,
+    CheckedArrays,
+    array_infos,
+    checked_group,
+    json_object,
+    layout_of,
+    parse_info,
+    read_samples,
+)
+from lfhcp_data.dataset.writer import shard_keys
+from lfhcp_data.errors import InputError
+from lfhcp_data.layout import DATASET_JSON, DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
+from lfhcp_data.layout import MANIFEST as STAGE_MANIFEST
+from lfhcp_data.progress import progress_bar
+from lfhcp_data.store.hashing import HASH_THREADS, files_digest, sha256_stream
+from lfhcp_data.store.location import configure_storage
 
 PROGRESS_MIN_BYTES = 64 << 20  # show a progress bar when hashing at least this much
 MAX_MANIFEST_BYTES = 256 << 20  # manifest.parquet: one short row per file (a million files fit)
@@ -78,7 +87,12 @@ class VerifyReport:
         self.problems.append(Problem(file, problem))
 
 
-def verify_dataset(url: str, quick: bool = False, storage_options: dict[str, Any] | None = None, console: Console | None = None) -> VerifyReport:
+def verify_dataset(
+    url: str,
+    quick: bool = False,
+    storage_options: dict[str, Any] | None = None,
+    console: Console | None = None,
+) -> VerifyReport:
     """Verify a published version, a render folder or another artefact folder at ``url``; never raises for a bad one."""
     url = str(url).rstrip("/") or "/"
     configure_storage(url, storage_options or {})
@@ -124,7 +138,9 @@ def _check_info(report: VerifyReport, folder: DatasetFolder) -> DatasetInfo | No
     return info
 
 
-def _check_manifest(report: VerifyReport, folder: DatasetFolder, info: DatasetInfo | None) -> list[FileRow] | None:
+def _check_manifest(
+    report: VerifyReport, folder: DatasetFolder, info: DatasetInfo | None
+) -> list[FileRow] | None:
     if MANIFEST_FILE not in folder.files:
         report.add(MANIFEST_FILE, "missing")
         return None
@@ -143,7 +159,10 @@ def _check_manifest(report: VerifyReport, folder: DatasetFolder, info: DatasetIn
     except Exception as exc:  # any Arrow error means an unreadable file
         report.add(MANIFEST_FILE, f"unreadable Parquet ({exc})")
         return None
-    if info is not None and files_digest((r.path, r.bytes, r.sha256) for r in data_rows(rows)) != info.fingerprint:
+    if (
+        info is not None
+        and files_digest((r.path, r.bytes, r.sha256) for r in data_rows(rows)) != info.fingerprint
+    ):
         report.add(DATASET_JSON, "fingerprint differs from the one the manifest's data files give")
     return rows
 
@@ -158,7 +177,9 @@ def _check_files(report: VerifyReport, folder: DatasetFolder, rows: list[FileRow
     same_size = []
     for rel in sorted(set(expected) & set(found)):
         if found[rel] != expected[rel].bytes:
-            report.add(rel, f"{found[rel]} bytes, manifest says {expected[rel].bytes} (truncated or rewritten)")
+            report.add(
+                rel, f"{found[rel]} bytes, manifest says {expected[rel].bytes} (truncated or rewritten)"
+            )
         else:
             same_size.append(expected[rel])
     report.files, report.bytes = len(found), sum(found.values())
@@ -167,6 +188,7 @@ def _check_files(report: VerifyReport, folder: DatasetFolder, rows: list[FileRow
     total = sum(r.bytes for r in same_size)
     shown = console if total >= PROGRESS_MIN_BYTES else Console(quiet=True)
     with progress_bar(shown, "verify", max(1, total // (1 << 20)), unit="MiB") as bar:
+
         def digest(row: FileRow) -> str:
             return sha256_stream(lambda: folder.open(row.path), lambda n: bar.advance(n / (1 << 20)))
 
@@ -176,7 +198,9 @@ def _check_files(report: VerifyReport, folder: DatasetFolder, rows: list[FileRow
                     report.add(row.path, "sha256 differs from the manifest (content changed)")
 
 
-def _check_contents(report: VerifyReport, folder: DatasetFolder, info: DatasetInfo | None, quick: bool) -> None:
+def _check_contents(
+    report: VerifyReport, folder: DatasetFolder, info: DatasetInfo | None, quick: bool
+) -> None:
     """Zarr metadata, every shard the layout implies, and samples.parquet's values, against dataset.json
     (or, for a render folder, the group's own attributes)."""
     try:
@@ -191,17 +215,30 @@ def _check_contents(report: VerifyReport, folder: DatasetFolder, info: DatasetIn
         samples = read_samples(folder, layout.n_sequences, layout.k_slots)
     except InputError as exc:
         if exc.problem != "missing":
-            report.add(SAMPLES_FILE, f"{exc.field}{f' row {exc.row}' if exc.row is not None else ''}: {exc.problem}")
+            report.add(
+                SAMPLES_FILE, f"{exc.field}{f' row {exc.row}' if exc.row is not None else ''}: {exc.problem}"
+            )
         return
     if info is not None:
         for key, value in counts_of(samples).model_dump().items():
             if getattr(info.counts, key) != value:
-                report.add(DATASET_JSON, f"counts.{key} is {getattr(info.counts, key)}, samples.parquet gives {value}")
+                report.add(
+                    DATASET_JSON,
+                    f"counts.{key} is {getattr(info.counts, key)}, samples.parquet gives {value}",
+                )
     if not quick and group is not None:
-        _check_slots(report, lambda: CheckedArrays(folder, layout).rows(["obstacle_kind"], 0, layout.n_sequences)["obstacle_kind"], samples)
+        _check_slots(
+            report,
+            lambda: CheckedArrays(folder, layout).rows(["obstacle_kind"], 0, layout.n_sequences)[
+                "obstacle_kind"
+            ],
+            samples,
+        )
 
 
-def _check_arrays(report: VerifyReport, folder: DatasetFolder, layout: Layout, info: DatasetInfo | None) -> Any:
+def _check_arrays(
+    report: VerifyReport, folder: DatasetFolder, layout: Layout, info: DatasetInfo | None
+) -> Any:
     """The arrays' metadata against format v1 and dataset.json, and every shard the layout implies;
     the group when its metadata holds, else None."""
     try:
@@ -211,14 +248,24 @@ def _check_arrays(report: VerifyReport, folder: DatasetFolder, layout: Layout, i
         return None
     if info is not None and array_infos(group) != info.arrays:
         report.add(DATASET_JSON, "arrays differ from dataset.zarr's metadata")
-    for name in sorted({key.split("/", 2)[1] for key in folder.files if key.startswith(f"{DATASET_ZARR}/") and key.count("/") >= 2} - {s.name for s in ARRAYS}):
+    for name in sorted(
+        {
+            key.split("/", 2)[1]
+            for key in folder.files
+            if key.startswith(f"{DATASET_ZARR}/") and key.count("/") >= 2
+        }
+        - {s.name for s in ARRAYS}
+    ):
         report.add(f"{DATASET_ZARR}/{name}", "array not in format v1")
     reported = {p.file for p in report.problems}
     for key in expected_shard_files(group, layout):
         rel = f"{DATASET_ZARR}/{key}"
         if rel not in folder.files:
             if rel not in reported:
-                report.add(rel, "missing shard: the array's shape includes it (readers refuse it, never read fill values)")
+                report.add(
+                    rel,
+                    "missing shard: the array's shape includes it (readers refuse it, never read fill values)",
+                )
             continue
         shard = shard_of(key)
         if shard is None:
@@ -242,9 +289,15 @@ def _check_slots(report: VerifyReport, read_kind: Callable[[], np.ndarray], samp
     try:
         kind = read_kind()
     except InputError as exc:  # a corrupt or missing shard fails to decode
-        report.add(exc.file.split("/dataset.zarr/", 1)[-1] if "/dataset.zarr/" in exc.file else exc.file, f"cannot be decoded ({exc.problem})")
+        report.add(
+            exc.file.split("/dataset.zarr/", 1)[-1] if "/dataset.zarr/" in exc.file else exc.file,
+            f"cannot be decoded ({exc.problem})",
+        )
         return
     for value, column in ((CRITICAL, "n_critical"), (RANDOM, "n_random")):
         bad = np.flatnonzero((kind == value).sum(axis=1) != samples.column(column).to_numpy())
         if bad.size:
-            report.add(f"{DATASET_ZARR}/obstacle_kind", f"slots of kind {value} disagree with {column} of samples.parquet at sequences {bad[:5].tolist()}")
+            report.add(
+                f"{DATASET_ZARR}/obstacle_kind",
+                f"slots of kind {value} disagree with {column} of samples.parquet at sequences {bad[:5].tolist()}",
+            )

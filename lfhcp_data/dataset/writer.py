@@ -57,14 +57,8 @@ from zarr.core.array_spec import ArrayConfigParams
 from zarr.core.buffer import default_buffer_prototype
 from zarr.storage import MemoryStore
 
-from ..errors import InputError, LfhcpError
-from ..layout import DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
-from ..store import atomic
-from ..store.arrays import array, open_group, zarr_store
-from ..store.location import StorePath, list_files, store_path
-from ..store.tables import write_parquet
-from .files import FileRow, folder_rows, manifest_table
-from .format import (
+from lfhcp_data.dataset.files import FileRow, folder_rows, manifest_table
+from lfhcp_data.dataset.format import (
     ARRAY_SPECS,
     ARRAYS,
     BEAMS,
@@ -80,10 +74,25 @@ from .format import (
     STEPS,
     Layout,
 )
+from lfhcp_data.errors import InputError, LfhcpError
+from lfhcp_data.layout import DATASET_ZARR, MANIFEST_FILE, SAMPLES_FILE
+from lfhcp_data.store import atomic
+from lfhcp_data.store.arrays import array, open_group, zarr_store
+from lfhcp_data.store.location import StorePath, list_files, store_path
+from lfhcp_data.store.tables import write_parquet
 
 #: Every array is written with every chunk stored, so an all-fill shard still gets its file.
 WRITE_CONFIG: ArrayConfigParams = {"write_empty_chunks": True}
-LAYOUT_KEYS = ("format", "n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard", "steps", "beams", "max_range_mm")
+LAYOUT_KEYS = (
+    "format",
+    "n_sequences",
+    "k_slots",
+    "rows_per_chunk",
+    "rows_per_shard",
+    "steps",
+    "beams",
+    "max_range_mm",
+)
 #: The group's metadata: its own ``zarr.json`` (which holds the layout) and each array's, by key.
 METADATA_KEYS = ("zarr.json", *(f"{spec.name}/zarr.json" for spec in ARRAYS))
 
@@ -116,11 +125,21 @@ def _layout(group: zarr.Group, path: StorePath) -> Layout:
     """The layout in an opened group's attributes (``path`` names it in errors)."""
     attrs = group.attrs.asdict()
     if attrs.get("format") != FORMAT_VERSION:
-        raise InputError(str(path), "format", f"group attribute format is {attrs.get('format')!r}, not {FORMAT_VERSION}", "create it with create_dataset")
+        raise InputError(
+            str(path),
+            "format",
+            f"group attribute format is {attrs.get('format')!r}, not {FORMAT_VERSION}",
+            "create it with create_dataset",
+        )
     sizes = [attrs.get(key) for key in ("n_sequences", "k_slots", "rows_per_chunk", "rows_per_shard")]
     ints = [size for size in sizes if isinstance(size, int) and not isinstance(size, bool)]
     if len(ints) != len(sizes):
-        raise InputError(str(path), "n_sequences", f"layout sizes {sizes} are not all integers", "create it with create_dataset")
+        raise InputError(
+            str(path),
+            "n_sequences",
+            f"layout sizes {sizes} are not all integers",
+            "create it with create_dataset",
+        )
     return Layout(*ints)
 
 
@@ -141,21 +160,44 @@ def create_dataset(
     """
     path = store_path(path)
     if n_sequences < 0 or k_slots < 0:
-        raise InputError(str(path), "n_sequences", "sizes must be non-negative", "pass the number of sequences and slots")
+        raise InputError(
+            str(path), "n_sequences", "sizes must be non-negative", "pass the number of sequences and slots"
+        )
     if rows_per_chunk < 1 or rows_per_shard < rows_per_chunk or rows_per_shard % rows_per_chunk:
-        raise InputError(str(path), "rows_per_shard", f"{rows_per_shard} is not a positive multiple of rows_per_chunk {rows_per_chunk}", "choose rows_per_shard = m * rows_per_chunk")
+        raise InputError(
+            str(path),
+            "rows_per_shard",
+            f"{rows_per_shard} is not a positive multiple of rows_per_chunk {rows_per_chunk}",
+            "choose rows_per_shard = m * rows_per_chunk",
+        )
     clash = sorted(set(attributes or {}) & set(LAYOUT_KEYS))
     if clash:
         raise InputError(str(path), "attributes", f"keys {clash} are reserved by the format", "rename them")
-    layout: dict[str, Any] = {"format": FORMAT_VERSION, "n_sequences": n_sequences, "k_slots": k_slots, "rows_per_chunk": rows_per_chunk,
-              "rows_per_shard": rows_per_shard, "steps": STEPS, "beams": BEAMS, "max_range_mm": MAX_RANGE_MM}
+    layout: dict[str, Any] = {
+        "format": FORMAT_VERSION,
+        "n_sequences": n_sequences,
+        "k_slots": k_slots,
+        "rows_per_chunk": rows_per_chunk,
+        "rows_per_shard": rows_per_shard,
+        "steps": STEPS,
+        "beams": BEAMS,
+        "max_range_mm": MAX_RANGE_MM,
+    }
     built: dict[str, Any] = {}
-    group = zarr.open_group(store=MemoryStore(built), mode="w-", zarr_format=3, attributes={**(attributes or {}), **layout})
+    group = zarr.open_group(
+        store=MemoryStore(built), mode="w-", zarr_format=3, attributes={**(attributes or {}), **layout}
+    )
     for spec in ARRAYS:
         shape = spec.shape(n_sequences, k_slots)
         group.create_array(
-            spec.name, shape=shape, dtype=spec.dtype, chunks=(rows_per_chunk, *shape[1:]), shards=(rows_per_shard, *shape[1:]),
-            compressors=compressors(), fill_value=spec.fill_value, attributes={"unit": spec.unit, "description": spec.description},
+            spec.name,
+            shape=shape,
+            dtype=spec.dtype,
+            chunks=(rows_per_chunk, *shape[1:]),
+            shards=(rows_per_shard, *shape[1:]),
+            compressors=compressors(),
+            fill_value=spec.fill_value,
+            attributes={"unit": spec.unit, "description": spec.description},
         )
     metadata = {key: value.to_bytes() for key, value in built.items()}
     assert sorted(metadata) == sorted(METADATA_KEYS)
@@ -184,9 +226,17 @@ def shard_keys(path: StorePath | str | zarr.Group, shard_indices: list[int]) -> 
         metas = {spec.name: array(path, spec.name).metadata for spec in ARRAYS}
     else:
         path = store_path(path)
-        metas = {spec.name: zarr.open_array(store=zarr_store(path / spec.name, read_only=True), mode="r", zarr_format=3).metadata for spec in ARRAYS}
+        metas = {
+            spec.name: zarr.open_array(
+                store=zarr_store(path / spec.name, read_only=True), mode="r", zarr_format=3
+            ).metadata
+            for spec in ARRAYS
+        }
     return [
-        {name: f"{name}/{meta.encode_chunk_key((i,) + (0,) * (len(meta.shape) - 1))}" for name, meta in metas.items()}
+        {
+            name: f"{name}/{meta.encode_chunk_key((i,) + (0,) * (len(meta.shape) - 1))}"
+            for name, meta in metas.items()
+        }
         for i in shard_indices
     ]
 
@@ -197,10 +247,19 @@ def missing_shards(path: StorePath | str) -> list[int]:
     group = _open(path)
     indices = list(range(_layout(group, path).n_shards))
     present = list_files(path)
-    return [i for i, k in zip(indices, shard_keys(group, indices)) if not all(key in present for key in k.values())]
+    return [
+        i
+        for i, k in zip(indices, shard_keys(group, indices))
+        if not all(key in present for key in k.values())
+    ]
 
 
-def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.ndarray], guard: Callable[[], None] | None = None) -> list[FileRow]:
+def write_shard(
+    path: StorePath | str,
+    shard_index: int,
+    arrays: dict[str, np.ndarray],
+    guard: Callable[[], None] | None = None,
+) -> list[FileRow]:
     """Write all sequences of one shard, for every array, atomically per file (see the module notes).
 
     ``arrays`` holds every array of ARRAYS with axis 0 = the shard's sequences ``[start, stop)``:
@@ -214,11 +273,17 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
     path = store_path(path)
     encoded: dict[str, Any] = {}
     prototype = default_buffer_prototype()
-    for key in METADATA_KEYS:  # the group's metadata, read once: the layout and the shard keys come from this copy
+    for (
+        key
+    ) in METADATA_KEYS:  # the group's metadata, read once: the layout and the shard keys come from this copy
         try:
             encoded[key] = prototype.buffer.from_bytes((path / key).read_bytes())
         except (FileNotFoundError, NotADirectoryError):
-            raise _no_group(path) if key == "zarr.json" else InputError(str(path), key, "missing", "call create_dataset first") from None
+            raise (
+                _no_group(path)
+                if key == "zarr.json"
+                else InputError(str(path), key, "missing", "call create_dataset first")
+            ) from None
     memory = MemoryStore(encoded)
     group = zarr.open_group(store=memory, mode="r+", zarr_format=3)
     layout = _layout(group, path)
@@ -226,7 +291,9 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
     data = _checked(path, arrays, start, stop - start, layout.k_slots)
     (keys,) = shard_keys(group, [shard_index])
     for spec in ARRAYS:
-        target = zarr.open_array(store=memory, path=spec.name, mode="r+", zarr_format=3).with_config(WRITE_CONFIG)
+        target = zarr.open_array(store=memory, path=spec.name, mode="r+", zarr_format=3).with_config(
+            WRITE_CONFIG
+        )
         target[start:stop] = data[spec.name]
     rows = []
     for key in keys.values():
@@ -236,47 +303,85 @@ def write_shard(path: StorePath | str, shard_index: int, arrays: dict[str, np.nd
         if guard is not None:
             guard()
         try:
-            atomic.write_bytes(path / key, blob, scratch=atomic.tmp_sibling(path / key, within=path.parent), within=path)
+            atomic.write_bytes(
+                path / key, blob, scratch=atomic.tmp_sibling(path / key, within=path.parent), within=path
+            )
         except FileNotFoundError:
-            raise InputError(str(path), "folder", "gone while a shard was written (moved or deleted)", "keep the dataset in place while it is written") from None
+            raise InputError(
+                str(path),
+                "folder",
+                "gone while a shard was written (moved or deleted)",
+                "keep the dataset in place while it is written",
+            ) from None
         rows.append(FileRow(f"{path.name}/{key}", len(blob), hashlib.sha256(blob).hexdigest()))
     return rows
 
 
-def _checked(path: StorePath, arrays: dict[str, np.ndarray], start: int, rows: int, k_slots: int) -> dict[str, np.ndarray]:
+def _checked(
+    path: StorePath, arrays: dict[str, np.ndarray], start: int, rows: int, k_slots: int
+) -> dict[str, np.ndarray]:
     """The arrays cast to the format's dtypes, after checking names, shapes, ranges and empty slots."""
     file = str(path)
     if set(arrays) != set(ARRAY_SPECS):
         missing, extra = sorted(set(ARRAY_SPECS) - set(arrays)), sorted(set(arrays) - set(ARRAY_SPECS))
-        raise InputError(file, "arrays", f"missing {missing}, unexpected {extra}", f"pass exactly {sorted(ARRAY_SPECS)}")
+        raise InputError(
+            file, "arrays", f"missing {missing}, unexpected {extra}", f"pass exactly {sorted(ARRAY_SPECS)}"
+        )
     out = {}
     for spec in ARRAYS:
         a = np.asarray(arrays[spec.name])
         want = spec.shape(rows, k_slots)
         if a.shape != want:
-            raise InputError(file, spec.name, f"shape {a.shape}, expected {want} for sequences {start}..{start + rows - 1}", "pass one whole shard per call")
+            raise InputError(
+                file,
+                spec.name,
+                f"shape {a.shape}, expected {want} for sequences {start}..{start + rows - 1}",
+                "pass one whole shard per call",
+            )
         if not np.can_cast(a.dtype, spec.dtype, casting="same_kind"):
-            raise InputError(file, spec.name, f"dtype {a.dtype} cannot become {spec.dtype}", f"pass {spec.dtype} values")
+            raise InputError(
+                file, spec.name, f"dtype {a.dtype} cannot become {spec.dtype}", f"pass {spec.dtype} values"
+            )
         if np.issubdtype(np.dtype(spec.dtype), np.integer) and a.size:
             info = np.iinfo(spec.dtype)
             lo, hi = a.min(), a.max()
             if lo < info.min or hi > info.max:
-                raise InputError(file, spec.name, f"values {lo}..{hi} overflow {spec.dtype}", "pass values in range")
+                raise InputError(
+                    file, spec.name, f"values {lo}..{hi} overflow {spec.dtype}", "pass values in range"
+                )
         out[spec.name] = np.ascontiguousarray(a, dtype=spec.dtype)
     if rows and out["scans"].max() > MAX_RANGE_MM:
         row = int(np.flatnonzero((out["scans"] > MAX_RANGE_MM).any(axis=(1, 2)))[0])
-        raise InputError(file, "scans", f"range above {MAX_RANGE_MM} mm", "clip ranges at the max range (5000 = no return)", row=start + row)
+        raise InputError(
+            file,
+            "scans",
+            f"range above {MAX_RANGE_MM} mm",
+            "clip ranges at the max range (5000 = no return)",
+            row=start + row,
+        )
     kind = out["obstacle_kind"]
     bad_kind = ~np.isin(kind, list(OBSTACLE_KINDS))
     if bad_kind.any():
         row = int(np.flatnonzero(bad_kind.any(axis=1))[0])
-        raise InputError(file, "obstacle_kind", f"values outside {OBSTACLE_KINDS}", "use 0 empty, 1 critical, 2 random", row=start + row)
+        raise InputError(
+            file,
+            "obstacle_kind",
+            f"values outside {OBSTACLE_KINDS}",
+            "use 0 empty, 1 critical, 2 random",
+            row=start + row,
+        )
     all_nan = np.isnan(out["obstacles"]).all(axis=(2, 3))
     all_finite = np.isfinite(out["obstacles"]).all(axis=(2, 3))
     wrong = np.where(kind == EMPTY, ~all_nan, ~all_finite)
     if wrong.any():
         row = int(np.flatnonzero(wrong.any(axis=1))[0])
-        raise InputError(file, "obstacles", "empty slots must be all NaN and used slots finite", f"fill slots of kind {EMPTY} with NaN, others with positions", row=start + row)
+        raise InputError(
+            file,
+            "obstacles",
+            "empty slots must be all NaN and used slots finite",
+            f"fill slots of kind {EMPTY} with NaN, others with positions",
+            row=start + row,
+        )
     return out
 
 
@@ -290,20 +395,34 @@ def write_samples(path: StorePath | str, table: pa.Table) -> None:
     file = str(path)
     missing = [n for n in SAMPLES_SCHEMA.names if n not in table.column_names]
     if missing:
-        raise InputError(file, "columns", f"missing {missing}", f"give every column of {SAMPLES_SCHEMA.names}")
+        raise InputError(
+            file, "columns", f"missing {missing}", f"give every column of {SAMPLES_SCHEMA.names}"
+        )
     try:
         table = table.select(SAMPLES_SCHEMA.names).cast(SAMPLES_SCHEMA)
     except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as exc:
-        raise InputError(file, "schema", f"columns do not fit SAMPLES_SCHEMA ({exc})", "give non-null values of the schema's types") from None
+        raise InputError(
+            file,
+            "schema",
+            f"columns do not fit SAMPLES_SCHEMA ({exc})",
+            "give non-null values of the schema's types",
+        ) from None
     n = table.num_rows
     if not np.array_equal(table.column("sequence_id").to_numpy(), np.arange(n)):
         raise InputError(file, "sequence_id", "not 0 .. n-1 in order", "one row per sequence, in array order")
     kinds = set(table.column("kind").unique().to_pylist())
     if not kinds <= set(SEQUENCE_KINDS):
-        raise InputError(file, "kind", f"values {sorted(kinds - set(SEQUENCE_KINDS))}", f"use {SEQUENCE_KINDS}")
+        raise InputError(
+            file, "kind", f"values {sorted(kinds - set(SEQUENCE_KINDS))}", f"use {SEQUENCE_KINDS}"
+        )
     zarr_path = path.parent / DATASET_ZARR
     if (zarr_path / "zarr.json").is_file() and (layout := read_layout(zarr_path)).n_sequences != n:
-        raise InputError(file, "rows", f"{n} rows, but {zarr_path} has {layout.n_sequences} sequences", "write one row per sequence")
+        raise InputError(
+            file,
+            "rows",
+            f"{n} rows, but {zarr_path} has {layout.n_sequences} sequences",
+            "write one row per sequence",
+        )
     write_parquet(table, path)
 
 
@@ -317,9 +436,13 @@ def write_file_manifest(folder: StorePath | str, known: Iterable[FileRow] = ()) 
     folder = store_path(folder)
     zarr_path = folder / DATASET_ZARR
     if not (folder / SAMPLES_FILE).is_file():
-        raise LfhcpError(f"{folder / SAMPLES_FILE}: missing. Fix: call write_samples before write_file_manifest")
+        raise LfhcpError(
+            f"{folder / SAMPLES_FILE}: missing. Fix: call write_samples before write_file_manifest"
+        )
     if zarr_path.is_dir() and (missing := missing_shards(zarr_path)):
-        raise LfhcpError(f"{zarr_path}: shards {missing[:10]} are missing. Fix: write them before write_file_manifest")
+        raise LfhcpError(
+            f"{zarr_path}: shards {missing[:10]} are missing. Fix: write them before write_file_manifest"
+        )
     table = manifest_table(folder_rows(folder, known={row.path: row for row in known}))
     write_parquet(table, folder / MANIFEST_FILE)
     return table

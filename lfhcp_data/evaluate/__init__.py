@@ -10,9 +10,16 @@ The numerical kernels are in ``lfhcp_data.kernels.sim``.
 
 from __future__ import annotations
 
-from .run import DYNABARN_LIKE, evaluate
-from .settings import EvaluationSettings
-from .summary import EvaluationSummary
-from .worlds import WorldsFile, read_worlds
+from lfhcp_data.evaluate.run import DYNABARN_LIKE, evaluate
+from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.evaluate.summary import EvaluationSummary
+from lfhcp_data.evaluate.worlds import WorldsFile, read_worlds
 
-__all__ = ["DYNABARN_LIKE", "EvaluationSettings", "EvaluationSummary", "WorldsFile", "evaluate", "read_worlds"]
+__all__ = [
+    "DYNABARN_LIKE",
+    "EvaluationSettings",
+    "EvaluationSummary",
+    "WorldsFile",
+    "evaluate",
+    "read_worlds",
+]

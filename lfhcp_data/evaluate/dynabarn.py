@@ -32,10 +32,10 @@ import math
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..config.base import StrictModel
-from ..errors import InputError
-from ..kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH, box_circle_gaps
-from .worlds import Obstacle, Point, Pose, Wall, World, WorldsFile
+from lfhcp_data.config.base import StrictModel
+from lfhcp_data.errors import InputError
+from lfhcp_data.evaluate.worlds import Obstacle, Point, Pose, Wall, World, WorldsFile
+from lfhcp_data.kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH, box_circle_gaps
 
 ARENA_HALF = 10.0
 WALL_THICKNESS = 0.5
@@ -46,7 +46,9 @@ class Tier(StrictModel):
 
     name: str = Field(min_length=1, description="Tier label written into each world (easy, medium, hard).")
     worlds: int = Field(ge=1, le=10_000, description="Worlds of this row (worlds).")
-    obstacles_min: int = Field(ge=0, le=1000, description="Fewest obstacles in a world, inclusive (obstacles).")
+    obstacles_min: int = Field(
+        ge=0, le=1000, description="Fewest obstacles in a world, inclusive (obstacles)."
+    )
     obstacles_max: int = Field(ge=0, le=1000, description="Most obstacles in a world, inclusive (obstacles).")
     speed_min: float = Field(gt=0, le=20, description="Slowest segment and mean speed (m/s).")
     speed_max: float = Field(gt=0, le=20, description="Fastest segment and mean speed (m/s).")
@@ -71,15 +73,35 @@ class DynabarnConfig(StrictModel):
     """Parameters of the DynaBARN-like generator (see the module notes for each source)."""
 
     seed: int = Field(0, ge=0, description="Generator seed; world i draws from SeedSequence([seed, i]).")
-    tiers: tuple[Tier, ...] = Field(PAPER_TIERS, min_length=1, strict=False, description="Rows of worlds to make, in order (paper Table III).")
-    order_min: int = Field(1, ge=1, le=6, description="Lowest polynomial order of a path (docs/method.md section 11: 1-2).")
+    tiers: tuple[Tier, ...] = Field(
+        PAPER_TIERS,
+        min_length=1,
+        strict=False,
+        description="Rows of worlds to make, in order (paper Table III).",
+    )
+    order_min: int = Field(
+        1, ge=1, le=6, description="Lowest polynomial order of a path (docs/method.md section 11: 1-2)."
+    )
     order_max: int = Field(2, ge=1, le=6, description="Highest polynomial order of a path.")
-    speed_std_min: float = Field(0.05, gt=0, le=10, description="Smallest per-obstacle spread of segment speeds (m/s; DynaBARN II port example).")
-    speed_std_max: float = Field(0.20, gt=0, le=10, description="Largest per-obstacle spread of segment speeds (m/s).")
-    speed_step: float = Field(0.1, gt=0, le=1, description="Grid of segment speeds (m/s; polynomial_fit.py calc_time: 0.1).")
+    speed_std_min: float = Field(
+        0.05,
+        gt=0,
+        le=10,
+        description="Smallest per-obstacle spread of segment speeds (m/s; DynaBARN II port example).",
+    )
+    speed_std_max: float = Field(
+        0.20, gt=0, le=10, description="Largest per-obstacle spread of segment speeds (m/s)."
+    )
+    speed_step: float = Field(
+        0.1, gt=0, le=1, description="Grid of segment speeds (m/s; polynomial_fit.py calc_time: 0.1)."
+    )
     radius: float = Field(0.5, gt=0, le=5, description="Obstacle radius (m; DynaBARN: 0.5).")
-    start_clearance_m: float = Field(0.5, ge=0, le=5, description="No obstacle this close to the robot's footprint at t = 0 (m).")
-    max_tries: int = Field(1000, ge=1, le=1_000_000, description="Paths drawn per obstacle before giving up (tries).")
+    start_clearance_m: float = Field(
+        0.5, ge=0, le=5, description="No obstacle this close to the robot's footprint at t = 0 (m)."
+    )
+    max_tries: int = Field(
+        1000, ge=1, le=1_000_000, description="Paths drawn per obstacle before giving up (tries)."
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> DynabarnConfig:
@@ -117,7 +139,14 @@ def _world(name: str, tier: Tier, config: DynabarnConfig, rng: np.random.Generat
     start = Pose(x=ARENA_HALF + 1.0, y=0.0, yaw=math.pi)
     count = int(rng.integers(tier.obstacles_min, tier.obstacles_max + 1))
     obstacles = [_obstacle(tier, config, rng, start) for _ in range(count)]
-    return World(name=name, tier=tier.name, start=start, goal=Point(x=-ARENA_HALF + 1.0, y=0.0), walls=dynabarn_walls(), obstacles=obstacles)
+    return World(
+        name=name,
+        tier=tier.name,
+        start=start,
+        goal=Point(x=-ARENA_HALF + 1.0, y=0.0),
+        walls=dynabarn_walls(),
+        obstacles=obstacles,
+    )
 
 
 def _obstacle(tier: Tier, config: DynabarnConfig, rng: np.random.Generator, start: Pose) -> Obstacle:
@@ -127,13 +156,20 @@ def _obstacle(tier: Tier, config: DynabarnConfig, rng: np.random.Generator, star
         points = polynomial_path(rng, int(rng.integers(config.order_min, config.order_max + 1)))
         if points is None:
             continue
-        gap = box_circle_gaps(pose, JACKAL_LENGTH / 2, JACKAL_WIDTH / 2, points[None, :1], np.array([config.radius]))
+        gap = box_circle_gaps(
+            pose, JACKAL_LENGTH / 2, JACKAL_WIDTH / 2, points[None, :1], np.array([config.radius])
+        )
         if gap[0, 0] < config.start_clearance_m:
             continue
         times = segment_times(points, rng, tier, config)
         frames = [(round(float(t), 3), float(x), float(y)) for t, (x, y) in zip(times, points)]
         return Obstacle(radius=config.radius, loop_s=frames[-1][0], keyframes=frames)
-    raise InputError("dynabarn-like", "start_clearance_m", f"no obstacle path of {config.max_tries} tries starts {config.start_clearance_m} m clear of the robot", "lower start_clearance_m or raise max_tries")
+    raise InputError(
+        "dynabarn-like",
+        "start_clearance_m",
+        f"no obstacle path of {config.max_tries} tries starts {config.start_clearance_m} m clear of the robot",
+        "lower start_clearance_m or raise max_tries",
+    )
 
 
 def polynomial_path(rng: np.random.Generator, order: int) -> np.ndarray | None:
@@ -166,10 +202,15 @@ def polynomial_path(rng: np.random.Generator, order: int) -> np.ndarray | None:
     return points[::-1].copy() if rng.random() < 0.5 else points
 
 
-def segment_times(points: np.ndarray, rng: np.random.Generator, tier: Tier, config: DynabarnConfig) -> np.ndarray:
+def segment_times(
+    points: np.ndarray, rng: np.random.Generator, tier: Tier, config: DynabarnConfig
+) -> np.ndarray:
     """Keyframe times (P,) s from 0: each segment's length over a speed drawn from the tier's grid
     with normal weights around this obstacle's mean speed (DynaBARN's ``calc_time``)."""
-    speeds = np.arange(round((tier.speed_max - tier.speed_min) / config.speed_step) + 1) * config.speed_step + tier.speed_min
+    speeds = (
+        np.arange(round((tier.speed_max - tier.speed_min) / config.speed_step) + 1) * config.speed_step
+        + tier.speed_min
+    )
     mean = round(rng.uniform(tier.speed_min, tier.speed_max), 1)
     std = round(rng.uniform(config.speed_std_min, config.speed_std_max), 2)
     weights = np.exp(-0.5 * ((speeds - mean) / std) ** 2)

@@ -21,14 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels.raycast import N_BEAMS
-from ..kernels.sim.footprint import box_circle_gaps, box_wall_gaps
-from ..kernels.sim.keyframes import make_tracks
-from ..kernels.sim.kinematics import DriveLimits, advance_pose, clip_command, ramp_velocity
-from ..kernels.sim.lidar import render_scene_mm, scan_metres
-from .planners.base import Observation, Planner
-from .settings import EvaluationSettings
-from .worlds import World
+from lfhcp_data.evaluate.planners.base import Observation, Planner
+from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.evaluate.worlds import World
+from lfhcp_data.kernels.raycast import N_BEAMS
+from lfhcp_data.kernels.sim.footprint import box_circle_gaps, box_wall_gaps
+from lfhcp_data.kernels.sim.keyframes import make_tracks
+from lfhcp_data.kernels.sim.kinematics import DriveLimits, advance_pose, clip_command, ramp_velocity
+from lfhcp_data.kernels.sim.lidar import render_scene_mm, scan_metres
 
 OUTCOMES = ("success", "collision", "timeout")
 BARN_SPEED = 2.0  # m/s: the BARN score's optimal time is the path length at this speed (run.py)
@@ -148,10 +148,14 @@ class _Lockstep:
             a = np.flatnonzero(self.active)
             self.scan = self.scan.copy()  # observations keep the arrays they were given
             centres = self.scene.centres(t)[a]
-            self.scan[a] = scan_metres(render_scene_mm(self.pose[a], centres, self.scene.radii[a], self.scene.walls[a]))
+            self.scan[a] = scan_metres(
+                render_scene_mm(self.pose[a], centres, self.scene.radii[a], self.scene.walls[a])
+            )
         for b in np.flatnonzero(self.active):
             self.rows[b].append(np.array([t, *self.pose[b], *self.velocity[b]]))
-        return Observation(t, self.scan, new, self.pose.copy(), self.velocity.copy(), self.goal, self.active.copy())
+        return Observation(
+            t, self.scan, new, self.pose.copy(), self.velocity.copy(), self.goal, self.active.copy()
+        )
 
     def advance(self, step: int, command: np.ndarray) -> None:
         """Hold ``command`` (B, 2) through control step ``step``'s physics steps; end the episodes
@@ -161,8 +165,14 @@ class _Lockstep:
         times = (step * j + np.arange(1, j + 1)) * dt  # (J,)
         poses, velocities = _physics(self.pose[a], self.velocity[a], command[a], j, dt, self.limits)
         gap = self._gaps(a, times, poses)
-        moved = (_distance(poses, self.start[a, :2]) >= self.start_distance[a]) | (times[:, None] >= self.settings.start_wait_s)
-        since = np.where(np.isnan(self.clock[a]), np.where(moved.any(axis=0), times[moved.argmax(axis=0)], np.inf), self.clock[a])
+        moved = (_distance(poses, self.start[a, :2]) >= self.start_distance[a]) | (
+            times[:, None] >= self.settings.start_wait_s
+        )
+        since = np.where(
+            np.isnan(self.clock[a]),
+            np.where(moved.any(axis=0), times[moved.argmax(axis=0)], np.inf),
+            self.clock[a],
+        )
         hit = gap <= 0
         reached = ~hit & (_distance(poses, self.goal[a]) <= self.tolerance[a])
         late = ~hit & ~reached & (times[:, None] >= since) & (times[:, None] - since >= self.timeout[a])
@@ -175,7 +185,11 @@ class _Lockstep:
         self.clearance[a] = np.minimum(self.clearance[a], np.where(upto, gap, np.inf).min(axis=0))
         self.pose[a], self.velocity[a] = poses[last, cols], velocities[last, cols]
         self.clock[a] = np.where(since <= times[last], since, np.nan)
-        code = np.select([hit[last, cols], reached[last, cols]], [OUTCOMES.index("collision"), OUTCOMES.index("success")], OUTCOMES.index("timeout"))
+        code = np.select(
+            [hit[last, cols], reached[last, cols]],
+            [OUTCOMES.index("collision"), OUTCOMES.index("success")],
+            OUTCOMES.index("timeout"),
+        )
         finished = a[done]
         self.outcome[finished] = code[done]
         self.end[finished] = times[last[done]]
@@ -190,7 +204,9 @@ class _Lockstep:
         centres = np.concatenate([self.scene.centres(ts)[a] for ts in times])
         circles = box_circle_gaps(flat, *self.half, centres, np.tile(self.scene.radii[a], (j, 1)))
         walls = box_wall_gaps(flat, *self.half, np.tile(self.scene.walls[a], (j, 1, 1)))
-        return np.minimum(circles.min(axis=1, initial=np.inf), walls.min(axis=1, initial=np.inf)).reshape(j, len(a))
+        return np.minimum(circles.min(axis=1, initial=np.inf), walls.min(axis=1, initial=np.inf)).reshape(
+            j, len(a)
+        )
 
 
 def _distance(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -198,7 +214,9 @@ def _distance(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
     return np.hypot(poses[..., 0] - points[:, 0], poses[..., 1] - points[:, 1])
 
 
-def run_episodes(specs: Sequence[EpisodeSpec], planner: Planner, settings: EvaluationSettings) -> list[EpisodeResult]:
+def run_episodes(
+    specs: Sequence[EpisodeSpec], planner: Planner, settings: EvaluationSettings
+) -> list[EpisodeResult]:
     """Run the episodes of ``specs`` in lockstep under ``planner``; results in the order of ``specs``."""
     state = _Lockstep(specs, settings)
     planner.reset(len(specs))
@@ -213,10 +231,19 @@ def run_episodes(specs: Sequence[EpisodeSpec], planner: Planner, settings: Evalu
         started = not np.isnan(state.clock[b])
         time_s = float(state.end[b] - state.clock[b]) if started else 0.0
         name = OUTCOMES[state.outcome[b]]
-        results.append(EpisodeResult(
-            world_index=spec.world_index, trial=spec.trial, start_offset_s=spec.start_offset_s, outcome=name,
-            time_s=time_s, sim_time_s=float(state.end[b]), path_length_m=float(state.path[b]),
-            min_clearance_m=float(state.clearance[b]), score=barn_score(name == "success", time_s, spec.world.optimal_path_m()),
-            interventions=int(interventions[b]), trajectory=np.stack(state.rows[b]),
-        ))
+        results.append(
+            EpisodeResult(
+                world_index=spec.world_index,
+                trial=spec.trial,
+                start_offset_s=spec.start_offset_s,
+                outcome=name,
+                time_s=time_s,
+                sim_time_s=float(state.end[b]),
+                path_length_m=float(state.path[b]),
+                min_clearance_m=float(state.clearance[b]),
+                score=barn_score(name == "success", time_s, spec.world.optimal_path_m()),
+                interventions=int(interventions[b]),
+                trajectory=np.stack(state.rows[b]),
+            )
+        )
     return results

@@ -15,13 +15,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH
-from ..report.html import Section, page, paragraph, table, text
-from .summary import EvaluationSummary, Mean, Rate
-from .worlds import World, WorldsFile
+from lfhcp_data.evaluate.summary import EvaluationSummary, Mean, Rate
+from lfhcp_data.evaluate.worlds import World, WorldsFile
+from lfhcp_data.kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH
+from lfhcp_data.report.html import Section, page, paragraph, table, text
 
 if TYPE_CHECKING:
-    from .results import PlannerResults
+    from lfhcp_data.evaluate.results import PlannerResults
 
 COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#7f7f7f")
 FRAMES = 6
@@ -55,19 +55,46 @@ def _mean(m: Mean, digits: int) -> str:
 
 
 def _results_table(summary: EvaluationSummary) -> str:
-    header = ["planner", "safety", "group", "episodes", "success", "collision", "timeout", "time of successes (s)", "score"]
+    header = [
+        "planner",
+        "safety",
+        "group",
+        "episodes",
+        "success",
+        "collision",
+        "timeout",
+        "time of successes (s)",
+        "score",
+    ]
     rows: list[list[object]] = []
     rules: list[int] = []
     for p in summary.planners:
         rules.append(len(rows))
         for g in p.groups:
-            rows.append([p.planner, "on" if p.safety else "off", g.group, g.episodes, _rate(g.success), _rate(g.collision), _rate(g.timeout), _mean(g.time_s, 1), _mean(g.score, 3)])
-    note = paragraph(f"Intervals: {summary.intervals}. Score: BARN's success x T_opt / clip(T, 2 T_opt, 8 T_opt).")
+            rows.append(
+                [
+                    p.planner,
+                    "on" if p.safety else "off",
+                    g.group,
+                    g.episodes,
+                    _rate(g.success),
+                    _rate(g.collision),
+                    _rate(g.timeout),
+                    _mean(g.time_s, 1),
+                    _mean(g.score, 3),
+                ]
+            )
+    note = paragraph(
+        f"Intervals: {summary.intervals}. Score: BARN's success x T_opt / clip(T, 2 T_opt, 8 T_opt)."
+    )
     return table(header, rows, numeric=(3, 4, 5, 6, 7, 8), rules=rules[1:]) + note
 
 
 def _legend(results: Sequence[PlannerResults]) -> str:
-    items = "".join(f'<span style="color:{COLOURS[i % len(COLOURS)]};margin-right:1.2em">&#9632; {text(r.spec.label)}</span>' for i, r in enumerate(results))
+    items = "".join(
+        f'<span style="color:{COLOURS[i % len(COLOURS)]};margin-right:1.2em">&#9632; {text(r.spec.label)}</span>'
+        for i, r in enumerate(results)
+    )
     return f"<p>{items} (trial 0; a cross marks a collision)</p>"
 
 
@@ -99,7 +126,10 @@ def _svg(world: World, px: int, body: str, bounds: tuple[float, float, float, fl
 
 
 def _statics(world: World) -> str:
-    walls = "".join(f'<rect x="{w.x_min:.2f}" y="{w.y_min:.2f}" width="{w.x_max - w.x_min:.2f}" height="{w.y_max - w.y_min:.2f}" fill="#556"/>' for w in world.walls)
+    walls = "".join(
+        f'<rect x="{w.x_min:.2f}" y="{w.y_min:.2f}" width="{w.x_max - w.x_min:.2f}" height="{w.y_max - w.y_min:.2f}" fill="#556"/>'
+        for w in world.walls
+    )
     goal = f'<circle cx="{world.goal.x:.2f}" cy="{world.goal.y:.2f}" r="{world.goal_tolerance_m:.2f}" fill="none" stroke="#2a2" stroke-width="0.12"/>'
     start = f'<circle cx="{world.start.x:.2f}" cy="{world.start.y:.2f}" r="0.3" fill="#222"/>'
     return walls + goal + start
@@ -119,8 +149,15 @@ def _world_maps(results: Sequence[PlannerResults], worlds: WorldsFile) -> str:
     firsts = [{e.world_index: e for e in r.episodes if e.trial == 0} for r in results]
     maps = []
     for index, world in enumerate(worlds.worlds):
-        body = "".join(_polyline(np.array(o.keyframes)[:, 1:], "#d62728", 0.06, 0.6) for o in world.obstacles if len(o.keyframes) > 1)
-        body += "".join(f'<circle cx="{o.keyframes[0][1]:.2f}" cy="{o.keyframes[0][2]:.2f}" r="{o.radius:.2f}" fill="#d62728" fill-opacity="0.35"/>' for o in world.obstacles)
+        body = "".join(
+            _polyline(np.array(o.keyframes)[:, 1:], "#d62728", 0.06, 0.6)
+            for o in world.obstacles
+            if len(o.keyframes) > 1
+        )
+        body += "".join(
+            f'<circle cx="{o.keyframes[0][1]:.2f}" cy="{o.keyframes[0][2]:.2f}" r="{o.radius:.2f}" fill="#d62728" fill-opacity="0.35"/>'
+            for o in world.obstacles
+        )
         for i, episodes in enumerate(firsts):
             episode = episodes.get(index)
             if episode is None:
@@ -158,11 +195,23 @@ def _film_strips(results: Sequence[PlannerResults], worlds: WorldsFile) -> str:
                 body = _polyline(episode.trajectory[: k + 1 : 2, 1:3], colour, 0.12) if k > 0 else ""
                 if len(tracks):
                     centres = tracks.positions(t + episode.start_offset_s)
-                    body += "".join(f'<circle cx="{c[0]:.2f}" cy="{c[1]:.2f}" r="{rad:.2f}" fill="#d62728"/>' for c, rad in zip(centres, radii))
+                    body += "".join(
+                        f'<circle cx="{c[0]:.2f}" cy="{c[1]:.2f}" r="{rad:.2f}" fill="#d62728"/>'
+                        for c, rad in zip(centres, radii)
+                    )
                 pose = episode.trajectory[max(k, 0), 1:4]
                 body += _footprint(pose)
-                view = (pose[0] - FRAME_M / 2, pose[1] - FRAME_M / 2, pose[0] + FRAME_M / 2, pose[1] + FRAME_M / 2)
-                frames.append(f"<figure>{_svg(world, FRAME_PX, body, view)}<figcaption>t = {t:.1f} s</figcaption></figure>")
-            title = f"{r.spec.label}: {world.name} trial {episode.trial}, {outcome} after {episode.time_s:.1f} s"
+                view = (
+                    pose[0] - FRAME_M / 2,
+                    pose[1] - FRAME_M / 2,
+                    pose[0] + FRAME_M / 2,
+                    pose[1] + FRAME_M / 2,
+                )
+                frames.append(
+                    f"<figure>{_svg(world, FRAME_PX, body, view)}<figcaption>t = {t:.1f} s</figcaption></figure>"
+                )
+            title = (
+                f"{r.spec.label}: {world.name} trial {episode.trial}, {outcome} after {episode.time_s:.1f} s"
+            )
             strips.append(f"<h3>{text(title)}</h3><div {GRID}>{''.join(frames)}</div>")
     return "".join(strips) or paragraph("No episodes to show.")

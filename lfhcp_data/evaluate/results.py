@@ -15,45 +15,80 @@ from dataclasses import dataclass
 import numpy as np
 import pyarrow as pa
 
-from ..layout import EVALUATION_EPISODES, EVALUATION_PAGE, EVALUATION_SUMMARY, EVALUATION_TRAJECTORIES, EVALUATION_WORLDS
-from ..store.atomic import write_text
-from ..store.location import StorePath
-from ..store.tables import described_field, write_parquet
-from .episode import EpisodeResult
-from .page import evaluation_page
-from .planners import PlannerSpec
-from .summary import ALL, INTERVALS, EvaluationSummary, PlannerSummary, group_summary
-from .worlds import WorldsFile, worlds_json
+from lfhcp_data.evaluate.episode import EpisodeResult
+from lfhcp_data.evaluate.page import evaluation_page
+from lfhcp_data.evaluate.planners import PlannerSpec
+from lfhcp_data.evaluate.summary import ALL, INTERVALS, EvaluationSummary, PlannerSummary, group_summary
+from lfhcp_data.evaluate.worlds import WorldsFile, worlds_json
+from lfhcp_data.layout import (
+    EVALUATION_EPISODES,
+    EVALUATION_PAGE,
+    EVALUATION_SUMMARY,
+    EVALUATION_TRAJECTORIES,
+    EVALUATION_WORLDS,
+)
+from lfhcp_data.store.atomic import write_text
+from lfhcp_data.store.location import StorePath
+from lfhcp_data.store.tables import described_field, write_parquet
 
-EPISODES_SCHEMA = pa.schema([
-    described_field("planner", pa.string(), "The planner as named on the command line."),
-    described_field("kind", pa.string(), "learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...)."),
-    described_field("safety", pa.bool_(), "Whether the deployment's safety check was on."),
-    described_field("world", pa.int32(), "Index of the world in worlds.json."),
-    described_field("world_name", pa.string(), "Name of the world."),
-    described_field("tier", pa.string(), "Tier of the world."),
-    described_field("trial", pa.int32(), "Trial number, from 0."),
-    described_field("start_offset_s", pa.float64(), "World time at which the obstacles stand when the episode starts.", "s"),
-    described_field("outcome", pa.string(), "success, collision or timeout."),
-    described_field("time_s", pa.float64(), "From the clock start (robot moved 0.1 m) to the end; 0 if it never started.", "s"),
-    described_field("sim_time_s", pa.float64(), "From the episode start to the end.", "s"),
-    described_field("path_length_m", pa.float64(), "Arc length the robot drove.", "m"),
-    described_field("min_clearance_m", pa.float64(), "Smallest gap between the footprint and any obstacle or wall (inf: nothing in the world).", "m"),
-    described_field("score", pa.float64(), "BARN score: success x T_opt / clip(T, 2 T_opt, 8 T_opt), T_opt = path length / 2 m/s."),
-    described_field("interventions", pa.int64(), "Commands the safety check replaced by a stop or a back-up."),
-])
+EPISODES_SCHEMA = pa.schema(
+    [
+        described_field("planner", pa.string(), "The planner as named on the command line."),
+        described_field(
+            "kind",
+            pa.string(),
+            "learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...).",
+        ),
+        described_field("safety", pa.bool_(), "Whether the deployment's safety check was on."),
+        described_field("world", pa.int32(), "Index of the world in worlds.json."),
+        described_field("world_name", pa.string(), "Name of the world."),
+        described_field("tier", pa.string(), "Tier of the world."),
+        described_field("trial", pa.int32(), "Trial number, from 0."),
+        described_field(
+            "start_offset_s",
+            pa.float64(),
+            "World time at which the obstacles stand when the episode starts.",
+            "s",
+        ),
+        described_field("outcome", pa.string(), "success, collision or timeout."),
+        described_field(
+            "time_s",
+            pa.float64(),
+            "From the clock start (robot moved 0.1 m) to the end; 0 if it never started.",
+            "s",
+        ),
+        described_field("sim_time_s", pa.float64(), "From the episode start to the end.", "s"),
+        described_field("path_length_m", pa.float64(), "Arc length the robot drove.", "m"),
+        described_field(
+            "min_clearance_m",
+            pa.float64(),
+            "Smallest gap between the footprint and any obstacle or wall (inf: nothing in the world).",
+            "m",
+        ),
+        described_field(
+            "score",
+            pa.float64(),
+            "BARN score: success x T_opt / clip(T, 2 T_opt, 8 T_opt), T_opt = path length / 2 m/s.",
+        ),
+        described_field(
+            "interventions", pa.int64(), "Commands the safety check replaced by a stop or a back-up."
+        ),
+    ]
+)
 
-TRAJECTORIES_SCHEMA = pa.schema([
-    described_field("planner", pa.string(), "The planner as named on the command line."),
-    described_field("world", pa.int32(), "Index of the world in worlds.json."),
-    described_field("trial", pa.int32(), "Trial number, from 0."),
-    described_field("t", pa.float64(), "Episode time (control steps, then the end instant).", "s"),
-    described_field("x", pa.float64(), "Robot x, world frame.", "m"),
-    described_field("y", pa.float64(), "Robot y, world frame.", "m"),
-    described_field("yaw", pa.float64(), "Robot heading.", "rad"),
-    described_field("v", pa.float64(), "Robot speed.", "m/s"),
-    described_field("omega", pa.float64(), "Robot yaw rate.", "rad/s"),
-])
+TRAJECTORIES_SCHEMA = pa.schema(
+    [
+        described_field("planner", pa.string(), "The planner as named on the command line."),
+        described_field("world", pa.int32(), "Index of the world in worlds.json."),
+        described_field("trial", pa.int32(), "Trial number, from 0."),
+        described_field("t", pa.float64(), "Episode time (control steps, then the end instant).", "s"),
+        described_field("x", pa.float64(), "Robot x, world frame.", "m"),
+        described_field("y", pa.float64(), "Robot y, world frame.", "m"),
+        described_field("yaw", pa.float64(), "Robot heading.", "rad"),
+        described_field("v", pa.float64(), "Robot speed.", "m/s"),
+        described_field("omega", pa.float64(), "Robot yaw rate.", "rad/s"),
+    ]
+)
 
 
 @dataclass(frozen=True)
@@ -69,12 +104,21 @@ def episodes_table(results: Sequence[PlannerResults], worlds: WorldsFile) -> pa.
     rows = [(r.spec, e) for r in results for e in r.episodes]
     world = [worlds.worlds[e.world_index] for _, e in rows]
     columns = {
-        "planner": [s.label for s, _ in rows], "kind": [s.kind for s, _ in rows], "safety": [s.safety for s, _ in rows],
-        "world": [e.world_index for _, e in rows], "world_name": [w.name for w in world], "tier": [w.tier for w in world],
-        "trial": [e.trial for _, e in rows], "start_offset_s": [e.start_offset_s for _, e in rows],
-        "outcome": [e.outcome for _, e in rows], "time_s": [e.time_s for _, e in rows], "sim_time_s": [e.sim_time_s for _, e in rows],
-        "path_length_m": [e.path_length_m for _, e in rows], "min_clearance_m": [e.min_clearance_m for _, e in rows],
-        "score": [e.score for _, e in rows], "interventions": [e.interventions for _, e in rows],
+        "planner": [s.label for s, _ in rows],
+        "kind": [s.kind for s, _ in rows],
+        "safety": [s.safety for s, _ in rows],
+        "world": [e.world_index for _, e in rows],
+        "world_name": [w.name for w in world],
+        "tier": [w.tier for w in world],
+        "trial": [e.trial for _, e in rows],
+        "start_offset_s": [e.start_offset_s for _, e in rows],
+        "outcome": [e.outcome for _, e in rows],
+        "time_s": [e.time_s for _, e in rows],
+        "sim_time_s": [e.sim_time_s for _, e in rows],
+        "path_length_m": [e.path_length_m for _, e in rows],
+        "min_clearance_m": [e.min_clearance_m for _, e in rows],
+        "score": [e.score for _, e in rows],
+        "interventions": [e.interventions for _, e in rows],
     }
     return pa.table(columns, schema=EPISODES_SCHEMA)
 
@@ -93,7 +137,9 @@ def trajectories_table(results: Sequence[PlannerResults]) -> pa.Table:
     return pa.table(columns, schema=TRAJECTORIES_SCHEMA)
 
 
-def summarise(results: Sequence[PlannerResults], worlds: WorldsFile, trials: int, seed: int) -> EvaluationSummary:
+def summarise(
+    results: Sequence[PlannerResults], worlds: WorldsFile, trials: int, seed: int
+) -> EvaluationSummary:
     """Rates and means of every planner per tier (in the order tiers first appear) and overall."""
     tiers = list(dict.fromkeys(w.tier for w in worlds.worlds))
     planners = []
@@ -101,12 +147,27 @@ def summarise(results: Sequence[PlannerResults], worlds: WorldsFile, trials: int
         groups = []
         for group in [*tiers, ALL]:
             chosen = [e for e in r.episodes if group == ALL or worlds.worlds[e.world_index].tier == group]
-            groups.append(group_summary(group, [e.outcome for e in chosen], [e.time_s for e in chosen], [e.score for e in chosen]))
-        planners.append(PlannerSummary(planner=r.spec.label, kind=r.spec.kind, safety=r.spec.safety, groups=groups))
-    return EvaluationSummary(worlds=len(worlds.worlds), trials=trials, seed=seed, worlds_source=worlds.source, intervals=INTERVALS, planners=planners)
+            groups.append(
+                group_summary(
+                    group, [e.outcome for e in chosen], [e.time_s for e in chosen], [e.score for e in chosen]
+                )
+            )
+        planners.append(
+            PlannerSummary(planner=r.spec.label, kind=r.spec.kind, safety=r.spec.safety, groups=groups)
+        )
+    return EvaluationSummary(
+        worlds=len(worlds.worlds),
+        trials=trials,
+        seed=seed,
+        worlds_source=worlds.source,
+        intervals=INTERVALS,
+        planners=planners,
+    )
 
 
-def write_results(out: StorePath, results: Sequence[PlannerResults], worlds: WorldsFile, summary: EvaluationSummary) -> list[StorePath]:
+def write_results(
+    out: StorePath, results: Sequence[PlannerResults], worlds: WorldsFile, summary: EvaluationSummary
+) -> list[StorePath]:
     """Write the five files into ``out`` (created if needed); returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
     write_parquet(episodes_table(results, worlds), out / EVALUATION_EPISODES)
@@ -114,4 +175,13 @@ def write_results(out: StorePath, results: Sequence[PlannerResults], worlds: Wor
     write_text(out / EVALUATION_WORLDS, worlds_json(worlds))
     write_text(out / EVALUATION_SUMMARY, summary.model_dump_json(indent=2) + "\n")
     write_text(out / EVALUATION_PAGE, evaluation_page(results, worlds, summary))
-    return [out / name for name in (EVALUATION_EPISODES, EVALUATION_TRAJECTORIES, EVALUATION_WORLDS, EVALUATION_SUMMARY, EVALUATION_PAGE)]
+    return [
+        out / name
+        for name in (
+            EVALUATION_EPISODES,
+            EVALUATION_TRAJECTORIES,
+            EVALUATION_WORLDS,
+            EVALUATION_SUMMARY,
+            EVALUATION_PAGE,
+        )
+    ]

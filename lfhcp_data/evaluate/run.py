@@ -17,18 +17,18 @@ from typing import Any
 import numpy as np
 from rich.console import Console
 
-from ..errors import InputError
-from ..executors import Executor, LocalExecutor
-from ..kernels.sim.footprint import box_circle_gaps
-from ..progress import progress_bar
-from ..store.location import StorePath
-from .dynabarn import DynabarnConfig, generate_worlds
-from .episode import EpisodeResult, EpisodeSpec, run_episodes
-from .planners import PlannerSpec, open_planner, planner_spec
-from .results import PlannerResults, summarise, write_results
-from .settings import EvaluationSettings
-from .summary import EvaluationSummary
-from .worlds import World, WorldsFile, read_worlds
+from lfhcp_data.errors import InputError
+from lfhcp_data.evaluate.dynabarn import DynabarnConfig, generate_worlds
+from lfhcp_data.evaluate.episode import EpisodeResult, EpisodeSpec, run_episodes
+from lfhcp_data.evaluate.planners import PlannerSpec, open_planner, planner_spec
+from lfhcp_data.evaluate.results import PlannerResults, summarise, write_results
+from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.evaluate.summary import EvaluationSummary
+from lfhcp_data.evaluate.worlds import World, WorldsFile, read_worlds
+from lfhcp_data.executors import Executor, LocalExecutor
+from lfhcp_data.kernels.sim.footprint import box_circle_gaps
+from lfhcp_data.progress import progress_bar
+from lfhcp_data.store.location import StorePath
 
 DYNABARN_LIKE = "dynabarn-like"
 OFFSET_TRIES = 100
@@ -57,7 +57,9 @@ def load_worlds(worlds: str, seed: int) -> WorldsFile:
     return read_worlds(Path(worlds))
 
 
-def trial_offsets(world: World, world_index: int, trials: int, seed: int, settings: EvaluationSettings) -> list[float]:
+def trial_offsets(
+    world: World, world_index: int, trials: int, seed: int, settings: EvaluationSettings
+) -> list[float]:
     """Start times (s) of the obstacles for each trial of a world (see the module notes); when no
     draw of ``OFFSET_TRIES`` is clear, the clearest one."""
     pose = np.array([[world.start.x, world.start.y, world.start.yaw]])
@@ -67,11 +69,19 @@ def trial_offsets(world: World, world_index: int, trials: int, seed: int, settin
         rng = np.random.default_rng([seed, world_index, trial])
         best, best_gap = 0.0, -np.inf
         for _ in range(OFFSET_TRIES):
-            offset = float(rng.uniform(0.0, settings.trial_offset_max_s)) if settings.trial_offset_max_s > 0 else 0.0
+            offset = (
+                float(rng.uniform(0.0, settings.trial_offset_max_s))
+                if settings.trial_offset_max_s > 0
+                else 0.0
+            )
             gap = np.inf
             if len(tracks):
                 centres = tracks.positions(offset)[None]
-                gap = float(box_circle_gaps(pose, settings.footprint_length / 2, settings.footprint_width / 2, centres, radii).min())
+                gap = float(
+                    box_circle_gaps(
+                        pose, settings.footprint_length / 2, settings.footprint_width / 2, centres, radii
+                    ).min()
+                )
             if gap > best_gap:
                 best, best_gap = offset, gap
             if gap >= settings.start_clearance_m:
@@ -106,7 +116,17 @@ def evaluate(
     settings = settings or EvaluationSettings()
     check_trials(trials)
     specs = planner_specs(planners, safety, planner_options)
-    return run_evaluation(specs, load_worlds(worlds, seed), out, trials=trials, seed=seed, workers=workers, executor=executor, console=console, settings=settings)
+    return run_evaluation(
+        specs,
+        load_worlds(worlds, seed),
+        out,
+        trials=trials,
+        seed=seed,
+        workers=workers,
+        executor=executor,
+        console=console,
+        settings=settings,
+    )
 
 
 def check_trials(trials: int) -> None:
@@ -115,16 +135,28 @@ def check_trials(trials: int) -> None:
         raise InputError("evaluate", "trials", f"is {trials}", "give --trials 1 or more")
 
 
-def planner_specs(planners: Sequence[str], safety: bool, planner_options: Mapping[str, Mapping[str, Any]] | None = None) -> list[PlannerSpec]:
+def planner_specs(
+    planners: Sequence[str], safety: bool, planner_options: Mapping[str, Mapping[str, Any]] | None = None
+) -> list[PlannerSpec]:
     """The checked spec of every planner, in order (see :func:`evaluate`)."""
     options = dict(planner_options or {})
     if not planners:
-        raise InputError("evaluate", "planners", "none given", "name at least one planner: straight, dwa, package.module:factory or a planner folder")
+        raise InputError(
+            "evaluate",
+            "planners",
+            "none given",
+            "name at least one planner: straight, dwa, package.module:factory or a planner folder",
+        )
     if len(set(planners)) != len(planners):
         raise InputError("evaluate", "planners", "a planner is named twice", "name each planner once")
     unknown = sorted(set(options) - set(planners))
     if unknown:
-        raise InputError("evaluate", "--planner-option", f"options for {', '.join(unknown)}, which is not evaluated", "name the planner as it is given")
+        raise InputError(
+            "evaluate",
+            "--planner-option",
+            f"options for {', '.join(unknown)}, which is not evaluated",
+            "name the planner as it is given",
+        )
     return [planner_spec(name, safety=safety, options=options.get(name)) for name in planners]
 
 
@@ -149,20 +181,26 @@ def run_evaluation(
     size = settings.episodes_per_task
     tasks = [
         EpisodeTask(p, spec, tuple(episodes[i : i + size]), settings)
-        for p, spec in enumerate(specs) for i in range(0, len(episodes), size)
+        for p, spec in enumerate(specs)
+        for i in range(0, len(episodes), size)
     ]
     if executor is None:
         with LocalExecutor(workers) as pool:
             done = _run_tasks(pool, tasks, console)
     else:
         done = _run_tasks(executor, tasks, console)
-    results = [PlannerResults(spec, [done[(p, e.world_index, e.trial)] for e in episodes]) for p, spec in enumerate(specs)]
+    results = [
+        PlannerResults(spec, [done[(p, e.world_index, e.trial)] for e in episodes])
+        for p, spec in enumerate(specs)
+    ]
     summary = summarise(results, worlds, trials, seed)
     write_results(out, results, worlds, summary)
     return summary
 
 
-def _run_tasks(pool: Executor, tasks: Sequence[EpisodeTask], console: Console | None) -> dict[tuple[int, int, int], EpisodeResult]:
+def _run_tasks(
+    pool: Executor, tasks: Sequence[EpisodeTask], console: Console | None
+) -> dict[tuple[int, int, int], EpisodeResult]:
     """Every task's results by (planner index, world index, trial), with a progress bar on ``console``."""
     done: dict[tuple[int, int, int], EpisodeResult] = {}
 
@@ -174,6 +212,7 @@ def _run_tasks(pool: Executor, tasks: Sequence[EpisodeTask], console: Console | 
         pool.run(run_task, tasks, collect)
         return done
     with progress_bar(console, "evaluate", sum(len(t.episodes) for t in tasks), unit="episodes") as bar:
+
         def advance(task: EpisodeTask, results: list[EpisodeResult]) -> None:
             collect(task, results)
             bar.advance(len(results))

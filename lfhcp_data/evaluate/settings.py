@@ -6,29 +6,87 @@ from typing import Literal
 
 from pydantic import Field
 
-from ..config.base import StrictModel
-from ..kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH
-from ..kernels.sim.kinematics import JACKAL, DriveLimits
+from lfhcp_data.config.base import StrictModel
+from lfhcp_data.kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH
+from lfhcp_data.kernels.sim.kinematics import JACKAL, DriveLimits
 
 
 class EvaluationSettings(StrictModel):
     """How episodes are simulated and how a learned planner is deployed (defaults: the protocol)."""
 
-    control_hz: float = Field(20.0, gt=0, le=1000, description="Planner calls per second, commands held in between (Hz; run_policy.py line 26: update_dt 0.05 s).")
-    scan_every: int = Field(2, ge=1, le=100, description="Control steps per LiDAR scan (steps; 2 at 20 Hz: the dataset's 10 Hz scans, docs/method.md section 7).")
-    substeps: int = Field(5, ge=1, le=100, description="Physics and contact checks per control step (steps; 5: every 0.01 s, under 4.5 cm of relative motion at 2 m/s each way).")
-    footprint_length: float = Field(JACKAL_LENGTH, gt=0, le=10, description="Robot box along its heading (m; Jackal 0.508, Clearpath specification).")
-    footprint_width: float = Field(JACKAL_WIDTH, gt=0, le=10, description="Robot box across its heading (m; Jackal 0.430).")
-    max_speed: float = Field(JACKAL.max_speed, gt=0, le=20, description="|v| limit (m/s; jackal_control/config/control.yaml: 2.0).")
-    max_yaw_rate: float = Field(JACKAL.max_yaw_rate, gt=0, le=50, description="|omega| limit (rad/s; control.yaml: 4.0).")
-    max_accel: float = Field(JACKAL.max_accel, gt=0, description="Linear acceleration limit (m/s^2; control.yaml: 20.0).")
-    max_yaw_accel: float = Field(JACKAL.max_yaw_accel, gt=0, description="Angular acceleration limit (rad/s^2; control.yaml: 25.0).")
-    start_wait_s: float = Field(10.0, gt=0, le=10_000, description="The clock starts after this long even if the robot has not moved (s; ours: BARN's run.py waits forever).")
-    trial_offset_max_s: float = Field(10.0, ge=0, le=10_000, description="Each trial starts the obstacles at a seeded time in [0, this) (s; ours: stands for the navigation stack's variable start-up in Gazebo).")
-    start_clearance_m: float = Field(0.5, ge=0, le=20, description="A trial's start time is redrawn while an obstacle is this close to the robot's footprint (m).")
-    episodes_per_task: int = Field(30, ge=1, le=10_000, description="Episodes simulated in lockstep per parallel task, one batched policy call per step (episodes); fixes the batches, so never the result.")
-    safety_metric: Literal["euclidean", "l1"] = Field("euclidean", description="Safety check: distance of the box points, Euclidean or the public code's |x| + |y| (run_policy.py line 241).")
-    backup_speed: float = Field(-0.2, ge=-2, le=0, description="Safety check: speed of the back-up when even stopping fails the check (m/s; run_policy.py line 379).")
+    control_hz: float = Field(
+        20.0,
+        gt=0,
+        le=1000,
+        description="Planner calls per second, commands held in between (Hz; run_policy.py line 26: update_dt 0.05 s).",
+    )
+    scan_every: int = Field(
+        2,
+        ge=1,
+        le=100,
+        description="Control steps per LiDAR scan (steps; 2 at 20 Hz: the dataset's 10 Hz scans, docs/method.md section 7).",
+    )
+    substeps: int = Field(
+        5,
+        ge=1,
+        le=100,
+        description="Physics and contact checks per control step (steps; 5: every 0.01 s, under 4.5 cm of relative motion at 2 m/s each way).",
+    )
+    footprint_length: float = Field(
+        JACKAL_LENGTH,
+        gt=0,
+        le=10,
+        description="Robot box along its heading (m; Jackal 0.508, Clearpath specification).",
+    )
+    footprint_width: float = Field(
+        JACKAL_WIDTH, gt=0, le=10, description="Robot box across its heading (m; Jackal 0.430)."
+    )
+    max_speed: float = Field(
+        JACKAL.max_speed, gt=0, le=20, description="|v| limit (m/s; jackal_control/config/control.yaml: 2.0)."
+    )
+    max_yaw_rate: float = Field(
+        JACKAL.max_yaw_rate, gt=0, le=50, description="|omega| limit (rad/s; control.yaml: 4.0)."
+    )
+    max_accel: float = Field(
+        JACKAL.max_accel, gt=0, description="Linear acceleration limit (m/s^2; control.yaml: 20.0)."
+    )
+    max_yaw_accel: float = Field(
+        JACKAL.max_yaw_accel, gt=0, description="Angular acceleration limit (rad/s^2; control.yaml: 25.0)."
+    )
+    start_wait_s: float = Field(
+        10.0,
+        gt=0,
+        le=10_000,
+        description="The clock starts after this long even if the robot has not moved (s; ours: BARN's run.py waits forever).",
+    )
+    trial_offset_max_s: float = Field(
+        10.0,
+        ge=0,
+        le=10_000,
+        description="Each trial starts the obstacles at a seeded time in [0, this) (s; ours: stands for the navigation stack's variable start-up in Gazebo).",
+    )
+    start_clearance_m: float = Field(
+        0.5,
+        ge=0,
+        le=20,
+        description="A trial's start time is redrawn while an obstacle is this close to the robot's footprint (m).",
+    )
+    episodes_per_task: int = Field(
+        30,
+        ge=1,
+        le=10_000,
+        description="Episodes simulated in lockstep per parallel task, one batched policy call per step (episodes); fixes the batches, so never the result.",
+    )
+    safety_metric: Literal["euclidean", "l1"] = Field(
+        "euclidean",
+        description="Safety check: distance of the box points, Euclidean or the public code's |x| + |y| (run_policy.py line 241).",
+    )
+    backup_speed: float = Field(
+        -0.2,
+        ge=-2,
+        le=0,
+        description="Safety check: speed of the back-up when even stopping fails the check (m/s; run_policy.py line 379).",
+    )
 
     def limits(self) -> DriveLimits:
         """The drive limits as the kinematics kernel takes them."""

@@ -17,7 +17,7 @@ from statistics import NormalDist
 import numpy as np
 from pydantic import Field
 
-from ..config.base import StrictModel
+from lfhcp_data.config.base import StrictModel
 
 SUMMARY_FORMAT = "lfhcp-evaluation/1"
 Z_95 = NormalDist().inv_cdf(0.975)
@@ -59,7 +59,9 @@ class PlannerSummary(StrictModel):
     """One planner's rows."""
 
     planner: str = Field(description="The planner as named on the command line.")
-    kind: str = Field(description="learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...).")
+    kind: str = Field(
+        description="learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...)."
+    )
     safety: bool = Field(description="Whether the deployment's safety check was on (learned planners only).")
     groups: list[GroupSummary] = Field(description="Per tier in the worlds' order, then 'all'.")
 
@@ -86,7 +88,9 @@ def wilson(count: int, n: int, z: float = Z_95) -> Rate:
     p = count / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    low = 0.0 if count == 0 else max(0.0, centre - half)  # exactly the ends where the formula is, but for rounding
+    low = (
+        0.0 if count == 0 else max(0.0, centre - half)
+    )  # exactly the ends where the formula is, but for rounding
     high = 1.0 if count == n else min(1.0, centre + half)
     return Rate(count=count, rate=p, low=low, high=high)
 
@@ -105,12 +109,19 @@ def t_mean(values: Sequence[float], low: float = -math.inf, high: float = math.i
     return Mean(n=len(x), mean=mean, low=max(low, mean - half), high=min(high, mean + half))
 
 
-def group_summary(group: str, outcomes: Sequence[str], times: Sequence[float], scores: Sequence[float]) -> GroupSummary:
+def group_summary(
+    group: str, outcomes: Sequence[str], times: Sequence[float], scores: Sequence[float]
+) -> GroupSummary:
     """The rows of one group from its episodes' outcomes, times (s) and scores, in one order."""
     n = len(outcomes)
     count = {o: sum(1 for x in outcomes if x == o) for o in ("success", "collision", "timeout")}
     success_times = [t for o, t in zip(outcomes, times) if o == "success"]
     return GroupSummary(
-        group=group, episodes=n, success=wilson(count["success"], n), collision=wilson(count["collision"], n),
-        timeout=wilson(count["timeout"], n), time_s=t_mean(success_times, low=0.0), score=t_mean(scores, low=0.0, high=MAX_SCORE),
+        group=group,
+        episodes=n,
+        success=wilson(count["success"], n),
+        collision=wilson(count["collision"], n),
+        timeout=wilson(count["timeout"], n),
+        time_s=t_mean(success_times, low=0.0),
+        score=t_mean(scores, low=0.0, high=MAX_SCORE),
     )

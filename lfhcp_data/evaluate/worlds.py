@@ -23,9 +23,9 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from ..config.base import StrictModel
-from ..errors import InputError
-from ..kernels.sim.keyframes import Tracks, make_tracks
+from lfhcp_data.config.base import StrictModel
+from lfhcp_data.errors import InputError
+from lfhcp_data.kernels.sim.keyframes import Tracks, make_tracks
 
 WORLDS_FORMAT: Literal["lfhcp-worlds/1"] = "lfhcp-worlds/1"
 
@@ -66,9 +66,18 @@ class Wall(StrictModel):
 class Obstacle(StrictModel):
     """A cylinder moving through keyframes, linearly in time, repeating every ``loop_s`` seconds."""
 
-    radius: float = Field(0.5, gt=0, le=100, description="Radius (m); DynaBARN's cylinders: 0.5 (create_plugin_polynomial.py).")
-    loop_s: float = Field(gt=0, le=1e6, description="Loop duration (s), at least the last keyframe time; equal to it, the obstacle jumps back to its first keyframe (a looping Gazebo animation), longer, it returns there linearly.")
-    keyframes: list[Keyframe] = Field(min_length=1, description="Keyframes [t (s), x (m), y (m)], the first at t = 0, times strictly increasing. One keyframe: a static obstacle.")
+    radius: float = Field(
+        0.5, gt=0, le=100, description="Radius (m); DynaBARN's cylinders: 0.5 (create_plugin_polynomial.py)."
+    )
+    loop_s: float = Field(
+        gt=0,
+        le=1e6,
+        description="Loop duration (s), at least the last keyframe time; equal to it, the obstacle jumps back to its first keyframe (a looping Gazebo animation), longer, it returns there linearly.",
+    )
+    keyframes: list[Keyframe] = Field(
+        min_length=1,
+        description="Keyframes [t (s), x (m), y (m)], the first at t = 0, times strictly increasing. One keyframe: a static obstacle.",
+    )
 
     @field_validator("keyframes")
     @classmethod
@@ -83,7 +92,9 @@ class Obstacle(StrictModel):
     @model_validator(mode="after")
     def _loop_covers_keyframes(self) -> Obstacle:
         if self.keyframes[-1][0] > self.loop_s:
-            raise ValueError(f"loop_s ({self.loop_s}) is shorter than the last keyframe time ({self.keyframes[-1][0]})")
+            raise ValueError(
+                f"loop_s ({self.loop_s}) is shorter than the last keyframe time ({self.keyframes[-1][0]})"
+            )
         return self
 
 
@@ -91,13 +102,40 @@ class World(StrictModel):
     """One world: robot start and goal, the protocol's numbers, walls and moving obstacles."""
 
     name: str = Field(min_length=1, description="A name unique in its file (e.g. world_0).")
-    tier: str = Field("default", min_length=1, description="Difficulty label results are grouped by (paper Table III: easy, medium, hard).")
-    start: Pose = Field(Pose(x=11.0, y=0.0, yaw=math.pi), description="Robot start pose; DynaBARN: (11, 0) facing -x (the-barn-challenge run.py INIT_POSITION [11, 0, 3.14]).")
-    goal: Point = Field(Point(x=-9.0, y=0.0), description="Goal; DynaBARN: 20 m ahead of the start, (-9, 0) (run.py GOAL_POSITION [-20, 0] relative).")
-    goal_tolerance_m: float = Field(1.0, gt=0, le=100, description="Success when the robot's centre is this close to the goal (m; run.py: 1).")
-    timeout_s: float = Field(100.0, gt=0, le=10_000, description="Timeout counted from the clock start (s; run.py: 100).")
-    start_distance_m: float = Field(0.1, ge=0, le=10, description="The clock starts once the robot is this far from its start (m; run.py: 0.1).")
-    path_length_m: float | None = Field(None, gt=0, le=1e6, description="Optimal path length of the BARN score, T_opt = path length / 2 m/s (m); default the straight start-goal distance (20 m in DynaBARN).")
+    tier: str = Field(
+        "default",
+        min_length=1,
+        description="Difficulty label results are grouped by (paper Table III: easy, medium, hard).",
+    )
+    start: Pose = Field(
+        Pose(x=11.0, y=0.0, yaw=math.pi),
+        description="Robot start pose; DynaBARN: (11, 0) facing -x (the-barn-challenge run.py INIT_POSITION [11, 0, 3.14]).",
+    )
+    goal: Point = Field(
+        Point(x=-9.0, y=0.0),
+        description="Goal; DynaBARN: 20 m ahead of the start, (-9, 0) (run.py GOAL_POSITION [-20, 0] relative).",
+    )
+    goal_tolerance_m: float = Field(
+        1.0,
+        gt=0,
+        le=100,
+        description="Success when the robot's centre is this close to the goal (m; run.py: 1).",
+    )
+    timeout_s: float = Field(
+        100.0, gt=0, le=10_000, description="Timeout counted from the clock start (s; run.py: 100)."
+    )
+    start_distance_m: float = Field(
+        0.1,
+        ge=0,
+        le=10,
+        description="The clock starts once the robot is this far from its start (m; run.py: 0.1).",
+    )
+    path_length_m: float | None = Field(
+        None,
+        gt=0,
+        le=1e6,
+        description="Optimal path length of the BARN score, T_opt = path length / 2 m/s (m); default the straight start-goal distance (20 m in DynaBARN).",
+    )
     walls: list[Wall] = Field(default_factory=list, description="Solid axis-aligned boxes.")
     obstacles: list[Obstacle] = Field(default_factory=list, description="Moving (or static) cylinders.")
 
@@ -109,7 +147,9 @@ class World(StrictModel):
 
     def tracks(self) -> Tracks:
         """The obstacles' keyframe tracks (K obstacles)."""
-        return make_tracks([np.array(o.keyframes) for o in self.obstacles], [o.loop_s for o in self.obstacles])
+        return make_tracks(
+            [np.array(o.keyframes) for o in self.obstacles], [o.loop_s for o in self.obstacles]
+        )
 
     def radii(self) -> np.ndarray:
         """Obstacle radii (K,) m."""
@@ -117,7 +157,9 @@ class World(StrictModel):
 
     def wall_boxes(self) -> np.ndarray:
         """Walls (W, 4) m: x_min, y_min, x_max, y_max."""
-        return np.array([[w.x_min, w.y_min, w.x_max, w.y_max] for w in self.walls], dtype=np.float64).reshape(-1, 4)
+        return np.array([[w.x_min, w.y_min, w.x_max, w.y_max] for w in self.walls], dtype=np.float64).reshape(
+            -1, 4
+        )
 
 
 class WorldsFile(StrictModel):
@@ -151,16 +193,36 @@ def parse_worlds(text: str, file: str) -> WorldsFile:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputError(file, "file", f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})", "write the worlds as a JSON document in the lfhcp-worlds/1 format") from None
+        raise InputError(
+            file,
+            "file",
+            f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})",
+            "write the worlds as a JSON document in the lfhcp-worlds/1 format",
+        ) from None
     if not isinstance(data, dict):
-        raise InputError(file, "file", "the document is not a JSON object", 'write {"format": "lfhcp-worlds/1", "worlds": [...]}')
+        raise InputError(
+            file,
+            "file",
+            "the document is not a JSON object",
+            'write {"format": "lfhcp-worlds/1", "worlds": [...]}',
+        )
     if data.get("format") != WORLDS_FORMAT:
-        raise InputError(file, "format", f"unknown worlds format {data.get('format')!r}", f'set "format": "{WORLDS_FORMAT}"')
+        raise InputError(
+            file,
+            "format",
+            f"unknown worlds format {data.get('format')!r}",
+            f'set "format": "{WORLDS_FORMAT}"',
+        )
     try:
         return WorldsFile.model_validate(data)
     except ValidationError as exc:
         error = exc.errors()[0]
-        raise InputError(file, field_path(tuple(error["loc"])), error["msg"], "correct that field (see the worlds JSON Schema)") from None
+        raise InputError(
+            file,
+            field_path(tuple(error["loc"])),
+            error["msg"],
+            "correct that field (see the worlds JSON Schema)",
+        ) from None
 
 
 def read_worlds(path: Path) -> WorldsFile:
@@ -168,7 +230,12 @@ def read_worlds(path: Path) -> WorldsFile:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(str(path), "file", f"cannot be read ({exc.__class__.__name__}: {exc})", "give the path of a readable worlds JSON file") from None
+        raise InputError(
+            str(path),
+            "file",
+            f"cannot be read ({exc.__class__.__name__}: {exc})",
+            "give the path of a readable worlds JSON file",
+        ) from None
     return parse_worlds(text, str(path))
 
 

@@ -10,10 +10,17 @@ the same on one core, a pool or a cluster.
 
 from __future__ import annotations
 
-from .base import Executor, ExecutorError
-from .factory import EXECUTORS, ExecutorKind, ExecutorPool, check_executor, open_executor
-from .local import LocalExecutor
+from lfhcp_data.executors.base import Executor, ExecutorError
+from lfhcp_data.executors.factory import EXECUTORS, ExecutorKind, ExecutorPool, check_executor, open_executor
+from lfhcp_data.executors.local import LocalExecutor
 
 __all__ = [
-    "EXECUTORS", "Executor", "ExecutorError", "ExecutorKind", "ExecutorPool", "LocalExecutor", "check_executor", "open_executor",
+    "EXECUTORS",
+    "Executor",
+    "ExecutorError",
+    "ExecutorKind",
+    "ExecutorPool",
+    "LocalExecutor",
+    "check_executor",
+    "open_executor",
 ]

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from typing import Any, Protocol, TypeVar
 
-from ..errors import LfhcpError
+from lfhcp_data.errors import LfhcpError
 
 T = TypeVar("T")
 R = TypeVar("R")

@@ -30,8 +30,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from rich.console import Console
 
-from ..version import __version__
-from .base import ExecutorError
+from lfhcp_data.executors.base import ExecutorError
+from lfhcp_data.version import __version__
 
 if TYPE_CHECKING:
     from distributed import Client, Future
@@ -53,8 +53,10 @@ def distributed_module() -> ModuleType:
     try:
         import distributed
     except ImportError as exc:
-        raise ExecutorError(f"the Dask executors need dask[distributed], which is not installed ({exc}). "
-                            f"Fix: {INSTALL}, or use --executor local") from None
+        raise ExecutorError(
+            f"the Dask executors need dask[distributed], which is not installed ({exc}). "
+            f"Fix: {INSTALL}, or use --executor local"
+        ) from None
     return distributed
 
 
@@ -80,11 +82,15 @@ class DaskExecutor:
         threads = {"count": 0, "asked": -THREADS_REFRESH_S}
 
         def top_up() -> None:
-            if time.monotonic() - threads["asked"] >= THREADS_REFRESH_S:  # a scheduler round trip: not after every task
+            if (
+                time.monotonic() - threads["asked"] >= THREADS_REFRESH_S
+            ):  # a scheduler round trip: not after every task
                 threads.update(count=sum(self.client.nthreads().values()), asked=time.monotonic())
             room = max(IN_FLIGHT_PER_THREAD * int(threads["count"]), IN_FLIGHT_PER_THREAD) - len(pending)
             for task in islice(tasks, max(room, 0)):
-                future = self.client.submit(call, task, key=f"{name}-{uuid.uuid4().hex}", retries=self.retries)
+                future = self.client.submit(
+                    call, task, key=f"{name}-{uuid.uuid4().hex}", retries=self.retries
+                )
                 pending[future] = task
                 finished.add(future)
 
@@ -103,26 +109,36 @@ class DaskExecutor:
         try:
             return future.result()
         except distributed.KilledWorker as exc:
-            raise ExecutorError(f"Dask gave up on task {future.key}: {exc} Fix: read that worker's log (out of memory is the usual cause: "
-                                "give workers more memory or lower render.rows_per_shard), then re-run the same command; finished work is kept") from None
+            raise ExecutorError(
+                f"Dask gave up on task {future.key}: {exc} Fix: read that worker's log (out of memory is the usual cause: "
+                "give workers more memory or lower render.rows_per_shard), then re-run the same command; finished work is kept"
+            ) from None
         except distributed.client.FutureCancelledError as exc:
-            raise ExecutorError(f"Dask cancelled task {future.key} ({exc}). Fix: check that the scheduler at {scheduler_address(self.client)} is up, "
-                                "then re-run the same command; finished work is kept") from None
+            raise ExecutorError(
+                f"Dask cancelled task {future.key} ({exc}). Fix: check that the scheduler at {scheduler_address(self.client)} is up, "
+                "then re-run the same command; finished work is kept"
+            ) from None
 
 
 def run_on_worker(version: str, fn: Callable[[T], R], task: T) -> R:
     """Run one task on a Dask worker, refusing a worker whose lfhcp-data is not the driver's ``version``."""
     if __version__ != version:
         worker = distributed_module().get_worker().address
-        raise ExecutorError(f"Dask worker {worker} runs lfhcp-data {__version__} but the driver runs {version}, so their bytes could differ. "
-                            f"Fix: install lfhcp-data {version} on every worker")
+        raise ExecutorError(
+            f"Dask worker {worker} runs lfhcp-data {__version__} but the driver runs {version}, so their bytes could differ. "
+            f"Fix: install lfhcp-data {version} on every worker"
+        )
     return fn(task)
 
 
 def client_for(address: str) -> Client:
     """A client of the scheduler at ``address`` (tcp://HOST:PORT, or a ``--scheduler-file``), within CONNECT_TIMEOUT_S."""
     distributed = distributed_module()
-    target = {"scheduler_file": address} if "://" not in address and Path(address).is_file() else {"address": address}
+    target = (
+        {"scheduler_file": address}
+        if "://" not in address and Path(address).is_file()
+        else {"address": address}
+    )
     try:
         return distributed.Client(**target, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
@@ -158,11 +174,21 @@ def local_cluster(workers: int, console: Console) -> Iterator[DaskExecutor]:
     distributed = distributed_module()
     bokeh = importlib.util.find_spec("bokeh") is not None
     with (
-        distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                 dashboard_address=LOCAL_DASHBOARD if bokeh else None, preload=[PRELOAD]) as cluster,
+        distributed.LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=LOCAL_DASHBOARD if bokeh else None,
+            preload=[PRELOAD],
+        ) as cluster,
         distributed.Client(cluster, set_as_default=False) as client,
     ):
-        announce(client, console, f"dashboard {client.dashboard_link}" if bokeh else "no dashboard (pip install bokeh for one)")
+        announce(
+            client,
+            console,
+            f"dashboard {client.dashboard_link}" if bokeh else "no dashboard (pip install bokeh for one)",
+        )
         yield DaskExecutor(client)
 
 
@@ -175,5 +201,8 @@ def scheduler_address(client: Client) -> str:
 def announce(client: Client, console: Console, dashboard: str) -> None:
     """One line: the cluster's workers and threads, its scheduler, and the dashboard (its link when one is up)."""
     threads = client.nthreads()
-    console.print(f"dask: {len(threads)} workers, {sum(threads.values())} threads, scheduler {scheduler_address(client)}, {dashboard}",
-                  highlight=False, soft_wrap=True)
+    console.print(
+        f"dask: {len(threads)} workers, {sum(threads.values())} threads, scheduler {scheduler_address(client)}, {dashboard}",
+        highlight=False,
+        soft_wrap=True,
+    )

@@ -9,9 +9,9 @@ from typing import Literal, get_args
 
 from rich.console import Console
 
-from . import dask
-from .base import Executor, ExecutorError
-from .local import LocalExecutor
+from lfhcp_data.executors import dask
+from lfhcp_data.executors.base import Executor, ExecutorError
+from lfhcp_data.executors.local import LocalExecutor
 
 ExecutorKind = Literal["local", "dask", "dask-local"]
 EXECUTORS: tuple[str, ...] = get_args(ExecutorKind)
@@ -26,10 +26,14 @@ def check_executor(kind: str, scheduler: str | None, connect: bool = False) -> N
     if kind not in EXECUTORS:
         raise ExecutorError(f"unknown executor {kind!r}. Fix: use one of {', '.join(EXECUTORS)}")
     if kind == "dask" and not scheduler:
-        raise ExecutorError("--executor dask needs the cluster's scheduler. Fix: add --scheduler tcp://HOST:PORT "
-                            "(or a scheduler file), or start a cluster on this machine with --executor dask-local")
+        raise ExecutorError(
+            "--executor dask needs the cluster's scheduler. Fix: add --scheduler tcp://HOST:PORT "
+            "(or a scheduler file), or start a cluster on this machine with --executor dask-local"
+        )
     if kind != "dask" and scheduler:
-        raise ExecutorError(f"--scheduler is only used by --executor dask, not {kind}. Fix: add --executor dask, or drop --scheduler")
+        raise ExecutorError(
+            f"--scheduler is only used by --executor dask, not {kind}. Fix: add --executor dask, or drop --scheduler"
+        )
     if kind != "local":
         dask.distributed_module()
     if connect and kind == "dask" and scheduler:
@@ -71,11 +75,15 @@ class ExecutorPool:
         self._depth += 1
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self._depth -= 1
         if self._depth == 0:
             stack, self._stack, self._executor = self._stack, ExitStack(), None
-            stack.__exit__(exc_type, exc, tb)  # closes the executor, if one was opened; never swallows ``exc``
+            stack.__exit__(
+                exc_type, exc, tb
+            )  # closes the executor, if one was opened; never swallows ``exc``
 
     @contextmanager
     def lease(self) -> Iterator[Executor]:
@@ -84,5 +92,7 @@ class ExecutorPool:
             if not self._depth:
                 scope.enter_context(self)  # outside a run's scope: this lease is the scope
             if self._executor is None:
-                self._executor = self._stack.enter_context(open_executor(self.kind, self.workers, self.scheduler, self.console))
+                self._executor = self._stack.enter_context(
+                    open_executor(self.kind, self.workers, self.scheduler, self.console)
+                )
             yield self._executor

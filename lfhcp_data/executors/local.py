@@ -9,8 +9,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from itertools import chain, islice
 from typing import Any, TypeVar
 
-from .base import ExecutorError
-from .lifetime import die_with_parent
+from lfhcp_data.executors.base import ExecutorError
+from lfhcp_data.executors.lifetime import die_with_parent
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -42,8 +42,12 @@ class LocalExecutor:
                 on_result(task, fn(task))
             return
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                             initializer=die_with_parent, initargs=(os.getpid(),))
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=mp.get_context("spawn"),
+                initializer=die_with_parent,
+                initargs=(os.getpid(),),
+            )
         pending: dict[Future, T] = {}
         try:
             for task in chain(head, tasks):

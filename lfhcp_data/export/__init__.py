@@ -11,9 +11,9 @@ chunk), ``columns`` (Arrow columns as ``datasets`` writes them), ``stats`` (LeRo
 
 from __future__ import annotations
 
-from .format import EXPORTERS, ExportFormat
-from .options import HfOptions, LeRobotOptions
-from .run import export_dataset
-from .summary import ExportSummary
+from lfhcp_data.export.format import EXPORTERS, ExportFormat
+from lfhcp_data.export.options import HfOptions, LeRobotOptions
+from lfhcp_data.export.run import export_dataset
+from lfhcp_data.export.summary import ExportSummary
 
 __all__ = ["EXPORTERS", "ExportFormat", "ExportSummary", "HfOptions", "LeRobotOptions", "export_dataset"]

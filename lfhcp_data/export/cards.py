@@ -10,13 +10,21 @@ from __future__ import annotations
 
 import json
 
-from ..dataset.info import DatasetInfo
+from lfhcp_data.dataset.info import DatasetInfo
 
 
 def front_matter(info: DatasetInfo, tags: list[str], data_files: list[tuple[str | None, str]]) -> str:
     """The YAML header: licence, tags, robotics, and the default config's data files ((split or None, glob) pairs)."""
-    lines = ["---", f"license: {info.licence.lower()}", "tags:", *(f"- {t}" for t in tags), "task_categories:", "- robotics",
-             "configs:", "- config_name: default"]
+    lines = [
+        "---",
+        f"license: {info.licence.lower()}",
+        "tags:",
+        *(f"- {t}" for t in tags),
+        "task_categories:",
+        "- robotics",
+        "configs:",
+        "- config_name: default",
+    ]
     if len(data_files) == 1 and data_files[0][0] is None:
         lines.append(f"  data_files: {data_files[0][1]}")
     else:
@@ -35,20 +43,41 @@ def table(header: list[str], rows: list[list[object]]) -> str:
 def provenance(info: DatasetInfo, splits: dict[str, tuple[int, int]], unit: str) -> str:
     """Sections shared by both cards: the source dataset, the splits, lineage and licence."""
     c = info.counts
-    return "\n\n".join([
-        "## Source\n\n" + table(["", ""], [
-            ["lfhcp dataset version", info.version], ["format", f"`{info.format}`"], ["content fingerprint", f"`{info.fingerprint}`"],
-            ["published", info.created_at.isoformat()], ["by", f"lfhcp-data {info.package_version}"],
-            ["sequences", f"{c.sequences:,} ({c.critical_sequences:,} critical, {c.open_space_sequences:,} open space)"],
-            ["windows", f"{c.windows:,}"],
-        ]),
-        "## Splits\n\nBy window with a gap (lfhcp-data's `LfHCPDataset` splits): fractions "
-        + ", ".join(f"{k} {v:g}" for k, v in info.splits.fractions.items())
-        + f", seed {info.splits.seed}, blocks of {info.splits.block_steps} odometry steps, gap {info.splits.gap_steps} steps. "
-        "`gap` holds the windows the rule drops so that no two splits share odometry.\n\n"
-        + table(["split", f"{unit} (start:stop)", "count"], [[name, f"{a}:{b}", f"{b - a:,}"] for name, (a, b) in splits.items()]),
-        "## Lineage\n\n" + table(["stage", "code version", "fingerprint"], [[name, s.code_version, f"`{s.fingerprint}`"] for name, s in info.lineage.items()])
-        + "\n\nSource recordings: " + (", ".join(f"`{s.source}` (sha256 `{s.sha256}`)" for s in info.sources) or "not recorded") + ".",
-        f"## Licence\n\n{info.licence}",
-        "## Configuration\n\n```json\n" + json.dumps(info.config, indent=2, sort_keys=True) + "\n```",
-    ])
+    return "\n\n".join(
+        [
+            "## Source\n\n"
+            + table(
+                ["", ""],
+                [
+                    ["lfhcp dataset version", info.version],
+                    ["format", f"`{info.format}`"],
+                    ["content fingerprint", f"`{info.fingerprint}`"],
+                    ["published", info.created_at.isoformat()],
+                    ["by", f"lfhcp-data {info.package_version}"],
+                    [
+                        "sequences",
+                        f"{c.sequences:,} ({c.critical_sequences:,} critical, {c.open_space_sequences:,} open space)",
+                    ],
+                    ["windows", f"{c.windows:,}"],
+                ],
+            ),
+            "## Splits\n\nBy window with a gap (lfhcp-data's `LfHCPDataset` splits): fractions "
+            + ", ".join(f"{k} {v:g}" for k, v in info.splits.fractions.items())
+            + f", seed {info.splits.seed}, blocks of {info.splits.block_steps} odometry steps, gap {info.splits.gap_steps} steps. "
+            "`gap` holds the windows the rule drops so that no two splits share odometry.\n\n"
+            + table(
+                ["split", f"{unit} (start:stop)", "count"],
+                [[name, f"{a}:{b}", f"{b - a:,}"] for name, (a, b) in splits.items()],
+            ),
+            "## Lineage\n\n"
+            + table(
+                ["stage", "code version", "fingerprint"],
+                [[name, s.code_version, f"`{s.fingerprint}`"] for name, s in info.lineage.items()],
+            )
+            + "\n\nSource recordings: "
+            + (", ".join(f"`{s.source}` (sha256 `{s.sha256}`)" for s in info.sources) or "not recorded")
+            + ".",
+            f"## Licence\n\n{info.licence}",
+            "## Configuration\n\n```json\n" + json.dumps(info.config, indent=2, sort_keys=True) + "\n```",
+        ]
+    )

@@ -60,7 +60,14 @@ class Column:
         for _ in self.shape:
             storage = pa.list_(storage)
         extension = f"datasets.features.features.{ARRAY_FEATURES[len(self.shape)]}ExtensionType"
-        return pa.field(self.name, storage, metadata={EXTENSION_NAME: extension, EXTENSION_METADATA: json.dumps([list(self.shape), self.dtype])})
+        return pa.field(
+            self.name,
+            storage,
+            metadata={
+                EXTENSION_NAME: extension,
+                EXTENSION_METADATA: json.dumps([list(self.shape), self.dtype]),
+            },
+        )
 
     def array(self, values: np.ndarray | list[str]) -> pa.Array:
         """An Arrow array of this column from rows ``values`` (n, *shape) (zero-copy for numbers)."""
@@ -75,7 +82,9 @@ class Column:
         count = flat.size
         for width in reversed(self.shape):
             count //= width
-            array = pa.ListArray.from_arrays(pa.array(np.arange(0, (count + 1) * width, width, dtype=np.int32)), array)
+            array = pa.ListArray.from_arrays(
+                pa.array(np.arange(0, (count + 1) * width, width, dtype=np.int32)), array
+            )
         return array
 
     @property
@@ -84,14 +93,20 @@ class Column:
         if self.dtype == "string":
             return 16
         values = int(np.prod(self.shape, dtype=np.int64)) * np.dtype(self.dtype).itemsize
-        lists = sum(int(np.prod(self.shape[:axis], dtype=np.int64)) for axis in range(len(self.shape))) if len(self.shape) > 1 else 0
+        lists = (
+            sum(int(np.prod(self.shape[:axis], dtype=np.int64)) for axis in range(len(self.shape)))
+            if len(self.shape) > 1
+            else 0
+        )
         return values + 4 * lists  # one int32 offset per list: 1 + 47 of them for a (47, 720) row
 
 
 def schema(columns: list[Column]) -> pa.Schema:
     """The Arrow schema of ``columns`` with their features under the ``huggingface`` metadata key."""
     features = {c.name: c.feature for c in columns}
-    return pa.schema([c.field for c in columns], metadata={HF_METADATA_KEY: json.dumps({"info": {"features": features}})})
+    return pa.schema(
+        [c.field for c in columns], metadata={HF_METADATA_KEY: json.dumps({"info": {"features": features}})}
+    )
 
 
 def table(columns: list[Column], values: dict[str, Any], table_schema: pa.Schema) -> pa.Table:

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..store.atomic import staged_path, write_bytes
-from ..store.hashing import sha256_file
-from ..store.location import StorePath, make_dirs
+from lfhcp_data.store.atomic import staged_path, write_bytes
+from lfhcp_data.store.hashing import sha256_file
+from lfhcp_data.store.location import StorePath, make_dirs
 
 
 @dataclass(frozen=True)
@@ -29,7 +29,9 @@ class WrittenFile:
     sha256: str
 
 
-def write_parquet(dest: StorePath, rel: str, file_schema: pa.Schema, groups: Iterable[pa.Table], **options: object) -> WrittenFile:
+def write_parquet(
+    dest: StorePath, rel: str, file_schema: pa.Schema, groups: Iterable[pa.Table], **options: object
+) -> WrittenFile:
     """Write ``groups`` as consecutive row groups (one per table) of ``dest/rel``; ``options`` go to ParquetWriter."""
     path = dest / rel
     make_dirs(path.parent)

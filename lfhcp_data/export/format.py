@@ -16,10 +16,10 @@ from typing import Any
 from pydantic import BaseModel
 from rich.console import Console
 
-from ..dataset.reader import Dataset
-from ..registry import Registry
-from ..store.location import StorePath
-from .summary import ExportSummary
+from lfhcp_data.dataset.reader import Dataset
+from lfhcp_data.export.summary import ExportSummary
+from lfhcp_data.registry import Registry
+from lfhcp_data.store.location import StorePath
 
 
 @dataclass(frozen=True)

@@ -37,28 +37,33 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from rich.console import Console
 
-from ..dataset.format import BEAMS, EMPTY, MM_PER_M, SEQUENCE_KINDS, STEPS
-from ..dataset.info import DatasetInfo
-from ..dataset.reader import Dataset
-from ..progress import progress_bar
-from ..store.location import StorePath
-from . import cards
-from .columns import Column, schema, table
-from .files import WrittenFile, parquet_bytes, write_parquet, write_small
-from .format import ExportFormat
-from .options import MIB, LeRobotOptions
-from .order import ExportOrder, export_order
-from .reader import ChunkReader
-from .record import ExportRecord
-from .stats import STAT_KEYS, StatsAggregate, episode_stats
-from .summary import ExportSummary, identity
+from lfhcp_data.dataset.format import BEAMS, EMPTY, MM_PER_M, SEQUENCE_KINDS, STEPS
+from lfhcp_data.dataset.info import DatasetInfo
+from lfhcp_data.dataset.reader import Dataset
+from lfhcp_data.export import cards
+from lfhcp_data.export.columns import Column, schema, table
+from lfhcp_data.export.files import WrittenFile, parquet_bytes, write_parquet, write_small
+from lfhcp_data.export.format import ExportFormat
+from lfhcp_data.export.options import MIB, LeRobotOptions
+from lfhcp_data.export.order import ExportOrder, export_order
+from lfhcp_data.export.reader import ChunkReader
+from lfhcp_data.export.record import ExportRecord
+from lfhcp_data.export.stats import STAT_KEYS, StatsAggregate, episode_stats
+from lfhcp_data.export.summary import ExportSummary, identity
+from lfhcp_data.progress import progress_bar
+from lfhcp_data.store.location import StorePath
 
 CODEBASE_VERSION = "v3.0"  # src/lerobot/datasets/dataset_metadata.py line 60
 FPS = 10  # scans at plan steps 0, 5, ..., 230 of the 50 Hz plan
 ROBOT_TYPE = "jackal"  # the recordings' robot (Clearpath Jackal)
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
-INFO_PATH, STATS_PATH, TASKS_PATH, CARD_PATH = "meta/info.json", "meta/stats.json", "meta/tasks.parquet", "README.md"
+INFO_PATH, STATS_PATH, TASKS_PATH, CARD_PATH = (
+    "meta/info.json",
+    "meta/stats.json",
+    "meta/tasks.parquet",
+    "README.md",
+)
 VIDEO_FILE_SIZE_IN_MB = 200  # LeRobot's DEFAULT_VIDEO_FILE_SIZE_IN_MB (utils.py line 91); no videos here
 EPISODES_PER_ROW_GROUP = 32  # episodes per Parquet row group: memory holds one group's frames
 PARQUET_OPTIONS: dict[str, Any] = {"compression": "snappy", "use_dictionary": True}
@@ -88,8 +93,16 @@ def features(k_slots: int, obstacles: bool) -> dict[str, dict[str, Any]]:
     }
     if obstacles:
         slots = [f"slot_{k}" for k in range(k_slots)]
-        out["observation.obstacles.position"] = {"dtype": "float32", "shape": [2 * k_slots], "names": [f"{s}.{a}" for s in slots for a in "xy"]}
-        out["observation.obstacles.velocity"] = {"dtype": "float32", "shape": [2 * k_slots], "names": [f"{s}.v{a}" for s in slots for a in "xy"]}
+        out["observation.obstacles.position"] = {
+            "dtype": "float32",
+            "shape": [2 * k_slots],
+            "names": [f"{s}.{a}" for s in slots for a in "xy"],
+        }
+        out["observation.obstacles.velocity"] = {
+            "dtype": "float32",
+            "shape": [2 * k_slots],
+            "names": [f"{s}.v{a}" for s in slots for a in "xy"],
+        }
         out["observation.obstacles.kind"] = {"dtype": "int8", "shape": [k_slots], "names": slots}
         out["observation.obstacles.radius"] = {"dtype": "float32", "shape": [k_slots], "names": slots}
     return {**out, **DEFAULT_FEATURES}
@@ -97,10 +110,15 @@ def features(k_slots: int, obstacles: bool) -> dict[str, dict[str, Any]]:
 
 def frame_columns(feature_specs: dict[str, dict[str, Any]]) -> list[Column]:
     """The data files' columns: LeRobot stores a shape-(1,) feature as a plain value."""
-    return [Column(name, spec["dtype"], () if spec["shape"] == [1] else tuple(spec["shape"])) for name, spec in feature_specs.items()]
+    return [
+        Column(name, spec["dtype"], () if spec["shape"] == [1] else tuple(spec["shape"]))
+        for name, spec in feature_specs.items()
+    ]
 
 
-def frame_values(rows: dict[str, np.ndarray], positions: np.ndarray, task_index: np.ndarray, obstacles: bool) -> dict[str, np.ndarray]:
+def frame_values(
+    rows: dict[str, np.ndarray], positions: np.ndarray, task_index: np.ndarray, obstacles: bool
+) -> dict[str, np.ndarray]:
     """Every feature's values of E episodes, name -> (E, 47, *shape).
 
     ``rows``: dataset.zarr rows of the episodes' sequences; ``positions`` (E,) their episode
@@ -109,17 +127,23 @@ def frame_values(rows: dict[str, np.ndarray], positions: np.ndarray, task_index:
     e, frame = len(positions), np.arange(STEPS, dtype=np.int64)
     values = {
         "observation.scan": rows["scans"].astype(np.float32) / np.float32(MM_PER_M),
-        "observation.pose": rows["pose"], "observation.goal": rows["goal"], "action": rows["cmd"],
+        "observation.pose": rows["pose"],
+        "observation.goal": rows["goal"],
+        "action": rows["cmd"],
     }
     if obstacles:
         kind = rows["obstacle_kind"]  # (E, K)
         empty = kind == EMPTY
         for name, array in (("position", rows["obstacles"]), ("velocity", rows["obstacle_velocity"])):
-            tracks = np.where(empty[:, None, :, None], np.float32(0), array.transpose(0, 2, 1, 3))  # (E, 47, K, 2)
+            tracks = np.where(
+                empty[:, None, :, None], np.float32(0), array.transpose(0, 2, 1, 3)
+            )  # (E, 47, K, 2)
             values[f"observation.obstacles.{name}"] = tracks.reshape(e, STEPS, -1)
         values["observation.obstacles.kind"] = np.broadcast_to(kind[:, None, :], (e, STEPS, kind.shape[1]))
         radius = np.where(empty, np.float32(0), rows["obstacle_radius"])
-        values["observation.obstacles.radius"] = np.broadcast_to(radius[:, None, :], (e, STEPS, kind.shape[1]))
+        values["observation.obstacles.radius"] = np.broadcast_to(
+            radius[:, None, :], (e, STEPS, kind.shape[1])
+        )
     values["timestamp"] = np.broadcast_to((frame / FPS).astype(np.float32), (e, STEPS))
     values["frame_index"] = np.broadcast_to(frame, (e, STEPS))
     values["episode_index"] = np.broadcast_to(positions[:, None], (e, STEPS))
@@ -128,7 +152,9 @@ def frame_values(rows: dict[str, np.ndarray], positions: np.ndarray, task_index:
     return values
 
 
-def export_lerobot(dataset: Dataset, dest: StorePath, options: LeRobotOptions, console: Console) -> ExportSummary:
+def export_lerobot(
+    dataset: Dataset, dest: StorePath, options: LeRobotOptions, console: Console
+) -> ExportSummary:
     """Export ``dataset`` into ``dest`` as LeRobot v3.0 (see the module docstring); resumes an interrupted export."""
     info, order = dataset.info, export_order(dataset)
     specs = features(info.k_slots, options.obstacles)
@@ -145,8 +171,16 @@ def export_lerobot(dataset: Dataset, dest: StorePath, options: LeRobotOptions, c
     record = ExportRecord.open(dest, identity("lerobot", info, options.model_dump()))
     started_with = len(record.files)
     if not record.complete:
-        writer = _FileWriter(dest, ChunkReader(dataset, READ + (READ_OBSTACLES if options.obstacles else ())), order,
-                             columns, options, task_of_sequence, samples, present)
+        writer = _FileWriter(
+            dest,
+            ChunkReader(dataset, READ + (READ_OBSTACLES if options.obstacles else ())),
+            order,
+            columns,
+            options,
+            task_of_sequence,
+            samples,
+            present,
+        )
         with progress_bar(console, "export lerobot", n, unit="episodes") as bar:
             for i in range(n_files):
                 start, stop = i * per_file, min(n, (i + 1) * per_file)
@@ -166,14 +200,33 @@ def export_lerobot(dataset: Dataset, dest: StorePath, options: LeRobotOptions, c
         status = "resumed" if started_with else "exported"
     else:
         status = "unchanged"
-    return ExportSummary(str(dest), "lerobot", status, n, n * STEPS, order.bounds, len(record.files), record.written, len(record.files) - record.written)
+    return ExportSummary(
+        str(dest),
+        "lerobot",
+        status,
+        n,
+        n * STEPS,
+        order.bounds,
+        len(record.files),
+        record.written,
+        len(record.files) - record.written,
+    )
 
 
 class _FileWriter:
     """Writes data file i and its episodes file."""
 
-    def __init__(self, dest: StorePath, reader: ChunkReader, order: ExportOrder, columns: list[Column], options: LeRobotOptions,
-                 task_of_sequence: np.ndarray, samples: pa.Table, present: list[str]):
+    def __init__(
+        self,
+        dest: StorePath,
+        reader: ChunkReader,
+        order: ExportOrder,
+        columns: list[Column],
+        options: LeRobotOptions,
+        task_of_sequence: np.ndarray,
+        samples: pa.Table,
+        present: list[str],
+    ):
         self.dest, self.reader, self.order, self.columns, self.options = dest, reader, order, columns, options
         self.schema = schema(columns)
         self.task_of_sequence, self.samples, self.present = task_of_sequence, samples, present
@@ -181,29 +234,46 @@ class _FileWriter:
     def paths(self, i: int) -> tuple[str, str]:
         """(data file, episodes file) of file number i."""
         chunk, file = divmod(i, self.options.chunks_size)
-        return DATA_PATH.format(chunk_index=chunk, file_index=file), EPISODES_PATH.format(chunk_index=chunk, file_index=file)
+        return DATA_PATH.format(chunk_index=chunk, file_index=file), EPISODES_PATH.format(
+            chunk_index=chunk, file_index=file
+        )
 
     def write(self, i: int, start: int, stop: int) -> tuple[WrittenFile, WrittenFile]:
         """Write the frames of episodes [start, stop) and their episode rows."""
-        parts: dict[str, dict[str, list[np.ndarray]]] = {c.name: {key: [] for key in STAT_KEYS} for c in self.columns}
+        parts: dict[str, dict[str, list[np.ndarray]]] = {
+            c.name: {key: [] for key in STAT_KEYS} for c in self.columns
+        }
 
         def groups():
             for a in range(start, stop, EPISODES_PER_ROW_GROUP):
                 positions = np.arange(a, min(stop, a + EPISODES_PER_ROW_GROUP), dtype=np.int64)
                 sequences = self.order.sequences[positions]
-                values = frame_values(self.reader.rows(sequences), positions, self.task_of_sequence[sequences], self.options.obstacles)
+                values = frame_values(
+                    self.reader.rows(sequences),
+                    positions,
+                    self.task_of_sequence[sequences],
+                    self.options.obstacles,
+                )
                 for name, v in values.items():
                     for key, stat in episode_stats(v).items():
                         parts[name][key].append(stat)
-                yield table(self.columns, {c.name: values[c.name].reshape(-1, *c.shape) for c in self.columns}, self.schema)
+                yield table(
+                    self.columns,
+                    {c.name: values[c.name].reshape(-1, *c.shape) for c in self.columns},
+                    self.schema,
+                )
 
         data_rel, episodes_rel = self.paths(i)
         data = write_parquet(self.dest, data_rel, self.schema, groups(), **PARQUET_OPTIONS)
-        stats = {name: {key: np.concatenate(v) for key, v in by_key.items()} for name, by_key in parts.items()}
+        stats = {
+            name: {key: np.concatenate(v) for key, v in by_key.items()} for name, by_key in parts.items()
+        }
         rows = self._episode_rows(i, np.arange(start, stop, dtype=np.int64), stats)
         return data, write_parquet(self.dest, episodes_rel, rows.schema, [rows], **PARQUET_OPTIONS)
 
-    def _episode_rows(self, i: int, positions: np.ndarray, stats: dict[str, dict[str, np.ndarray]]) -> pa.Table:
+    def _episode_rows(
+        self, i: int, positions: np.ndarray, stats: dict[str, dict[str, np.ndarray]]
+    ) -> pa.Table:
         """meta/episodes rows of ``positions`` (E,), in LeRobot's column order, then ours."""
         chunk, file = divmod(i, self.options.chunks_size)
         sequences = self.order.sequences[positions]
@@ -213,17 +283,25 @@ class _FileWriter:
 
         texts = [TASKS[self.present[t]] for t in self.task_of_sequence[sequences]]
         columns: dict[str, pa.Array] = {
-            "episode_index": pa.array(positions), "tasks": pa.array([[t] for t in texts], pa.list_(pa.string())),
-            "length": full(STEPS), "data/chunk_index": full(chunk), "data/file_index": full(file),
-            "dataset_from_index": pa.array(positions * STEPS), "dataset_to_index": pa.array((positions + 1) * STEPS),
+            "episode_index": pa.array(positions),
+            "tasks": pa.array([[t] for t in texts], pa.list_(pa.string())),
+            "length": full(STEPS),
+            "data/chunk_index": full(chunk),
+            "data/file_index": full(file),
+            "dataset_from_index": pa.array(positions * STEPS),
+            "dataset_to_index": pa.array((positions + 1) * STEPS),
         }
         for name, by_key in stats.items():
             for key in STAT_KEYS:
                 columns[f"stats/{name}/{key}"] = _list_column(by_key[key])
         columns["meta/episodes/chunk_index"], columns["meta/episodes/file_index"] = full(chunk), full(file)
         columns["lfhcp/sequence_id"] = pa.array(sequences)
-        columns["lfhcp/window_id"] = self.samples.column("window_id").take(pa.array(sequences)).combine_chunks()
-        columns["lfhcp/sample_id"] = self.samples.column("sample_id").take(pa.array(sequences)).combine_chunks()
+        columns["lfhcp/window_id"] = (
+            self.samples.column("window_id").take(pa.array(sequences)).combine_chunks()
+        )
+        columns["lfhcp/sample_id"] = (
+            self.samples.column("sample_id").take(pa.array(sequences)).combine_chunks()
+        )
         columns["lfhcp/split"] = pa.array(self.order.split_at(positions).tolist(), pa.string())
         return pa.table(columns)
 
@@ -252,15 +330,24 @@ def _stat_array(column: pa.ChunkedArray) -> np.ndarray:
     return lists.flatten().to_numpy().reshape(len(lists), -1)
 
 
-def _info_json(n: int, present: list[str], order: ExportOrder, options: LeRobotOptions, specs: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def _info_json(
+    n: int, present: list[str], order: ExportOrder, options: LeRobotOptions, specs: dict[str, dict[str, Any]]
+) -> dict[str, Any]:
     """``meta/info.json``, keys in the order of LeRobot's ``create_empty_dataset_info``."""
     return {
-        "codebase_version": CODEBASE_VERSION, "robot_type": ROBOT_TYPE,
-        "total_episodes": n, "total_frames": n * STEPS, "total_tasks": len(present),
-        "chunks_size": options.chunks_size, "data_files_size_in_mb": options.data_files_size_in_mb,
-        "video_files_size_in_mb": VIDEO_FILE_SIZE_IN_MB, "fps": FPS,
+        "codebase_version": CODEBASE_VERSION,
+        "robot_type": ROBOT_TYPE,
+        "total_episodes": n,
+        "total_frames": n * STEPS,
+        "total_tasks": len(present),
+        "chunks_size": options.chunks_size,
+        "data_files_size_in_mb": options.data_files_size_in_mb,
+        "video_files_size_in_mb": VIDEO_FILE_SIZE_IN_MB,
+        "fps": FPS,
         "splits": {name: f"{a}:{b}" for name, (a, b) in order.bounds.items() if b > a},
-        "data_path": DATA_PATH, "video_path": None, "features": specs,
+        "data_path": DATA_PATH,
+        "video_path": None,
+        "features": specs,
     }
 
 
@@ -273,20 +360,56 @@ def _tasks_parquet(present: list[str]) -> bytes:
     """``meta/tasks.parquet``: task_index, with the task text as the pandas index named "task" (what LeRobot reads)."""
     pandas = {
         "index_columns": ["task"],
-        "column_indexes": [{"name": None, "field_name": None, "pandas_type": "unicode", "numpy_type": "object", "metadata": {"encoding": "UTF-8"}}],
-        "columns": [{"name": "task_index", "field_name": "task_index", "pandas_type": "int64", "numpy_type": "int64", "metadata": None},
-                    {"name": "task", "field_name": "task", "pandas_type": "unicode", "numpy_type": "object", "metadata": None}],
-        "attributes": {}, "creator": {"library": "pyarrow", "version": pa.__version__}, "pandas_version": "2.2.3",
+        "column_indexes": [
+            {
+                "name": None,
+                "field_name": None,
+                "pandas_type": "unicode",
+                "numpy_type": "object",
+                "metadata": {"encoding": "UTF-8"},
+            }
+        ],
+        "columns": [
+            {
+                "name": "task_index",
+                "field_name": "task_index",
+                "pandas_type": "int64",
+                "numpy_type": "int64",
+                "metadata": None,
+            },
+            {
+                "name": "task",
+                "field_name": "task",
+                "pandas_type": "unicode",
+                "numpy_type": "object",
+                "metadata": None,
+            },
+        ],
+        "attributes": {},
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.2.3",
     }
-    tasks = pa.table({"task_index": pa.array(np.arange(len(present), dtype=np.int64)), "task": pa.array([TASKS[k] for k in present], pa.string())})
+    tasks = pa.table(
+        {
+            "task_index": pa.array(np.arange(len(present), dtype=np.int64)),
+            "task": pa.array([TASKS[k] for k in present], pa.string()),
+        }
+    )
     return parquet_bytes(tasks.replace_schema_metadata({"pandas": json.dumps(pandas)}))
 
 
 def _card(info: DatasetInfo, order: ExportOrder, present: list[str], info_json: dict[str, Any]) -> str:
     """README.md: a LeRobot dataset card with our provenance."""
-    feature_rows = [[f"`{name}`", spec["dtype"], tuple(spec["shape"]), _names(spec["names"])] for name, spec in info_json["features"].items()]
+    feature_rows = [
+        [f"`{name}`", spec["dtype"], tuple(spec["shape"]), _names(spec["names"])]
+        for name, spec in info_json["features"].items()
+    ]
     body = [
-        cards.front_matter(info, ["LeRobot", "lfhcp-data", "lidar", "motion-planning", "dynamic-obstacles"], [(None, "data/*/*.parquet")]),
+        cards.front_matter(
+            info,
+            ["LeRobot", "lfhcp-data", "lidar", "motion-planning", "dynamic-obstacles"],
+            [(None, "data/*/*.parquet")],
+        ),
         f"# LfH-CP planner dataset {info.version} (LeRobot v3.0)",
         "Exported by lfhcp-data from a published LfH-CP dataset (Learning from Hallucinating Critical Points): "
         "each episode is one planned robot motion with one sampled set of moving obstacles, rendered as 2D LiDAR "
@@ -295,7 +418,10 @@ def _card(info: DatasetInfo, order: ExportOrder, present: list[str], info_json: 
         "(plan start = origin), `observation.goal` the unit vector to the plan's end in the robot frame, `action` the "
         "commanded v (m/s) and omega (rad/s). Obstacle slots, when exported, are 0 where empty (kind 0).",
         "## Features\n\n" + cards.table(["feature", "dtype", "shape", "names"], feature_rows),
-        "## Tasks\n\n" + cards.table(["task_index", "task", "sequence kind"], [[i, TASKS[k], k] for i, k in enumerate(present)]),
+        "## Tasks\n\n"
+        + cards.table(
+            ["task_index", "task", "sequence kind"], [[i, TASKS[k], k] for i, k in enumerate(present)]
+        ),
         "## How to load\n\n```python\nfrom lerobot.datasets.lerobot_dataset import LeRobotDataset\n\n"
         'ds = LeRobotDataset("lfhcp/planner", root="path/to/this/folder")\n'
         'train = LeRobotDataset("lfhcp/planner", root="path/to/this/folder", episodes=list(range(*map(int, ds.meta.info["splits"]["train"].split(":")))))\n```',
@@ -312,4 +438,6 @@ def _names(names: list[str] | None) -> str:
     return ", ".join(names) if len(names) <= 4 else f"{names[0]} .. {names[-1]}"
 
 
-LEROBOT = ExportFormat(LeRobotOptions, export_lerobot, "a LeRobot v3.0 dataset: one episode per sequence, 47 frames at 10 fps")
+LEROBOT = ExportFormat(
+    LeRobotOptions, export_lerobot, "a LeRobot v3.0 dataset: one episode per sequence, 47 frames at 10 fps"
+)

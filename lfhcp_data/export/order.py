@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dataset.info import SPLITS
-from ..dataset.reader import Dataset
-from ..dataset.splits import split_windows, windows_of
-from ..layout import SAMPLES_FILE
+from lfhcp_data.dataset.info import SPLITS
+from lfhcp_data.dataset.reader import Dataset
+from lfhcp_data.dataset.splits import split_windows, windows_of
+from lfhcp_data.layout import SAMPLES_FILE
 
 GAP = "gap"
 EXPORT_SPLITS = (*SPLITS, GAP)
@@ -43,8 +43,12 @@ def export_order(dataset: Dataset) -> ExportOrder:
     """The export order of a published dataset (see the module docstring)."""
     samples = dataset.samples(["window_id", "recording", "base_step"])
     window_id = samples.column("window_id").to_numpy()
-    ids, recording, base = windows_of(window_id, samples.column("recording").to_numpy(), samples.column("base_step").to_numpy(),
-                                      f"{dataset.url}/{SAMPLES_FILE}")
+    ids, recording, base = windows_of(
+        window_id,
+        samples.column("recording").to_numpy(),
+        samples.column("base_step").to_numpy(),
+        f"{dataset.url}/{SAMPLES_FILE}",
+    )
     chosen = split_windows(ids, recording, base, dataset.info.splits)
     assigned = np.zeros(len(window_id), dtype=bool)
     parts, bounds, start = [], {}, 0

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dataset.reader import Dataset
-from ..store.arrays import array
+from lfhcp_data.dataset.reader import Dataset
+from lfhcp_data.store.arrays import array
 
 
 class ChunkReader:
@@ -26,7 +26,10 @@ class ChunkReader:
     def rows(self, sequences: np.ndarray) -> dict[str, np.ndarray]:
         """Array name -> (m, *trailing) rows of ``sequences`` (m,) int64, in the array's dtype."""
         sequences = np.asarray(sequences, dtype=np.int64)
-        out = {name: np.empty((len(sequences), *array.shape[1:]), dtype=array.dtype) for name, array in self._arrays.items()}
+        out = {
+            name: np.empty((len(sequences), *array.shape[1:]), dtype=array.dtype)
+            for name, array in self._arrays.items()
+        }
         chunk_of = sequences // self._rows_per_chunk
         for c in dict.fromkeys(chunk_of.tolist()):  # chunks in the order first asked for
             picked = np.flatnonzero(chunk_of == c)

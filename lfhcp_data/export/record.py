@@ -14,11 +14,11 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from ..errors import InputError
-from ..layout import TMP_PREFIX
-from ..store.atomic import remove
-from ..store.location import StorePath, list_files
-from .files import WrittenFile, write_small
+from lfhcp_data.errors import InputError
+from lfhcp_data.export.files import WrittenFile, write_small
+from lfhcp_data.layout import TMP_PREFIX
+from lfhcp_data.store.atomic import remove
+from lfhcp_data.store.location import StorePath, list_files
 
 RECORD_FILE = ".lfhcp-export.json"
 
@@ -26,7 +26,9 @@ RECORD_FILE = ".lfhcp-export.json"
 class ExportRecord:
     """The record of the export into ``dest`` with ``identity`` (see the module docstring)."""
 
-    def __init__(self, dest: StorePath, identity: dict[str, Any], files: dict[str, dict[str, Any]], complete: bool):
+    def __init__(
+        self, dest: StorePath, identity: dict[str, Any], files: dict[str, dict[str, Any]], complete: bool
+    ):
         self.dest, self.identity, self.files, self.complete = dest, identity, files, complete
         self.written = 0  # files this run wrote
 
@@ -42,8 +44,12 @@ class ExportRecord:
         if RECORD_FILE not in on_disk:
             if len(on_disk) > len(leftovers):
                 other = sorted(set(on_disk) - set(leftovers))
-                raise InputError(str(dest), "--to", f"not empty and holds no lfhcp-data export ({len(other)} files, e.g. {other[0]})",
-                                 "export into an empty or new folder")
+                raise InputError(
+                    str(dest),
+                    "--to",
+                    f"not empty and holds no lfhcp-data export ({len(other)} files, e.g. {other[0]})",
+                    "export into an empty or new folder",
+                )
             for rel in leftovers:
                 remove(dest / rel)
             record = cls(dest, identity, {}, False)
@@ -52,14 +58,30 @@ class ExportRecord:
         try:
             document = json.loads((dest / RECORD_FILE).read_bytes())
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise InputError(str(dest / RECORD_FILE), "json", f"not a readable export record ({exc})", "delete the folder and export again") from None
+            raise InputError(
+                str(dest / RECORD_FILE),
+                "json",
+                f"not a readable export record ({exc})",
+                "delete the folder and export again",
+            ) from None
         if document.get("identity") != identity:
-            raise InputError(str(dest), "--to", f"holds another export ({_differences(document.get('identity') or {}, identity)})",
-                             "export into an empty or new folder, or delete this one to replace it")
+            raise InputError(
+                str(dest),
+                "--to",
+                f"holds another export ({_differences(document.get('identity') or {}, identity)})",
+                "export into an empty or new folder, or delete this one to replace it",
+            )
         for rel in leftovers:
             remove(dest / rel)
-        files = {rel: row for rel, row in document.get("files", {}).items() if on_disk.get(rel) == row.get("bytes")}
-        return cls(dest, identity, files, bool(document.get("complete")) and len(files) == len(document.get("files", {})))
+        files = {
+            rel: row for rel, row in document.get("files", {}).items() if on_disk.get(rel) == row.get("bytes")
+        }
+        return cls(
+            dest,
+            identity,
+            files,
+            bool(document.get("complete")) and len(files) == len(document.get("files", {})),
+        )
 
     def done(self, *rels: str) -> bool:
         """Whether every file of ``rels`` is finished."""
@@ -78,7 +100,11 @@ class ExportRecord:
         self._save()
 
     def _save(self) -> None:
-        document = {"identity": self.identity, "complete": self.complete, "files": dict(sorted(self.files.items()))}
+        document = {
+            "identity": self.identity,
+            "complete": self.complete,
+            "files": dict(sorted(self.files.items())),
+        }
         write_small(self.dest, RECORD_FILE, (json.dumps(document, indent=2, sort_keys=True) + "\n").encode())
 
 

@@ -8,11 +8,11 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 from rich.console import Console
 
-from ..dataset.reader import open_dataset
-from ..errors import InputError
-from ..store.location import StorePath, store_path
-from .format import EXPORTERS, ExportFormat
-from .summary import ExportSummary
+from lfhcp_data.dataset.reader import open_dataset
+from lfhcp_data.errors import InputError
+from lfhcp_data.export.format import EXPORTERS, ExportFormat
+from lfhcp_data.export.summary import ExportSummary
+from lfhcp_data.store.location import StorePath, store_path
 
 
 def export_dataset(
@@ -36,40 +36,69 @@ def export_dataset(
     """
     export_format = EXPORTERS.load(fmt)
     if not isinstance(export_format, ExportFormat):
-        raise InputError(fmt, "--format", f"{EXPORTERS.path(fmt)} is a {type(export_format).__name__}, not an ExportFormat",
-                         "register an lfhcp_data.export.format.ExportFormat")
+        raise InputError(
+            fmt,
+            "--format",
+            f"{EXPORTERS.path(fmt)} is a {type(export_format).__name__}, not an ExportFormat",
+            "register an lfhcp_data.export.format.ExportFormat",
+        )
     chosen = format_options(export_format, fmt, options)
     dataset = open_dataset(url, storage_options)
     if dataset.info.counts.sequences == 0:
-        raise InputError(url, "counts.sequences", "the dataset holds no sequences", "export a dataset that has some")
+        raise InputError(
+            url, "counts.sequences", "the dataset holds no sequences", "export a dataset that has some"
+        )
     console = console or Console(stderr=True, quiet=True)
     target = store_path(dest, dest_options)
     _refuse_inside(store_path(dataset.url), target, dest)
     return export_format.write(dataset, target, chosen, console)
 
 
-def format_options(export_format: ExportFormat, fmt: str, options: BaseModel | Mapping[str, Any] | None) -> BaseModel:
+def format_options(
+    export_format: ExportFormat, fmt: str, options: BaseModel | Mapping[str, Any] | None
+) -> BaseModel:
     """The format's options from its model, a mapping of its keys (each error names ``--option KEY``), or None (its defaults)."""
     if isinstance(options, BaseModel):
         if not isinstance(options, export_format.options):
-            raise InputError("export_dataset", "options", f"{type(options).__name__} are not options of the {fmt} format",
-                             f"pass {export_format.options.__name__}")
+            raise InputError(
+                "export_dataset",
+                "options",
+                f"{type(options).__name__} are not options of the {fmt} format",
+                f"pass {export_format.options.__name__}",
+            )
         return options
     known = ", ".join(export_format.options.model_fields)
     unknown = sorted(set(options or {}) - set(export_format.options.model_fields))
     if unknown:
-        raise InputError(f"--option {unknown[0]}", fmt, "not an option of this format", f"give options of the {fmt} format: {known}")
+        raise InputError(
+            f"--option {unknown[0]}",
+            fmt,
+            "not an option of this format",
+            f"give options of the {fmt} format: {known}",
+        )
     try:
         return export_format.options.model_validate(dict(options or {}))
     except ValidationError as exc:
         err = exc.errors()[0]
         key = ".".join(str(part) for part in err["loc"]) or "options"
-        raise InputError(f"--option {key}", fmt, f"{err['msg']} (got {err.get('input')!r})", f"give options of the {fmt} format: {known}") from None
+        raise InputError(
+            f"--option {key}",
+            fmt,
+            f"{err['msg']} (got {err.get('input')!r})",
+            f"give options of the {fmt} format: {known}",
+        ) from None
 
 
 def _refuse_inside(source: StorePath, dest: StorePath, label: str) -> None:
     """Refuse a destination inside the source version (a published version is immutable)."""
-    if type(source) is type(dest) and str(getattr(dest, "protocol", "")) == str(getattr(source, "protocol", "")):
+    if type(source) is type(dest) and str(getattr(dest, "protocol", "")) == str(
+        getattr(source, "protocol", "")
+    ):
         inner, outer = str(dest).rstrip("/"), str(source).rstrip("/")
         if inner == outer or inner.startswith(outer + "/"):
-            raise InputError(label, "--to", f"is inside the dataset being exported ({source})", "export to a folder outside the published version")
+            raise InputError(
+                label,
+                "--to",
+                f"is inside the dataset being exported ({source})",
+                "export to a folder outside the published version",
+            )

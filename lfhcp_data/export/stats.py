@@ -30,8 +30,13 @@ def episode_stats(values: np.ndarray) -> dict[str, np.ndarray]:
     episodes, frames = values.shape[:2]
     per = values.reshape(episodes, -1, values.shape[-1] if values.ndim > 2 else 1)
     x = per.astype(np.float64)
-    stats = {"min": per.min(axis=1), "max": per.max(axis=1), "mean": x.mean(axis=1), "std": x.std(axis=1),
-             "count": np.full((episodes, 1), frames, dtype=np.int64)}
+    stats = {
+        "min": per.min(axis=1),
+        "max": per.max(axis=1),
+        "mean": x.mean(axis=1),
+        "std": x.std(axis=1),
+        "count": np.full((episodes, 1), frames, dtype=np.int64),
+    }
     stats.update(zip(QUANTILE_KEYS, np.quantile(x, QUANTILES, axis=1)))
     return stats
 
@@ -72,7 +77,12 @@ class StatsAggregate:
         """The feature's entry of ``meta/stats.json`` (lists, count as ``[frames]``)."""
         if self.mean is None or self.m2 is None or self.low is None or self.high is None:
             raise ValueError("no episodes were aggregated")
-        out: dict[str, Any] = {"min": self.low.tolist(), "max": self.high.tolist(), "mean": self.mean.tolist(),
-                               "std": np.sqrt(self.m2 / self.count).tolist(), "count": [self.count]}
+        out: dict[str, Any] = {
+            "min": self.low.tolist(),
+            "max": self.high.tolist(),
+            "mean": self.mean.tolist(),
+            "std": np.sqrt(self.m2 / self.count).tolist(),
+            "count": [self.count],
+        }
         out.update({key: (self.quantile_sums[key] / self.count).tolist() for key in QUANTILE_KEYS})
         return out

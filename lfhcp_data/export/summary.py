@@ -7,8 +7,8 @@ from typing import Any
 
 import pyarrow as pa
 
-from ..dataset.info import DatasetInfo
-from ..version import __version__
+from lfhcp_data.dataset.info import DatasetInfo
+from lfhcp_data.version import __version__
 
 
 @dataclass(frozen=True)
@@ -34,5 +34,11 @@ class ExportSummary:
 
 def identity(fmt: str, info: DatasetInfo, options: dict[str, Any]) -> dict[str, Any]:
     """What makes an export's bytes: format, source content, options and the writing libraries' versions."""
-    return {"format": fmt, "source_version": info.version, "source_fingerprint": info.fingerprint, "options": options,
-            "lfhcp_data": __version__, "pyarrow": pa.__version__}
+    return {
+        "format": fmt,
+        "source_version": info.version,
+        "source_fingerprint": info.fingerprint,
+        "options": options,
+        "lfhcp_data": __version__,
+        "pyarrow": pa.__version__,
+    }

@@ -31,8 +31,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .frames import to_robot_frame
-from .sensor import FOV_DEG, MAX_RANGE, N_BEAMS
+from lfhcp_data.kernels.frames import to_robot_frame
+from lfhcp_data.kernels.sensor import FOV_DEG, MAX_RANGE, N_BEAMS
 
 # Widen each beam-index window by this fraction of a beam so that rounding in asin / atan2 never
 # culls a beam that the exact intersection test hits (a tangent beam at the window's edge).
@@ -98,7 +98,9 @@ def render_scans(
         0 when omitted.
     Radii, semi-axes and yaws of empty slots are never read, so they may be NaN.
     """
-    n_scans, blocks = _render_blocks(poses, centres, radii, n_beams, fov_deg, max_range, semi_axes, ellipse_yaw)
+    n_scans, blocks = _render_blocks(
+        poses, centres, radii, n_beams, fov_deg, max_range, semi_axes, ellipse_yaw
+    )
     scans = np.empty((n_scans, n_beams), dtype=np.float32)
     for block, ranges in blocks:
         scans[block] = ranges
@@ -122,7 +124,9 @@ def render_scans_mm(
     soon as it is rendered, so besides the uint16 output only one block's arrays are ever held (not
     the float32 ranges of every scan and their float64 temporaries).
     """
-    n_scans, blocks = _render_blocks(poses, centres, radii, n_beams, fov_deg, max_range, semi_axes, ellipse_yaw)
+    n_scans, blocks = _render_blocks(
+        poses, centres, radii, n_beams, fov_deg, max_range, semi_axes, ellipse_yaw
+    )
     top = _mm_top(max_range)
     scans = np.empty((n_scans, n_beams), dtype=np.uint16)
     for block, ranges in blocks:
@@ -131,8 +135,14 @@ def render_scans_mm(
 
 
 def _render_blocks(
-    poses: np.ndarray, centres: np.ndarray, radii: np.ndarray | None, n_beams: int, fov_deg: float,
-    max_range: float, semi_axes: np.ndarray | None, ellipse_yaw: np.ndarray | None,
+    poses: np.ndarray,
+    centres: np.ndarray,
+    radii: np.ndarray | None,
+    n_beams: int,
+    fov_deg: float,
+    max_range: float,
+    semi_axes: np.ndarray | None,
+    ellipse_yaw: np.ndarray | None,
 ) -> tuple[int, Iterator[tuple[slice, np.ndarray]]]:
     """Check a scene (see :func:`render_scans`) now; return its number of scans S and an iterator
     over its blocks, each (rows, ranges): a slice of the S scans and their ranges float64."""
@@ -158,21 +168,34 @@ def _render_blocks(
 
 
 def _blocks_of(
-    poses: np.ndarray, centres: np.ndarray, occupied: np.ndarray, sizes: tuple[np.ndarray, ...],
-    n_beams: int, fov_deg: float, max_range: float,
+    poses: np.ndarray,
+    centres: np.ndarray,
+    occupied: np.ndarray,
+    sizes: tuple[np.ndarray, ...],
+    n_beams: int,
+    fov_deg: float,
+    max_range: float,
 ) -> Iterator[tuple[slice, np.ndarray]]:
     """The blocks of :func:`_render_blocks`, rendered one at a time as they are asked for."""
     for a in range(0, len(poses), _SCANS_PER_BLOCK):
         block = slice(a, a + _SCANS_PER_BLOCK)
         sizes_block = [v[block] for v in sizes]
-        yield block, _render_block(
-            poses[block], centres[block], occupied[block], sizes_block, n_beams, fov_deg, max_range
+        yield (
+            block,
+            _render_block(
+                poses[block], centres[block], occupied[block], sizes_block, n_beams, fov_deg, max_range
+            ),
         )
 
 
 def _render_block(
-    poses: np.ndarray, centres: np.ndarray, occupied: np.ndarray, sizes: list[np.ndarray],
-    n_beams: int, fov_deg: float, max_range: float,
+    poses: np.ndarray,
+    centres: np.ndarray,
+    occupied: np.ndarray,
+    sizes: list[np.ndarray],
+    n_beams: int,
+    fov_deg: float,
+    max_range: float,
 ) -> np.ndarray:
     """Ranges (B, n_beams) float64 of a block of B checked scans.
 
@@ -244,8 +267,13 @@ def _beam_table(n_beams: int, fov_deg: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _per_scan(
-    value: np.ndarray, name: str, sk: tuple[int, int], tail: tuple[int, ...], occupied: np.ndarray,
-    *, positive: bool = True,
+    value: np.ndarray,
+    name: str,
+    sk: tuple[int, int],
+    tail: tuple[int, ...],
+    occupied: np.ndarray,
+    *,
+    positive: bool = True,
 ) -> np.ndarray:
     """Broadcast a per-obstacle (K, *tail) or per-scan (S, K, *tail) parameter to (S, K, *tail).
 
@@ -311,8 +339,15 @@ def _ellipse_fields(
 
 
 def _ellipse_hits(
-    c: np.ndarray, s: np.ndarray, ox: np.ndarray, oy: np.ndarray,
-    p1: np.ndarray, p2: np.ndarray, p3: np.ndarray, p4: np.ndarray, cc: np.ndarray,
+    c: np.ndarray,
+    s: np.ndarray,
+    ox: np.ndarray,
+    oy: np.ndarray,
+    p1: np.ndarray,
+    p2: np.ndarray,
+    p3: np.ndarray,
+    p4: np.ndarray,
+    cc: np.ndarray,
 ) -> np.ndarray:
     """Ranges (N,) of beams to ellipses (fields of ``_ellipse_fields``), cc > 0; NaN = miss.
 
@@ -328,8 +363,14 @@ def _ellipse_hits(
 
 
 def _beam_windows(
-    x: np.ndarray, y: np.ndarray, dist: np.ndarray, bound: np.ndarray, usable: np.ndarray,
-    n_beams: int, fov_deg: float, max_range: float,
+    x: np.ndarray,
+    y: np.ndarray,
+    dist: np.ndarray,
+    bound: np.ndarray,
+    usable: np.ndarray,
+    n_beams: int,
+    fov_deg: float,
+    max_range: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """First beam index and number of beams each obstacle can touch: (S, K, 2) int64 each.
 

@@ -10,9 +10,9 @@ from typing import Literal
 
 import numpy as np
 
-from .bspline import ODOM_HZ, PLAN_STEPS
-from .frames import to_robot_frame
-from .sensor import N_BEAMS
+from lfhcp_data.kernels.bspline import ODOM_HZ, PLAN_STEPS
+from lfhcp_data.kernels.frames import to_robot_frame
+from lfhcp_data.kernels.sensor import N_BEAMS
 
 
 def scan_steps(scan_every: int = 5, plan_steps: int = PLAN_STEPS) -> np.ndarray:
@@ -26,7 +26,11 @@ def scan_poses(plan_pos: np.ndarray, plan_yaw: np.ndarray, steps: np.ndarray) ->
 
 
 def goal_vectors(
-    plan_pos: np.ndarray, plan_yaw: np.ndarray, steps: np.ndarray, *, at_goal: Literal["ahead", "zero"] = "ahead"
+    plan_pos: np.ndarray,
+    plan_yaw: np.ndarray,
+    steps: np.ndarray,
+    *,
+    at_goal: Literal["ahead", "zero"] = "ahead",
 ) -> np.ndarray:
     """Unit vectors (..., S, 2) from the robot to the plan's end, in the robot frame at each step.
 

@@ -43,11 +43,18 @@ import torch.nn.functional as F
 from lfhcp_data.kernels.bspline import N_CONTROL
 from lfhcp_data.kernels.decoder.decode import solve
 from lfhcp_data.kernels.decoder.params import DecoderParams
-from lfhcp_data.kernels.selection_rules import ACCEPTED, LOSS_RATIO, NO_USEFUL_OBSTACLE, TOO_CLOSE, SelectionRules
+from lfhcp_data.kernels.selection_rules import (
+    ACCEPTED,
+    LOSS_RATIO,
+    NO_USEFUL_OBSTACLE,
+    TOO_CLOSE,
+    SelectionRules,
+)
 
 ROUNDING = 1e-12
 """A round must gain more than this share of the window's baseline loss: smaller gains are float64
 rounding of an already exact reconstruction, not an improvement."""
+
 
 def reconstruction_error(
     plan_pos: torch.Tensor, plan_vel: torch.Tensor, positions: torch.Tensor, velocities: torch.Tensor
@@ -78,7 +85,9 @@ def chord_error(plan_pos: torch.Tensor) -> torch.Tensor:
     over the T steps (``linspace(0, 1, T)``), against the plan: squared distances summed over the
     steps and over x and y (m^2).
     """
-    fraction = torch.linspace(0, 1, plan_pos.shape[1], dtype=plan_pos.dtype, device=plan_pos.device)[None, :, None]
+    fraction = torch.linspace(0, 1, plan_pos.shape[1], dtype=plan_pos.dtype, device=plan_pos.device)[
+        None, :, None
+    ]
     chord = plan_pos[:, :1] + fraction * (plan_pos[:, -1:] - plan_pos[:, :1])
     return ((chord - plan_pos) ** 2).sum(dim=(1, 2))
 
@@ -116,8 +125,13 @@ def one_hot_presence(t_crit: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
 
 
 def _decoded_errors(
-    reference_pts: torch.Tensor, plan_pos: torch.Tensor, plan_vel: torch.Tensor,
-    centres: torch.Tensor, presence: torch.Tensor, radius: float, config: DecoderParams,
+    reference_pts: torch.Tensor,
+    plan_pos: torch.Tensor,
+    plan_vel: torch.Tensor,
+    centres: torch.Tensor,
+    presence: torch.Tensor,
+    radius: float,
+    config: DecoderParams,
 ) -> tuple[torch.Tensor, torch.Tensor, int]:
     """Training loss (B,) and positions-only loss (B,) of the plans decoded with centres (B, M, 2)
     and presence (B, M, 34), all float64, and the decoder's fallback count."""
@@ -142,22 +156,33 @@ def select(
     reconstruct; centres (W, N, 2) m, robot frame; t_crit (W, N) int64 in 0 ... 33; radius m.
     Runs without gradients; float32 or float64 inputs, decoded and scored in float64.
     """
-    if centres.dim() != 3 or centres.shape[2] != 2 or centres.shape[0] != reference_pts.shape[0] or centres.shape[1] == 0:
-        raise ValueError(f"centres must have shape (W, N, 2) with W = {reference_pts.shape[0]} and N >= 1, got {tuple(centres.shape)}")
+    if (
+        centres.dim() != 3
+        or centres.shape[2] != 2
+        or centres.shape[0] != reference_pts.shape[0]
+        or centres.shape[1] == 0
+    ):
+        raise ValueError(
+            f"centres must have shape (W, N, 2) with W = {reference_pts.shape[0]} and N >= 1, got {tuple(centres.shape)}"
+        )
     if t_crit.shape != centres.shape[:2]:
         raise ValueError(f"t_crit must have shape {tuple(centres.shape[:2])}, got {tuple(t_crit.shape)}")
     if t_crit.numel() and (int(t_crit.min()) < 0 or int(t_crit.max()) >= N_CONTROL):
         raise ValueError(f"t_crit must lie in 0 ... {N_CONTROL - 1}")
     n_windows, n_obstacles = t_crit.shape
     rounds = min(rules.max_obstacles, n_obstacles)
-    reference_pts, plan_pos, plan_vel, centres = (t.to(torch.float64) for t in (reference_pts, plan_pos, plan_vel, centres))
+    reference_pts, plan_pos, plan_vel, centres = (
+        t.to(torch.float64) for t in (reference_pts, plan_pos, plan_vel, centres)
+    )
     device, dtype = reference_pts.device, torch.float64
     order = torch.full((n_windows, rounds), -1, dtype=torch.int64, device=device)
     loss_after = torch.full((n_windows, rounds), float("nan"), dtype=torch.float64, device=device)
 
     with torch.no_grad():
         absent = torch.zeros(n_windows, 1, N_CONTROL, dtype=dtype, device=device)
-        baseline, previous_pos, fallbacks = _decoded_errors(reference_pts, plan_pos, plan_vel, centres[:, :1], absent, radius, decoder)
+        baseline, previous_pos, fallbacks = _decoded_errors(
+            reference_pts, plan_pos, plan_vel, centres[:, :1], absent, radius, decoder
+        )
         previous = baseline.clone()
         remaining = torch.ones(n_windows, n_obstacles, dtype=torch.bool, device=device)
         active = torch.arange(n_windows, device=device)
@@ -170,14 +195,20 @@ def select(
             obstacles = torch.cat((chosen, candidates[..., None]), dim=2).reshape(n_active * n_left, r + 1)
             window = active.repeat_interleave(n_left)  # (A * n_left,)
             error, error_pos, failed = _decoded_errors(
-                reference_pts[window], plan_pos[window], plan_vel[window],
-                centres[window[:, None], obstacles], one_hot_presence(t_crit[window[:, None], obstacles], dtype),
-                radius, decoder,
+                reference_pts[window],
+                plan_pos[window],
+                plan_vel[window],
+                centres[window[:, None], obstacles],
+                one_hot_presence(t_crit[window[:, None], obstacles], dtype),
+                radius,
+                decoder,
             )
             fallbacks += failed
             best, pick = error.view(n_active, n_left).min(dim=1)
             gain = previous[active] - best
-            improved = (gain > ROUNDING * baseline[active]) & (gain >= rules.min_improvement * previous[active])
+            improved = (gain > ROUNDING * baseline[active]) & (
+                gain >= rules.min_improvement * previous[active]
+            )
             if r == 0 and rules.keep_first_obstacle:
                 improved = torch.ones_like(improved)
             keep = active[improved]
@@ -190,14 +221,28 @@ def select(
             active = keep
 
     n_selected = (order >= 0).sum(dim=1)
-    numerator, denominator = (previous, baseline) if rules.loss_ratio == "paper" else (previous_pos, chord_error(plan_pos))
-    reason = _judge(reference_pts, centres, t_crit, order, n_selected, previous, numerator, denominator, radius, rules)
-    return Selection(order, loss_after, n_selected, baseline, previous, numerator / denominator, reason, fallbacks)
+    numerator, denominator = (
+        (previous, baseline) if rules.loss_ratio == "paper" else (previous_pos, chord_error(plan_pos))
+    )
+    reason = _judge(
+        reference_pts, centres, t_crit, order, n_selected, previous, numerator, denominator, radius, rules
+    )
+    return Selection(
+        order, loss_after, n_selected, baseline, previous, numerator / denominator, reason, fallbacks
+    )
 
 
 def _judge(
-    reference_pts: torch.Tensor, centres: torch.Tensor, t_crit: torch.Tensor, order: torch.Tensor, n_selected: torch.Tensor,
-    final: torch.Tensor, numerator: torch.Tensor, denominator: torch.Tensor, radius: float, rules: SelectionRules,
+    reference_pts: torch.Tensor,
+    centres: torch.Tensor,
+    t_crit: torch.Tensor,
+    order: torch.Tensor,
+    n_selected: torch.Tensor,
+    final: torch.Tensor,
+    numerator: torch.Tensor,
+    denominator: torch.Tensor,
+    radius: float,
+    rules: SelectionRules,
 ) -> torch.Tensor:
     """The reason (W,) int64 of each window, by the rules in the module docstring, in that order.
 

@@ -17,7 +17,6 @@ REASONS = ("accepted", "no_useful_obstacle", "too_close_at_t_crit", "loss_ratio"
 ACCEPTED, NO_USEFUL_OBSTACLE, TOO_CLOSE, LOSS_RATIO = range(len(REASONS))
 
 
-
 @dataclass(frozen=True)
 class SelectionRules:
     """The thresholds of selection and acceptance (FilterConfig's, as plain numbers)."""

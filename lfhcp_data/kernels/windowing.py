@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .bspline import PLAN_STEPS, reference_offsets
-from .frames import body_x_axis, quat_to_matrix
+from lfhcp_data.kernels.bspline import PLAN_STEPS, reference_offsets
+from lfhcp_data.kernels.frames import body_x_axis, quat_to_matrix
 
 REFERENCE_OFFSETS = reference_offsets()  # (34,) -8, 0, 8, 15, ..., 240
 FIRST_OFFSET = int(REFERENCE_OFFSETS[0])  # -8

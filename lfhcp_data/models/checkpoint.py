@@ -16,10 +16,9 @@ import torch
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.errors import InputError
+from lfhcp_data.models.hallucinator import Hallucinator
 from lfhcp_data.store.atomic import write_bytes
 from lfhcp_data.store.location import StorePath
-
-from .hallucinator import Hallucinator
 
 MODEL_FORMAT = "lfhcp-hallucinator/1"
 CHECKPOINT_FORMAT = "lfhcp-hallucinate-checkpoint/1"
@@ -65,7 +64,12 @@ def _load(path: StorePath, kind: str, expected_format: str) -> dict[str, Any]:
         raise InputError(str(path), kind, f"unreadable ({exc})", "delete it and re-run the stage") from None
     if not isinstance(payload, dict) or payload.get("format") != expected_format:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
-        raise InputError(str(path), "format", f"expected {expected_format}, found {found!r}", "re-run the stage that writes it")
+        raise InputError(
+            str(path),
+            "format",
+            f"expected {expected_format}, found {found!r}",
+            "re-run the stage that writes it",
+        )
     return payload
 
 
@@ -82,9 +86,17 @@ def load_checkpoint(path: StorePath) -> TrainingState | None:
     return TrainingState(**{k: v for k, v in payload.items() if k != "format"})
 
 
-def save_model(path: StorePath, config: HallucinateConfig, final: dict[str, torch.Tensor], phase1: dict[str, torch.Tensor]) -> None:
+def save_model(
+    path: StorePath,
+    config: HallucinateConfig,
+    final: dict[str, torch.Tensor],
+    phase1: dict[str, torch.Tensor],
+) -> None:
     """Write the model file: the configuration (JSON types) and both state dicts."""
-    cpu = {name: {k: v.detach().cpu() for k, v in state.items()} for name, state in (("state_dict", final), ("phase1_state_dict", phase1))}
+    cpu = {
+        name: {k: v.detach().cpu() for k, v in state.items()}
+        for name, state in (("state_dict", final), ("phase1_state_dict", phase1))
+    }
     _save(path, {"format": MODEL_FORMAT, "config": config.model_dump(mode="json"), **cpu})
 
 

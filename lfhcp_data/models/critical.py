@@ -9,14 +9,21 @@ from __future__ import annotations
 
 import torch
 
-from ..kernels.selection import select
-from ..kernels.selection_rules import SelectionRules
-from .checkpoint import TrainedModel
-from .hallucinator import MaskMode
-from .plans import Plans
+from lfhcp_data.kernels.selection import select
+from lfhcp_data.kernels.selection_rules import SelectionRules
+from lfhcp_data.models.checkpoint import TrainedModel
+from lfhcp_data.models.hallucinator import MaskMode
+from lfhcp_data.models.plans import Plans
 
 
-def draw_and_select(trained: TrainedModel, slots: Plans, mode: MaskMode, rules: SelectionRules, max_tries: int, generator: torch.Generator) -> dict:
+def draw_and_select(
+    trained: TrainedModel,
+    slots: Plans,
+    mode: MaskMode,
+    rules: SelectionRules,
+    max_tries: int,
+    generator: torch.Generator,
+) -> dict:
     """Draw, select and judge every slot, redrawing rejected ones up to ``max_tries`` times.
 
     Returns per-slot tensors (on the CPU): the selection's fields, the drawn centres (K, N, 2) and
@@ -30,13 +37,28 @@ def draw_and_select(trained: TrainedModel, slots: Plans, mode: MaskMode, rules: 
         batch = slots.take(pending)
         with torch.no_grad():
             drawn = trained.final(batch.encoder, mode, generator)
-        selection = select(batch.reference_pts, batch.plan_pos, batch.plan_vel, drawn.centres, drawn.t_crit,
-                           config.obstacle_radius, config.decoder.params(), rules)
+        selection = select(
+            batch.reference_pts,
+            batch.plan_pos,
+            batch.plan_vel,
+            drawn.centres,
+            drawn.t_crit,
+            config.obstacle_radius,
+            config.decoder.params(),
+            rules,
+        )
         fallbacks += selection.fallbacks
         values = {
-            "order": selection.order, "loss_after": selection.loss_after, "n_selected": selection.n_selected,
-            "baseline_loss": selection.baseline_loss, "final_loss": selection.final_loss, "ratio": selection.ratio, "reason": selection.reason,
-            "centres": drawn.centres, "t_crit": drawn.t_crit, "tries": torch.full_like(selection.n_selected, attempt),
+            "order": selection.order,
+            "loss_after": selection.loss_after,
+            "n_selected": selection.n_selected,
+            "baseline_loss": selection.baseline_loss,
+            "final_loss": selection.final_loss,
+            "ratio": selection.ratio,
+            "reason": selection.reason,
+            "centres": drawn.centres,
+            "t_crit": drawn.t_crit,
+            "tries": torch.full_like(selection.n_selected, attempt),
         }
         for name, value in values.items():
             on_cpu = value.cpu()

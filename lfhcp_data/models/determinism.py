@@ -11,7 +11,10 @@ import torch
 @contextmanager
 def deterministic_algorithms(enabled: bool) -> Iterator[None]:
     """torch's deterministic algorithms while training (warn where an op has none), restored after."""
-    before = torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled()
+    before = (
+        torch.are_deterministic_algorithms_enabled(),
+        torch.is_deterministic_algorithms_warn_only_enabled(),
+    )
     if enabled:
         torch.use_deterministic_algorithms(True, warn_only=True)
     try:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from typing import TYPE_CHECKING
 
-from ..errors import InputError
+from lfhcp_data.errors import InputError
 
 if TYPE_CHECKING:
     import torch
@@ -37,5 +37,10 @@ def resolve_device(device: str | torch.device) -> torch.device:
         if not torch.cuda.is_available():
             raise InputError("--device", name, "CUDA is not available on this machine", "use --device cpu")
         if resolved.index is not None and resolved.index >= torch.cuda.device_count():
-            raise InputError("--device", name, f"this machine has {torch.cuda.device_count()} CUDA device(s)", "use --device cuda or cuda:0")
+            raise InputError(
+                "--device",
+                name,
+                f"this machine has {torch.cuda.device_count()} CUDA device(s)",
+                "use --device cuda or cuda:0",
+            )
     return resolved

@@ -86,7 +86,9 @@ class Hallucination:
         return self.presence.argmax(dim=-1)
 
 
-def gumbel_softmax(logits: torch.Tensor, tau: float, hard: bool, generator: torch.Generator | None) -> torch.Tensor:
+def gumbel_softmax(
+    logits: torch.Tensor, tau: float, hard: bool, generator: torch.Generator | None
+) -> torch.Tensor:
     """A Gumbel-softmax sample over the last axis of logits (..., K), drawn from ``generator``.
 
     Soft: softmax((alpha + g) / tau) with g ~ Gumbel(0, 1). Hard: its one-hot argmax in the forward
@@ -100,7 +102,9 @@ def gumbel_softmax(logits: torch.Tensor, tau: float, hard: bool, generator: torc
     return one_hot - soft.detach() + soft
 
 
-def time_masks(logits: torch.Tensor, mode: MaskMode, generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor]:
+def time_masks(
+    logits: torch.Tensor, mode: MaskMode, generator: torch.Generator | None
+) -> tuple[torch.Tensor, torch.Tensor]:
     """The sample k and the mask m, both shaped like logits (..., 34), under ``mode``."""
     if mode.kind == "ones":
         ones = torch.ones_like(logits)
@@ -131,7 +135,9 @@ class Hallucinator(nn.Module):
     ) -> None:
         super().__init__()
         if len(channels) != len(kernels) or not channels:
-            raise ValueError(f"channels {channels} and kernels {kernels} must be non-empty and of equal length")
+            raise ValueError(
+                f"channels {channels} and kernels {kernels} must be non-empty and of equal length"
+            )
         self.n_obstacles = n_obstacles
         self.log_variance_min = log_variance_min
         layers, previous, length = [], INPUT_CHANNELS, ENCODER_STEPS
@@ -158,18 +164,28 @@ class Hallucinator(nn.Module):
         ``torch.manual_seed(seed)``; torch's global RNG is left as it was."""
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
-            return cls(config.n_obstacles, config.encoder_channels, config.encoder_kernels, config.encoder_stride, config.log_variance_min)
+            return cls(
+                config.n_obstacles,
+                config.encoder_channels,
+                config.encoder_kernels,
+                config.encoder_stride,
+                config.log_variance_min,
+            )
 
     def features(self, windows: torch.Tensor) -> torch.Tensor:
         """Encoder features (B, F) of windows (B, 249, 4)."""
         if windows.dim() != 3 or windows.shape[1:] != (ENCODER_STEPS, INPUT_CHANNELS):
-            raise ValueError(f"windows must have shape (B, {ENCODER_STEPS}, {INPUT_CHANNELS}), got {tuple(windows.shape)}")
+            raise ValueError(
+                f"windows must have shape (B, {ENCODER_STEPS}, {INPUT_CHANNELS}), got {tuple(windows.shape)}"
+            )
         out = windows.transpose(1, 2)
         for conv in self.convs:
             out = F.leaky_relu(conv(out))
         return out.flatten(1)
 
-    def forward(self, windows: torch.Tensor, mode: MaskMode = ONES, generator: torch.Generator | None = None) -> Hallucination:
+    def forward(
+        self, windows: torch.Tensor, mode: MaskMode = ONES, generator: torch.Generator | None = None
+    ) -> Hallucination:
         """Draw N obstacles for each window (B, 249, 4); noise comes from ``generator``."""
         features = self.features(windows)
         # Every head's feature columns in one matrix product (one large GEMM instead of N thin
@@ -180,7 +196,9 @@ class Hallucinator(nn.Module):
         biases = torch.cat([head.bias for head in heads])
         from_features = F.linear(features, stacked, biases).view(len(windows), len(heads), -1)
         previous: list[torch.Tensor] = []
-        outputs: dict[str, list[torch.Tensor]] = {k: [] for k in ("mu", "log_var", "centres", "logits", "weights", "presence")}
+        outputs: dict[str, list[torch.Tensor]] = {
+            k: [] for k in ("mu", "log_var", "centres", "logits", "weights", "presence")
+        }
         for i, head in enumerate(heads):
             out = from_features[:, i]
             if previous:

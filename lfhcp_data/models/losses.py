@@ -30,9 +30,8 @@ import torch
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.kernels.decoder.decode import DecoderResult
 from lfhcp_data.kernels.selection import reconstruction_error
-
-from .hallucinator import Hallucination
-from .plans import Plans
+from lfhcp_data.models.hallucinator import Hallucination
+from lfhcp_data.models.plans import Plans
 
 _TINY = 1e-12
 """Floor under squared distances before the square root, so no gradient is NaN at 0."""
@@ -71,15 +70,25 @@ def _distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return torch.sqrt(torch.clamp(((a - b) ** 2).sum(dim=-1), min=_TINY))
 
 
-def gaussian_prior(centres: torch.Tensor, plan_pos: torch.Tensor, variance_min: float, variance_scale: float) -> torch.Tensor:
+def gaussian_prior(
+    centres: torch.Tensor, plan_pos: torch.Tensor, variance_min: float, variance_scale: float
+) -> torch.Tensor:
     """-log N(centres (B, N, 2); plan mean, clamped and scaled plan variance), per window (scalar)."""
     mean = plan_pos.mean(dim=1, keepdim=True)  # (B, 1, 2)
     variance = plan_pos.var(dim=1, keepdim=True).clamp(min=variance_min) * variance_scale
-    log_density = -0.5 * (((centres - mean) ** 2) / variance + torch.log(variance) + math.log(2 * math.pi)).sum(dim=-1)
+    log_density = -0.5 * (
+        ((centres - mean) ** 2) / variance + torch.log(variance) + math.log(2 * math.pi)
+    ).sum(dim=-1)
     return -log_density.sum(dim=1).mean()
 
 
-def critical_distance_prior(centres: torch.Tensor, reference_pts: torch.Tensor, presence: torch.Tensor, radius: float, clearance: float) -> torch.Tensor:
+def critical_distance_prior(
+    centres: torch.Tensor,
+    reference_pts: torch.Tensor,
+    presence: torch.Tensor,
+    radius: float,
+    clearance: float,
+) -> torch.Tensor:
     """The public LfH-CP code's prior: pull each obstacle to within the clearance where present.
 
     centres (B, N, 2), reference_pts (B, 34, 2), presence (B, N, 34); per window (scalar).
@@ -97,7 +106,13 @@ def obstacle_overlap(centres: torch.Tensor, weights: torch.Tensor, radius: float
     return ((overlap**2) * together * distinct).sum(dim=(1, 2)).mean()
 
 
-def plan_overlap(centres: torch.Tensor, reference_pts: torch.Tensor, presence: torch.Tensor, radius: float, clearance: float) -> torch.Tensor:
+def plan_overlap(
+    centres: torch.Tensor,
+    reference_pts: torch.Tensor,
+    presence: torch.Tensor,
+    radius: float,
+    clearance: float,
+) -> torch.Tensor:
     """Obstacles within the clearance of the reference points where present, per window (scalar).
 
     centres (B, N, 2), reference_pts (B, 34, 2), presence (B, N, 34).
@@ -106,12 +121,16 @@ def plan_overlap(centres: torch.Tensor, reference_pts: torch.Tensor, presence: t
     return (torch.relu((clearance - gap) * presence) ** 2).sum(dim=(1, 2)).mean()
 
 
-def loss_terms(plans: Plans, drawn: Hallucination, decoded: DecoderResult, config: HallucinateConfig) -> LossTerms:
+def loss_terms(
+    plans: Plans, drawn: Hallucination, decoded: DecoderResult, config: HallucinateConfig
+) -> LossTerms:
     """Every term for a batch: plans (B windows), the obstacles drawn for them and their decoding."""
     radius, clearance = config.obstacle_radius, config.decoder.clearance
     recon = reconstruction_error(plans.plan_pos, plans.plan_vel, decoded.positions, decoded.velocities).mean()
     if config.prior == "gaussian":
-        prior = gaussian_prior(drawn.centres, plans.plan_pos, config.prior_variance_min, config.prior_variance_scale)
+        prior = gaussian_prior(
+            drawn.centres, plans.plan_pos, config.prior_variance_min, config.prior_variance_scale
+        )
     else:
         prior = critical_distance_prior(drawn.centres, plans.reference_pts, drawn.presence, radius, clearance)
     return LossTerms(

@@ -25,7 +25,14 @@ class Plans:
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], device: torch.device | str = "cpu") -> Plans:
         """Float32 tensors on ``device`` from arrays named like the fields."""
-        return cls(**{f.name: torch.as_tensor(np.ascontiguousarray(arrays[f.name]), dtype=torch.float32, device=device) for f in fields(cls)})
+        return cls(
+            **{
+                f.name: torch.as_tensor(
+                    np.ascontiguousarray(arrays[f.name]), dtype=torch.float32, device=device
+                )
+                for f in fields(cls)
+            }
+        )
 
     def __len__(self) -> int:
         return self.encoder.shape[0]

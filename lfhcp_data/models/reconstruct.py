@@ -14,10 +14,9 @@ import torch
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.kernels.decoder.decode import DecoderResult
 from lfhcp_data.kernels.selection import reconstruction_error
-
-from .hallucinator import ONES, Hallucination, Hallucinator, MaskMode
-from .plans import Plans
-from .training import decode
+from lfhcp_data.models.hallucinator import ONES, Hallucination, Hallucinator, MaskMode
+from lfhcp_data.models.plans import Plans
+from lfhcp_data.models.training import decode
 
 
 @dataclass(frozen=True)
@@ -34,7 +33,13 @@ def critical_mask(config: HallucinateConfig) -> MaskMode:
     return MaskMode("hard", config.tau_final)
 
 
-def reconstruct(network: Hallucinator, plans: Plans, mode: MaskMode, config: HallucinateConfig, generator: torch.Generator | None) -> Reconstruction:
+def reconstruct(
+    network: Hallucinator,
+    plans: Plans,
+    mode: MaskMode,
+    config: HallucinateConfig,
+    generator: torch.Generator | None,
+) -> Reconstruction:
     """Draw obstacles for ``plans`` under ``mode`` from ``generator``, decode and score them."""
     with torch.no_grad():
         drawn = network(plans.encoder, mode, generator)
@@ -43,7 +48,13 @@ def reconstruct(network: Hallucinator, plans: Plans, mode: MaskMode, config: Hal
     return Reconstruction(drawn, decoded, loss)
 
 
-def phase_reconstructions(phase1: Hallucinator, final: Hallucinator, plans: Plans, config: HallucinateConfig, generator: torch.Generator | None) -> tuple[Reconstruction, Reconstruction]:
+def phase_reconstructions(
+    phase1: Hallucinator,
+    final: Hallucinator,
+    plans: Plans,
+    config: HallucinateConfig,
+    generator: torch.Generator | None,
+) -> tuple[Reconstruction, Reconstruction]:
     """The phase-1 (all present) and phase-2 (critical points only) reconstructions of ``plans``."""
     return (
         reconstruct(phase1, plans, ONES, config, generator),

@@ -23,9 +23,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
-
-from .hallucinator import ONES, MaskMode
-from .losses import LossWeights
+from lfhcp_data.models.hallucinator import ONES, MaskMode
+from lfhcp_data.models.losses import LossWeights
 
 
 @dataclass(frozen=True)
@@ -76,10 +75,16 @@ def epoch_plan(epoch: int, config: HallucinateConfig) -> EpochPlan:
     if not 0 <= epoch < config.total_epochs:
         raise ValueError(f"epoch {epoch} is outside the schedule's 0 ... {config.total_epochs - 1}")
     ramp = overlap_ramp(epoch, config)
-    weights = LossWeights(prior_weight(epoch, config), ramp * config.obstacle_overlap_weight, ramp * config.plan_overlap_weight)
+    weights = LossWeights(
+        prior_weight(epoch, config), ramp * config.obstacle_overlap_weight, ramp * config.plan_overlap_weight
+    )
     if epoch < config.phase1_epochs:
         return EpochPlan(epoch, 1, ONES, weights)
     in_phase2 = epoch - config.phase1_epochs
     tau = gumbel_tau(in_phase2, config)
-    return EpochPlan(epoch, 2, MaskMode("soft", tau) if in_phase2 < config.tau_anneal_epochs else MaskMode("hard", tau), weights)
-
+    return EpochPlan(
+        epoch,
+        2,
+        MaskMode("soft", tau) if in_phase2 < config.tau_anneal_epochs else MaskMode("hard", tau),
+        weights,
+    )

@@ -27,14 +27,13 @@ import torch
 
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.kernels.decoder.decode import DecoderResult, solve
+from lfhcp_data.models.checkpoint import TrainingState, load_checkpoint, save_checkpoint
 from lfhcp_data.models.determinism import deterministic_algorithms
+from lfhcp_data.models.hallucinator import Hallucination, Hallucinator, MaskMode
+from lfhcp_data.models.losses import LossTerms, loss_terms
+from lfhcp_data.models.plans import Plans
+from lfhcp_data.models.schedule import EpochPlan, epoch_plan
 from lfhcp_data.store.location import StorePath
-
-from .checkpoint import TrainingState, load_checkpoint, save_checkpoint
-from .hallucinator import Hallucination, Hallucinator, MaskMode
-from .losses import LossTerms, loss_terms
-from .plans import Plans
-from .schedule import EpochPlan, epoch_plan
 
 LOSS_COLUMNS = ("recon_loss", "prior_loss", "obstacle_overlap_loss", "plan_overlap_loss", "total_loss")
 """The per-epoch means of the unweighted terms and of the weighted total, as logged."""
@@ -69,7 +68,9 @@ def split_windows(n_windows: int, fraction: float, seed: int) -> tuple[np.ndarra
 
 def decode(drawn: Hallucination, plans: Plans, config: HallucinateConfig) -> DecoderResult:
     """The plans the decoder makes from the drawn obstacles (radius ``config.obstacle_radius``)."""
-    return solve(plans.reference_pts, drawn.centres, config.obstacle_radius, drawn.presence, config.decoder.params())
+    return solve(
+        plans.reference_pts, drawn.centres, config.obstacle_radius, drawn.presence, config.decoder.params()
+    )
 
 
 def _generators(seed: int, device: torch.device) -> dict[str, torch.Generator]:
@@ -87,7 +88,13 @@ class Trainer:
     resumed and new ones are written there.
     """
 
-    def __init__(self, config: HallucinateConfig, plans: Plans, device: torch.device, checkpoint: StorePath | None = None):
+    def __init__(
+        self,
+        config: HallucinateConfig,
+        plans: Plans,
+        device: torch.device,
+        checkpoint: StorePath | None = None,
+    ):
         self.config, self.plans, self.device, self.checkpoint = config, plans, device, checkpoint
         self.train_index, held_out = split_windows(len(plans), config.validation_fraction, config.seed)
         self.val_index = held_out[: config.validation_windows]
@@ -114,14 +121,17 @@ class Trainer:
     def _save(self) -> None:
         if self.checkpoint is None:
             return
-        save_checkpoint(self.checkpoint, TrainingState(
-            next_epoch=self.next_epoch,
-            model=self.model.state_dict(),
-            optimizer=self.optimizer.state_dict(),
-            phase1_model=self.phase1_state,
-            log=self.log,
-            rng={name: generator.get_state() for name, generator in self.generators.items()},
-        ))
+        save_checkpoint(
+            self.checkpoint,
+            TrainingState(
+                next_epoch=self.next_epoch,
+                model=self.model.state_dict(),
+                optimizer=self.optimizer.state_dict(),
+                phase1_model=self.phase1_state,
+                log=self.log,
+                rng={name: generator.get_state() for name, generator in self.generators.items()},
+            ),
+        )
 
     def batches(self) -> Iterator[Plans]:
         """One epoch's training batches (drawing the shuffle and the flips), each already flipped."""

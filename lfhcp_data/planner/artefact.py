@@ -14,31 +14,40 @@ from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 
-from ..config.planner import PlannerConfig
-from ..dataset.reader import Dataset, as_dataset
-from ..errors import InputError
-from ..progress import progress_bar
-from ..store.artefact import Built, build_artefact
-from ..store.location import StorePath, is_remote
-from ..store.manifest import StageManifest
+from lfhcp_data.config.planner import PlannerConfig
+from lfhcp_data.dataset.reader import Dataset, as_dataset
+from lfhcp_data.errors import InputError
+from lfhcp_data.progress import progress_bar
+from lfhcp_data.store.artefact import Built, build_artefact
+from lfhcp_data.store.location import StorePath, is_remote
+from lfhcp_data.store.manifest import StageManifest
 
 if TYPE_CHECKING:
-    from .training import StepCallback, StepReport
+    from lfhcp_data.planner.training import StepCallback, StepReport
 
 #: The module whose import graph is the planner's code identity.
 PLANNER_CODE = "lfhcp_data.planner.run"
 ARTEFACT = "train-planner"
 
 
-def planner_folder(datasets: Sequence[str | Dataset], out: str, config: PlannerConfig, *, device: str = "cpu",
-                   storage_options: dict[str, Any] | None = None, on_step: StepCallback | None = None,
-                   console: Console | None = None) -> tuple[StageManifest, bool]:
+def planner_folder(
+    datasets: Sequence[str | Dataset],
+    out: str,
+    config: PlannerConfig,
+    *,
+    device: str = "cpu",
+    storage_options: dict[str, Any] | None = None,
+    on_step: StepCallback | None = None,
+    console: Console | None = None,
+) -> tuple[StageManifest, bool]:
     """Train the planner on ``datasets`` into the folder ``out`` unless it is complete for this
     fingerprint; returns its manifest and whether this call trained it. A bad dataset is refused
     before any folder is touched; training shows a progress bar on ``console`` and reports each
     step to ``on_step``."""
     if not datasets:
-        raise InputError(ARTEFACT, "DATASET", "no dataset given", "name one or more published datasets, or --run RUN")
+        raise InputError(
+            ARTEFACT, "DATASET", "no dataset given", "name one or more published datasets, or --run RUN"
+        )
     opened = [as_dataset(source, storage_options) for source in datasets]
     inputs = {f"dataset{i}": dataset.info.fingerprint for i, dataset in enumerate(opened)}
     fingerprinted = {"planner": config.model_dump(mode="json", exclude={"loader_workers"}), "device": device}
@@ -46,24 +55,39 @@ def planner_folder(datasets: Sequence[str | Dataset], out: str, config: PlannerC
     def build(folder: StorePath) -> Built:
         if is_remote(folder):
             raise InputError(out, "--out", "a planner folder must be local", "give a folder on this machine")
-        from .run import train_planner  # torch and the model load only when training
+        from lfhcp_data.planner.run import train_planner  # torch and the model load only when training
 
         with progress_bar(console or Console(quiet=True), ARTEFACT, config.steps, unit="steps") as bar:
             done = [0]
 
             def step(report: StepReport) -> None:
-                bar.advance(report.step - done[0], status=f"loss {report.loss:.4f}, {report.samples_per_s:,.0f} samples/s")
+                bar.advance(
+                    report.step - done[0],
+                    status=f"loss {report.loss:.4f}, {report.samples_per_s:,.0f} samples/s",
+                )
                 done[0] = report.step
                 if on_step is not None:
                     on_step(report)
 
-            summary = train_planner(opened, Path(folder), config, device=device, on_step=step, console=console)
+            summary = train_planner(
+                opened, Path(folder), config, device=device, on_step=step, console=console
+            )
         return Built(
-            rows={"steps": summary.steps, "parameters": summary.parameters, "test_items": summary.metrics.items},
-            counts={"final_train_loss": summary.final_train_loss, "final_val_loss": summary.final_val_loss,
-                    **{f"test_loss.{name}": errors.loss for name, errors in summary.metrics.errors.items()}},
-            extra={"resumed_from": summary.resumed_from, "datasets": [ref.__dict__ for ref in summary.datasets],
-                   "loader_workers": config.loader_workers},
+            rows={
+                "steps": summary.steps,
+                "parameters": summary.parameters,
+                "test_items": summary.metrics.items,
+            },
+            counts={
+                "final_train_loss": summary.final_train_loss,
+                "final_val_loss": summary.final_val_loss,
+                **{f"test_loss.{name}": errors.loss for name, errors in summary.metrics.errors.items()},
+            },
+            extra={
+                "resumed_from": summary.resumed_from,
+                "datasets": [ref.__dict__ for ref in summary.datasets],
+                "loader_workers": config.loader_workers,
+            },
         )
 
     return build_artefact(out, ARTEFACT, PLANNER_CODE, fingerprinted, inputs, build)

@@ -39,11 +39,18 @@ class PlannerBatch:
 
     def to(self, device: torch.device | str) -> PlannerBatch:
         """The same batch on ``device``."""
-        return PlannerBatch(*(t.to(device, non_blocking=True) for t in (self.scans, self.past_actions, self.goal, self.future_actions)))
+        return PlannerBatch(
+            *(
+                t.to(device, non_blocking=True)
+                for t in (self.scans, self.past_actions, self.goal, self.future_actions)
+            )
+        )
 
     def targets(self) -> torch.Tensor:
         """(B, L, N, 2): at position i the N actions after the past action of position i."""
-        actions = torch.cat([self.past_actions, self.future_actions], dim=1)  # (B, L+N, 2) = cmd[s .. s+L+N-1]
+        actions = torch.cat(
+            [self.past_actions, self.future_actions], dim=1
+        )  # (B, L+N, 2) = cmd[s .. s+L+N-1]
         horizon = self.future_actions.shape[1]
         return actions[:, 1:].unfold(1, horizon, 1).transpose(-1, -2)
 
@@ -54,7 +61,12 @@ def flipped(batch: PlannerBatch, mirror: torch.Tensor) -> PlannerBatch:
     sign = torch.where(mirror, -1.0, 1.0).to(batch.goal.dtype)  # (B,)
     actions_sign = torch.stack([torch.ones_like(sign), sign], dim=-1)[:, None, :]  # (B, 1, 2)
     scans = torch.where(mirror[:, None, None], batch.scans.flip(-1), batch.scans)
-    return PlannerBatch(scans, batch.past_actions * actions_sign, batch.goal * actions_sign[:, 0], batch.future_actions * actions_sign)
+    return PlannerBatch(
+        scans,
+        batch.past_actions * actions_sign,
+        batch.goal * actions_sign[:, 0],
+        batch.future_actions * actions_sign,
+    )
 
 
 def clipped(batch: PlannerBatch, max_range: float) -> PlannerBatch:

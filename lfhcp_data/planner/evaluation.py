@@ -19,9 +19,8 @@ import zarr
 
 from lfhcp_data.dataset.format import STEPS
 from lfhcp_data.loader import LfHCPDataset
-
-from .batches import PlannerBatch, clipped
-from .sources import SplitSources
+from lfhcp_data.planner.batches import PlannerBatch, clipped
+from lfhcp_data.planner.sources import SplitSources
 
 PREDICTORS = ("planner", "last_action", "train_mean")
 
@@ -46,8 +45,13 @@ class HorizonErrors:
 
     def to_json(self) -> dict[str, object]:
         """JSON form: per horizon step lists for v and omega, and the loss."""
-        return {"loss": self.loss, "mse_v": self.mse[:, 0].tolist(), "mse_omega": self.mse[:, 1].tolist(),
-                "mse_last_v": self.mse_last[:, 0].tolist(), "mse_last_omega": self.mse_last[:, 1].tolist()}
+        return {
+            "loss": self.loss,
+            "mse_v": self.mse[:, 0].tolist(),
+            "mse_omega": self.mse[:, 1].tolist(),
+            "mse_last_v": self.mse_last[:, 0].tolist(),
+            "mse_last_omega": self.mse_last[:, 1].tolist(),
+        }
 
 
 @dataclass(frozen=True)
@@ -64,8 +68,11 @@ class PlannerMetrics:
 
     def to_json(self) -> dict[str, object]:
         """JSON form of every predictor's errors."""
-        return {"items": self.items, "train_mean_action": self.train_mean_action.tolist(),
-                **{name: errors.to_json() for name, errors in self.errors.items()}}
+        return {
+            "items": self.items,
+            "train_mean_action": self.train_mean_action.tolist(),
+            **{name: errors.to_json() for name, errors in self.errors.items()},
+        }
 
 
 def target_step_weights(history: int, horizon: int) -> np.ndarray:
@@ -88,7 +95,9 @@ def mean_target_action(dataset: LfHCPDataset) -> np.ndarray:
     for start in range(0, cmd.shape[0], block):
         rows = dataset.sequences[(dataset.sequences >= start) & (dataset.sequences < start + block)]
         if len(rows):
-            total += np.einsum("j,njc->c", weights, np.asarray(cmd[start : start + block], np.float64)[rows - start])
+            total += np.einsum(
+                "j,njc->c", weights, np.asarray(cmd[start : start + block], np.float64)[rows - start]
+            )
     return total / (len(dataset.sequences) * weights.sum())
 
 
@@ -114,8 +123,13 @@ class _ErrorSums:
         return HorizonErrors(self.all / max(self.count, 1), self.last / max(self.rows, 1))
 
 
-def evaluate(model: torch.nn.Module, batches: Iterable[PlannerBatch], train_mean: np.ndarray, max_range: float,
-             device: torch.device | str = "cpu") -> PlannerMetrics:
+def evaluate(
+    model: torch.nn.Module,
+    batches: Iterable[PlannerBatch],
+    train_mean: np.ndarray,
+    max_range: float,
+    device: torch.device | str = "cpu",
+) -> PlannerMetrics:
     """The planner (in eval mode, no gradients) and both baselines on every item of ``batches``,
     scans clipped to ``max_range`` m; ``train_mean`` (2,) the training split's mean action."""
     mean = torch.as_tensor(train_mean, dtype=torch.float32, device=device)
@@ -134,4 +148,8 @@ def evaluate(model: torch.nn.Module, batches: Iterable[PlannerBatch], train_mean
     model.train(was_training)
     if sums is None:
         raise ValueError("evaluate needs at least one batch")
-    return PlannerMetrics(sums["planner"].rows, np.asarray(train_mean, np.float64), {name: s.errors() for name, s in sums.items()})
+    return PlannerMetrics(
+        sums["planner"].rows,
+        np.asarray(train_mean, np.float64),
+        {name: s.errors() for name, s in sums.items()},
+    )

@@ -31,11 +31,10 @@ from lfhcp_data.dataset.files import folder_rows, manifest_table
 from lfhcp_data.dataset.reader import Dataset
 from lfhcp_data.errors import InputError
 from lfhcp_data.layout import MANIFEST_FILE
+from lfhcp_data.planner.model import MotionPlannerTransformer, parameter_count
 from lfhcp_data.store.atomic import remove, write_bytes, write_text
 from lfhcp_data.store.tables import described_field, write_parquet
 from lfhcp_data.version import __version__
-
-from .model import MotionPlannerTransformer, parameter_count
 
 FORMAT_NAME = "lfhcp-planner"
 FORMAT_MAJOR = 1
@@ -48,16 +47,42 @@ CARD_FILE = "README.md"
 CHECKPOINT_FILE = "checkpoint.pt"
 LOSS_UNIT = "(m/s)^2 + (rad/s)^2"
 
-LOG_SCHEMA = pa.schema([
-    described_field("step", pa.int64(), "optimiser steps done at the end of the interval", "steps"),
-    described_field("train_loss", pa.float64(), "mean training loss over the interval (augmented batches; squared error summed over v and omega, mean over batch, positions, horizon)", LOSS_UNIT),
-    described_field("val_loss", pa.float64(), "loss of the fixed validation items at this step; NaN where not validated", LOSS_UNIT),
-    described_field("lr", pa.float64(), "Adam learning rate"),
-    described_field("grad_norm", pa.float64(), "mean total L2 norm of the gradient over the interval, before clipping"),
-    described_field("samples_per_s", pa.float64(), "training items per second over the interval, waiting for data included", "1/s"),
-    described_field("data_wait", pa.float64(), "share of the interval's step time spent waiting for the next batch", "fraction"),
-    described_field("wall_time_s", pa.float64(), "training wall time since the run began, over every attempt", "s"),
-])
+LOG_SCHEMA = pa.schema(
+    [
+        described_field("step", pa.int64(), "optimiser steps done at the end of the interval", "steps"),
+        described_field(
+            "train_loss",
+            pa.float64(),
+            "mean training loss over the interval (augmented batches; squared error summed over v and omega, mean over batch, positions, horizon)",
+            LOSS_UNIT,
+        ),
+        described_field(
+            "val_loss",
+            pa.float64(),
+            "loss of the fixed validation items at this step; NaN where not validated",
+            LOSS_UNIT,
+        ),
+        described_field("lr", pa.float64(), "Adam learning rate"),
+        described_field(
+            "grad_norm", pa.float64(), "mean total L2 norm of the gradient over the interval, before clipping"
+        ),
+        described_field(
+            "samples_per_s",
+            pa.float64(),
+            "training items per second over the interval, waiting for data included",
+            "1/s",
+        ),
+        described_field(
+            "data_wait",
+            pa.float64(),
+            "share of the interval's step time spent waiting for the next batch",
+            "fraction",
+        ),
+        described_field(
+            "wall_time_s", pa.float64(), "training wall time since the run began, over every attempt", "s"
+        ),
+    ]
+)
 
 
 @dataclass(frozen=True)
@@ -103,10 +128,17 @@ def write_weights(folder: Path, model: torch.nn.Module) -> None:
     write_bytes(folder / WEIGHTS_FILE, buffer.getvalue())
 
 
-def write_config(folder: Path, config: PlannerConfig, datasets: list[DatasetRef], model: torch.nn.Module) -> None:
+def write_config(
+    folder: Path, config: PlannerConfig, datasets: list[DatasetRef], model: torch.nn.Module
+) -> None:
     """``config.json``: format, configuration, datasets, parameter count and package version."""
-    document = {"format": FORMAT_VERSION, "package_version": __version__, "parameters": parameter_count(model),
-                "planner": config.model_dump(mode="json"), "datasets": [ref.__dict__ for ref in datasets]}
+    document = {
+        "format": FORMAT_VERSION,
+        "package_version": __version__,
+        "parameters": parameter_count(model),
+        "planner": config.model_dump(mode="json"),
+        "datasets": [ref.__dict__ for ref in datasets],
+    }
     write_text(folder / CONFIG_FILE, json.dumps(document, indent=2) + "\n")
 
 
@@ -139,11 +171,20 @@ def _config_document(folder: Path) -> dict[str, Any]:
     found = document.get("format") if isinstance(document, dict) else None
     name, _, major = str(found).partition("/")
     if name != FORMAT_NAME or not major.isdigit():
-        raise InputError(str(path), "format", f"{found!r} is not a planner format", f"give a folder written by lfhcp-data train-planner ({FORMAT_VERSION})")
+        raise InputError(
+            str(path),
+            "format",
+            f"{found!r} is not a planner format",
+            f"give a folder written by lfhcp-data train-planner ({FORMAT_VERSION})",
+        )
     if int(major) != FORMAT_MAJOR:
         newer = int(major) > FORMAT_MAJOR
-        raise InputError(str(path), "format", f"{found} is {'newer' if newer else 'older'} than this package reads ({FORMAT_VERSION})",
-                         "upgrade lfhcp-data" if newer else "train the planner again with this version")
+        raise InputError(
+            str(path),
+            "format",
+            f"{found} is {'newer' if newer else 'older'} than this package reads ({FORMAT_VERSION})",
+            "upgrade lfhcp-data" if newer else "train the planner again with this version",
+        )
     return document
 
 
@@ -165,5 +206,10 @@ def load_planner(folder: str | Path, device: torch.device | str = "cpu") -> Load
     except FileNotFoundError:
         raise InputError(str(weights), "file", "missing", "train the planner again") from None
     except (OSError, RuntimeError, EOFError, pickle.UnpicklingError, AttributeError) as exc:
-        raise InputError(str(weights), "weights", f"unreadable or not this configuration's ({str(exc).splitlines()[0]})", "train the planner again") from None
+        raise InputError(
+            str(weights),
+            "weights",
+            f"unreadable or not this configuration's ({str(exc).splitlines()[0]})",
+            "train the planner again",
+        ) from None
     return LoadedPlanner(model.to(device).eval(), config, datasets, folder)

@@ -25,8 +25,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from lfhcp_data.loader import LfHCPDataset
-
-from .sources import SplitSources, derived_seed
+from lfhcp_data.planner.sources import SplitSources, derived_seed
 
 STREAM_PURPOSE = 100  # derived_seed(seed, STREAM_PURPOSE, i) orders source i
 CACHE_MARGIN = 8  # decoded chunks a loader keeps beyond the shuffle window
@@ -77,8 +76,21 @@ class BatchPlan:
 class MixedBatchSampler(Sampler[BatchPlan]):
     """Batches ``first .. last - 1`` of the mix, starting from ``cursors`` (S, 2) at batch ``first``."""
 
-    def __init__(self, streams: Sequence[SourceStream], counts: Sequence[int], cursors: np.ndarray, first: int, last: int):
-        self.streams, self.counts, self.cursors, self.first, self.last = list(streams), list(counts), np.asarray(cursors, np.int64), first, last
+    def __init__(
+        self,
+        streams: Sequence[SourceStream],
+        counts: Sequence[int],
+        cursors: np.ndarray,
+        first: int,
+        last: int,
+    ):
+        self.streams, self.counts, self.cursors, self.first, self.last = (
+            list(streams),
+            list(counts),
+            np.asarray(cursors, np.int64),
+            first,
+            last,
+        )
 
     def __len__(self) -> int:
         return self.last - self.first
@@ -114,13 +126,28 @@ def start_cursors(n_sources: int) -> np.ndarray:
     return np.zeros((n_sources, 2), np.int64)
 
 
-def training_loader(sources: SplitSources, counts: Sequence[int], seed: int, window: int, cursors: np.ndarray, first: int, last: int,
-                    workers: int) -> DataLoader:
+def training_loader(
+    sources: SplitSources,
+    counts: Sequence[int],
+    seed: int,
+    window: int,
+    cursors: np.ndarray,
+    first: int,
+    last: int,
+    workers: int,
+) -> DataLoader:
     """A DataLoader of batches ``first .. last - 1`` (dicts as MixedDataset gives), resuming at ``cursors``;
     the sources' datasets should cache ``window + CACHE_MARGIN`` chunks."""
-    streams = [SourceStream(d, derived_seed(seed, STREAM_PURPOSE, i), window) for i, d in enumerate(sources.datasets)]
+    streams = [
+        SourceStream(d, derived_seed(seed, STREAM_PURPOSE, i), window) for i, d in enumerate(sources.datasets)
+    ]
     sampler = MixedBatchSampler(streams, counts, cursors, first, last)
     # Its own generator: iterating a DataLoader otherwise draws its workers' base seed from torch's
     # default generator, which dropout uses, so a resumed run would be one draw off.
-    return DataLoader(MixedDataset(sources.datasets), batch_size=None, sampler=sampler, num_workers=workers,
-                      generator=torch.Generator().manual_seed(seed))
+    return DataLoader(
+        MixedDataset(sources.datasets),
+        batch_size=None,
+        sampler=sampler,
+        num_workers=workers,
+        generator=torch.Generator().manual_seed(seed),
+    )

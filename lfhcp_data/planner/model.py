@@ -25,8 +25,7 @@ import torch
 from torch import nn
 
 from lfhcp_data.config.planner import PlannerConfig
-
-from .scan_encoder import pooled_features
+from lfhcp_data.planner.scan_encoder import pooled_features
 
 ACTION_DIM = 2  # v (m/s), omega (rad/s)
 GOAL_DIM = 2  # unit vector to the plan's end, robot frame
@@ -69,21 +68,35 @@ class MotionPlannerTransformer(nn.Module):
         layers: list[nn.Module] = []
         in_channels = 1
         for out_channels in config.cnn_channels:
-            layers += [nn.Conv1d(in_channels, out_channels, config.cnn_kernel, padding=config.cnn_kernel // 2), nn.ReLU()]
+            layers += [
+                nn.Conv1d(in_channels, out_channels, config.cnn_kernel, padding=config.cnn_kernel // 2),
+                nn.ReLU(),
+            ]
             in_channels = out_channels
         layers.append(nn.AdaptiveMaxPool1d(1))
         self.lidar_cnn = nn.Sequential(*layers)
         self.lidar_proj = nn.Linear(config.cnn_channels[-1], config.embed_dim)
         self.lidar_norm = nn.LayerNorm(config.embed_dim)
         self.cmd_projection = nn.Linear(ACTION_DIM, config.embed_dim)
-        self.pos_encoder = PositionalEncoding(config.embed_dim, config.dropout, max_len=config.history + config.horizon + 5)
-        encoder_layer = nn.TransformerEncoderLayer(
-            d_model=config.embed_dim, nhead=config.heads, dim_feedforward=config.feedforward,
-            dropout=config.dropout, activation="gelu", batch_first=True, norm_first=False,
+        self.pos_encoder = PositionalEncoding(
+            config.embed_dim, config.dropout, max_len=config.history + config.horizon + 5
         )
-        self.transformer = nn.TransformerEncoder(encoder_layer, num_layers=config.layers, enable_nested_tensor=False)
+        encoder_layer = nn.TransformerEncoderLayer(
+            d_model=config.embed_dim,
+            nhead=config.heads,
+            dim_feedforward=config.feedforward,
+            dropout=config.dropout,
+            activation="gelu",
+            batch_first=True,
+            norm_first=False,
+        )
+        self.transformer = nn.TransformerEncoder(
+            encoder_layer, num_layers=config.layers, enable_nested_tensor=False
+        )
         goal_width = config.embed_dim // 4
-        self.goal_mlp = nn.Sequential(nn.Linear(GOAL_DIM, goal_width), nn.ReLU(), nn.Linear(goal_width, goal_width))
+        self.goal_mlp = nn.Sequential(
+            nn.Linear(GOAL_DIM, goal_width), nn.ReLU(), nn.Linear(goal_width, goal_width)
+        )
         self.action_head = nn.Sequential(
             nn.Linear(config.embed_dim + goal_width, config.feedforward // 2),
             nn.GELU(),

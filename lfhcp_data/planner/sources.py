@@ -24,8 +24,7 @@ from lfhcp_data.dataset.format import ARRAY_SPECS, BEAMS, STEPS
 from lfhcp_data.dataset.reader import Dataset, as_dataset
 from lfhcp_data.errors import InputError
 from lfhcp_data.loader import LfHCPDataset
-
-from .batches import PlannerBatch
+from lfhcp_data.planner.batches import PlannerBatch
 
 PLANNER_ARRAYS = ("scans", "cmd", "goal")  # what a planner item is made of
 
@@ -41,9 +40,19 @@ def check_planner_fields(dataset: Dataset) -> None:
         spec, info = ARRAY_SPECS[name], dataset.info.arrays.get(name)
         expected = [dataset.info.counts.sequences, *spec.trailing]
         if info is None:
-            raise InputError(f"{dataset.url}/dataset.json", f"arrays.{name}", "missing: the planner needs scans, cmd and goal", "train on a dataset published by lfhcp-data publish")
+            raise InputError(
+                f"{dataset.url}/dataset.json",
+                f"arrays.{name}",
+                "missing: the planner needs scans, cmd and goal",
+                "train on a dataset published by lfhcp-data publish",
+            )
         if info.dtype != spec.dtype or info.shape != expected:
-            raise InputError(f"{dataset.url}/dataset.json", f"arrays.{name}", f"{info.dtype} {info.shape}, expected {spec.dtype} {expected} ({STEPS} scans of {BEAMS} beams)", "train on a dataset of format lfhcp-dataset/1")
+            raise InputError(
+                f"{dataset.url}/dataset.json",
+                f"arrays.{name}",
+                f"{info.dtype} {info.shape}, expected {spec.dtype} {expected} ({STEPS} scans of {BEAMS} beams)",
+                "train on a dataset of format lfhcp-dataset/1",
+            )
 
 
 def apportion(total: int, weights: Sequence[float]) -> list[int]:
@@ -71,8 +80,13 @@ class SplitSources:
         return sum(len(d) for d in self.datasets)
 
 
-def open_sources(sources: Sequence[str | Dataset], split: str, config: PlannerConfig, storage_options: dict[str, Any] | None = None,
-                 cache_chunks: int = 4) -> SplitSources:
+def open_sources(
+    sources: Sequence[str | Dataset],
+    split: str,
+    config: PlannerConfig,
+    storage_options: dict[str, Any] | None = None,
+    cache_chunks: int = 4,
+) -> SplitSources:
     """The sources of ``split`` over ``sources`` (paths, URLs or opened datasets; see the module docstring), each
     caching ``cache_chunks`` decoded chunks per process.
 
@@ -80,19 +94,41 @@ def open_sources(sources: Sequence[str | Dataset], split: str, config: PlannerCo
     and a source with no item in the split (too few windows, or none of a kind).
     """
     if config.dataset_weights and len(config.dataset_weights) != len(sources):
-        raise InputError("planner", "dataset_weights", f"{len(config.dataset_weights)} weights for {len(sources)} datasets", "give one weight per DATASET, or none")
+        raise InputError(
+            "planner",
+            "dataset_weights",
+            f"{len(config.dataset_weights)} weights for {len(sources)} datasets",
+            "give one weight per DATASET, or none",
+        )
     groups: list[list[tuple[LfHCPDataset, float, str]]] = []
     for source in sources:
         dataset = as_dataset(source, storage_options)
         check_planner_fields(dataset)
-        selections = [((k,), w) for k, w in zip(config.kinds, config.kind_weights)] if config.kind_weights else [(config.kinds, 1.0)]
+        selections = (
+            [((k,), w) for k, w in zip(config.kinds, config.kind_weights)]
+            if config.kind_weights
+            else [(config.kinds, 1.0)]
+        )
         group = []
         for selected, weight in selections:
-            data = LfHCPDataset(dataset, split, config.history, config.horizon, block_steps=config.split_block_steps or None,
-                                kinds=selected, storage_options=storage_options, cache_chunks=cache_chunks)
+            data = LfHCPDataset(
+                dataset,
+                split,
+                config.history,
+                config.horizon,
+                block_steps=config.split_block_steps or None,
+                kinds=selected,
+                storage_options=storage_options,
+                cache_chunks=cache_chunks,
+            )
             label = f"{dataset.url} [{', '.join(selected)}]"
             if len(data) == 0:
-                raise InputError(dataset.url, f"{split} split", f"no {split} items of kind {' or '.join(selected)} ({len(data.windows)} windows)", "use a dataset with more windows, smaller split blocks (planner.split_block_steps), or other planner.kinds")
+                raise InputError(
+                    dataset.url,
+                    f"{split} split",
+                    f"no {split} items of kind {' or '.join(selected)} ({len(data.windows)} windows)",
+                    "use a dataset with more windows, smaller split blocks (planner.split_block_steps), or other planner.kinds",
+                )
             group.append((data, weight, label))
         groups.append(group)
     items = [sum(len(d) for d, _, _ in group) for group in groups]
@@ -113,7 +149,12 @@ def batch_counts(sources: SplitSources, batch_size: int) -> list[int]:
     counts = apportion(batch_size, sources.weights)
     for label, weight, count in zip(sources.labels, sources.weights, counts):
         if count == 0:
-            raise InputError("planner", "batch_size", f"source {label} (weight {weight:.4f}) gets no item of a batch of {batch_size}", "raise its weight or planner.batch_size")
+            raise InputError(
+                "planner",
+                "batch_size",
+                f"source {label} (weight {weight:.4f}) gets no item of a batch of {batch_size}",
+                "raise its weight or planner.batch_size",
+            )
     return counts
 
 
@@ -122,10 +163,15 @@ def subset_batches(sources: SplitSources, batches: int, batch_size: int, seed: i
     source's share drawn uniformly without replacement (all of it when smaller), in pieces of at most
     ``batch_size`` items of one source, gathered chunk by chunk."""
     pieces = []
-    for i, (data, count) in enumerate(zip(sources.datasets, apportion(batches * batch_size, sources.weights))):
+    for i, (data, count) in enumerate(
+        zip(sources.datasets, apportion(batches * batch_size, sources.weights))
+    ):
         rng = np.random.default_rng(derived_seed(seed, i))
         chosen = np.sort(rng.choice(len(data), size=min(count, len(data)), replace=False))
-        pieces += [PlannerBatch.from_loader(data.batch(chosen[a : a + batch_size])) for a in range(0, len(chosen), batch_size)]
+        pieces += [
+            PlannerBatch.from_loader(data.batch(chosen[a : a + batch_size]))
+            for a in range(0, len(chosen), batch_size)
+        ]
     return pieces
 
 
@@ -133,5 +179,7 @@ def every_batch(sources: SplitSources, batch_size: int, workers: int) -> Iterato
     """Every item of every source once, in order, in batches of at most ``batch_size`` (torch's
     default generator untouched)."""
     for data in sources.datasets:
-        for batch in data.dataloader(batch_size=batch_size, num_workers=workers, shuffle=False, generator=torch.Generator()):
+        for batch in data.dataloader(
+            batch_size=batch_size, num_workers=workers, shuffle=False, generator=torch.Generator()
+        ):
             yield PlannerBatch.from_loader(batch)

@@ -32,18 +32,26 @@ import torch
 from lfhcp_data.config.planner import PlannerConfig
 from lfhcp_data.errors import InputError
 from lfhcp_data.models.determinism import deterministic_algorithms
+from lfhcp_data.planner.batches import PlannerBatch, augmented, clipped
+from lfhcp_data.planner.evaluation import planner_loss
+from lfhcp_data.planner.mixing import start_cursors, training_loader
+from lfhcp_data.planner.model import MotionPlannerTransformer
+from lfhcp_data.planner.sources import SplitSources, batch_counts, derived_seed
 from lfhcp_data.store.atomic import write_bytes
 from lfhcp_data.store.hashing import canonical_json
 
-from .batches import PlannerBatch, augmented, clipped
-from .evaluation import planner_loss
-from .mixing import start_cursors, training_loader
-from .model import MotionPlannerTransformer
-from .sources import SplitSources, batch_counts, derived_seed
-
 CHECKPOINT_FORMAT = "lfhcp-planner-checkpoint/1"
 AUGMENT_PURPOSE = 1  # derived_seed(seed, AUGMENT_PURPOSE) seeds the augmentation generator
-LOG_COLUMNS = ("step", "train_loss", "val_loss", "lr", "grad_norm", "samples_per_s", "data_wait", "wall_time_s")
+LOG_COLUMNS = (
+    "step",
+    "train_loss",
+    "val_loss",
+    "lr",
+    "grad_norm",
+    "samples_per_s",
+    "data_wait",
+    "wall_time_s",
+)
 #: Fields that change speed only: a checkpoint written under other values of them is resumed.
 SPEED_ONLY_FIELDS = frozenset({"loader_workers"})
 
@@ -77,18 +85,25 @@ class TrainingResult:
 def training_identity(config: PlannerConfig, fingerprints: Sequence[str]) -> str:
     """sha256 of what a checkpoint's weights depend on: the configuration (less SPEED_ONLY_FIELDS)
     and the datasets' content fingerprints, in order."""
-    payload = {"planner": config.model_dump(mode="json", exclude=set(SPEED_ONLY_FIELDS)), "datasets": list(fingerprints)}
+    payload = {
+        "planner": config.model_dump(mode="json", exclude=set(SPEED_ONLY_FIELDS)),
+        "datasets": list(fingerprints),
+    }
     return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
 
 
-def validation_loss(model: torch.nn.Module, batches: Sequence[PlannerBatch], max_range: float, device: torch.device) -> float:
+def validation_loss(
+    model: torch.nn.Module, batches: Sequence[PlannerBatch], max_range: float, device: torch.device
+) -> float:
     """Mean training loss over the items of ``batches`` (clipped, eval mode, no gradients)."""
     total, items = 0.0, 0
     model.eval()
     with torch.no_grad():
         for raw in batches:
             batch = clipped(raw, max_range).to(device)
-            total += planner_loss(model(batch.scans, batch.past_actions, batch.goal), batch.targets()).item() * len(batch)
+            total += planner_loss(
+                model(batch.scans, batch.past_actions, batch.goal), batch.targets()
+            ).item() * len(batch)
             items += len(batch)
     model.train()
     return total / max(items, 1)
@@ -126,20 +141,40 @@ def _load_checkpoint(path: Path, identity: str, device: torch.device) -> dict[st
     try:
         payload = torch.load(io.BytesIO(path.read_bytes()), map_location=device, weights_only=True)
     except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise InputError(str(path), "checkpoint", f"unreadable ({exc})", "delete it to train from the start") from None
+        raise InputError(
+            str(path), "checkpoint", f"unreadable ({exc})", "delete it to train from the start"
+        ) from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise InputError(str(path), "format", f"expected {CHECKPOINT_FORMAT}", "delete it to train from the start")
+        raise InputError(
+            str(path), "format", f"expected {CHECKPOINT_FORMAT}", "delete it to train from the start"
+        )
     if payload["identity"] != identity:
-        raise InputError(str(path), "identity", "written for another planner configuration or other datasets", "use another --out folder, or delete the checkpoint to train from the start")
+        raise InputError(
+            str(path),
+            "identity",
+            "written for another planner configuration or other datasets",
+            "use another --out folder, or delete the checkpoint to train from the start",
+        )
     return payload
 
 
-def train(config: PlannerConfig, sources: SplitSources, val: Sequence[PlannerBatch], checkpoint: Path, identity: str,
-          device: torch.device | str = "cpu", on_step: StepCallback | None = None) -> TrainingResult:
+def train(
+    config: PlannerConfig,
+    sources: SplitSources,
+    val: Sequence[PlannerBatch],
+    checkpoint: Path,
+    identity: str,
+    device: torch.device | str = "cpu",
+    on_step: StepCallback | None = None,
+) -> TrainingResult:
     """Train to ``config.steps``, resuming from ``checkpoint`` when it holds this ``identity``'s run."""
     device = torch.device(device)
     counts = batch_counts(sources, config.batch_size)
-    cuda = [torch.cuda.current_device() if device.index is None else device.index] if device.type == "cuda" else []
+    cuda = (
+        [torch.cuda.current_device() if device.index is None else device.index]
+        if device.type == "cuda"
+        else []
+    )
     with torch.random.fork_rng(devices=cuda), deterministic_algorithms(config.deterministic):
         torch.manual_seed(config.seed)
         model = MotionPlannerTransformer(config).to(device)
@@ -158,23 +193,65 @@ def train(config: PlannerConfig, sources: SplitSources, val: Sequence[PlannerBat
         resumed_from = run.step
 
         def save() -> None:
-            rng = {"torch": torch.get_rng_state(), "augment": augment.get_state(), **({"cuda": torch.cuda.get_rng_state(cuda[0])} if cuda else {})}
+            rng = {
+                "torch": torch.get_rng_state(),
+                "augment": augment.get_state(),
+                **({"cuda": torch.cuda.get_rng_state(cuda[0])} if cuda else {}),
+            }
             buffer = io.BytesIO()
-            torch.save({"format": CHECKPOINT_FORMAT, "identity": identity, "step": run.step, "cursors": torch.from_numpy(run.cursors),
-                        "model": model.state_dict(), "optimizer": optimizer.state_dict(), "rng": rng,
-                        "elapsed_s": run.elapsed_s, "log": run.log}, buffer)
+            torch.save(
+                {
+                    "format": CHECKPOINT_FORMAT,
+                    "identity": identity,
+                    "step": run.step,
+                    "cursors": torch.from_numpy(run.cursors),
+                    "model": model.state_dict(),
+                    "optimizer": optimizer.state_dict(),
+                    "rng": rng,
+                    "elapsed_s": run.elapsed_s,
+                    "log": run.log,
+                },
+                buffer,
+            )
             write_bytes(checkpoint, buffer.getvalue())
 
         if run.step < config.steps:
-            _steps(config, model, optimizer, augment, run, training_loader(
-                sources, counts, config.seed, config.shuffle_chunks, run.cursors, run.step, config.steps, config.loader_workers),
-                val, device, save, on_step)
+            _steps(
+                config,
+                model,
+                optimizer,
+                augment,
+                run,
+                training_loader(
+                    sources,
+                    counts,
+                    config.seed,
+                    config.shuffle_chunks,
+                    run.cursors,
+                    run.step,
+                    config.steps,
+                    config.loader_workers,
+                ),
+                val,
+                device,
+                save,
+                on_step,
+            )
     return TrainingResult(model, run.log, resumed_from, run.elapsed_s)
 
 
-def _steps(config: PlannerConfig, model: MotionPlannerTransformer, optimizer: torch.optim.Optimizer, augment: torch.Generator,
-           run: _Run, loader: torch.utils.data.DataLoader, val: Sequence[PlannerBatch], device: torch.device,
-           save: Callable[[], None], on_step: StepCallback | None) -> None:
+def _steps(
+    config: PlannerConfig,
+    model: MotionPlannerTransformer,
+    optimizer: torch.optim.Optimizer,
+    augment: torch.Generator,
+    run: _Run,
+    loader: torch.utils.data.DataLoader,
+    val: Sequence[PlannerBatch],
+    device: torch.device,
+    save: Callable[[], None],
+    on_step: StepCallback | None,
+) -> None:
     """Steps ``run.step + 1 .. config.steps`` on the batches of ``loader``, logging, validating and saving."""
     interval, started = _Interval(), time.perf_counter()
     batches = iter(loader)
@@ -194,16 +271,30 @@ def _steps(config: PlannerConfig, model: MotionPlannerTransformer, optimizer: to
             loss_value = loss.item()
             done = time.perf_counter()
             interval.steps, interval.items = interval.steps + 1, interval.items + len(batch)
-            interval.loss, interval.grad_norm = interval.loss + loss_value, interval.grad_norm + grad_norm.item()
+            interval.loss, interval.grad_norm = (
+                interval.loss + loss_value,
+                interval.grad_norm + grad_norm.item(),
+            )
             interval.wait_s, interval.busy_s = interval.wait_s + ready - begin, interval.busy_s + done - begin
             run.step, run.cursors = step, raw["cursors"].numpy().copy()
             last = step == config.steps
-            val_loss = validation_loss(model, val, config.max_range, device) if step % config.validate_every == 0 or last else None
+            val_loss = (
+                validation_loss(model, val, config.max_range, device)
+                if step % config.validate_every == 0 or last
+                else None
+            )
             rate = interval.rate()
             if step % config.log_every == 0 or last:
-                row = {"step": step, "train_loss": interval.loss / interval.steps, "val_loss": float("nan") if val_loss is None else val_loss,
-                       "lr": optimizer.param_groups[0]["lr"], "grad_norm": interval.grad_norm / interval.steps, "samples_per_s": rate,
-                       "data_wait": interval.wait_s / interval.busy_s, "wall_time_s": run.elapsed_s + time.perf_counter() - started}
+                row = {
+                    "step": step,
+                    "train_loss": interval.loss / interval.steps,
+                    "val_loss": float("nan") if val_loss is None else val_loss,
+                    "lr": optimizer.param_groups[0]["lr"],
+                    "grad_norm": interval.grad_norm / interval.steps,
+                    "samples_per_s": rate,
+                    "data_wait": interval.wait_s / interval.busy_s,
+                    "wall_time_s": run.elapsed_s + time.perf_counter() - started,
+                }
                 for key in LOG_COLUMNS:
                     run.log[key].append(row[key])
                 interval = _Interval()

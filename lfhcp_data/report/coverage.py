@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .png import new_figure, png_bytes
+from lfhcp_data.report.png import new_figure, png_bytes
 
 
 def dcs_curve_png(curves: Mapping[str, Sequence[tuple[int, float]]], dpi: int) -> bytes:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.patches import Circle
 
-from .png import OBSTACLE_COLOUR, PLAN_COLOUR, new_figure, png_bytes
+from lfhcp_data.report.png import OBSTACLE_COLOUR, PLAN_COLOUR, new_figure, png_bytes
 
 
 def critical_point_map_png(xy: np.ndarray, t_crit_s: np.ndarray, dpi: int) -> bytes:
@@ -23,7 +23,9 @@ def critical_point_map_png(xy: np.ndarray, t_crit_s: np.ndarray, dpi: int) -> by
         fig.colorbar(points, ax=ax, label="t_crit (s)")
     else:
         ax.text(0.5, 0.5, "no accepted windows", transform=ax.transAxes, ha="center")
-    ax.plot([0], [0], marker=(3, 0, -90), color="k", markersize=10, linestyle="none", label="robot at plan start")
+    ax.plot(
+        [0], [0], marker=(3, 0, -90), color="k", markersize=10, linestyle="none", label="robot at plan start"
+    )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x, ahead (m)")
     ax.set_ylabel("y, left (m)")
@@ -52,7 +54,13 @@ def generated_trajectories_png(
     ax = fig.add_subplot()
     colours = [OBSTACLE_COLOUR, "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
     for j in range(len(tracks)):
-        ax.plot(tracks[j, :, 0], tracks[j, :, 1], color=colours[track_point[j] % len(colours)], alpha=0.35, linewidth=0.8)
+        ax.plot(
+            tracks[j, :, 0],
+            tracks[j, :, 1],
+            color=colours[track_point[j] % len(colours)],
+            alpha=0.35,
+            linewidth=0.8,
+        )
     ax.plot(plan_xy[:, 0], plan_xy[:, 1], color=PLAN_COLOUR, linewidth=2.5, label="robot plan")
     for m, (centre, robot) in enumerate(zip(critical_xy, robot_at_crit)):
         colour = colours[m % len(colours)]

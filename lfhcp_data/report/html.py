@@ -69,12 +69,20 @@ def figure(png: bytes, caption: str, alt: str) -> str:
     return f'<figure><img src="data:image/png;base64,{data}" alt="{text(alt)}"><figcaption>{text(caption)}</figcaption></figure>'
 
 
-def table(header: Sequence[str], rows: Sequence[Sequence[object]], numeric: Sequence[int] = (), rules: Sequence[int] = ()) -> str:
+def table(
+    header: Sequence[str],
+    rows: Sequence[Sequence[object]],
+    numeric: Sequence[int] = (),
+    rules: Sequence[int] = (),
+) -> str:
     """A table of escaped cells; columns ``numeric`` right-aligned, a rule above each row index in ``rules``."""
     head = "".join(f"<th>{text(h)}</th>" for h in header)
     body = []
     for i, row in enumerate(rows):
-        cells = "".join(f'<td class="num">{text(c)}</td>' if j in numeric else f"<td>{text(c)}</td>" for j, c in enumerate(row))
+        cells = "".join(
+            f'<td class="num">{text(c)}</td>' if j in numeric else f"<td>{text(c)}</td>"
+            for j, c in enumerate(row)
+        )
         body.append(f'<tr class="rule">{cells}</tr>' if i in rules else f"<tr>{cells}</tr>")
     return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
@@ -92,7 +100,9 @@ def details(summary: str, body: str) -> str:
 def page(title: str, subtitle: str, sections: Sequence[Section]) -> str:
     """The whole document: header, a contents bar linking every section, then the sections."""
     nav = "".join(f'<a href="#{text(s.anchor)}">{text(s.title)}</a>' for s in sections)
-    parts = "".join(f'<section id="{text(s.anchor)}"><h2>{text(s.title)}</h2>{s.body}</section>' for s in sections)
+    parts = "".join(
+        f'<section id="{text(s.anchor)}"><h2>{text(s.title)}</h2>{s.body}</section>' for s in sections
+    )
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'

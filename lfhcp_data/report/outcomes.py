@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .png import new_figure, png_bytes
+from lfhcp_data.report.png import new_figure, png_bytes
 
 KEPT_COLOUR, DROPPED_COLOUR = "tab:green", "tab:red"
 
@@ -28,7 +28,13 @@ def outcomes_png(stages: Mapping[str, Mapping[str, int]], kept: Mapping[str, str
         y = np.arange(len(labels))
         ax.barh(y, values, color=colours)
         for yi, v in zip(y, values):
-            ax.text(v, yi, f" {v:,.0f} ({100 * v / total:.1f} %)" if total else " 0", va="center", fontsize="x-small")
+            ax.text(
+                v,
+                yi,
+                f" {v:,.0f} ({100 * v / total:.1f} %)" if total else " 0",
+                va="center",
+                fontsize="x-small",
+            )
         ax.set_yticks(y, labels, fontsize="small")
         ax.invert_yaxis()
         ax.set_xlim(0, max(values.max(initial=0) * 1.35, 1))

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.patches import Circle
 
-from .png import OBSTACLE_COLOUR, PLAN_COLOUR, new_figure, png_bytes
+from lfhcp_data.report.png import OBSTACLE_COLOUR, PLAN_COLOUR, new_figure, png_bytes
 
 P1_COLOUR, P2_COLOUR = "tab:blue", "tab:orange"
 
@@ -38,12 +38,23 @@ def reconstructions_png(
     for i in range(n):
         ax = fig.add_subplot(rows, cols, i + 1)
         for centre in centres1[i][np.isfinite(centres1[i]).all(axis=1)]:
-            ax.add_patch(Circle(tuple(centre), radius, fill=False, edgecolor=P1_COLOUR, alpha=0.5, linewidth=0.8))
+            ax.add_patch(
+                Circle(tuple(centre), radius, fill=False, edgecolor=P1_COLOUR, alpha=0.5, linewidth=0.8)
+            )
         for centre in centres2[i][np.isfinite(centres2[i]).all(axis=1)]:
             ax.add_patch(Circle(tuple(centre), radius, color=OBSTACLE_COLOUR, alpha=0.25))
         ax.plot(plans[i, :, 0], plans[i, :, 1], color=PLAN_COLOUR, linewidth=3, alpha=0.6, label="plan p")
-        ax.plot(phase1[i, :, 0], phase1[i, :, 1], color=P1_COLOUR, linewidth=1.2, label=f"P1 loss {loss1[i]:.3g}")
-        ax.plot(phase2[i, :, 0], phase2[i, :, 1], "--", color=P2_COLOUR, linewidth=1.2, label=f"P2 loss {loss2[i]:.3g}")
+        ax.plot(
+            phase1[i, :, 0], phase1[i, :, 1], color=P1_COLOUR, linewidth=1.2, label=f"P1 loss {loss1[i]:.3g}"
+        )
+        ax.plot(
+            phase2[i, :, 0],
+            phase2[i, :, 1],
+            "--",
+            color=P2_COLOUR,
+            linewidth=1.2,
+            label=f"P2 loss {loss2[i]:.3g}",
+        )
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(f"window {window_ids[i]}", fontsize="small")
         ax.tick_params(labelsize="x-small")

@@ -8,8 +8,8 @@ from typing import cast
 import numpy as np
 from matplotlib.projections.polar import PolarAxes
 
-from ..kernels.raycast import beam_angles
-from .png import OBSTACLE_COLOUR, RANDOM_COLOUR, new_figure, png_bytes
+from lfhcp_data.kernels.raycast import beam_angles
+from lfhcp_data.report.png import OBSTACLE_COLOUR, RANDOM_COLOUR, new_figure, png_bytes
 
 
 def scans_png(
@@ -39,7 +39,13 @@ def scans_png(
         ax.scatter(angles[hit], ranges_m[i, hit], s=1.5, color="tab:blue")
         for centres, colour, marker in ((random[i], RANDOM_COLOUR, "o"), (critical[i], OBSTACLE_COLOUR, "x")):
             if len(centres):
-                ax.scatter(np.arctan2(centres[:, 1], centres[:, 0]), np.hypot(centres[:, 0], centres[:, 1]), color=colour, marker=marker, s=20)
+                ax.scatter(
+                    np.arctan2(centres[:, 1], centres[:, 0]),
+                    np.hypot(centres[:, 0], centres[:, 1]),
+                    color=colour,
+                    marker=marker,
+                    s=20,
+                )
         ax.set_rmax(max_range_m)
         ax.set_thetamin(-180)
         ax.set_thetamax(180)

@@ -6,10 +6,12 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .png import new_figure, png_bytes
+from lfhcp_data.report.png import new_figure, png_bytes
 
 
-def loss_curves_png(epoch: np.ndarray, losses: Mapping[str, np.ndarray], phase: np.ndarray, tau: np.ndarray, dpi: int) -> bytes:
+def loss_curves_png(
+    epoch: np.ndarray, losses: Mapping[str, np.ndarray], phase: np.ndarray, tau: np.ndarray, dpi: int
+) -> bytes:
     """Loss terms against epoch, log scale, with phase 2 shaded and tau on a second axis.
 
     epoch (E,) int; losses: name -> (E,) float per-epoch mean; phase (E,) int 1 or 2; tau (E,)

@@ -15,8 +15,18 @@ from lfhcp_data.sources.formats import SOURCES, SourceFormat, format_of, load_fo
 from lfhcp_data.sources.odometry import ODOMETRY_COLUMNS, ODOMETRY_SCHEMA, Odometry, from_table, to_table
 from lfhcp_data.sources.synthetic import SYNTHETIC_SOURCE, read_synthetic
 
-__all__ = ["ACCEPTED_KINDS", "ODOMETRY_COLUMNS", "ODOMETRY_SCHEMA", "SOURCES", "Odometry", "SourceFormat", "from_table", "read_source",
-           "source_format", "to_table"]
+__all__ = [
+    "ACCEPTED_KINDS",
+    "ODOMETRY_COLUMNS",
+    "ODOMETRY_SCHEMA",
+    "SOURCES",
+    "Odometry",
+    "SourceFormat",
+    "from_table",
+    "read_source",
+    "source_format",
+    "to_table",
+]
 
 ACCEPTED_KINDS = (
     "'synthetic'; a pickle (.p, .pkl, .pickle); Parquet (.parquet); CSV (.csv); a ROS 1 bag (.bag); "
@@ -31,7 +41,9 @@ def source_format(source: str | Path, config: IngestConfig) -> str | None:
         return None
     path = Path(source)
     if not path.exists():
-        raise InputError(str(path), "source", "does not exist", f"give an existing file, or one of: {ACCEPTED_KINDS}")
+        raise InputError(
+            str(path), "source", "does not exist", f"give an existing file, or one of: {ACCEPTED_KINDS}"
+        )
     return format_of(path, config.source_format, ACCEPTED_KINDS)
 
 

@@ -15,12 +15,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import InputError
-from ..registry import Registry
+from lfhcp_data.errors import InputError
+from lfhcp_data.registry import Registry
 
 if TYPE_CHECKING:
-    from ..config.ingest import IngestConfig
-    from .odometry import Odometry
+    from lfhcp_data.config.ingest import IngestConfig
+    from lfhcp_data.sources.odometry import Odometry
 
 
 @dataclass(frozen=True)
@@ -49,8 +49,12 @@ def load_format(name: str) -> SourceFormat:
     """The format a registered name or an import path stands for, checked to be one."""
     found = SOURCES.load(name)
     if not isinstance(found, SourceFormat):
-        raise InputError(name, "ingest.source_format", f"{SOURCES.path(name)} is a {type(found).__name__}, not a SourceFormat",
-                         "register an lfhcp_data.sources.formats.SourceFormat")
+        raise InputError(
+            name,
+            "ingest.source_format",
+            f"{SOURCES.path(name)} is a {type(found).__name__}, not a SourceFormat",
+            "register an lfhcp_data.sources.formats.SourceFormat",
+        )
     return found
 
 
@@ -63,5 +67,14 @@ def format_of(path: Path, name: str | None, accepted: str) -> str:
     for candidate in SOURCES.names():
         if load_format(candidate).matches(path):
             return candidate
-    kind = "a directory no format reads (a ROS 2 bag holds metadata.yaml)" if path.is_dir() else f"unknown kind of file ({path.suffix.lower() or 'no suffix'})"
-    raise InputError(str(path), "source", kind, f"give one of: {accepted}; or name a format with --source-format ({', '.join(SOURCES.names())})")
+    kind = (
+        "is a directory without metadata.yaml, and no other format reads it"
+        if path.is_dir()
+        else f"unknown kind of file ({path.suffix.lower() or 'no suffix'})"
+    )
+    raise InputError(
+        str(path),
+        "source",
+        kind,
+        f"give one of: {accepted}; or name a format with --source-format ({', '.join(SOURCES.names())})",
+    )

@@ -114,7 +114,9 @@ def read_pickle(path: Path, config: IngestConfig) -> Odometry:
     data = load_restricted(path)
     file = str(path)
     if not isinstance(data, dict):
-        raise InputError(file, "pickle", f"holds a {type(data).__name__}, not a dict", "store a dict of arrays")
+        raise InputError(
+            file, "pickle", f"holds a {type(data).__name__}, not a dict", "store a dict of arrays"
+        )
     check_present(data, PICKLE_KEYS, file, "key", f"store a dict with keys {', '.join(PICKLE_KEYS)}")
     pos = data["pos"]
     steps = pos.shape[0] if isinstance(pos, np.ndarray) and pos.ndim else 0  # validate checks the shape
@@ -147,4 +149,8 @@ def _columns(key: str, width: int) -> Label:
     return Label(key, tuple(f"{key}[:, {i}]" for i in range(width)))
 
 
-PICKLE = SourceFormat(read_pickle, has_suffix(".p", ".pkl", ".pickle"), "the LfH pickle: float32 arrays pos, ori, vel, ang_vel, cmd_vel, cmd_ang_vel at 50 Hz")
+PICKLE = SourceFormat(
+    read_pickle,
+    has_suffix(".p", ".pkl", ".pickle"),
+    "the LfH pickle: float32 arrays pos, ori, vel, ang_vel, cmd_vel, cmd_ang_vel at 50 Hz",
+)

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-ON_GRID_TOLERANCE_S = 1e-6  # 1 us: far below any odometry clock's jitter, above float64 rounding of epoch stamps
+ON_GRID_TOLERANCE_S = (
+    1e-6  # 1 us: far below any odometry clock's jitter, above float64 rounding of epoch stamps
+)
 _SLERP_LINEAR_BELOW = 1e-6  # rad: below this arc, slerp and normalised lerp agree to float precision
 
 

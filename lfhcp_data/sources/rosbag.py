@@ -40,7 +40,9 @@ CMD_DEFAULTS: tuple[str, ...] = ("/cmd_vel", "/jackal_velocity_controller/cmd_ve
 ROS1_SUFFIX = ".bag"
 ROS2_SUFFIXES: tuple[str, ...] = (".db3", ".mcap")
 ROS2_METADATA = "metadata.yaml"
-_NO_COMMANDS: dict[str, np.ndarray] = {name: np.zeros(0, dtype=np.float64) for name in ("cmd_t", "cmd_v", "cmd_w")}
+_NO_COMMANDS: dict[str, np.ndarray] = {
+    name: np.zeros(0, dtype=np.float64) for name in ("cmd_t", "cmd_v", "cmd_w")
+}
 
 
 def is_ros2_directory(path: Path) -> bool:
@@ -56,7 +58,9 @@ def read_rosbag(path: Path, config: IngestConfig) -> Odometry:
     try:
         with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
             types = {name: info.msgtype for name, info in reader.topics.items()}
-            odom_topic = _choose_topic(types, config.odom_topic, ODOM_TYPES, ODOM_DEFAULTS, "odom_topic", file)
+            odom_topic = _choose_topic(
+                types, config.odom_topic, ODOM_TYPES, ODOM_DEFAULTS, "odom_topic", file
+            )
             if odom_topic is None:
                 raise InputError(
                     file,
@@ -69,7 +73,9 @@ def read_rosbag(path: Path, config: IngestConfig) -> Odometry:
             commands = _command_arrays(_messages(reader, cmd_topic)) if cmd_topic else _NO_COMMANDS
     except InputError:
         raise
-    except Exception as exc:  # rosbags raises many types on a corrupt bag, AssertionError and OverflowError too
+    except (
+        Exception
+    ) as exc:  # rosbags raises many types on a corrupt bag, AssertionError and OverflowError too
         raise InputError(
             file,
             "bag",
@@ -191,7 +197,13 @@ def _listing(types: Mapping[str, str | None]) -> str:
 
 def is_rosbag(path: Path) -> bool:
     """A ROS 1 bag, a ROS 2 bag directory or a ROS 2 storage file (rosbags matches the suffixes exactly)."""
-    return is_ros2_directory(path) or (path.is_file() and (path.suffix == ROS1_SUFFIX or path.suffix in ROS2_SUFFIXES))
+    return is_ros2_directory(path) or (
+        path.is_file() and (path.suffix == ROS1_SUFFIX or path.suffix in ROS2_SUFFIXES)
+    )
 
 
-ROSBAG = SourceFormat(read_rosbag, is_rosbag, "a ROS 1 bag, or a ROS 2 bag folder or storage file, with a nav_msgs/Odometry topic")
+ROSBAG = SourceFormat(
+    read_rosbag,
+    is_rosbag,
+    "a ROS 1 bag, or a ROS 2 bag folder or storage file, with a nav_msgs/Odometry topic",
+)

@@ -64,7 +64,9 @@ def simulate(config: SyntheticConfig, rate_hz: float) -> dict[str, np.ndarray]:
             cmd_w = _clip(config.heading_gain * error, config.max_yaw_rate)
             cmd_v = leg.cruise * max(math.cos(error), 0.0)
             if leg.stop_s > 0:  # brake to arrive at rest, with half the acceleration as margin
-                cmd_v = min(cmd_v, math.sqrt(config.max_accel * max(distance - config.goal_tolerance / 2, 0.0)))
+                cmd_v = min(
+                    cmd_v, math.sqrt(config.max_accel * max(distance - config.goal_tolerance / 2, 0.0))
+                )
         out[k] = (x, y, yaw, v, w, cmd_v, cmd_w)
         v_next = v + _clip((cmd_v - v) / config.response_time_s, config.max_accel) * dt
         w_next = w + _clip((cmd_w - w) / config.response_time_s, config.max_yaw_accel) * dt
@@ -88,12 +90,25 @@ def simulate(config: SyntheticConfig, rate_hz: float) -> dict[str, np.ndarray]:
 def read_synthetic(config: IngestConfig) -> Odometry:
     """The synthetic robot of ``config.synthetic`` on the ``config.rate_hz`` clock, validated."""
     arrays = simulate(config.synthetic, config.rate_hz)
-    names = {"t": "t", "pos": "x, y, z", "ori": "qx, qy, qz, qw", "vel": "vx, vy, vz", "ang_vel": "wx, wy, wz"}
+    names = {
+        "t": "t",
+        "pos": "x, y, z",
+        "ori": "qx, qy, qz, qw",
+        "vel": "vx, vy, vz",
+        "ang_vel": "wx, wy, wz",
+    }
     labels = {name: Label(text, tuple(text.split(", "))) for name, text in names.items()}
     labels.update(cmd_t=Label.single("t"), cmd_v=Label.single("cmd_v"), cmd_w=Label.single("cmd_w"))
     raw = RawOdometry(
-        t=arrays["t"], pos=arrays["pos"], ori=arrays["ori"], vel=arrays["vel"], ang_vel=arrays["ang_vel"],
-        cmd_t=arrays["t"], cmd_v=arrays["cmd_v"], cmd_w=arrays["cmd_w"], labels=labels,
+        t=arrays["t"],
+        pos=arrays["pos"],
+        ori=arrays["ori"],
+        vel=arrays["vel"],
+        ang_vel=arrays["ang_vel"],
+        cmd_t=arrays["t"],
+        cmd_v=arrays["cmd_v"],
+        cmd_w=arrays["cmd_w"],
+        labels=labels,
     )
     return validate(raw, SYNTHETIC_SOURCE, config)
 

@@ -49,7 +49,9 @@ def read_csv(path: Path, config: IngestConfig) -> Odometry:
     """Read a CSV odometry table (header line, comma-separated): an Odometry on the clock."""
     check_file(path)
     options = pa_csv.ConvertOptions(
-        column_types={name: pa.float64() for name in ODOMETRY_COLUMNS}, null_values=[""], strings_can_be_null=False
+        column_types={name: pa.float64() for name in ODOMETRY_COLUMNS},
+        null_values=[""],
+        strings_can_be_null=False,
     )
     try:
         table = pa_csv.read_csv(path, convert_options=options)
@@ -75,7 +77,11 @@ def _read_table(table: pa.Table, file: str, config: IngestConfig) -> Odometry:
     }
     empty = np.zeros(0, dtype=np.float64)
     raw = RawOdometry(
-        t=fields["t"], pos=fields["pos"], ori=fields["ori"], vel=fields["vel"], ang_vel=fields["ang_vel"],
+        t=fields["t"],
+        pos=fields["pos"],
+        ori=fields["ori"],
+        vel=fields["vel"],
+        ang_vel=fields["ang_vel"],
         cmd_t=t if commands else empty,
         cmd_v=values["cmd_v"] if commands else empty,
         cmd_w=values["cmd_w"] if commands else empty,
@@ -104,8 +110,12 @@ def _csv_problem(path: Path, exc: pa.ArrowInvalid) -> InputError:
                 )
             for name, cell in zip(header, cells):
                 if name in ODOMETRY_COLUMNS and cell.strip() and not _is_number(cell):
-                    return InputError(file, name, f"{cell!r} is not a number", "write a decimal number", row=row)
-    return InputError(file, "csv", f"cannot be parsed ({exc})", "write a comma-separated file with a header line")
+                    return InputError(
+                        file, name, f"{cell!r} is not a number", "write a decimal number", row=row
+                    )
+    return InputError(
+        file, "csv", f"cannot be parsed ({exc})", "write a comma-separated file with a header line"
+    )
 
 
 def _is_number(text: str) -> bool:

@@ -105,7 +105,9 @@ def validate(raw: RawOdometry, file: str, config: IngestConfig) -> Odometry:
     arrays = {name: _as_float_array(raw, name, columns, file) for name, columns in fields.items()}
     steps = len(arrays["t"])
     if steps == 0:
-        raise InputError(file, raw.labels["t"].whole, "recording is empty (0 rows)", "give a recording with data")
+        raise InputError(
+            file, raw.labels["t"].whole, "recording is empty (0 rows)", "give a recording with data"
+        )
     _check_lengths(raw, arrays, ODOMETRY_FIELDS, file)
     _check_lengths(raw, arrays, COMMAND_FIELDS, file)
     _check_finite(raw, arrays, file)
@@ -136,7 +138,9 @@ def _as_float_array(raw: RawOdometry, name: str, columns: int, file: str) -> np.
     expected = "(T,)" if columns == 0 else f"(T, {columns})"
     if not isinstance(value, np.ndarray) or value.dtype.kind not in "fiu":
         what = value.dtype if isinstance(value, np.ndarray) else type(value).__name__
-        raise InputError(file, label, f"is {what}, not a numeric array", f"store a float array of shape {expected}")
+        raise InputError(
+            file, label, f"is {what}, not a numeric array", f"store a float array of shape {expected}"
+        )
     shape_ok = value.ndim == 1 if columns == 0 else (value.ndim == 2 and value.shape[1] == columns)
     if not shape_ok:
         problem = f"has shape {value.shape}, expected {expected}"
@@ -144,7 +148,9 @@ def _as_float_array(raw: RawOdometry, name: str, columns: int, file: str) -> np.
     return value.astype(np.float64, copy=False)
 
 
-def _check_lengths(raw: RawOdometry, arrays: dict[str, np.ndarray], fields: Mapping[str, int], file: str) -> None:
+def _check_lengths(
+    raw: RawOdometry, arrays: dict[str, np.ndarray], fields: Mapping[str, int], file: str
+) -> None:
     """All fields of one group (odometry or commands) must have the same number of rows."""
     names = list(fields)
     lengths = {name: len(arrays[name]) for name in names}
@@ -171,7 +177,9 @@ def _check_finite(raw: RawOdometry, arrays: dict[str, np.ndarray], file: str) ->
             worst = (row, raw.labels[name].columns[column], float(table[row, column]))
     if worst is not None:
         row, label, number = worst
-        raise InputError(file, label, f"value is {number}", "drop or repair the row (values must be finite)", row=row)
+        raise InputError(
+            file, label, f"value is {number}", "drop or repair the row (values must be finite)", row=row
+        )
 
 
 def _check_limits(raw: RawOdometry, arrays: dict[str, np.ndarray], file: str, limits: PhysicalLimits) -> None:
@@ -192,9 +200,18 @@ def _check_limits(raw: RawOdometry, arrays: dict[str, np.ndarray], file: str, li
         if bad.size:
             row = int(bad[0])
             column = int(np.argmax(np.abs(value[row])))
-            what = f"{'speed' if name == 'vel' else 'rate'} {size[row]:.6g} {unit}" if as_norm else f"value {value[row, column]:.6g} {unit}"
-            raise InputError(file, raw.labels[name].columns[column], f"{what} is beyond {key} = {bound:g}",
-                             f"repair the row, or raise {key} for a robot that really goes there", row=row)
+            what = (
+                f"{'speed' if name == 'vel' else 'rate'} {size[row]:.6g} {unit}"
+                if as_norm
+                else f"value {value[row, column]:.6g} {unit}"
+            )
+            raise InputError(
+                file,
+                raw.labels[name].columns[column],
+                f"{what} is beyond {key} = {bound:g}",
+                f"repair the row, or raise {key} for a robot that really goes there",
+                row=row,
+            )
 
 
 def _check_increasing(label: str, t: np.ndarray, file: str, strict: bool) -> None:

@@ -13,17 +13,17 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
-from ..config.base import StrictModel
-from ..layout import SCRATCH
-from ..store.guard import BuildGuard
+from lfhcp_data.config.base import StrictModel
+from lfhcp_data.layout import SCRATCH
+from lfhcp_data.store.guard import BuildGuard
 
 if TYPE_CHECKING:
-    from ..config.pipeline import PipelineConfig
-    from ..store.hashing import Hashed
-    from ..store.location import StorePath
-    from ..store.manifest import StageManifest
-    from ..store.run import RunDir
-    from .options import RunOptions
+    from lfhcp_data.config.pipeline import PipelineConfig
+    from lfhcp_data.stages.options import RunOptions
+    from lfhcp_data.store.hashing import Hashed
+    from lfhcp_data.store.location import StorePath
+    from lfhcp_data.store.manifest import StageManifest
+    from lfhcp_data.store.run import RunDir
 
 ConfigT = TypeVar("ConfigT", bound=StrictModel)
 
@@ -39,7 +39,9 @@ class StageContext(Generic[ConfigT]):
     options: RunOptions
     inputs: dict[str, str] = field(default_factory=dict)  # the fingerprints of what it reads, as planned
     fingerprint: str = ""  # the fingerprint the folder is being built for
-    previous: StageManifest | None = None  # what the folder held when the run was planned (a stale stage's old manifest)
+    previous: StageManifest | None = (
+        None  # what the folder held when the run was planned (a stale stage's old manifest)
+    )
 
     @property
     def guard(self) -> BuildGuard:
@@ -89,7 +91,9 @@ class Stage(ABC, Generic[ConfigT]):
         table: ConfigT = getattr(pipeline, self.name)
         return table
 
-    def input_fingerprints(self, run: RunDir, config: ConfigT, upstream_fingerprints: dict[str, str], options: RunOptions) -> dict[str, str] | None:
+    def input_fingerprints(
+        self, run: RunDir, config: ConfigT, upstream_fingerprints: dict[str, str], options: RunOptions
+    ) -> dict[str, str] | None:
         """Fingerprints of what the stage reads (under its ``config``); None when they cannot be known yet."""
         return dict(upstream_fingerprints)
 

@@ -13,26 +13,39 @@ import pyarrow as pa
 MOTION_FIELDS = ("x", "y", "t0", "vx", "vy", "ax", "ay", "jx", "jy", "radius")
 
 #: ``sequences.parquet``: one row per candidate sequence (a window's sample, or its open-space sequence).
-SEQUENCES_SCHEMA = pa.schema([
-    pa.field("candidate_id", pa.int64(), nullable=False),
-    pa.field("window_id", pa.int64(), nullable=False),
-    pa.field("sample_id", pa.int32(), nullable=False),
-    pa.field("draw", pa.int32(), nullable=False, metadata={
-        "description": "the draw behind the sample: its generator is SeedSequence(seed, (window_id, draw)); sample_id unless sample.selection = coverage"}),
-    pa.field("kind", pa.string(), nullable=False),
-    pa.field("n_critical", pa.int16(), nullable=False),
-    pa.field("n_random", pa.int16(), nullable=False),
-])
+SEQUENCES_SCHEMA = pa.schema(
+    [
+        pa.field("candidate_id", pa.int64(), nullable=False),
+        pa.field("window_id", pa.int64(), nullable=False),
+        pa.field("sample_id", pa.int32(), nullable=False),
+        pa.field(
+            "draw",
+            pa.int32(),
+            nullable=False,
+            metadata={
+                "description": "the draw behind the sample: its generator is SeedSequence(seed, (window_id, draw)); sample_id unless sample.selection = coverage"
+            },
+        ),
+        pa.field("kind", pa.string(), nullable=False),
+        pa.field("n_critical", pa.int16(), nullable=False),
+        pa.field("n_random", pa.int16(), nullable=False),
+    ]
+)
 #: ``obstacles.parquet``: one row per obstacle of a candidate, in slot order, with its kind (1 critical, 2 random).
 OBSTACLES_SCHEMA = pa.schema(
-    [pa.field("candidate_id", pa.int64(), nullable=False), pa.field("slot", pa.int16(), nullable=False),
-     pa.field("kind", pa.int8(), nullable=False)]
+    [
+        pa.field("candidate_id", pa.int64(), nullable=False),
+        pa.field("slot", pa.int16(), nullable=False),
+        pa.field("kind", pa.int8(), nullable=False),
+    ]
     + [pa.field(name, pa.float64(), nullable=False) for name in MOTION_FIELDS]
 )
 #: ``windows.parquet``: what became of every window the filter evaluated (sequences made, or why none).
-OUTCOMES_SCHEMA = pa.schema([
-    pa.field("window_id", pa.int64(), nullable=False),
-    pa.field("critical_sequences", pa.int32(), nullable=False),
-    pa.field("open_space_sequences", pa.int32(), nullable=False),
-    pa.field("reason", pa.string(), nullable=True),
-])
+OUTCOMES_SCHEMA = pa.schema(
+    [
+        pa.field("window_id", pa.int64(), nullable=False),
+        pa.field("critical_sequences", pa.int32(), nullable=False),
+        pa.field("open_space_sequences", pa.int32(), nullable=False),
+        pa.field("reason", pa.string(), nullable=True),
+    ]
+)

@@ -21,8 +21,8 @@ from typing import TypeVar
 
 from rich.console import Console
 
-from ..executors import Executor
-from ..progress import progress_bar
+from lfhcp_data.executors import Executor
+from lfhcp_data.progress import progress_bar
 
 T = TypeVar("T")
 R = TypeVar("R")

@@ -6,15 +6,15 @@ function imports only that stage (render and sample workers never import torch).
 
 from __future__ import annotations
 
-from .base import Stage
-from .coverage.stage import CoverageStage
-from .filter import FilterStage
-from .hallucinate import HallucinateStage
-from .ingest import IngestStage
-from .render import RenderStage
-from .report import ReportStage
-from .sample import SampleStage
-from .window import WindowStage
+from lfhcp_data.stages.base import Stage
+from lfhcp_data.stages.coverage.stage import CoverageStage
+from lfhcp_data.stages.filter import FilterStage
+from lfhcp_data.stages.hallucinate import HallucinateStage
+from lfhcp_data.stages.ingest import IngestStage
+from lfhcp_data.stages.render import RenderStage
+from lfhcp_data.stages.report import ReportStage
+from lfhcp_data.stages.sample import SampleStage
+from lfhcp_data.stages.window import WindowStage
 
 PIPELINE: tuple[Stage, ...] = (
     IngestStage(),

@@ -23,23 +23,39 @@ from functools import cached_property
 import numpy as np
 import pyarrow as pa
 
-from ..config.render import RenderConfig
-from ..dataset.files import FileRow
-from ..dataset.format import MAX_RANGE_MM, SAMPLES_SCHEMA, STEPS
-from ..dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
-from ..errors import InputError
-from ..kernels.raycast import render_scans_mm
-from ..kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_steps, surely_seen
-from ..kernels.sensor import FOV_DEG, MAX_RANGE, N_BEAMS
-from ..layout import DATASET_ZARR, RENDER, SAMPLE, SAMPLE_OBSTACLES, SAMPLE_SEQUENCES, SAMPLES_FILE, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
-from ..store.arrays import array, open_group
-from ..store.atomic import clean_temporaries
-from ..store.guard import BuildGuard
-from ..store.location import StorePath
-from ..store.tables import read_parquet, read_parquet_range
-from .base import Stage, StageContext, StageResult
-from .motion_tables import MOTION_FIELDS
-from .partitioned import Span, run_spans, spans
+from lfhcp_data.config.render import RenderConfig
+from lfhcp_data.dataset.files import FileRow
+from lfhcp_data.dataset.format import MAX_RANGE_MM, SAMPLES_SCHEMA, STEPS
+from lfhcp_data.dataset.writer import (
+    create_dataset,
+    missing_shards,
+    write_file_manifest,
+    write_samples,
+    write_shard,
+)
+from lfhcp_data.errors import InputError
+from lfhcp_data.kernels.raycast import render_scans_mm
+from lfhcp_data.kernels.scene import goal_vectors, obstacle_states, scan_poses, scan_steps, surely_seen
+from lfhcp_data.kernels.sensor import FOV_DEG, MAX_RANGE, N_BEAMS
+from lfhcp_data.layout import (
+    DATASET_ZARR,
+    RENDER,
+    SAMPLE,
+    SAMPLE_OBSTACLES,
+    SAMPLE_SEQUENCES,
+    SAMPLES_FILE,
+    WINDOW,
+    WINDOW_ARRAYS,
+    WINDOW_INDEX,
+)
+from lfhcp_data.stages.base import Stage, StageContext, StageResult
+from lfhcp_data.stages.motion_tables import MOTION_FIELDS
+from lfhcp_data.stages.partitioned import Span, run_spans, spans
+from lfhcp_data.store.arrays import array, open_group
+from lfhcp_data.store.atomic import clean_temporaries
+from lfhcp_data.store.guard import BuildGuard
+from lfhcp_data.store.location import StorePath
+from lfhcp_data.store.tables import read_parquet, read_parquet_range
 
 STEPS_AT = scan_steps()  # plan steps 0, 5, ..., 230
 if len(STEPS_AT) != STEPS:
@@ -82,7 +98,14 @@ def scans_of(scenes: Scenes) -> np.ndarray:
         return np.zeros((0, STEPS, N_BEAMS), np.uint16)
     centres = pos.transpose(0, 2, 1, 3).reshape(m * STEPS, k, 2)
     radii = np.repeat(radius, STEPS, axis=0)  # empty slots' NaN radii are never read
-    scans = render_scans_mm(scenes.poses.reshape(m * STEPS, 3), centres, radii, n_beams=N_BEAMS, fov_deg=FOV_DEG, max_range=MAX_RANGE)
+    scans = render_scans_mm(
+        scenes.poses.reshape(m * STEPS, 3),
+        centres,
+        radii,
+        n_beams=N_BEAMS,
+        fov_deg=FOV_DEG,
+        max_range=MAX_RANGE,
+    )
     return scans.reshape(m, STEPS, N_BEAMS)
 
 
@@ -95,7 +118,9 @@ def has_return(scenes: Scenes, block: int = 2048) -> np.ndarray:
     for a in range(0, len(seen), block):
         part = scenes.take(np.arange(a, min(a + block, len(seen))))
         pos, _, radius = part.obstacle_tracks
-        sure = surely_seen(part.poses, pos, radius, FOV_DEG, MAX_RANGE, n_beams=N_BEAMS)  # NaN (empty) slots are never seen
+        sure = surely_seen(
+            part.poses, pos, radius, FOV_DEG, MAX_RANGE, n_beams=N_BEAMS
+        )  # NaN (empty) slots are never seen
         doubtful = np.flatnonzero(~sure & (part.kind != 0).any(axis=1))
         if len(doubtful):
             sure[doubtful] = (scans_of(part.take(doubtful)) < MAX_RANGE_MM).any(axis=(1, 2))
@@ -119,12 +144,16 @@ class SceneSource:
         if m == 0:
             empty = np.zeros((0, STEPS, 2))
             return Scenes(np.zeros((0, STEPS, 3)), empty, empty.astype(np.float32), motion, kind)
-        obstacles = read_parquet_range(self.sample_dir / SAMPLE_OBSTACLES, "candidate_id", int(candidate_ids[0]), int(candidate_ids[-1]))
+        obstacles = read_parquet_range(
+            self.sample_dir / SAMPLE_OBSTACLES, "candidate_id", int(candidate_ids[0]), int(candidate_ids[-1])
+        )
         owner = obstacles.column("candidate_id").to_numpy()
         rows = np.searchsorted(candidate_ids, owner)
         mine = candidate_ids[np.minimum(rows, m - 1)] == owner
         slots = obstacles.column("slot").to_numpy().astype(np.int64)[mine]
-        motion[rows[mine], slots] = np.stack([obstacles.column(name).to_numpy()[mine] for name in MOTION_FIELDS], axis=-1)
+        motion[rows[mine], slots] = np.stack(
+            [obstacles.column(name).to_numpy()[mine] for name in MOTION_FIELDS], axis=-1
+        )
         kind[rows[mine], slots] = obstacles.column("kind").to_numpy()[mine]
 
         group = open_group(self.window_dir / WINDOW_ARRAYS)
@@ -132,7 +161,13 @@ class SceneSource:
         plan_pos = np.asarray(array(group, "plan_pos").get_orthogonal_selection((used,)), np.float64)[inverse]
         plan_yaw = np.asarray(array(group, "plan_yaw").get_orthogonal_selection((used,)), np.float64)[inverse]
         cmd = np.asarray(array(group, "cmd").get_orthogonal_selection((used, STEPS_AT)), np.float32)[inverse]
-        return Scenes(scan_poses(plan_pos, plan_yaw, STEPS_AT), goal_vectors(plan_pos, plan_yaw, STEPS_AT), cmd, motion, kind)
+        return Scenes(
+            scan_poses(plan_pos, plan_yaw, STEPS_AT),
+            goal_vectors(plan_pos, plan_yaw, STEPS_AT),
+            cmd,
+            motion,
+            kind,
+        )
 
 
 @dataclass(frozen=True)
@@ -166,16 +201,21 @@ def render_shard(task: ShardTask) -> list[FileRow]:
     """Read, render and write one shard; returns the manifest rows of the files it wrote."""
     scenes = task.source.scenes(task.candidate_ids, task.window_ids)
     pos, vel, radius = scenes.obstacle_tracks
-    return write_shard(task.zarr_path, task.index, guard=task.guard.check, arrays={
-        "scans": scans_of(scenes),
-        "pose": scenes.poses,
-        "cmd": scenes.cmd,
-        "goal": scenes.goal,
-        "obstacles": pos,
-        "obstacle_velocity": vel,
-        "obstacle_kind": scenes.kind,
-        "obstacle_radius": radius,
-    })
+    return write_shard(
+        task.zarr_path,
+        task.index,
+        guard=task.guard.check,
+        arrays={
+            "scans": scans_of(scenes),
+            "pose": scenes.poses,
+            "cmd": scenes.cmd,
+            "goal": scenes.goal,
+            "obstacles": pos,
+            "obstacle_velocity": vel,
+            "obstacle_kind": scenes.kind,
+            "obstacle_radius": radius,
+        },
+    )
 
 
 class RenderStage(Stage[RenderConfig]):
@@ -193,22 +233,48 @@ class RenderStage(Stage[RenderConfig]):
         window_ids = candidates.column("window_id").to_numpy()
         visible = np.zeros(len(candidates), bool)
         with ctx.options.open_executor() as executor:
+
             def screened(span: Span, seen: np.ndarray) -> None:
                 visible[span.start : span.stop] = seen
 
-            run_spans(executor, console, "render: screen", "sequences", spans(len(candidates), config.rows_per_shard),
-                      lambda span: ScreenTask(source, span.start, window_ids[span.start : span.stop]), screen, on_result=screened)
-            keep = np.flatnonzero(visible | (candidates.column("kind").to_numpy(zero_copy_only=False) == "open_space"))
+            run_spans(
+                executor,
+                console,
+                "render: screen",
+                "sequences",
+                spans(len(candidates), config.rows_per_shard),
+                lambda span: ScreenTask(source, span.start, window_ids[span.start : span.stop]),
+                screen,
+                on_result=screened,
+            )
+            keep = np.flatnonzero(
+                visible | (candidates.column("kind").to_numpy(zero_copy_only=False) == "open_space")
+            )
             kept, n = candidates.take(pa.array(keep)), len(keep)
 
             zarr_path = ctx.out / DATASET_ZARR  # absolute, or a URL (RunDir): workers elsewhere write to it
-            layout = create_dataset(zarr_path, n, config.obstacle_slots, config.rows_per_chunk, config.rows_per_shard,
-                                    attributes={"lidar": {"beams": N_BEAMS, "fov_deg": FOV_DEG, "max_range_m": MAX_RANGE, "scan_steps": STEPS_AT.tolist()}})
+            layout = create_dataset(
+                zarr_path,
+                n,
+                config.obstacle_slots,
+                config.rows_per_chunk,
+                config.rows_per_shard,
+                attributes={
+                    "lidar": {
+                        "beams": N_BEAMS,
+                        "fov_deg": FOV_DEG,
+                        "max_range_m": MAX_RANGE,
+                        "scan_steps": STEPS_AT.tolist(),
+                    }
+                },
+            )
             missing = set(missing_shards(zarr_path))
 
             def shard(span: Span) -> ShardTask:
                 rows = keep[span.start : span.stop]
-                return ShardTask(zarr_path, span.index, source, rows.astype(np.int64), window_ids[rows], ctx.guard)
+                return ShardTask(
+                    zarr_path, span.index, source, rows.astype(np.int64), window_ids[rows], ctx.guard
+                )
 
             written: list[FileRow] = []  # every shard file this run wrote, hashed by its writer
             rendered, t0 = [0], time.perf_counter()
@@ -219,21 +285,36 @@ class RenderStage(Stage[RenderConfig]):
                 return f"{rendered[0] / max(time.perf_counter() - t0, 1e-9):,.0f} scans/s"
 
             shards = [Span(i, *layout.shard_rows(i)) for i in range(layout.n_shards)]
-            run_spans(executor, console, "render", "sequences", shards, shard, render_shard, done=lambda span: span.index not in missing, on_result=finished)
-        clean_temporaries(ctx.out)  # what attempts on workers that died left behind (their tasks ran again elsewhere)
+            run_spans(
+                executor,
+                console,
+                "render",
+                "sequences",
+                shards,
+                shard,
+                render_shard,
+                done=lambda span: span.index not in missing,
+                on_result=finished,
+            )
+        clean_temporaries(
+            ctx.out
+        )  # what attempts on workers that died left behind (their tasks ran again elsewhere)
 
         seed = ctx.upstream[SAMPLE].config["seed"]
-        samples = pa.Table.from_pydict({
-            "sequence_id": np.arange(n, dtype=np.int64),
-            "window_id": kept.column("window_id"),
-            "sample_id": kept.column("sample_id"),
-            "kind": kept.column("kind"),
-            "n_critical": kept.column("n_critical").cast(pa.int32()),
-            "n_random": kept.column("n_random").cast(pa.int32()),
-            "seed": pa.array(np.full(n, seed, np.uint64)),
-            "recording": kept.column("recording"),
-            "base_step": kept.column("base_step"),
-        }, schema=SAMPLES_SCHEMA)
+        samples = pa.Table.from_pydict(
+            {
+                "sequence_id": np.arange(n, dtype=np.int64),
+                "window_id": kept.column("window_id"),
+                "sample_id": kept.column("sample_id"),
+                "kind": kept.column("kind"),
+                "n_critical": kept.column("n_critical").cast(pa.int32()),
+                "n_random": kept.column("n_random").cast(pa.int32()),
+                "seed": pa.array(np.full(n, seed, np.uint64)),
+                "recording": kept.column("recording"),
+                "base_step": kept.column("base_step"),
+            },
+            schema=SAMPLES_SCHEMA,
+        )
         write_samples(ctx.out / SAMPLES_FILE, samples)
         manifest = write_file_manifest(ctx.out, known=written)
 
@@ -268,10 +349,19 @@ class RenderStage(Stage[RenderConfig]):
         slots = read_parquet(sample_dir / SAMPLE_OBSTACLES, ["slot"]).column(0).to_numpy()
         k = config.obstacle_slots
         if len(slots) and slots.max() >= k:
-            raise InputError(str(sample_dir / SAMPLE_OBSTACLES), "slot", f"a sequence has {slots.max() + 1} obstacles but render.obstacle_slots is {k}",
-                             f"raise render.obstacle_slots to at least {slots.max() + 1}")
+            raise InputError(
+                str(sample_dir / SAMPLE_OBSTACLES),
+                "slot",
+                f"a sequence has {slots.max() + 1} obstacles but render.obstacle_slots is {k}",
+                f"raise render.obstacle_slots to at least {slots.max() + 1}",
+            )
         if not np.array_equal(candidates.column("candidate_id").to_numpy(), np.arange(len(candidates))):
-            raise InputError(str(sample_dir / SAMPLE_SEQUENCES), "candidate_id", "not 0 .. n-1 in order", "re-run stage sample")
+            raise InputError(
+                str(sample_dir / SAMPLE_SEQUENCES),
+                "candidate_id",
+                "not 0 .. n-1 in order",
+                "re-run stage sample",
+            )
         index = read_parquet(window_dir / WINDOW_INDEX, ["recording", "base_step"])
         window_id = pa.array(candidates.column("window_id").to_numpy())
         candidates = candidates.append_column("recording", index.column("recording").take(window_id))

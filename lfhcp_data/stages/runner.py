@@ -9,20 +9,20 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
-from ..config.pipeline import PipelineConfig
-from ..config.run_pipeline import RunPipeline
-from ..errors import DiskError, InputError, LfhcpError, StageError
-from ..store.artefact import StageState
-from ..store.code_identity import CodeIdentity, code_identity
-from ..store.hashing import fingerprint
-from ..store.lock import RunLock
-from ..store.manifest import CodeRecord, StageManifest
-from ..store.run import RunDir
-from ..version import __version__
-from .base import Stage, StageContext
-from .options import RunOptions
-from .registry import PIPELINE
-from .staleness import StaleReasons, stale_reasons
+from lfhcp_data.config.pipeline import PipelineConfig
+from lfhcp_data.config.run_pipeline import RunPipeline
+from lfhcp_data.errors import DiskError, InputError, LfhcpError, StageError
+from lfhcp_data.stages.base import Stage, StageContext
+from lfhcp_data.stages.options import RunOptions
+from lfhcp_data.stages.registry import PIPELINE
+from lfhcp_data.stages.staleness import StaleReasons, stale_reasons
+from lfhcp_data.store.artefact import StageState
+from lfhcp_data.store.code_identity import CodeIdentity, code_identity
+from lfhcp_data.store.hashing import fingerprint
+from lfhcp_data.store.lock import RunLock
+from lfhcp_data.store.manifest import CodeRecord, StageManifest
+from lfhcp_data.store.run import RunDir
+from lfhcp_data.version import __version__
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,9 @@ class StagePlan:
     reasons: StaleReasons | None
 
 
-def plan_stages(run: RunDir, pipeline: PipelineConfig, options: RunOptions, stages: Sequence[Stage] = PIPELINE) -> list[StagePlan]:
+def plan_stages(
+    run: RunDir, pipeline: PipelineConfig, options: RunOptions, stages: Sequence[Stage] = PIPELINE
+) -> list[StagePlan]:
     """Expected fingerprints of every stage of ``stages`` (in order; default the package's pipeline),
     computed from the code, the configuration and the inputs (nothing runs)."""
     expected: dict[str, str | None] = {}
@@ -61,7 +63,9 @@ def plan_stages(run: RunDir, pipeline: PipelineConfig, options: RunOptions, stag
     return plans
 
 
-def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: StagePlan, lock: RunLock) -> StageManifest:
+def _run_one(
+    run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: StagePlan, lock: RunLock
+) -> StageManifest:
     stage, console = plan.stage, options.console
     if plan.state is StageState.COMPLETE and plan.manifest is not None:
         console.print(f"[green]✓[/] {stage.name}: complete ({plan.manifest.fingerprint[:12]}), skipped")
@@ -70,20 +74,34 @@ def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: S
     for name in stage.upstream:
         manifest = run.manifest(name)
         if manifest is None:
-            raise StageError(f"{run.root}: stage {stage.name}: needs '{name}', which is not complete. Fix: run `lfhcp-data generate --run {run.root}`")
+            raise StageError(
+                f"{run.root}: stage {stage.name}: needs '{name}', which is not complete. Fix: run `lfhcp-data generate --run {run.root}`"
+            )
         run.check_plain(name)  # a stage reads only plain files of its run: no link out of it, no device
         upstream[name] = manifest
     if plan.fingerprint is None or plan.inputs is None:
-        raise StageError(f"{run.root}: stage {stage.name}: cannot be fingerprinted until its upstream is complete. Fix: run `lfhcp-data generate --run {run.root}`")
+        raise StageError(
+            f"{run.root}: stage {stage.name}: cannot be fingerprinted until its upstream is complete. Fix: run `lfhcp-data generate --run {run.root}`"
+        )
     for name, manifest in upstream.items():
         if manifest.fingerprint != plan.inputs.get(name):
-            raise StageError(f"{run.root}: stage {stage.name}: its upstream '{name}' is stale for the current configuration. Fix: run `lfhcp-data generate --run {run.root}`")
+            raise StageError(
+                f"{run.root}: stage {stage.name}: its upstream '{name}' is stale for the current configuration. Fix: run `lfhcp-data generate --run {run.root}`"
+            )
     verb = "resuming" if plan.state is StageState.PARTIAL else "running"
     console.print(f"[cyan]▶[/] {stage.name}: {verb} ({plan.fingerprint[:12]})")
     start = time.perf_counter()
     out = run.begin(stage.name, plan.fingerprint)
-    ctx = StageContext(run=run, out=out, config=stage.config(pipeline), upstream=upstream, options=options,
-                       inputs=plan.inputs, fingerprint=plan.fingerprint, previous=plan.manifest)
+    ctx = StageContext(
+        run=run,
+        out=out,
+        config=stage.config(pipeline),
+        upstream=upstream,
+        options=options,
+        inputs=plan.inputs,
+        fingerprint=plan.fingerprint,
+        previous=plan.manifest,
+    )
     try:
         # a failure is first checked against the folder: a run moved or deleted under the stage is
         # reported as that, not as the input file it made vanish
@@ -107,12 +125,19 @@ def _run_one(run: RunDir, pipeline: PipelineConfig, options: RunOptions, plan: S
     )
     lock.check()  # a URL run whose lease was lost must not commit: another writer may own the run
     run.commit(manifest)
-    console.print(f"[green]✓[/] {stage.name}: done in {manifest.wall_time_s:.1f} s " + " ".join(f"{k}={v}" for k, v in result.rows.items()))
+    console.print(
+        f"[green]✓[/] {stage.name}: done in {manifest.wall_time_s:.1f} s "
+        + " ".join(f"{k}={v}" for k, v in result.rows.items())
+    )
     return manifest
 
 
 def run_stages(
-    run: RunDir, pipeline: PipelineConfig, options: RunOptions, names: Sequence[str] | None = None, record: RunPipeline | None = None,
+    run: RunDir,
+    pipeline: PipelineConfig,
+    options: RunOptions,
+    names: Sequence[str] | None = None,
+    record: RunPipeline | None = None,
     stages: Sequence[Stage] = PIPELINE,
 ) -> list[StageManifest]:
     """Run the named stages (default: all) of ``stages`` in their order under the run lock.
@@ -137,7 +162,10 @@ def run_stages(
     manifests: list[StageManifest] = []
     current = "run"
     try:
-        with RunLock(run.root, wait_s=options.wait_s) as lock, options.pool:  # one executor for the run, opened by the first stage that asks
+        with (
+            RunLock(run.root, wait_s=options.wait_s) as lock,
+            options.pool,
+        ):  # one executor for the run, opened by the first stage that asks
             if record is not None:
                 run.record_pipeline(record)
             # Planned once: fingerprints follow from the configuration, and a stage changes only its own folder.
@@ -146,7 +174,9 @@ def run_stages(
                 try:
                     manifests.append(_run_one(run, pipeline, options, plans[current], lock))
                 except KeyboardInterrupt:
-                    options.console.print(f"[yellow]interrupted[/] in {current}; finished work is kept. Re-run the same command to resume.")
+                    options.console.print(
+                        f"[yellow]interrupted[/] in {current}; finished work is kept. Re-run the same command to resume."
+                    )
                     raise
     except OSError as exc:
         raise disk_error(exc, run, current) from None

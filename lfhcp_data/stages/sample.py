@@ -38,12 +38,12 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from ..config.sample import SampleConfig
-from ..dataset.format import CRITICAL, RANDOM
-from ..kernels.coverage.bins import PAPER_BINS
-from ..kernels.coverage.guided import BinSets, candidate_bins, greedy_choice
-from ..kernels.scene import scan_poses, scan_steps
-from ..kernels.trajectories import (
+from lfhcp_data.config.sample import SampleConfig
+from lfhcp_data.dataset.format import CRITICAL, RANDOM
+from lfhcp_data.kernels.coverage.bins import PAPER_BINS
+from lfhcp_data.kernels.coverage.guided import BinSets, candidate_bins, greedy_choice
+from lfhcp_data.kernels.scene import scan_poses, scan_steps
+from lfhcp_data.kernels.trajectories import (
     CriticalFailure,
     CriticalSample,
     TrajectoryParams,
@@ -56,32 +56,47 @@ from ..kernels.trajectories import (
     sample_rng,
     window_rng,
 )
-from ..layout import CRITICAL_POINTS, FILTER, FILTER_DRAWS, SAMPLE, SAMPLE_OBSTACLES, SAMPLE_OUTCOMES, SAMPLE_SEQUENCES, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
-from ..store.arrays import open_group, read
-from ..store.guard import BuildGuard
-from ..store.location import StorePath, list_files, make_dirs
-from ..store.tables import read_parquet, write_parquet, write_parquet_stream
-from .base import Stage, StageContext, StageResult
-from .motion_tables import MOTION_FIELDS, OBSTACLES_SCHEMA, OUTCOMES_SCHEMA, SEQUENCES_SCHEMA
-from .partitioned import Span, run_spans, spans
+from lfhcp_data.layout import (
+    CRITICAL_POINTS,
+    FILTER,
+    FILTER_DRAWS,
+    SAMPLE,
+    SAMPLE_OBSTACLES,
+    SAMPLE_OUTCOMES,
+    SAMPLE_SEQUENCES,
+    WINDOW,
+    WINDOW_ARRAYS,
+    WINDOW_INDEX,
+)
+from lfhcp_data.stages.base import Stage, StageContext, StageResult
+from lfhcp_data.stages.motion_tables import MOTION_FIELDS, OBSTACLES_SCHEMA, OUTCOMES_SCHEMA, SEQUENCES_SCHEMA
+from lfhcp_data.stages.partitioned import Span, run_spans, spans
+from lfhcp_data.store.arrays import open_group, read
+from lfhcp_data.store.guard import BuildGuard
+from lfhcp_data.store.location import StorePath, list_files, make_dirs
+from lfhcp_data.store.tables import read_parquet, write_parquet, write_parquet_stream
 
 if TYPE_CHECKING:
-    from ..executors import Executor
+    from lfhcp_data.executors import Executor
 
 ROW_GROUP_ROWS = 65_536  # rows per Parquet row group of the three tables
 SCAN_STEPS = scan_steps()  # the plan steps the coverage of a candidate is scored at, as the rendered scans
 SELECTION_FILE = "selection.parquet"  # scratch: the coverage-guided choice, window_id -> draws in pick order
 
-POOL_SCHEMA = pa.schema([
-    pa.field("window_id", pa.int64(), nullable=False),
-    pa.field("draw", pa.int32(), nullable=False),
-    pa.field("bins", pa.list_(pa.int32()), nullable=False),  # sorted joint bins of Table I's grid
-])
-SELECTION_SCHEMA = pa.schema([
-    pa.field("window_id", pa.int64(), nullable=False),
-    pa.field("sample_id", pa.int32(), nullable=False),
-    pa.field("draw", pa.int32(), nullable=False),
-])
+POOL_SCHEMA = pa.schema(
+    [
+        pa.field("window_id", pa.int64(), nullable=False),
+        pa.field("draw", pa.int32(), nullable=False),
+        pa.field("bins", pa.list_(pa.int32()), nullable=False),  # sorted joint bins of Table I's grid
+    ]
+)
+SELECTION_SCHEMA = pa.schema(
+    [
+        pa.field("window_id", pa.int64(), nullable=False),
+        pa.field("sample_id", pa.int32(), nullable=False),
+        pa.field("draw", pa.int32(), nullable=False),
+    ]
+)
 
 
 @dataclass(frozen=True)
@@ -138,26 +153,48 @@ def pool_task(task: Task) -> int:
 
 def _destination(task: Task) -> tuple[StorePath, BuildGuard]:
     if task.parts is None or task.guard is None:
-        raise ValueError("a sample task needs Task.parts and Task.guard: the folder its part files go to and its build")
+        raise ValueError(
+            "a sample task needs Task.parts and Task.guard: the folder its part files go to and its build"
+        )
     return task.parts, task.guard
 
 
-def _critical_draws(w: WindowInput, draws: list[int], cfg: SampleConfig, params: TrajectoryParams,
-                    times: np.ndarray) -> Iterator[tuple[int, np.random.Generator, CriticalSample | CriticalFailure]]:
+def _critical_draws(
+    w: WindowInput, draws: list[int], cfg: SampleConfig, params: TrajectoryParams, times: np.ndarray
+) -> Iterator[tuple[int, np.random.Generator, CriticalSample | CriticalFailure]]:
     """For each draw d of window ``w``: (d, its generator, its critical trajectories or why none).
 
     Each generator is left where the critical draw ended, so the random obstacles drawn from it next
     are the same whichever draws are asked for. Under ``public_batches`` the critical trajectories of
     all samples come from one batch draw of the window."""
     if cfg.validity == "public_batches":
-        batch = sample_critical_batches(window_rng(cfg.seed, w.window_id), w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw,
-                                        times, cfg.samples_per_window, params, w.plan_vel)
+        batch = sample_critical_batches(
+            window_rng(cfg.seed, w.window_id),
+            w.critical_xy,
+            w.t_crit_s,
+            w.plan_pos,
+            w.plan_yaw,
+            times,
+            cfg.samples_per_window,
+            params,
+            w.plan_vel,
+        )
         for d in draws:
-            yield d, sample_rng(cfg.seed, w.window_id, d), batch if isinstance(batch, CriticalFailure) else batch[d]
+            yield (
+                d,
+                sample_rng(cfg.seed, w.window_id, d),
+                batch if isinstance(batch, CriticalFailure) else batch[d],
+            )
         return
     for d in draws:
         rng = sample_rng(cfg.seed, w.window_id, d)
-        yield d, rng, sample_critical_obstacles(rng, w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw, times, params, w.plan_vel)
+        yield (
+            d,
+            rng,
+            sample_critical_obstacles(
+                rng, w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw, times, params, w.plan_vel
+            ),
+        )
 
 
 def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
@@ -176,14 +213,48 @@ def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
                 if isinstance(crit, CriticalFailure):
                     made, reason = [], crit.reason
                     break
-                parts = [_motion_rows(CRITICAL, w.critical_xy, w.t_crit_s, _polar(crit.speed, crit.heading), crit.acceleration, crit.jerk, cfg.radius)]
+                parts = [
+                    _motion_rows(
+                        CRITICAL,
+                        w.critical_xy,
+                        w.t_crit_s,
+                        _polar(crit.speed, crit.heading),
+                        crit.acceleration,
+                        crit.jerk,
+                        cfg.radius,
+                    )
+                ]
                 n_random = 0
                 if cfg.random_obstacles and cfg.random_count_max > 0:
-                    rand = sample_random_obstacles(rng, None, w.plan_pos, w.plan_yaw, times, params, existing=crit.positions, plan_vel=w.plan_vel)
+                    rand = sample_random_obstacles(
+                        rng,
+                        None,
+                        w.plan_pos,
+                        w.plan_yaw,
+                        times,
+                        params,
+                        existing=crit.positions,
+                        plan_vel=w.plan_vel,
+                    )
                     n_random = rand.count
                     zeros = np.zeros((n_random, 2))
-                    parts.append(_motion_rows(RANDOM, rand.positions[:, 0], times[:1].repeat(n_random), _polar(rand.speed, rand.heading), zeros, zeros, cfg.radius))
-                made.append(((w.window_id, sample_id, draw, "critical", len(w.critical_xy), n_random), np.concatenate(parts)))
+                    parts.append(
+                        _motion_rows(
+                            RANDOM,
+                            rand.positions[:, 0],
+                            times[:1].repeat(n_random),
+                            _polar(rand.speed, rand.heading),
+                            zeros,
+                            zeros,
+                            cfg.radius,
+                        )
+                    )
+                made.append(
+                    (
+                        (w.window_id, sample_id, draw, "critical", len(w.critical_xy), n_random),
+                        np.concatenate(parts),
+                    )
+                )
         elif w.accepted:
             reason = "no_critical_points"
         else:
@@ -231,19 +302,29 @@ def pool_windows(task: Task) -> pa.Table:
             continue
         positions = np.stack([c.positions[:, SCAN_STEPS] for _, c in valid])
         velocities = np.stack([c.velocities[:, SCAN_STEPS] for _, c in valid])
-        bin_sets.append(candidate_bins(scan_poses(w.plan_pos, w.plan_yaw, SCAN_STEPS), positions, velocities, cfg.radius, PAPER_BINS))
+        bin_sets.append(
+            candidate_bins(
+                scan_poses(w.plan_pos, w.plan_yaw, SCAN_STEPS), positions, velocities, cfg.radius, PAPER_BINS
+            )
+        )
         window_ids.append(np.full(len(valid), w.window_id, np.int64))
         draw_ids.append(np.array([d for d, _ in valid], np.int32))
     offsets, values = [np.zeros(1, np.int64)], []
     for sets in bin_sets:
         offsets.append(sets.offsets[1:] + offsets[-1][-1])
         values.append(sets.values)
-    bins = pa.ListArray.from_arrays(pa.array(np.concatenate(offsets).astype(np.int32)),
-                                    pa.array(np.concatenate(values) if values else np.zeros(0, np.int32), pa.int32()))
-    return pa.Table.from_arrays([
-        pa.array(np.concatenate(window_ids) if window_ids else np.zeros(0, np.int64)),
-        pa.array(np.concatenate(draw_ids) if draw_ids else np.zeros(0, np.int32)), bins,
-    ], schema=POOL_SCHEMA)
+    bins = pa.ListArray.from_arrays(
+        pa.array(np.concatenate(offsets).astype(np.int32)),
+        pa.array(np.concatenate(values) if values else np.zeros(0, np.int32), pa.int32()),
+    )
+    return pa.Table.from_arrays(
+        [
+            pa.array(np.concatenate(window_ids) if window_ids else np.zeros(0, np.int64)),
+            pa.array(np.concatenate(draw_ids) if draw_ids else np.zeros(0, np.int32)),
+            bins,
+        ],
+        schema=POOL_SCHEMA,
+    )
 
 
 def choose_draws(pool: pa.Table, samples_per_window: int) -> pa.Table:
@@ -272,13 +353,19 @@ def choose_draws(pool: pa.Table, samples_per_window: int) -> pa.Table:
     n = samples_per_window
     owner = np.repeat(np.arange(len(draw)), np.diff(offsets))
     curves = selection_curves(values, draw[owner], rank[owner], n, n_bins)
-    return pa.Table.from_pydict({
-        "window_id": np.repeat(ids, n), "sample_id": np.tile(np.arange(n, dtype=np.int32), len(ids)),
-        "draw": np.concatenate(chosen).astype(np.int32) if chosen else np.zeros(0, np.int32),
-    }, schema=SELECTION_SCHEMA.with_metadata({"curves": json.dumps(curves)}))
+    return pa.Table.from_pydict(
+        {
+            "window_id": np.repeat(ids, n),
+            "sample_id": np.tile(np.arange(n, dtype=np.int32), len(ids)),
+            "draw": np.concatenate(chosen).astype(np.int32) if chosen else np.zeros(0, np.int32),
+        },
+        schema=SELECTION_SCHEMA.with_metadata({"curves": json.dumps(curves)}),
+    )
 
 
-def selection_curves(values: np.ndarray, draw: np.ndarray, rank: np.ndarray, samples_per_window: int, n_bins: int) -> dict[str, list[list[float]]]:
+def selection_curves(
+    values: np.ndarray, draw: np.ndarray, rank: np.ndarray, samples_per_window: int, n_bins: int
+) -> dict[str, list[list[float]]]:
     """DCS (percent of Table I's joint bins) against S of the pooled candidates, before render.
 
     values (k,) int32: joint bins hit, each by one candidate of draw (k,) and rank (k,) in its window's
@@ -286,7 +373,10 @@ def selection_curves(values: np.ndarray, draw: np.ndarray, rank: np.ndarray, sam
     the first S picks of the choice. S runs over 1, 2, 5, 10, 20, 50 below S2, then S2."""
     counts = [s for s in (1, 2, 5, 10, 20, 50) if s < samples_per_window] + [samples_per_window]
     out = {}
-    for name, order in (("random", draw.astype(np.int64)), ("coverage", np.where(rank >= 0, rank, np.iinfo(np.int64).max))):
+    for name, order in (
+        ("random", draw.astype(np.int64)),
+        ("coverage", np.where(rank >= 0, rank, np.iinfo(np.int64).max)),
+    ):
         first = np.full(n_bins, np.iinfo(np.int64).max)
         np.minimum.at(first, values, order)
         out[name] = [[s, 100.0 * int((first < s).sum()) / n_bins] for s in counts]
@@ -301,29 +391,57 @@ def _polar(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
 def _motion_rows(kind: int, origin, t0, velocity, acceleration, jerk, radius: float) -> np.ndarray:
     """(k, 13) rows: candidate (filled later), slot (filled later), kind, then MOTION_FIELDS."""
     k = len(origin)
-    return np.column_stack([
-        np.zeros(k), np.zeros(k), np.full(k, kind), origin, t0, velocity, acceleration, jerk, np.full(k, radius),
-    ])
+    return np.column_stack(
+        [
+            np.zeros(k),
+            np.zeros(k),
+            np.full(k, kind),
+            origin,
+            t0,
+            velocity,
+            acceleration,
+            jerk,
+            np.full(k, radius),
+        ]
+    )
 
 
-def _tables(seqs: list[tuple], obstacles: list[np.ndarray], outcomes: list[tuple]) -> tuple[pa.Table, pa.Table, pa.Table]:
+def _tables(
+    seqs: list[tuple], obstacles: list[np.ndarray], outcomes: list[tuple]
+) -> tuple[pa.Table, pa.Table, pa.Table]:
     cols: list[tuple] = list(zip(*seqs)) if seqs else [()] * 6
-    sequences = pa.Table.from_pydict({
-        "candidate_id": np.arange(len(seqs), dtype=np.int64),
-        "window_id": np.asarray(cols[0], np.int64), "sample_id": np.asarray(cols[1], np.int32),
-        "draw": np.asarray(cols[2], np.int32), "kind": pa.array(cols[3], pa.string()),
-        "n_critical": np.asarray(cols[4], np.int16), "n_random": np.asarray(cols[5], np.int16),
-    }, schema=SEQUENCES_SCHEMA)
+    sequences = pa.Table.from_pydict(
+        {
+            "candidate_id": np.arange(len(seqs), dtype=np.int64),
+            "window_id": np.asarray(cols[0], np.int64),
+            "sample_id": np.asarray(cols[1], np.int32),
+            "draw": np.asarray(cols[2], np.int32),
+            "kind": pa.array(cols[3], pa.string()),
+            "n_critical": np.asarray(cols[4], np.int16),
+            "n_random": np.asarray(cols[5], np.int16),
+        },
+        schema=SEQUENCES_SCHEMA,
+    )
     rows = np.concatenate(obstacles) if obstacles else np.zeros((0, 3 + len(MOTION_FIELDS)))
-    obstacle_table = pa.Table.from_pydict({
-        "candidate_id": rows[:, 0].astype(np.int64), "slot": rows[:, 1].astype(np.int16), "kind": rows[:, 2].astype(np.int8),
-        **{name: rows[:, 3 + i] for i, name in enumerate(MOTION_FIELDS)},
-    }, schema=OBSTACLES_SCHEMA)
+    obstacle_table = pa.Table.from_pydict(
+        {
+            "candidate_id": rows[:, 0].astype(np.int64),
+            "slot": rows[:, 1].astype(np.int16),
+            "kind": rows[:, 2].astype(np.int8),
+            **{name: rows[:, 3 + i] for i, name in enumerate(MOTION_FIELDS)},
+        },
+        schema=OBSTACLES_SCHEMA,
+    )
     ocols: list[tuple] = list(zip(*outcomes)) if outcomes else [()] * 4
-    windows = pa.Table.from_pydict({
-        "window_id": np.asarray(ocols[0], np.int64), "critical_sequences": np.asarray(ocols[1], np.int32),
-        "open_space_sequences": np.asarray(ocols[2], np.int32), "reason": pa.array(ocols[3], pa.string()),
-    }, schema=OUTCOMES_SCHEMA)
+    windows = pa.Table.from_pydict(
+        {
+            "window_id": np.asarray(ocols[0], np.int64),
+            "critical_sequences": np.asarray(ocols[1], np.int32),
+            "open_space_sequences": np.asarray(ocols[2], np.int32),
+            "reason": pa.array(ocols[3], pa.string()),
+        },
+        schema=OUTCOMES_SCHEMA,
+    )
     return sequences, obstacle_table, windows
 
 
@@ -344,22 +462,51 @@ class SampleStage(Stage[SampleConfig]):
             windows = spans(len(inputs.evaluated), config.windows_per_task)
             listed = set(list_files(parts))  # one listing, not a request per task on a URL store
             with ctx.options.open_executor() as executor:
-                draws = self._choose(ctx, inputs, windows, listed, executor) if config.selection == "coverage" else {}
-                run_spans(executor, ctx.options.console, "sample", "windows", windows, lambda span: inputs.task(ctx, span, draws), sample_task,
-                          done=lambda span: _part_path(parts, span.index, 2).name in listed)
+                draws = (
+                    self._choose(ctx, inputs, windows, listed, executor)
+                    if config.selection == "coverage"
+                    else {}
+                )
+                run_spans(
+                    executor,
+                    ctx.options.console,
+                    "sample",
+                    "windows",
+                    windows,
+                    lambda span: inputs.task(ctx, span, draws),
+                    sample_task,
+                    done=lambda span: _part_path(parts, span.index, 2).name in listed,
+                )
             self._concatenate(parts, len(windows), final)
         # the scratch folder (and the choice in it) lasts until the stage commits, even past a kill after the tables
-        curves = json.loads(read_parquet(ctx.scratch / SELECTION_FILE).schema.metadata[b"curves"]) if config.selection == "coverage" else None
+        curves = (
+            json.loads(read_parquet(ctx.scratch / SELECTION_FILE).schema.metadata[b"curves"])
+            if config.selection == "coverage"
+            else None
+        )
         return self._summary(final, curves)
 
     @staticmethod
-    def _choose(ctx: StageContext[SampleConfig], inputs: SampleInputs, windows: list[Span], listed: set[str],
-                executor: Executor) -> dict[int, tuple[int, ...]]:
+    def _choose(
+        ctx: StageContext[SampleConfig],
+        inputs: SampleInputs,
+        windows: list[Span],
+        listed: set[str],
+        executor: Executor,
+    ) -> dict[int, tuple[int, ...]]:
         """The coverage-guided draws of every window: the pool pass (tasks), then the choice (here), both resumable."""
         parts, config = ctx.scratch, ctx.config
         if SELECTION_FILE not in listed:
-            run_spans(executor, ctx.options.console, "sample pools", "windows", windows, lambda span: inputs.task(ctx, span, {}), pool_task,
-                      done=lambda span: _pool_path(parts, span.index).name in listed)
+            run_spans(
+                executor,
+                ctx.options.console,
+                "sample pools",
+                "windows",
+                windows,
+                lambda span: inputs.task(ctx, span, {}),
+                pool_task,
+                done=lambda span: _pool_path(parts, span.index).name in listed,
+            )
             pools = [read_parquet(_pool_path(parts, span.index)) for span in windows]
             pool = pa.concat_tables(pools) if pools else POOL_SCHEMA.empty_table()
             ctx.guard.check()
@@ -367,7 +514,9 @@ class SampleStage(Stage[SampleConfig]):
         selection = read_parquet(parts / SELECTION_FILE)
         window_id, draw = selection.column("window_id").to_numpy(), selection.column("draw").to_numpy()
         s2 = config.samples_per_window
-        return {int(window_id[a]): tuple(int(d) for d in draw[a : a + s2]) for a in range(0, len(window_id), s2)}
+        return {
+            int(window_id[a]): tuple(int(d) for d in draw[a : a + s2]) for a in range(0, len(window_id), s2)
+        }
 
     @staticmethod
     def _concatenate(parts: StorePath, n_tasks: int, final: list[StorePath]) -> None:
@@ -380,9 +529,15 @@ class SampleStage(Stage[SampleConfig]):
         def stream(table: int) -> Iterator[pa.Table]:
             for t in range(n_tasks):
                 part = read_parquet(_part_path(parts, t, table))
-                yield part.set_column(0, "candidate_id", pc.add(part.column(0), int(offsets[t]))) if table < 2 else part
+                yield (
+                    part.set_column(0, "candidate_id", pc.add(part.column(0), int(offsets[t])))
+                    if table < 2
+                    else part
+                )
 
-        for table, (path, schema) in enumerate(zip(final, (SEQUENCES_SCHEMA, OBSTACLES_SCHEMA, OUTCOMES_SCHEMA))):
+        for table, (path, schema) in enumerate(
+            zip(final, (SEQUENCES_SCHEMA, OBSTACLES_SCHEMA, OUTCOMES_SCHEMA))
+        ):
             write_parquet_stream(stream(table), schema, path, ROW_GROUP_ROWS)
 
     @staticmethod
@@ -399,7 +554,9 @@ class SampleStage(Stage[SampleConfig]):
             counts[f"windows_dropped.{reason}"] = float(reasons.count(reason))
         with final[1].open("rb") as f:
             rows = {"sequences": sequences.num_rows, "obstacles": pq.read_metadata(f).num_rows}
-        return StageResult(rows=rows, counts=counts, extra={"selection_curves": curves} if curves is not None else {})
+        return StageResult(
+            rows=rows, counts=counts, extra={"selection_curves": curves} if curves is not None else {}
+        )
 
 
 @dataclass(frozen=True)
@@ -409,8 +566,12 @@ class SampleInputs:
 
     evaluated: np.ndarray
     accepted: frozenset[int]
-    plans: dict[str, np.ndarray]  # plan_pos, plan_vel (W, 233, 2), plan_yaw (W, 233), cmd (W, 233, 2), mean_speed (W,)
-    points: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # xy (P, 2), t_crit_s (P,), starts (W,), stops (W,)
+    plans: dict[
+        str, np.ndarray
+    ]  # plan_pos, plan_vel (W, 233, 2), plan_yaw (W, 233), cmd (W, 233, 2), mean_speed (W,)
+    points: tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray
+    ]  # xy (P, 2), t_crit_s (P,), starts (W,), stops (W,)
 
     @classmethod
     def read(cls, window_dir: StorePath, filt: StorePath) -> SampleInputs:
@@ -424,12 +585,18 @@ class SampleInputs:
         first = first.select(["window_id", "sample_min"]).rename_columns(["window_id", "sample"])
         # A window's critical points are those of its first accepted draw: with filter.draws_per_window > 1
         # each draw is a whole answer of its own, and merging their points would make another one.
-        points = read_parquet(filt / CRITICAL_POINTS).join(first, keys=["window_id", "sample"], join_type="inner")
+        points = read_parquet(filt / CRITICAL_POINTS).join(
+            first, keys=["window_id", "sample"], join_type="inner"
+        )
         points = points.sort_by([("window_id", "ascending"), ("rank", "ascending")])
         pid = points.column("window_id").to_numpy()
         every = np.arange(len(plans["plan_pos"]))
-        located = (np.stack([points.column("x").to_numpy(), points.column("y").to_numpy()], axis=1), points.column("t_crit_s").to_numpy(),
-                   np.searchsorted(pid, every, side="left"), np.searchsorted(pid, every, side="right"))
+        located = (
+            np.stack([points.column("x").to_numpy(), points.column("y").to_numpy()], axis=1),
+            points.column("t_crit_s").to_numpy(),
+            np.searchsorted(pid, every, side="left"),
+            np.searchsorted(pid, every, side="right"),
+        )
         return cls(evaluated, frozenset(first.column("window_id").to_pylist()), plans, located)
 
     def window(self, w: int) -> WindowInput:
@@ -437,15 +604,30 @@ class SampleInputs:
         xy, t_crit, starts, stops = self.points
         a, b = starts[w], stops[w]
         p = self.plans
-        return WindowInput(w, w in self.accepted, xy[a:b], t_crit[a:b], p["plan_pos"][w].astype(np.float64), p["plan_yaw"][w].astype(np.float64),
-                           p["cmd"][w].astype(np.float64), float(p["mean_speed"][w]), p["plan_vel"][w].astype(np.float64))
+        return WindowInput(
+            w,
+            w in self.accepted,
+            xy[a:b],
+            t_crit[a:b],
+            p["plan_pos"][w].astype(np.float64),
+            p["plan_yaw"][w].astype(np.float64),
+            p["cmd"][w].astype(np.float64),
+            float(p["mean_speed"][w]),
+            p["plan_vel"][w].astype(np.float64),
+        )
 
     def task(self, ctx: StageContext[SampleConfig], span: Span, draws: dict[int, tuple[int, ...]]) -> Task:
         """The task of the evaluated windows ``span`` covers; ``draws`` maps a window to its chosen draws
         (coverage-guided; empty: draws 0 ... S2-1)."""
         ids = self.evaluated[span.start : span.stop].tolist()
-        return Task(span.index, tuple(self.window(w) for w in ids), ctx.config, ctx.scratch, ctx.guard,
-                    tuple(draws.get(w) for w in ids) if draws else None)
+        return Task(
+            span.index,
+            tuple(self.window(w) for w in ids),
+            ctx.config,
+            ctx.scratch,
+            ctx.guard,
+            tuple(draws.get(w) for w in ids) if draws else None,
+        )
 
 
 def _part_path(parts: StorePath, task: int, table: int) -> StorePath:

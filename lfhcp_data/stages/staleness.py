@@ -12,8 +12,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..store.code_identity import CodeIdentity
-from ..store.manifest import StageManifest
+from lfhcp_data.store.code_identity import CodeIdentity
+from lfhcp_data.store.manifest import StageManifest
 
 
 @dataclass(frozen=True)
@@ -51,18 +51,31 @@ class StaleReasons:
         }
 
 
-def stale_reasons(built: StageManifest | None, code: CodeIdentity, config: Mapping[str, Any], inputs: Mapping[str, str] | None) -> StaleReasons:
+def stale_reasons(
+    built: StageManifest | None,
+    code: CodeIdentity,
+    config: Mapping[str, Any],
+    inputs: Mapping[str, str] | None,
+) -> StaleReasons:
     """Why ``built`` (None: a manifest this version cannot read) is not what ``code``, ``config`` and ``inputs`` ask for."""
     if built is None:
-        return StaleReasons(other=["built by an older lfhcp-data whose manifest format this version does not read"])
+        return StaleReasons(
+            other=["built by an older lfhcp-data whose manifest format this version does not read"]
+        )
     return StaleReasons(
         code=_code_changes(built.code.modules, built.code.packages, built.code.salt, code),
         config=config_changes(built.config, config),
-        inputs=sorted(k for k in set(built.inputs) | set(inputs or {}) if inputs is not None and built.inputs.get(k) != inputs.get(k)),
+        inputs=sorted(
+            k
+            for k in set(built.inputs) | set(inputs or {})
+            if inputs is not None and built.inputs.get(k) != inputs.get(k)
+        ),
     )
 
 
-def _code_changes(modules: Mapping[str, str], packages: Mapping[str, str], salt: str, code: CodeIdentity) -> list[str]:
+def _code_changes(
+    modules: Mapping[str, str], packages: Mapping[str, str], salt: str, code: CodeIdentity
+) -> list[str]:
     changes = []
     for name in sorted(set(modules) | set(code.modules)):
         if name not in code.modules:
@@ -73,7 +86,9 @@ def _code_changes(modules: Mapping[str, str], packages: Mapping[str, str], salt:
             changes.append(f"{name} changed")
     for dist in sorted(set(packages) | set(code.packages)):
         if packages.get(dist) != code.packages.get(dist):
-            changes.append(f"package {dist} {packages.get(dist, 'absent')} -> {code.packages.get(dist, 'absent')}")
+            changes.append(
+                f"package {dist} {packages.get(dist, 'absent')} -> {code.packages.get(dist, 'absent')}"
+            )
     if salt != code.salt:
         changes.append(f"salt {salt!r} -> {code.salt!r}")
     return changes

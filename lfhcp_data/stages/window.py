@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
-from ..config.window import WindowConfig
-from ..errors import InputError
-from ..kernels.bspline import KNOT_DT, ODOM_HZ, PLAN_STEPS, basis_matrices
-from ..kernels.windowing import ENCODER_STEPS, REFERENCE_OFFSETS, cut_windows, window_bases
-from ..layout import INGEST, ODOMETRY_TABLE, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
-from ..progress import progress_bar
-from ..store.arrays import create_array, open_new_group
-from ..store.atomic import staged_path
-from ..store.tables import read_parquet, write_parquet
-from .base import Stage, StageContext, StageResult
+from lfhcp_data.config.window import WindowConfig
+from lfhcp_data.errors import InputError
+from lfhcp_data.kernels.bspline import KNOT_DT, ODOM_HZ, PLAN_STEPS, basis_matrices
+from lfhcp_data.kernels.windowing import ENCODER_STEPS, REFERENCE_OFFSETS, cut_windows, window_bases
+from lfhcp_data.layout import INGEST, ODOMETRY_TABLE, WINDOW, WINDOW_ARRAYS, WINDOW_INDEX
+from lfhcp_data.progress import progress_bar
+from lfhcp_data.stages.base import Stage, StageContext, StageResult
+from lfhcp_data.store.arrays import create_array, open_new_group
+from lfhcp_data.store.atomic import staged_path
+from lfhcp_data.store.tables import read_parquet, write_parquet
 
 #: Per-window arrays: name -> (trailing shape, dtype). Axis 0 is the window.
 PLAN_ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
@@ -30,16 +30,52 @@ PLAN_ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
 }
 
 #: ``index.parquet``: one row per window.
-INDEX_SCHEMA = pa.schema([
-    pa.field("window_id", pa.int64(), nullable=False, metadata={"description": "row of the window in windows.zarr"}),
-    pa.field("recording", pa.int32(), nullable=False, metadata={"description": "index of the source recording"}),
-    pa.field("source", pa.string(), nullable=False, metadata={"description": "the source as given to ingest"}),
-    pa.field("base_step", pa.int64(), nullable=False, metadata={"unit": "step", "description": "odometry row of the base pose within its recording"}),
-    pa.field("base_time", pa.float64(), nullable=False, metadata={"unit": "s", "description": "recording time of the base pose"}),
-    pa.field("path_length", pa.float64(), nullable=False, metadata={"unit": "m", "description": "length of the 233-step plan"}),
-    pa.field("mean_speed", pa.float64(), nullable=False, metadata={"unit": "m/s", "description": "mean |velocity| over the plan"}),
-    pa.field("heading_change", pa.float64(), nullable=False, metadata={"unit": "rad", "description": "yaw at the plan's end relative to its start"}),
-])
+INDEX_SCHEMA = pa.schema(
+    [
+        pa.field(
+            "window_id",
+            pa.int64(),
+            nullable=False,
+            metadata={"description": "row of the window in windows.zarr"},
+        ),
+        pa.field(
+            "recording", pa.int32(), nullable=False, metadata={"description": "index of the source recording"}
+        ),
+        pa.field(
+            "source", pa.string(), nullable=False, metadata={"description": "the source as given to ingest"}
+        ),
+        pa.field(
+            "base_step",
+            pa.int64(),
+            nullable=False,
+            metadata={"unit": "step", "description": "odometry row of the base pose within its recording"},
+        ),
+        pa.field(
+            "base_time",
+            pa.float64(),
+            nullable=False,
+            metadata={"unit": "s", "description": "recording time of the base pose"},
+        ),
+        pa.field(
+            "path_length",
+            pa.float64(),
+            nullable=False,
+            metadata={"unit": "m", "description": "length of the 233-step plan"},
+        ),
+        pa.field(
+            "mean_speed",
+            pa.float64(),
+            nullable=False,
+            metadata={"unit": "m/s", "description": "mean |velocity| over the plan"},
+        ),
+        pa.field(
+            "heading_change",
+            pa.float64(),
+            nullable=False,
+            metadata={"unit": "rad", "description": "yaw at the plan's end relative to its start"},
+        ),
+    ]
+)
 
 
 class WindowStage(Stage[WindowConfig]):
@@ -63,19 +99,36 @@ class WindowStage(Stage[WindowConfig]):
         # Global rows of every window's base, recording by recording (windows never cross recordings).
         bounds = np.flatnonzero(np.diff(recording)) + 1
         starts, stops = np.r_[0, bounds], np.r_[bounds, len(recording)]
-        base_rows = np.concatenate([start + window_bases(stop - start, config.stride) for start, stop in zip(starts, stops)]) if len(recording) else np.zeros(0, np.int64)
+        base_rows = (
+            np.concatenate(
+                [start + window_bases(stop - start, config.stride) for start, stop in zip(starts, stops)]
+            )
+            if len(recording)
+            else np.zeros(0, np.int64)
+        )
         n = len(base_rows)
         if n == 0:
-            raise InputError(str(odom_path), "rows", "no recording is long enough for one window (249 steps)", "ingest a longer recording")
+            raise InputError(
+                str(odom_path),
+                "rows",
+                "no recording is long enough for one window (249 steps)",
+                "ingest a longer recording",
+            )
         rec_of = recording[base_rows]
         rec_start = starts[np.searchsorted(starts, base_rows, side="right") - 1]
 
         stats = {k: np.empty(n) for k in ("path_length", "mean_speed", "heading_change")}
         with staged_path(ctx.out / WINDOW_ARRAYS) as tmp:
-            group = open_new_group(tmp, attributes={
-                "reference_offsets": REFERENCE_OFFSETS.tolist(), "knot_dt": KNOT_DT, "odom_hz": ODOM_HZ,
-                "stride": config.stride, "frame": "robot frame of the base pose; plan starts at the origin",
-            })
+            group = open_new_group(
+                tmp,
+                attributes={
+                    "reference_offsets": REFERENCE_OFFSETS.tolist(),
+                    "knot_dt": KNOT_DT,
+                    "odom_hz": ODOM_HZ,
+                    "stride": config.stride,
+                    "frame": "robot frame of the base pose; plan starts at the origin",
+                },
+            )
             arrays = {
                 name: create_array(group, name, (n, *shape), dtype, config.chunk_windows, config.zstd_level)
                 for name, (shape, dtype) in PLAN_ARRAYS.items()
@@ -83,7 +136,9 @@ class WindowStage(Stage[WindowConfig]):
             basis = basis_matrices()
             basis_group = group.create_group("basis", attributes={"times_s": basis.times.tolist()})
             for name, matrix in (("position", basis.position), ("velocity", basis.velocity)):
-                create_array(basis_group, name, matrix.shape, "float64", matrix.shape[0], config.zstd_level)[:] = matrix
+                create_array(basis_group, name, matrix.shape, "float64", matrix.shape[0], config.zstd_level)[
+                    :
+                ] = matrix
 
             with progress_bar(ctx.options.console, "window", n, unit="windows") as bar:
                 for a in range(0, n, config.chunk_windows):
@@ -96,14 +151,16 @@ class WindowStage(Stage[WindowConfig]):
                         column[a:b] = getattr(batch, k)
                     bar.advance(b - a)
 
-        index = pa.Table.from_pydict({
-            "window_id": pa.array(np.arange(n), pa.int64()),
-            "recording": pa.array(rec_of.astype(np.int32)),
-            "source": pa.array([sources[r] for r in rec_of], pa.string()),
-            "base_step": pa.array(base_rows - rec_start, pa.int64()),
-            "base_time": pa.array(cols["t"][base_rows], pa.float64()),
-            **{k: pa.array(v, pa.float64()) for k, v in stats.items()},
-        }, schema=INDEX_SCHEMA)
+        index = pa.Table.from_pydict(
+            {
+                "window_id": pa.array(np.arange(n), pa.int64()),
+                "recording": pa.array(rec_of.astype(np.int32)),
+                "source": pa.array([sources[r] for r in rec_of], pa.string()),
+                "base_step": pa.array(base_rows - rec_start, pa.int64()),
+                "base_time": pa.array(cols["t"][base_rows], pa.float64()),
+                **{k: pa.array(v, pa.float64()) for k, v in stats.items()},
+            },
+            schema=INDEX_SCHEMA,
+        )
         write_parquet(index, ctx.out / WINDOW_INDEX)
         return StageResult(rows={"windows": n})
-

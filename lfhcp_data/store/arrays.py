@@ -9,8 +9,8 @@ import zarr
 from zarr.codecs import ZstdCodec
 from zarr.storage import FsspecStore, LocalStore
 
-from ..errors import InputError
-from .location import StorePath, is_remote
+from lfhcp_data.errors import InputError
+from lfhcp_data.store.location import StorePath, is_remote
 
 
 def zarr_store(path: StorePath, read_only: bool) -> Any:
@@ -22,7 +22,9 @@ def zarr_store(path: StorePath, read_only: bool) -> Any:
 
 def open_new_group(path: StorePath, attributes: dict | None = None) -> zarr.Group:
     """Create an empty Zarr v3 group at ``path`` (which must not exist yet)."""
-    return zarr.open_group(store=zarr_store(path, read_only=False), mode="w-", zarr_format=3, attributes=attributes or {})
+    return zarr.open_group(
+        store=zarr_store(path, read_only=False), mode="w-", zarr_format=3, attributes=attributes or {}
+    )
 
 
 def create_array(
@@ -57,7 +59,12 @@ def array(group: zarr.Group, name: str) -> zarr.Array:
     """The array ``name`` of ``group``; an InputError naming it when it is missing or is a group."""
     node = group.get(name)
     if not isinstance(node, zarr.Array):
-        raise InputError(f"{group.store_path}/{name}", "array", "missing, or a group rather than an array", "re-run the stage that writes it")
+        raise InputError(
+            f"{group.store_path}/{name}",
+            "array",
+            "missing, or a group rather than an array",
+            "re-run the stage that writes it",
+        )
     return node
 
 

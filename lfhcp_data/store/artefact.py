@@ -24,14 +24,14 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..errors import InputError
-from ..layout import BUILDING, COMPLETE, MANIFEST, MARKERS, SCRATCH, TMP_PREFIX
-from ..version import __version__
-from . import atomic
-from .code_identity import code_identity
-from .hashing import Hashed, fingerprint, hash_files
-from .location import StorePath, list_files, make_dirs, store_path
-from .manifest import CodeRecord, OutputFile, StageManifest
+from lfhcp_data.errors import InputError
+from lfhcp_data.layout import BUILDING, COMPLETE, MANIFEST, MARKERS, SCRATCH, TMP_PREFIX
+from lfhcp_data.store import atomic
+from lfhcp_data.store.code_identity import code_identity
+from lfhcp_data.store.hashing import Hashed, fingerprint, hash_files
+from lfhcp_data.store.location import StorePath, list_files, make_dirs, store_path
+from lfhcp_data.store.manifest import CodeRecord, OutputFile, StageManifest
+from lfhcp_data.version import __version__
 
 
 class StageState(StrEnum):
@@ -86,8 +86,18 @@ class ArtefactFolder:
         folder = self.path
         building = folder / BUILDING
         same = building.is_file() and building.read_text().strip() == fingerprint
-        if owned_only and not same and list_files(folder) and not (building.is_file() or (folder / COMPLETE).is_file()):
-            raise InputError(str(folder), "folder", "exists and holds files lfhcp-data did not write", "give an empty or new folder, or one an earlier run of this command wrote")
+        if (
+            owned_only
+            and not same
+            and list_files(folder)
+            and not (building.is_file() or (folder / COMPLETE).is_file())
+        ):
+            raise InputError(
+                str(folder),
+                "folder",
+                "exists and holds files lfhcp-data did not write",
+                "give an empty or new folder, or one an earlier run of this command wrote",
+            )
         if not same and folder.exists():
             atomic.remove(folder / COMPLETE)
             atomic.remove(folder)
@@ -113,8 +123,13 @@ class ArtefactFolder:
         worker that wrote it); one whose size still matches is not read again.
         """
         folder = self.path
-        sizes = {rel: size for rel, size in sorted(list_files(folder).items())
-                 if rel not in MARKERS and rel.split("/")[0] != SCRATCH and not any(part.startswith(TMP_PREFIX) for part in rel.split("/"))}
+        sizes = {
+            rel: size
+            for rel, size in sorted(list_files(folder).items())
+            if rel not in MARKERS
+            and rel.split("/")[0] != SCRATCH
+            and not any(part.startswith(TMP_PREFIX) for part in rel.split("/"))
+        }
         digests = hash_files(folder, sizes, known)
         return [OutputFile(path=rel, bytes=size, sha256=digests[rel]) for rel, size in sizes.items()]
 
@@ -136,8 +151,14 @@ class Built:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def build_artefact(path: StorePath | str, name: str, module: str, config: Mapping[str, Any], inputs: Mapping[str, str],
-                   build: Callable[[StorePath], Built]) -> tuple[StageManifest, bool]:
+def build_artefact(
+    path: StorePath | str,
+    name: str,
+    module: str,
+    config: Mapping[str, Any],
+    inputs: Mapping[str, str],
+    build: Callable[[StorePath], Built],
+) -> tuple[StageManifest, bool]:
     """Build the artefact ``name`` at ``path`` unless it is complete for this fingerprint.
 
     The fingerprint covers the code of ``module`` (and everything it imports), ``config`` (JSON) and
@@ -158,12 +179,23 @@ def build_artefact(path: StorePath | str, name: str, module: str, config: Mappin
     try:
         built = build(out)
     except BaseException:
-        folder.discard_if_empty(keep_folder=existed)  # a build refused before writing anything leaves nothing behind
+        folder.discard_if_empty(
+            keep_folder=existed
+        )  # a build refused before writing anything leaves nothing behind
         raise
     manifest = StageManifest(
-        stage=name, code=CodeRecord.of(code), fingerprint=expected, config=dict(config), inputs=dict(inputs),
-        outputs=folder.list_outputs(), rows=built.rows, counts=built.counts, extra=built.extra,
-        wall_time_s=time.perf_counter() - start, package_version=__version__, created_at=datetime.now(UTC),
+        stage=name,
+        code=CodeRecord.of(code),
+        fingerprint=expected,
+        config=dict(config),
+        inputs=dict(inputs),
+        outputs=folder.list_outputs(),
+        rows=built.rows,
+        counts=built.counts,
+        extra=built.extra,
+        wall_time_s=time.perf_counter() - start,
+        package_version=__version__,
+        created_at=datetime.now(UTC),
     )
     folder.commit(manifest)
     return manifest, True

@@ -22,8 +22,8 @@ from typing import overload
 
 from upath import UPath
 
-from ..layout import TMP_PREFIX
-from .location import OBJECT_STORES, StorePath, is_remote, list_files
+from lfhcp_data.layout import TMP_PREFIX
+from lfhcp_data.store.location import OBJECT_STORES, StorePath, is_remote, list_files
 
 
 @overload
@@ -65,7 +65,9 @@ def remove(path: StorePath) -> None:
         path.unlink()
 
 
-def write_bytes(path: StorePath, data: bytes, scratch: StorePath | None = None, within: StorePath | None = None) -> None:
+def write_bytes(
+    path: StorePath, data: bytes, scratch: StorePath | None = None, within: StorePath | None = None
+) -> None:
     """Atomically replace ``path`` with ``data`` (on disk: fsynced before the rename; parents created).
 
     ``scratch`` is the temporary the bytes go to before the rename (default ``tmp_sibling(path)``;

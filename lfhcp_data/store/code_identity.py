@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
-from .hashing import canonical_json
+from lfhcp_data.store.hashing import canonical_json
 
 PACKAGE = "lfhcp_data"
 #: The folder of the package whose sources are read (the installed copy that is running).
@@ -35,7 +35,9 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]
 #: Third-party distributions whose behaviour reaches a stage's output bytes: their version is part of
 #: the code identity of a stage that imports them. Others (typer, rich, pydantic, fsspec) only move
 #: or describe bytes. Zarr's codecs live in numcodecs, so a stage importing zarr also records it.
-BYTES_PACKAGES = frozenset({"numpy", "scipy", "torch", "zarr", "numcodecs", "pyarrow", "polars", "rosbags", "matplotlib"})
+BYTES_PACKAGES = frozenset(
+    {"numpy", "scipy", "torch", "zarr", "numcodecs", "pyarrow", "polars", "rosbags", "matplotlib"}
+)
 IMPLIED_PACKAGES = {"zarr": ("numcodecs",)}
 
 
@@ -54,7 +56,9 @@ def code_identity(module: str, salt: str = "") -> CodeIdentity:
     """The identity of ``module`` (an ``lfhcp_data`` module name) and everything it reaches."""
     modules, imported = reachable(module)
     digests = {name: _source_digest(name) for name in modules}
-    packages = {dist: version for dist in sorted(_distributions(imported)) if (version := _version(dist)) is not None}
+    packages = {
+        dist: version for dist in sorted(_distributions(imported)) if (version := _version(dist)) is not None
+    }
     payload = {"modules": digests, "packages": packages, "salt": salt}
     return CodeIdentity(hashlib.sha256(canonical_json(payload).encode()).hexdigest(), digests, packages, salt)
 
@@ -64,7 +68,9 @@ def reachable(module: str) -> tuple[tuple[str, ...], frozenset[str]]:
     """Every ``lfhcp_data`` module ``module`` reaches (sorted, itself included) and the top-level
     names of the third-party modules they import."""
     if _source_file(module) is None:
-        raise ValueError(f"{module} is neither a module of {PACKAGE} at {PACKAGE_DIR} nor an imported module with a source file")
+        raise ValueError(
+            f"{module} is neither a module of {PACKAGE} at {PACKAGE_DIR} nor an imported module with a source file"
+        )
     seen: set[str] = set()
     external: set[str] = set()
     todo = [module]
@@ -144,7 +150,11 @@ def normalised_tree(source: bytes | str, filename: str = "<source>") -> str:
 
 
 def _is_string_statement(statement: ast.AST) -> bool:
-    return isinstance(statement, ast.Expr) and isinstance(statement.value, ast.Constant) and isinstance(statement.value.value, str)
+    return (
+        isinstance(statement, ast.Expr)
+        and isinstance(statement.value, ast.Constant)
+        and isinstance(statement.value.value, str)
+    )
 
 
 @cache
@@ -196,7 +206,8 @@ def _import_nodes(tree: ast.Module) -> Iterator[ast.Import | ast.ImportFrom]:
 
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
-        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
 
 
 def _distributions(imported: frozenset[str]) -> set[str]:

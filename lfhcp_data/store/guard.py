@@ -6,11 +6,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, TypeVar
 
-from ..errors import StageError
-from ..layout import BUILDING
+from lfhcp_data.errors import StageError
+from lfhcp_data.layout import BUILDING
 
 if TYPE_CHECKING:
-    from .location import StorePath
+    from lfhcp_data.store.location import StorePath
 
 
 T = TypeVar("T")
@@ -39,11 +39,15 @@ class BuildGuard:
         except (FileNotFoundError, NotADirectoryError):
             current = None
         if current is None:
-            raise StaleWriteError(f"{self.folder}: folder: gone while a task wrote into it (the run was moved or deleted); its output was discarded. "
-                                  "Fix: keep a run folder in place while a command works on it, then run the same command on it where it is now")
+            raise StaleWriteError(
+                f"{self.folder}: folder: gone while a task wrote into it (the run was moved or deleted); its output was discarded. "
+                "Fix: keep a run folder in place while a command works on it, then run the same command on it where it is now"
+            )
         if current != self.fingerprint:
-            raise StaleWriteError(f"{self.folder}: build: a task started for fingerprint {self.fingerprint[:12]} found the folder being built for "
-                                  f"{current[:12]} by a newer command; its output was discarded. Fix: nothing, unless this is the newer command: then run it again")
+            raise StaleWriteError(
+                f"{self.folder}: build: a task started for fingerprint {self.fingerprint[:12]} found the folder being built for "
+                f"{current[:12]} by a newer command; its output was discarded. Fix: nothing, unless this is the newer command: then run it again"
+            )
 
     def run(self, work: Callable[[], T]) -> T:
         """``work()``; when it fails, :meth:`check` first, so that a run moved or deleted under a task is

@@ -39,15 +39,23 @@ def sha256_file(path: Path | Any, progress: Callable[[int], None] | None = None)
     return sha256_stream(lambda: path.open("rb"), progress)
 
 
-def hash_files(folder: Path | Any, sizes: Mapping[str, int], known: Mapping[str, Hashed] | None = None,
-               progress: Callable[[int], None] | None = None) -> dict[str, str]:
+def hash_files(
+    folder: Path | Any,
+    sizes: Mapping[str, int],
+    known: Mapping[str, Hashed] | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, str]:
     """Hex sha256 of every file of ``sizes`` (POSIX path relative to ``folder`` -> size), on HASH_THREADS threads.
 
     A file of ``known`` (a row its writer hashed) whose recorded size is the listed one is not read
     again: its recorded sha256 is trusted.
     """
     known = known or {}
-    digests = {rel: hashed.sha256 for rel, size in sizes.items() if (hashed := known.get(rel)) is not None and hashed.bytes == size}
+    digests = {
+        rel: hashed.sha256
+        for rel, size in sizes.items()
+        if (hashed := known.get(rel)) is not None and hashed.bytes == size
+    }
     unread = [rel for rel in sizes if rel not in digests]
     with ThreadPoolExecutor(HASH_THREADS) as pool:
         digests.update(zip(unread, pool.map(lambda rel: sha256_file(folder / rel, progress), unread)))

@@ -22,7 +22,7 @@ import fsspec.config
 from typing_extensions import TypeIs
 from upath import UPath
 
-from ..errors import InputError
+from lfhcp_data.errors import InputError
 
 StorePath: TypeAlias = Path | UPath
 #: Filesystems on which a single write of a whole object is atomic (readers see all of it or none).
@@ -31,7 +31,9 @@ OBJECT_STORES = frozenset({"s3", "s3a", "gs", "gcs", "az", "abfs", "abfss", "mem
 LOCAL_PROTOCOLS = frozenset({"", "file", "local"})
 
 
-def store_path(where: str | os.PathLike[str] | StorePath, storage_options: Mapping[str, Any] | None = None) -> StorePath:
+def store_path(
+    where: str | os.PathLike[str] | StorePath, storage_options: Mapping[str, Any] | None = None
+) -> StorePath:
     """A local path or fsspec URL as a StorePath: ``Path`` on disk, ``UPath`` elsewhere.
 
     ``file://`` and ``local://`` URLs, given as text or as a ``UPath``, are local folders.
@@ -51,7 +53,12 @@ def store_path(where: str | os.PathLike[str] | StorePath, storage_options: Mappi
     try:
         path = UPath(text)
     except (ValueError, ImportError) as exc:
-        raise InputError(text, "url", f"no fsspec filesystem for it ({exc})", "give a folder, or a URL whose fsspec package is installed (s3://: pip install 'lfhcp-data[s3]')") from None
+        raise InputError(
+            text,
+            "url",
+            f"no fsspec filesystem for it ({exc})",
+            "give a folder, or a URL whose fsspec package is installed (s3://: pip install 'lfhcp-data[s3]')",
+        ) from None
     return Path(path.path) if path.protocol in LOCAL_PROTOCOLS else path
 
 
@@ -101,12 +108,24 @@ def list_files(folder: StorePath) -> dict[str, int]:
                 if stat.S_ISREG(info.st_mode):
                     found[path.relative_to(folder).as_posix()] = info.st_size
                 elif not stat.S_ISDIR(info.st_mode):
-                    kind = "a symbolic link" if stat.S_ISLNK(info.st_mode) else "a special file (device, pipe or socket)"
-                    raise InputError(str(path), "file", f"is {kind}; a run store and a dataset hold plain files only",
-                                     "replace it by the file it stands for, or remove it")
+                    kind = (
+                        "a symbolic link"
+                        if stat.S_ISLNK(info.st_mode)
+                        else "a special file (device, pipe or socket)"
+                    )
+                    raise InputError(
+                        str(path),
+                        "file",
+                        f"is {kind}; a run store and a dataset hold plain files only",
+                        "replace it by the file it stands for, or remove it",
+                    )
         return found
     root = folder.path.rstrip("/")
     if not folder.fs.exists(root):
         return {}
     found_remote = folder.fs.find(root, detail=True)
-    return {name[len(root) + 1:]: int(info["size"]) for name, info in found_remote.items() if info["type"] == "file" and name.startswith(root + "/")}
+    return {
+        name[len(root) + 1 :]: int(info["size"])
+        for name, info in found_remote.items()
+        if info["type"] == "file" and name.startswith(root + "/")
+    }

@@ -28,9 +28,9 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from ..errors import StageError
-from ..layout import LOCK, RUN_PIPELINE
-from .location import StorePath, is_remote, store_path
+from lfhcp_data.errors import StageError
+from lfhcp_data.layout import LOCK, RUN_PIPELINE
+from lfhcp_data.store.location import StorePath, is_remote, store_path
 
 LEASE_S = 60.0  # how long a URL run's lease lasts without renewal (a killed writer blocks at most this long)
 
@@ -44,7 +44,9 @@ class RunLock:
         self.wait_s, self.lease_s = wait_s, lease_s
         self._fd: int | None = None
         self._lease: _Lease | None = None
-        self._created = False  # whether entering created the run folder (then an empty one is removed on exit)
+        self._created = (
+            False  # whether entering created the run folder (then an empty one is removed on exit)
+        )
 
     def __enter__(self) -> RunLock:
         self._created = not self.run_dir.exists()
@@ -59,10 +61,14 @@ class RunLock:
     def check(self) -> None:
         """Raise if this process no longer holds the run (a URL lease that could not be renewed)."""
         if self._lease is not None and self._lease.lost is not None:
-            raise StageError(f"{self.run_dir}: lock: this process lost its lease on the run ({self._lease.lost}), so another writer may own it now. "
-                             "Fix: check which process writes the run (lfhcp-data status), then run the command again")
+            raise StageError(
+                f"{self.run_dir}: lock: this process lost its lease on the run ({self._lease.lost}), so another writer may own it now. "
+                "Fix: check which process writes the run (lfhcp-data status), then run the command again"
+            )
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         if self._lease is not None:
             self._lease.release()
             self._lease = None
@@ -70,7 +76,9 @@ class RunLock:
         if self._fd is not None and not is_remote(run_dir):
             os.ftruncate(self._fd, 0)
             if self._created and {p.name for p in run_dir.iterdir()} <= {LOCK, RUN_PIPELINE}:
-                shutil.rmtree(run_dir)  # a run this command created and wrote nothing into: leave no .lock-only folder
+                shutil.rmtree(
+                    run_dir
+                )  # a run this command created and wrote nothing into: leave no .lock-only folder
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
@@ -82,9 +90,13 @@ def _flock(path: Path, wait_s: float, label: str) -> int:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     except IsADirectoryError:
-        raise StageError(f"{path}: lock: is a directory, not the run's lock file. Fix: remove it (rmdir {path}); lfhcp-data creates the file itself") from None
+        raise StageError(
+            f"{path}: lock: is a directory, not the run's lock file. Fix: remove it (rmdir {path}); lfhcp-data creates the file itself"
+        ) from None
     except OSError as exc:
-        raise StageError(f"{path}: lock: cannot be opened ({exc.strerror}). Fix: make {path.parent} writable, or use another --run") from None
+        raise StageError(
+            f"{path}: lock: cannot be opened ({exc.strerror}). Fix: make {path.parent} writable, or use another --run"
+        ) from None
     deadline = time.monotonic() + wait_s
     while True:
         try:
@@ -127,13 +139,28 @@ class _Lease:
                 break
             current = _read(self.fs, self.key)
             holder = _parse(current[0]) if current else None
-            if current is not None and holder is not None and holder.get("expires_at", 0) < time.time() and _replace(self.fs, self.key, current, data):
+            if (
+                current is not None
+                and holder is not None
+                and holder.get("expires_at", 0) < time.time()
+                and _replace(self.fs, self.key, current, data)
+            ):
                 break  # took over a lease its writer (killed) let expire
             if time.monotonic() >= deadline:
-                who = f"host {holder.get('host')} process {holder.get('pid')}" if holder else "an unreadable lease"
-                until = f", lease valid until {time.strftime('%H:%M:%S', time.localtime(holder['expires_at']))}" if holder and "expires_at" in holder else ""
-                raise StageError(f"{label}: lock: run is in use by {who}{until}. Fix: wait for it to finish (or pass --wait SECONDS; a killed "
-                                 f"writer's lease expires within {self.lease_s:.0f} s), or use another --run")
+                who = (
+                    f"host {holder.get('host')} process {holder.get('pid')}"
+                    if holder
+                    else "an unreadable lease"
+                )
+                until = (
+                    f", lease valid until {time.strftime('%H:%M:%S', time.localtime(holder['expires_at']))}"
+                    if holder and "expires_at" in holder
+                    else ""
+                )
+                raise StageError(
+                    f"{label}: lock: run is in use by {who}{until}. Fix: wait for it to finish (or pass --wait SECONDS; a killed "
+                    f"writer's lease expires within {self.lease_s:.0f} s), or use another --run"
+                )
             time.sleep(min(1.0, max(0.05, self.lease_s / 10)))
         self._written = data
         self._thread = threading.Thread(target=self._renew, name="lfhcp-lease", daemon=True)
@@ -143,7 +170,11 @@ class _Lease:
         while not self._stop.wait(self.lease_s / 3):
             data = self._payload()
             current = _read(self.fs, self.key)
-            if current is None or current[0] != self._written or not _replace(self.fs, self.key, current, data):
+            if (
+                current is None
+                or current[0] != self._written
+                or not _replace(self.fs, self.key, current, data)
+            ):
                 self.lost = "the lease object changed or vanished"
                 return
             self._written = data

@@ -7,7 +7,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from .code_identity import CodeIdentity
+from lfhcp_data.store.code_identity import CodeIdentity
 
 MANIFEST_FORMAT = "lfhcp-stage-manifest/2"
 
@@ -17,9 +17,15 @@ class CodeRecord(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    sha256: str = Field(pattern=r"^[0-9a-f]{64}$", description="sha256 over modules, packages and salt: the code's identity.")
-    modules: dict[str, str] = Field(description="Every lfhcp_data module the stage reaches through imports -> sha256 of its source.")
-    packages: dict[str, str] = Field(description="Third-party distributions whose output reaches the bytes -> version.")
+    sha256: str = Field(
+        pattern=r"^[0-9a-f]{64}$", description="sha256 over modules, packages and salt: the code's identity."
+    )
+    modules: dict[str, str] = Field(
+        description="Every lfhcp_data module the stage reaches through imports -> sha256 of its source."
+    )
+    packages: dict[str, str] = Field(
+        description="Third-party distributions whose output reaches the bytes -> version."
+    )
     salt: str = Field("", description="Optional hand-set extra, never the only guard.")
 
     @classmethod

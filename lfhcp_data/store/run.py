@@ -22,20 +22,22 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..config.run_pipeline import RunPipeline
-from ..errors import InputError
-from ..layout import MARKERS, RUN_PIPELINE
-from . import atomic
-from .artefact import ArtefactFolder, StageState
-from .hashing import Hashed
-from .location import StorePath, is_remote, list_files, make_dirs, store_path
-from .manifest import OutputFile, StageManifest
+from lfhcp_data.config.run_pipeline import RunPipeline
+from lfhcp_data.errors import InputError
+from lfhcp_data.layout import MARKERS, RUN_PIPELINE
+from lfhcp_data.store import atomic
+from lfhcp_data.store.artefact import ArtefactFolder, StageState
+from lfhcp_data.store.hashing import Hashed
+from lfhcp_data.store.location import StorePath, is_remote, list_files, make_dirs, store_path
+from lfhcp_data.store.manifest import OutputFile, StageManifest
 
 
 class RunDir:
     """The artefact store of one run, rooted at ``root`` (a folder or URL; ``storage_options`` go to fsspec)."""
 
-    def __init__(self, root: str | PathLike[str] | StorePath, storage_options: Mapping[str, Any] | None = None):
+    def __init__(
+        self, root: str | PathLike[str] | StorePath, storage_options: Mapping[str, Any] | None = None
+    ):
         root = store_path(root, storage_options)
         # Absolute on disk: the paths a stage derives from it go into tasks that run on other machines.
         self.root = root if is_remote(root) else root.absolute()
@@ -46,7 +48,9 @@ class RunDir:
             if not self.root.is_dir():
                 return False
             return (self.root / RUN_PIPELINE).exists() or any(
-                child.is_dir() and any((child / marker).exists() for marker in MARKERS) for child in self.root.iterdir())
+                child.is_dir() and any((child / marker).exists() for marker in MARKERS)
+                for child in self.root.iterdir()
+            )
         except OSError:
             return False
 
@@ -61,8 +65,12 @@ class RunDir:
             return RunPipeline.model_validate_json(text)
         except ValidationError as exc:
             err = exc.errors()[0]
-            raise InputError(str(path), ".".join(str(p) for p in err["loc"]) or "json", err["msg"],
-                             "delete it; the next generate writes it again from its --pipeline and --set") from None
+            raise InputError(
+                str(path),
+                ".".join(str(p) for p in err["loc"]) or "json",
+                err["msg"],
+                "delete it; the next generate writes it again from its --pipeline and --set",
+            ) from None
 
     def record_pipeline(self, record: RunPipeline) -> None:
         """Write ``pipeline.json`` (atomically), unless it already holds exactly this record."""

@@ -58,13 +58,18 @@ def random_problems(
 
     anchor = torch.randint(1, N_CONTROL - 1, (batch, n_obstacles), generator=gen)
     kind = torch.rand(batch, n_obstacles, generator=gen)
-    distance = torch.where(kind < 0.6, uniform(0.0, 1.1, batch, n_obstacles), uniform(2.5, 6.0, batch, n_obstacles))
+    distance = torch.where(
+        kind < 0.6, uniform(0.0, 1.1, batch, n_obstacles), uniform(2.5, 6.0, batch, n_obstacles)
+    )
     angle = uniform(-math.pi, math.pi, batch, n_obstacles)
     offset = distance[..., None] * torch.stack((torch.cos(angle), torch.sin(angle)), dim=-1)
     centres = torch.gather(reference, 1, anchor[..., None].expand(-1, -1, 2)) + offset
     # Overlapping: the obstacle sits within 0.6 m of the previous one (0.85 of the draws after the first).
     overlap = (kind >= 0.85) & (torch.arange(n_obstacles)[None] > 0)
-    near_previous = torch.roll(centres, 1, dims=1) + 0.6 * torch.rand(batch, n_obstacles, 1, generator=gen) * offset.sign()
+    near_previous = (
+        torch.roll(centres, 1, dims=1)
+        + 0.6 * torch.rand(batch, n_obstacles, 1, generator=gen) * offset.sign()
+    )
     centres = torch.where(overlap[..., None], near_previous, centres)
     radii = uniform(0.4, 0.6, batch, n_obstacles)
 
@@ -77,7 +82,9 @@ def random_problems(
     elif presence == "soft":
         width = uniform(1.0, 8.0, batch, n_obstacles, 1)
         logits = -(((index[None, None] - critical[..., None]) / width) ** 2)
-        gumbel = -torch.log(-torch.log(torch.rand(batch, n_obstacles, N_CONTROL, generator=gen).clamp(1e-12, 1.0)))
+        gumbel = -torch.log(
+            -torch.log(torch.rand(batch, n_obstacles, N_CONTROL, generator=gen).clamp(1e-12, 1.0))
+        )
         tau = uniform(0.3, 3.0, batch, n_obstacles, 1)
         k = torch.softmax((logits * 4.0 + gumbel) / tau, dim=-1)
         mask = k / k.amax(dim=-1, keepdim=True)
@@ -89,6 +96,8 @@ def random_problems(
         direction = uniform(-math.pi, math.pi, batch, n_obstacles)
         velocity = obstacle_speed * torch.stack((torch.cos(direction), torch.sin(direction)), dim=-1)
         t_crit = times[critical]
-        centres = centres[:, :, None] + velocity[:, :, None] * (times[None, None, :, None] - t_crit[..., None, None])
+        centres = centres[:, :, None] + velocity[:, :, None] * (
+            times[None, None, :, None] - t_crit[..., None, None]
+        )
 
     return DecoderProblem(*(t.to(dtype=dtype, device=device) for t in (reference, centres, radii, mask)))

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ..dataset.format import (
+from lfhcp_data.dataset.format import (
     BEAMS,
     CRITICAL,
     DEFAULT_K_SLOTS,
@@ -26,10 +26,16 @@ from ..dataset.format import (
     STEPS,
     Layout,
 )
-from ..dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
-from ..kernels.frames import to_robot_frame
-from ..kernels.raycast import render_scans_mm
-from ..layout import DATASET_ZARR, SAMPLES_FILE
+from lfhcp_data.dataset.writer import (
+    create_dataset,
+    missing_shards,
+    write_file_manifest,
+    write_samples,
+    write_shard,
+)
+from lfhcp_data.kernels.frames import to_robot_frame
+from lfhcp_data.kernels.raycast import render_scans_mm
+from lfhcp_data.layout import DATASET_ZARR, SAMPLES_FILE
 
 SCAN_DT = 0.1  # s between scans
 PLAN_END_S = 4.64  # plan step 232 at 50 Hz: where the goal points
@@ -76,13 +82,23 @@ def synthetic_samples(spec: SyntheticSpec) -> pa.Table:
     w, j = s // spec.samples_per_window, s % spec.samples_per_window
     rec, base = spec.window_origin(w)
     counts = [_counts(spec, int(a), int(b))[1:] for a, b in zip(w, j)]
-    return pa.Table.from_pydict({
-        "sequence_id": s, "window_id": w, "sample_id": j,
-        "kind": ["open_space" if spec.is_open_space(int(a)) else "critical" for a in w],
-        "n_critical": [c[0] for c in counts], "n_random": [c[1] for c in counts],
-        "seed": [int(np.random.SeedSequence([spec.seed, int(a), int(b)]).generate_state(1, np.uint64)[0]) for a, b in zip(w, j)],
-        "recording": rec, "base_step": base,
-    }, schema=SAMPLES_SCHEMA)
+    return pa.Table.from_pydict(
+        {
+            "sequence_id": s,
+            "window_id": w,
+            "sample_id": j,
+            "kind": ["open_space" if spec.is_open_space(int(a)) else "critical" for a in w],
+            "n_critical": [c[0] for c in counts],
+            "n_random": [c[1] for c in counts],
+            "seed": [
+                int(np.random.SeedSequence([spec.seed, int(a), int(b)]).generate_state(1, np.uint64)[0])
+                for a, b in zip(w, j)
+            ],
+            "recording": rec,
+            "base_step": base,
+        },
+        schema=SAMPLES_SCHEMA,
+    )
 
 
 def synthetic_arrays(spec: SyntheticSpec, start: int, stop: int) -> dict[str, np.ndarray]:
@@ -90,10 +106,13 @@ def synthetic_arrays(spec: SyntheticSpec, start: int, stop: int) -> dict[str, np
     m, k = stop - start, spec.k_slots
     out: dict[str, np.ndarray] = {
         "scans": np.full((m, STEPS, BEAMS), MAX_RANGE_MM, np.uint16),
-        "pose": np.empty((m, STEPS, 3), np.float32), "cmd": np.empty((m, STEPS, 2), np.float32),
+        "pose": np.empty((m, STEPS, 3), np.float32),
+        "cmd": np.empty((m, STEPS, 2), np.float32),
         "goal": np.empty((m, STEPS, 2), np.float32),
-        "obstacles": np.full((m, k, STEPS, 2), np.nan, np.float32), "obstacle_velocity": np.full((m, k, STEPS, 2), np.nan, np.float32),
-        "obstacle_kind": np.full((m, k), EMPTY, np.int8), "obstacle_radius": np.full((m, k), np.nan, np.float32),
+        "obstacles": np.full((m, k, STEPS, 2), np.nan, np.float32),
+        "obstacle_velocity": np.full((m, k, STEPS, 2), np.nan, np.float32),
+        "obstacle_kind": np.full((m, k), EMPTY, np.int8),
+        "obstacle_radius": np.full((m, k), np.nan, np.float32),
     }
     t = np.arange(STEPS) * SCAN_DT
     for i, s in enumerate(range(start, stop)):
@@ -104,7 +123,9 @@ def synthetic_arrays(spec: SyntheticSpec, start: int, stop: int) -> dict[str, np
         end = _arc(v, omega, np.array([PLAN_END_S]))[0]
         to_end = _to_robot(end[None, None, :2] - pose[None, :, :2], pose[:, 2])[0]
         out["pose"][i] = pose
-        out["cmd"][i] = np.stack([np.full(STEPS, v), np.full(STEPS, omega)], 1) + robot.normal(0, 0.01, (STEPS, 2))
+        out["cmd"][i] = np.stack([np.full(STEPS, v), np.full(STEPS, omega)], 1) + robot.normal(
+            0, 0.01, (STEPS, 2)
+        )
         out["goal"][i] = to_end / np.linalg.norm(to_end, axis=1, keepdims=True)
 
         rng, n_crit, n_rand = _counts(spec, w, j)
@@ -121,7 +142,9 @@ def synthetic_arrays(spec: SyntheticSpec, start: int, stop: int) -> dict[str, np
         out["obstacle_velocity"][i, :n] = np.broadcast_to(vel[:, None], (n, STEPS, 2))
         out["obstacle_kind"][i, :n] = np.where(np.arange(n) < n_crit, CRITICAL, RANDOM)
         out["obstacle_radius"][i, :n] = radius
-        out["scans"][i] = render_scans_mm(pose, track.transpose(1, 0, 2), radius, n_beams=BEAMS, max_range=MAX_RANGE_MM / 1000)
+        out["scans"][i] = render_scans_mm(
+            pose, track.transpose(1, 0, 2), radius, n_beams=BEAMS, max_range=MAX_RANGE_MM / 1000
+        )
     return out
 
 
@@ -138,7 +161,9 @@ def _to_robot(vectors: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return np.stack(to_robot_frame(vectors[..., 0], vectors[..., 1], yaw), -1)
 
 
-def write_synthetic(folder: Path | str, spec: SyntheticSpec, rows_per_chunk: int = 32, rows_per_shard: int = 2048) -> Layout:
+def write_synthetic(
+    folder: Path | str, spec: SyntheticSpec, rows_per_chunk: int = 32, rows_per_shard: int = 2048
+) -> Layout:
     """Write a render-stage folder (dataset.zarr, samples.parquet, manifest.parquet) for ``spec``."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -12,8 +12,8 @@ from typing import Any
 
 from rich.console import Console
 
-from .data import ViewerData
-from .server import Viewer
+from lfhcp_data.view.data import ViewerData
+from lfhcp_data.view.server import Viewer
 
 __all__ = ["Viewer", "ViewerData", "run_viewer", "serve"]
 
@@ -23,7 +23,9 @@ def serve(url: str, *, port: int = 0, storage_options: dict[str, Any] | None = N
     return Viewer(ViewerData(str(url), storage_options), port)
 
 
-def run_viewer(url: str, *, port: int = 0, storage_options: dict[str, Any] | None = None, console: Console | None = None) -> None:
+def run_viewer(
+    url: str, *, port: int = 0, storage_options: dict[str, Any] | None = None, console: Console | None = None
+) -> None:
     """Serve the viewer until Ctrl-C, printing its address."""
     console = console or Console(stderr=True)
     with serve(url, port=port, storage_options=storage_options) as viewer:

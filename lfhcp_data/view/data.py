@@ -12,15 +12,18 @@ from typing import Any
 
 import numpy as np
 
-from ..dataset.format import ARRAYS, BEAMS, MAX_RANGE_MM, OBSTACLE_KINDS, SEQUENCE_KINDS, STEPS
-from ..dataset.reader import open_dataset
-from ..errors import InputError
-from ..export.order import EXPORT_SPLITS, export_order
-from ..export.reader import ChunkReader
-from .scene import coverage_cells, critical_points
+from lfhcp_data.dataset.format import ARRAYS, BEAMS, MAX_RANGE_MM, OBSTACLE_KINDS, SEQUENCE_KINDS, STEPS
+from lfhcp_data.dataset.reader import open_dataset
+from lfhcp_data.errors import InputError
+from lfhcp_data.export.order import EXPORT_SPLITS, export_order
+from lfhcp_data.export.reader import ChunkReader
+from lfhcp_data.view.scene import coverage_cells, critical_points
 
 PAGE_LIMIT = 200  # most rows one /api/sequences page returns
-FOOTPRINT_M = (0.508, 0.430)  # Jackal length, width: the public code's visualization/iros25.ipynb ("Jackal dimensions (m)")
+FOOTPRINT_M = (
+    0.508,
+    0.430,
+)  # Jackal length, width: the public code's visualization/iros25.ipynb ("Jackal dimensions (m)")
 FIELD_OF_VIEW_DEG = (-135.0, 135.0)
 SCAN_DT_S = 0.1
 LIST_COLUMNS = ("sequence_id", "window_id", "sample_id", "kind", "n_critical", "n_random")
@@ -32,7 +35,9 @@ class ViewerData:
     def __init__(self, url: str, storage_options: dict[str, Any] | None = None):
         self.dataset = open_dataset(url, storage_options)
         table = self.dataset.samples()
-        self.samples = {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
+        self.samples = {
+            name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names
+        }
         self.n = table.num_rows
         order = export_order(self.dataset)
         self.split = np.empty(self.n, dtype=np.int8)
@@ -46,11 +51,21 @@ class ViewerData:
         """The dataset's identity and counts, and the geometry every sequence shares."""
         info = self.dataset.info
         return {
-            "version": info.version, "fingerprint": info.fingerprint, "format": info.format, "licence": info.licence,
-            "counts": info.counts.model_dump(), "k_slots": info.k_slots, "dcs": info.dcs.dcs if info.dcs else None,
-            "kinds": list(SEQUENCE_KINDS), "splits": list(EXPORT_SPLITS),
-            "steps": STEPS, "beams": BEAMS, "max_range_mm": MAX_RANGE_MM, "field_of_view_deg": list(FIELD_OF_VIEW_DEG),
-            "scan_dt_s": SCAN_DT_S, "footprint_m": {"length": FOOTPRINT_M[0], "width": FOOTPRINT_M[1]},
+            "version": info.version,
+            "fingerprint": info.fingerprint,
+            "format": info.format,
+            "licence": info.licence,
+            "counts": info.counts.model_dump(),
+            "k_slots": info.k_slots,
+            "dcs": info.dcs.dcs if info.dcs else None,
+            "kinds": list(SEQUENCE_KINDS),
+            "splits": list(EXPORT_SPLITS),
+            "steps": STEPS,
+            "beams": BEAMS,
+            "max_range_mm": MAX_RANGE_MM,
+            "field_of_view_deg": list(FIELD_OF_VIEW_DEG),
+            "scan_dt_s": SCAN_DT_S,
+            "footprint_m": {"length": FOOTPRINT_M[0], "width": FOOTPRINT_M[1]},
         }
 
     def sequences(self, query: dict[str, str]) -> dict[str, Any]:
@@ -62,36 +77,68 @@ class ViewerData:
             mask &= self.samples["window_id"] == _integer(query, "window")
         if query.get("kind"):
             if query["kind"] not in SEQUENCE_KINDS:
-                raise InputError("/api/sequences", "kind", f"{query['kind']!r} is not a sequence kind", f"use one of {', '.join(SEQUENCE_KINDS)}")
+                raise InputError(
+                    "/api/sequences",
+                    "kind",
+                    f"{query['kind']!r} is not a sequence kind",
+                    f"use one of {', '.join(SEQUENCE_KINDS)}",
+                )
             mask &= self.samples["kind"] == query["kind"]
         if query.get("split"):
             if query["split"] not in EXPORT_SPLITS:
-                raise InputError("/api/sequences", "split", f"{query['split']!r} is not a split", f"use one of {', '.join(EXPORT_SPLITS)}")
+                raise InputError(
+                    "/api/sequences",
+                    "split",
+                    f"{query['split']!r} is not a split",
+                    f"use one of {', '.join(EXPORT_SPLITS)}",
+                )
             mask &= self.split == EXPORT_SPLITS.index(query["split"])
         offset = max(0, _integer(query, "offset", 0))
         limit = min(PAGE_LIMIT, max(1, _integer(query, "limit", 50)))
         matches = np.flatnonzero(mask)
-        page = matches[offset:offset + limit]
-        rows = [{**{c: _plain(self.samples[c][i]) for c in LIST_COLUMNS}, "split": EXPORT_SPLITS[self.split[i]]} for i in page]
+        page = matches[offset : offset + limit]
+        rows = [
+            {**{c: _plain(self.samples[c][i]) for c in LIST_COLUMNS}, "split": EXPORT_SPLITS[self.split[i]]}
+            for i in page
+        ]
         return {"total": len(matches), "offset": offset, "limit": limit, "rows": rows}
 
     def sequence(self, sequence_id: int) -> dict[str, Any]:
         """Everything the page draws of one sequence (arrays as nested lists; scans in mm)."""
         if not 0 <= sequence_id < self.n:
-            raise InputError("/api/sequence", "id", f"{sequence_id} is not a sequence (0 .. {self.n - 1})", "pick one from /api/sequences")
+            raise InputError(
+                "/api/sequence",
+                "id",
+                f"{sequence_id} is not a sequence (0 .. {self.n - 1})",
+                "pick one from /api/sequences",
+            )
         with self._lock:
             rows = {name: array[0] for name, array in self._reader.rows(np.array([sequence_id])).items()}
         pose, kind = rows["pose"], rows["obstacle_kind"]
         present = np.flatnonzero(kind != 0)
-        obstacles = [{"slot": int(k), "kind": OBSTACLE_KINDS[int(kind[k])], "radius": float(rows["obstacle_radius"][k]),
-                      "track": rows["obstacles"][k].round(4).tolist(), "velocity": rows["obstacle_velocity"][k].round(4).tolist()} for k in present]
+        obstacles = [
+            {
+                "slot": int(k),
+                "kind": OBSTACLE_KINDS[int(kind[k])],
+                "radius": float(rows["obstacle_radius"][k]),
+                "track": rows["obstacles"][k].round(4).tolist(),
+                "velocity": rows["obstacle_velocity"][k].round(4).tolist(),
+            }
+            for k in present
+        ]
         meta = {c: _plain(self.samples[c][sequence_id]) for c in self.samples}
         return {
-            **meta, "split": EXPORT_SPLITS[self.split[sequence_id]],
-            "scans_mm": rows["scans"].tolist(), "pose": pose.round(5).tolist(), "cmd": rows["cmd"].round(5).tolist(),
-            "goal": rows["goal"].round(5).tolist(), "obstacles": obstacles,
+            **meta,
+            "split": EXPORT_SPLITS[self.split[sequence_id]],
+            "scans_mm": rows["scans"].tolist(),
+            "pose": pose.round(5).tolist(),
+            "cmd": rows["cmd"].round(5).tolist(),
+            "goal": rows["goal"].round(5).tolist(),
+            "obstacles": obstacles,
             "critical_points": critical_points(pose, rows["obstacles"], rows["obstacle_radius"], kind),
-            "coverage": coverage_cells(pose, rows["obstacles"], rows["obstacle_velocity"], rows["obstacle_radius"], kind),
+            "coverage": coverage_cells(
+                pose, rows["obstacles"], rows["obstacle_velocity"], rows["obstacle_radius"], kind
+            ),
         }
 
 

@@ -15,13 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from ..dataset.format import CRITICAL
-from ..kernels.coverage import PAPER_BINS, obstacle_components
+from lfhcp_data.dataset.format import CRITICAL
+from lfhcp_data.kernels.coverage import PAPER_BINS, obstacle_components
 
 R_BINS, THETA_BINS = PAPER_BINS[0], PAPER_BINS[1]
 
 
-def critical_points(pose: np.ndarray, obstacles: np.ndarray, radius: np.ndarray, kind: np.ndarray) -> list[dict[str, Any]]:
+def critical_points(
+    pose: np.ndarray, obstacles: np.ndarray, radius: np.ndarray, kind: np.ndarray
+) -> list[dict[str, Any]]:
     """Closest approach of every critical obstacle: slot, step, x, y (window frame, m) and r (m, surface to robot centre).
 
     pose (T, 3) m, m, rad; obstacles (K, T, 2) m; radius (K,) m; kind (K,) int8.
@@ -32,11 +34,21 @@ def critical_points(pose: np.ndarray, obstacles: np.ndarray, radius: np.ndarray,
         if not np.isfinite(r).any():
             continue
         t = int(np.nanargmin(r))
-        out.append({"slot": int(k), "step": t, "x": float(obstacles[k, t, 0]), "y": float(obstacles[k, t, 1]), "r": float(r[t])})
+        out.append(
+            {
+                "slot": int(k),
+                "step": t,
+                "x": float(obstacles[k, t, 0]),
+                "y": float(obstacles[k, t, 1]),
+                "r": float(r[t]),
+            }
+        )
     return out
 
 
-def coverage_cells(pose: np.ndarray, obstacles: np.ndarray, velocity: np.ndarray, radius: np.ndarray, kind: np.ndarray) -> dict[str, Any]:
+def coverage_cells(
+    pose: np.ndarray, obstacles: np.ndarray, velocity: np.ndarray, radius: np.ndarray, kind: np.ndarray
+) -> dict[str, Any]:
     """The Table I (r, theta) bins this sequence fills.
 
     Inputs as ``critical_points`` plus velocity (K, T, 2) m/s. Returns ``r_edges`` (m) and
@@ -47,7 +59,9 @@ def coverage_cells(pose: np.ndarray, obstacles: np.ndarray, velocity: np.ndarray
     steps: list[list[list[int]]] = [[] for _ in range(pose.shape[0])]
     cells: dict[tuple[int, int], list[int]] = {}
     if len(critical):
-        parts = obstacle_components(pose[None], obstacles[critical], velocity[critical], radius[critical, None])  # 4 x (M, T)
+        parts = obstacle_components(
+            pose[None], obstacles[critical], velocity[critical], radius[critical, None]
+        )  # 4 x (M, T)
         inside = np.ones(parts[0].shape, dtype=bool)
         bins = []
         for spec, values in zip(PAPER_BINS, parts):
@@ -60,7 +74,8 @@ def coverage_cells(pose: np.ndarray, obstacles: np.ndarray, velocity: np.ndarray
             first = cells.setdefault(cell, [int(t), 0])
             first[0], first[1] = min(first[0], int(t)), first[1] + 1
     return {
-        "r_edges": R_BINS.edges.tolist(), "theta_edges": THETA_BINS.edges.tolist(),
+        "r_edges": R_BINS.edges.tolist(),
+        "theta_edges": THETA_BINS.edges.tolist(),
         "cells": [[r, th, first, count] for (r, th), (first, count) in sorted(cells.items())],
         "steps": steps,
     }

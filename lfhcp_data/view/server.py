@@ -21,11 +21,15 @@ from importlib import resources
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
-from ..errors import LfhcpError
-from .data import ViewerData
+from lfhcp_data.errors import LfhcpError
+from lfhcp_data.view.data import ViewerData
 
 HOST = "127.0.0.1"
-STATIC = {"index.html": "text/html; charset=utf-8", "app.js": "text/javascript; charset=utf-8", "style.css": "text/css; charset=utf-8"}
+STATIC = {
+    "index.html": "text/html; charset=utf-8",
+    "app.js": "text/javascript; charset=utf-8",
+    "style.css": "text/css; charset=utf-8",
+}
 
 
 class Viewer:

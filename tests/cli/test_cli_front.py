@@ -39,16 +39,21 @@ def test_each_summary_is_the_first_line_of_its_commands_own_help(name):
 
 
 def test_help_text_loses_its_restructuredtext_and_its_hard_line_breaks():
-    assert plain_text("""Read ``odometry.parquet`` with :class:`Odometry` and
+    assert (
+        plain_text("""Read ``odometry.parquet`` with :class:`Odometry` and
     :func:`~pkg.read`.
 
-    Second paragraph.""") == "Read odometry.parquet with Odometry and pkg.read.\n\nSecond paragraph."
+    Second paragraph.""")
+        == "Read odometry.parquet with Odometry and pkg.read.\n\nSecond paragraph."
+    )
 
 
 def test_the_stage_commands_are_the_pipelines_stages():
     from lfhcp_data.stages.registry import PIPELINE
 
-    assert [s.name for s in PIPELINE] == [n for n, e in COMMANDS.items() if e.panel == "Pipeline stages" and n not in ("generate", "status")]
+    assert [s.name for s in PIPELINE] == [
+        n for n, e in COMMANDS.items() if e.panel == "Pipeline stages" and n not in ("generate", "status")
+    ]
 
 
 NO_TORCH = """
@@ -67,13 +72,17 @@ print(",".join(heavy) or "none")
 
 
 def test_help_version_status_pipelines_schemas_inspect_and_verify_never_import_torch(tmp_path):
-    out = subprocess.run([sys.executable, "-c", NO_TORCH, str(tmp_path / "no-run")], capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", NO_TORCH, str(tmp_path / "no-run")], capture_output=True, text=True, check=True
+    )
     assert out.stdout.strip() == "none", out.stderr
 
 
 def test_the_root_help_imports_no_command_module():
-    probe = "import sys; from typer.testing import CliRunner; from lfhcp_data.cli import app; CliRunner().invoke(app, ['--help']); " \
-            "print(sorted(m for m in sys.modules if m.startswith('lfhcp_data.') and m.count('.') >= 1))"
+    probe = (
+        "import sys; from typer.testing import CliRunner; from lfhcp_data.cli import app; CliRunner().invoke(app, ['--help']); "
+        "print(sorted(m for m in sys.modules if m.startswith('lfhcp_data.') and m.count('.') >= 1))"
+    )
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "['lfhcp_data.cli', 'lfhcp_data.version']", out.stdout
 
@@ -86,7 +95,10 @@ def test_each_command_shows_only_the_options_it_uses():
     assert run_wide <= flags("generate")
     assert flags("evaluate") & run_wide == {"--workers"}
     assert flags("window") & run_wide == {"--wait"} and flags("report") & run_wide == {"--wait"}
-    assert flags("hallucinate") & run_wide == {"--wait", "--device"} and flags("filter") & run_wide == {"--wait", "--device"}
+    assert flags("hallucinate") & run_wide == {"--wait", "--device"} and flags("filter") & run_wide == {
+        "--wait",
+        "--device",
+    }
     assert flags("sample") & run_wide == {"--wait", "--workers", "--executor", "--scheduler"}
     assert flags("train-planner") & run_wide == {"--device"}
     workers = help_of("render")

@@ -29,7 +29,9 @@ def two_datasets(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """Two render folders of the synthetic generator, 30 and 40 sequences, other seeds."""
     a, b = tmp_path_factory.mktemp("a"), tmp_path_factory.mktemp("b")
     write_synthetic(a, SPEC, rows_per_chunk=5, rows_per_shard=10)
-    write_synthetic(b, SyntheticSpec(windows=8, samples_per_window=5, seed=7), rows_per_chunk=5, rows_per_shard=10)
+    write_synthetic(
+        b, SyntheticSpec(windows=8, samples_per_window=5, seed=7), rows_per_chunk=5, rows_per_shard=10
+    )
     return a, b
 
 
@@ -44,7 +46,11 @@ def test_against_prints_both_datasets_side_by_side(two_datasets):
     rows = {line.split("│")[1].strip(): [c.strip() for c in line.split("│")[2:5]] for line in table_ii}
     for i, subset in enumerate(left.subsets):
         name = ", ".join(subset.components)
-        assert rows[name] == [f"{subset.dcs:.2f}", f"{right.subsets[i].dcs:.2f}", f"{right.subsets[i].dcs - subset.dcs:+.2f}"], name
+        assert rows[name] == [
+            f"{subset.dcs:.2f}",
+            f"{right.subsets[i].dcs:.2f}",
+            f"{right.subsets[i].dcs - subset.dcs:+.2f}",
+        ], name
     assert "two nearest obstacles" in out and "random obstacles alone" in out
 
 
@@ -70,7 +76,9 @@ def test_a_published_version_says_why_the_paper_columns_are_not_beside_it(tmp_pa
     assert "authors' frame diagnostic not computed" in out
 
 
-def test_run_form_runs_the_stage_then_prints_its_result(two_datasets, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+def test_run_form_runs_the_stage_then_prints_its_result(
+    two_datasets, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+):
     a, _ = two_datasets
     called = []
 
@@ -83,7 +91,11 @@ def test_run_form_runs_the_stage_then_prints_its_result(two_datasets, tmp_path: 
     monkeypatch.setattr("lfhcp_data.cli.coverage.run_stages", fake_run_stages)
     result = invoke("coverage", "--run", str(tmp_path / "run"))
     assert result.exit_code == 0, result.output
-    assert called == [["coverage"]] and "Dataset Coverage Score" in result.stdout and str(tmp_path / "run" / "render") in result.stdout
+    assert (
+        called == [["coverage"]]
+        and "Dataset Coverage Score" in result.stdout
+        and str(tmp_path / "run" / "render") in result.stdout
+    )
 
 
 def test_not_a_dataset_is_one_red_line(tmp_path: Path):

@@ -22,6 +22,7 @@ from tests.runs import SMALL, STAGES, TINY
 pytestmark = pytest.mark.integration  # whole pipeline runs
 runner = CliRunner()
 
+
 def invoke(*args: str):
     return runner.invoke(app, list(args), catch_exceptions=False)
 
@@ -49,7 +50,11 @@ def test_stage_commands_then_noop_then_changed_parameter_reruns_window_only(tmp_
     for result in stage_commands(run):
         assert result.exit_code == 0, result.output
     s1 = status(run)
-    assert (s1["ingest"]["state"], s1["window"]["state"], s1["hallucinate"]["state"]) == ("complete", "complete", "missing")
+    assert (s1["ingest"]["state"], s1["window"]["state"], s1["hallucinate"]["state"]) == (
+        "complete",
+        "complete",
+        "missing",
+    )
     assert s1["window"]["rows"]["windows"] == len(windowing.window_bases(1500, 8))
     assert set(s1["window"]["outputs"]) >= {"index.parquet", "windows.zarr/zarr.json"}
     manifests = {n: (run / n / "manifest.json").read_bytes() for n in ("ingest", "window")}
@@ -75,7 +80,7 @@ def test_generate_runs_every_stage_then_is_a_noop_and_a_render_change_reruns_onl
     run = tmp_path / "run"
     first = invoke("generate", "--run", str(run), "--workers", "1", *TINY)
     assert first.exit_code == 0, first.output
-    s1 = {k: v for k, v in status(run, *TINY[len(SMALL):]).items()}
+    s1 = {k: v for k, v in status(run, *TINY[len(SMALL) :]).items()}
     assert [s1[n]["state"] for n in STAGES] == ["complete"] * len(STAGES)
     before = {n: (run / n / "manifest.json").read_bytes() for n in STAGES}
 
@@ -118,7 +123,11 @@ def test_failure_mid_stage_leaves_no_marker_and_the_next_run_completes(tmp_path,
     monkeypatch.setattr(window_stage, "cut_windows", failing)
     assert invoke("ingest", "--run", str(run), *SMALL).exit_code == 0
     with pytest.raises(RuntimeError, match="injected"):
-        runner.invoke(app, ["window", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16"], catch_exceptions=False)
+        runner.invoke(
+            app,
+            ["window", "--run", str(run), *SMALL, "--set", "window.chunk_windows=16"],
+            catch_exceptions=False,
+        )
     assert not (run / "window" / COMPLETE).exists() and (run / "window" / BUILDING).exists()
     assert not (run / "window" / "windows.zarr").exists()
     assert status(run, "--set", "window.chunk_windows=16")["window"]["state"] == "partial"
@@ -132,7 +141,14 @@ def test_failure_mid_stage_leaves_no_marker_and_the_next_run_completes(tmp_path,
 @pytest.mark.integration
 def test_kill_9_mid_write_then_rerun_gives_the_same_bytes(tmp_path):
     """A real SIGKILL during the window stage: no marker, and the rerun matches an uninterrupted run."""
-    args = ["--set", "ingest.synthetic.duration_s=120", "--set", "window.stride=1", "--set", "window.chunk_windows=256"]
+    args = [
+        "--set",
+        "ingest.synthetic.duration_s=120",
+        "--set",
+        "window.stride=1",
+        "--set",
+        "window.chunk_windows=256",
+    ]
     cli = [sys.executable, "-m", "lfhcp_data.cli"]
     clean = tmp_path / "clean"
     for stage in ("ingest", "window"):
@@ -140,7 +156,9 @@ def test_kill_9_mid_write_then_rerun_gives_the_same_bytes(tmp_path):
 
     killed = tmp_path / "killed"
     subprocess.run([*cli, "ingest", "--run", str(killed), *args], check=True, capture_output=True)
-    proc = subprocess.Popen([*cli, "window", "--run", str(killed), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [*cli, "window", "--run", str(killed), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     deadline = time.monotonic() + 120
     while not any((killed / "window").glob(".tmp-*")) and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -166,11 +184,22 @@ def test_render_killed_mid_run_resumes_only_missing_shards_with_the_uninterrupte
     """kill -9 during render, then the same command (with another worker count): the same dataset."""
     import shutil
 
-    args = [*TINY, "--set", "filter.max_loss_ratio=10", "--set", "sample.samples_per_window=40",
-            "--set", "render.rows_per_shard=128", "--set", "render.rows_per_chunk=32"]
+    args = [
+        *TINY,
+        "--set",
+        "filter.max_loss_ratio=10",
+        "--set",
+        "sample.samples_per_window=40",
+        "--set",
+        "render.rows_per_shard=128",
+        "--set",
+        "render.rows_per_chunk=32",
+    ]
     cli = [sys.executable, "-m", "lfhcp_data.cli"]
     clean = tmp_path / "clean"
-    subprocess.run([*cli, "generate", "--run", str(clean), "--workers", "1", *args], check=True, capture_output=True)
+    subprocess.run(
+        [*cli, "generate", "--run", str(clean), "--workers", "1", *args], check=True, capture_output=True
+    )
 
     killed = tmp_path / "killed"
     killed.mkdir()
@@ -178,8 +207,11 @@ def test_render_killed_mid_run_resumes_only_missing_shards_with_the_uninterrupte
         shutil.copytree(clean / stage, killed / stage)
     zarr_root = killed / "render" / "dataset.zarr"
     shards = zarr_root / "scans" / "c"
-    proc = subprocess.Popen([*cli, "render", "--run", str(killed), "--workers", "1", *args],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [*cli, "render", "--run", str(killed), "--workers", "1", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None and len(list(shards.glob("*/0/0"))) < 2:
         time.sleep(0.01)
@@ -187,12 +219,18 @@ def test_render_killed_mid_run_resumes_only_missing_shards_with_the_uninterrupte
     proc.wait()
     assert not (killed / "render" / COMPLETE).exists()
     finished = [i for i in missing_shards_complement(zarr_root)]
-    before = {p: p.stat().st_mtime_ns for i in finished for p in zarr_root.glob(f"*/c/{i}/**/*") if p.is_file()}
+    before = {
+        p: p.stat().st_mtime_ns for i in finished for p in zarr_root.glob(f"*/c/{i}/**/*") if p.is_file()
+    }
     assert before, "the render was killed before any shard was finished"
 
-    subprocess.run([*cli, "render", "--run", str(killed), "--workers", "2", *args], check=True, capture_output=True)
+    subprocess.run(
+        [*cli, "render", "--run", str(killed), "--workers", "2", *args], check=True, capture_output=True
+    )
     assert all(p.stat().st_mtime_ns == t for p, t in before.items())  # finished shards were not redone
-    assert (killed / "render" / "manifest.parquet").read_bytes() == (clean / "render" / "manifest.parquet").read_bytes()
+    assert (killed / "render" / "manifest.parquet").read_bytes() == (
+        clean / "render" / "manifest.parquet"
+    ).read_bytes()
     a = json.loads((clean / "render" / "manifest.json").read_text())
     b = json.loads((killed / "render" / "manifest.json").read_text())
     assert a["fingerprint"] == b["fingerprint"] and a["outputs"] == b["outputs"]

@@ -73,7 +73,7 @@ COUNT = ExportFormat(CountOptions, write_count, "the number of sequences, as JSO
 ODOM = SourceFormat(read_pickle, lambda path: path.suffix == ".odom", "an LfH pickle under another name")
 '''
 
-PYPROJECT = '''
+PYPROJECT = """
 [build-system]
 requires = ["setuptools>=70"]
 build-backend = "setuptools.build_meta"
@@ -93,7 +93,7 @@ odom = "lfhcp_plugin_demo:ODOM"
 
 [tool.setuptools]
 py-modules = ["lfhcp_plugin_demo"]
-'''
+"""
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +105,10 @@ def plugin_site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (source / "pyproject.toml").write_text(textwrap.dedent(PYPROJECT))
     (source / "lfhcp_plugin_demo.py").write_text(textwrap.dedent(PLUGIN))
     pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input", "-q"]
-    subprocess.run([*pip, "wheel", "--no-deps", "--no-build-isolation", "-w", str(root / "dist"), str(source)], check=True)
+    subprocess.run(
+        [*pip, "wheel", "--no-deps", "--no-build-isolation", "-w", str(root / "dist"), str(source)],
+        check=True,
+    )
     wheel = next((root / "dist").glob("lfhcp_plugin_demo-0.1.0-*.whl"))
     subprocess.run([*pip, "install", "--no-deps", "--target", str(root / "site"), str(wheel)], check=True)
     return root / "site"
@@ -117,8 +120,14 @@ def split_dataset(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 
 def cli(site: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]), "COLUMNS": "200"}
-    return subprocess.run([sys.executable, "-m", "lfhcp_data.cli", *args], capture_output=True, text=True, env=env, cwd=cwd)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]),
+        "COLUMNS": "200",
+    }
+    return subprocess.run(
+        [sys.executable, "-m", "lfhcp_data.cli", *args], capture_output=True, text=True, env=env, cwd=cwd
+    )
 
 
 @pytest.mark.integration
@@ -126,24 +135,78 @@ def test_a_planner_from_another_distribution_is_evaluated_by_name_with_its_optio
     worlds = tmp_path / "worlds.json"
     worlds.write_text(worlds_json(WorldsFile(source="test", worlds=[world("empty")])))
     out = tmp_path / "eval"
-    done = cli(plugin_site, "evaluate", "creeper", "straight", "--planner-option", "creeper:speed=0.5", "--worlds", str(worlds),
-               "--trials", "1", "--workers", "1", "--out", str(out), cwd=tmp_path)
+    done = cli(
+        plugin_site,
+        "evaluate",
+        "creeper",
+        "straight",
+        "--planner-option",
+        "creeper:speed=0.5",
+        "--worlds",
+        str(worlds),
+        "--trials",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     episodes = pq.read_table(out / "episodes.parquet").to_pylist()
     by_planner = {row["planner"]: row for row in episodes}
     assert by_planner["creeper"]["kind"] == "creeper" and by_planner["creeper"]["outcome"] == "success"
-    assert by_planner["creeper"]["time_s"] > 1.8 * by_planner["straight"]["time_s"]  # 0.5 m/s against straight's 1 m/s
-    refused = cli(plugin_site, "evaluate", "creeper", "--planner-option", "creeper:warp=9", "--worlds", str(worlds), "--out", str(tmp_path / "e2"),
-                  cwd=tmp_path)
-    assert refused.returncode == 1 and "creeper" in refused.stderr and "warp" in refused.stderr and "Traceback" not in refused.stderr
+    assert (
+        by_planner["creeper"]["time_s"] > 1.8 * by_planner["straight"]["time_s"]
+    )  # 0.5 m/s against straight's 1 m/s
+    refused = cli(
+        plugin_site,
+        "evaluate",
+        "creeper",
+        "--planner-option",
+        "creeper:warp=9",
+        "--worlds",
+        str(worlds),
+        "--out",
+        str(tmp_path / "e2"),
+        cwd=tmp_path,
+    )
+    assert (
+        refused.returncode == 1
+        and "creeper" in refused.stderr
+        and "warp" in refused.stderr
+        and "Traceback" not in refused.stderr
+    )
 
 
 @pytest.mark.integration
 def test_an_exporter_from_another_distribution_is_a_format_with_options(plugin_site, split_dataset, tmp_path):
-    done = cli(plugin_site, "export", split_dataset, "--format", "count", "--option", "label=sequences", "--to", str(tmp_path / "out"), cwd=tmp_path)
+    done = cli(
+        plugin_site,
+        "export",
+        split_dataset,
+        "--format",
+        "count",
+        "--option",
+        "label=sequences",
+        "--to",
+        str(tmp_path / "out"),
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     assert json.loads((tmp_path / "out" / "count.json").read_text()) == {"sequences": 160}
-    wrong = cli(plugin_site, "export", split_dataset, "--format", "count", "--option", "colour=red", "--to", str(tmp_path / "o2"), cwd=tmp_path)
+    wrong = cli(
+        plugin_site,
+        "export",
+        split_dataset,
+        "--format",
+        "count",
+        "--option",
+        "colour=red",
+        "--to",
+        str(tmp_path / "o2"),
+        cwd=tmp_path,
+    )
     assert wrong.returncode == 1 and "--option colour" in wrong.stderr and "label" in wrong.stderr
 
 
@@ -155,7 +218,16 @@ def test_an_odometry_format_from_another_distribution_reads_its_files(plugin_sit
     assert done.returncode == 0, done.stderr
     manifest = json.loads((tmp_path / "run" / "ingest" / "manifest.json").read_text())
     assert manifest["extra"]["sources"][0]["format"] == "odom" and "format0" in manifest["inputs"]
-    forced = cli(plugin_site, "ingest", str(source), "--source-format", "csv", "--run", str(tmp_path / "r2"), cwd=tmp_path)
+    forced = cli(
+        plugin_site,
+        "ingest",
+        str(source),
+        "--source-format",
+        "csv",
+        "--run",
+        str(tmp_path / "r2"),
+        cwd=tmp_path,
+    )
     assert forced.returncode == 1 and "Traceback" not in forced.stderr
 
 
@@ -181,4 +253,6 @@ def test_the_built_in_planners_exporters_and_formats_are_registered_the_same_way
 
     assert {"straight", "dwa"} <= set(PLANNERS.names())
     assert all(isinstance(EXPORTERS.load(name), ExportFormat) for name in ("lerobot", "hf"))
-    assert all(isinstance(SOURCES.load(name), SourceFormat) for name in ("pickle", "parquet", "csv", "rosbag"))
+    assert all(
+        isinstance(SOURCES.load(name), SourceFormat) for name in ("pickle", "parquet", "csv", "rosbag")
+    )

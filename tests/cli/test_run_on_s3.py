@@ -21,8 +21,13 @@ from tests.runs import STAGES, TINY  # noqa: E402
 pytestmark = pytest.mark.integration  # an S3 server and a whole run
 
 #: TINY with a filter loose enough to keep critical obstacles, several sample tasks and render shards.
-ARGS = [*TINY, "--set=filter.max_loss_ratio=10", "--set=sample.windows_per_task=16",
-        "--set=render.rows_per_chunk=8", "--set=render.rows_per_shard=8"]
+ARGS = [
+    *TINY,
+    "--set=filter.max_loss_ratio=10",
+    "--set=sample.windows_per_task=16",
+    "--set=render.rows_per_chunk=8",
+    "--set=render.rows_per_shard=8",
+]
 RESULT_KEYS = ("fingerprint", "inputs", "outputs", "rows", "counts")  # not when it ran, nor how fast
 runner = CliRunner()
 
@@ -34,7 +39,11 @@ def invoke(*args: str):
 @pytest.fixture(autouse=True)
 def isolated(monkeypatch, tmp_path):
     """No real AWS credentials or region are looked up, and URL runs' lock files go under tmp_path."""
-    for key, value in {"AWS_ACCESS_KEY_ID": "testing", "AWS_SECRET_ACCESS_KEY": "testing", "AWS_DEFAULT_REGION": "us-east-1"}.items():
+    for key, value in {
+        "AWS_ACCESS_KEY_ID": "testing",
+        "AWS_SECRET_ACCESS_KEY": "testing",
+        "AWS_DEFAULT_REGION": "us-east-1",
+    }.items():
         monkeypatch.setenv(key, value)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
 
@@ -47,18 +56,30 @@ def comparable(results: dict[str, dict]) -> dict[str, dict]:
     """The results that do not record wall time: the training log's step times (and the report,
     which shows them) differ between any two runs; every other output is compared byte for byte."""
     results = json.loads(json.dumps(results))
-    results["hallucinate"]["outputs"] = [o for o in results["hallucinate"]["outputs"] if o["path"] != "training_log.parquet"]
+    results["hallucinate"]["outputs"] = [
+        o for o in results["hallucinate"]["outputs"] if o["path"] != "training_log.parquet"
+    ]
     results["hallucinate"]["counts"].pop("training_time_s")
     results["report"] = {"fingerprint": results["report"]["fingerprint"]}
     return results
 
 
 def results_on_disk(run: Path) -> dict[str, dict]:
-    return {s: {k: v for k, v in json.loads((run / s / "manifest.json").read_text()).items() if k in RESULT_KEYS} for s in STAGES}
+    return {
+        s: {k: v for k, v in json.loads((run / s / "manifest.json").read_text()).items() if k in RESULT_KEYS}
+        for s in STAGES
+    }
 
 
 def results_on_s3(fs, prefix: str) -> dict[str, dict]:
-    return {s: {k: v for k, v in json.loads(fs.cat_file(f"{prefix}/{s}/manifest.json")).items() if k in RESULT_KEYS} for s in STAGES}
+    return {
+        s: {
+            k: v
+            for k, v in json.loads(fs.cat_file(f"{prefix}/{s}/manifest.json")).items()
+            if k in RESULT_KEYS
+        }
+        for s in STAGES
+    }
 
 
 def test_a_run_on_s3_with_dask_workers_gives_the_local_folder_run_bytes(s3_server, tmp_path):
@@ -68,7 +89,9 @@ def test_a_run_on_s3_with_dask_workers_gives_the_local_folder_run_bytes(s3_serve
 
     prefix = f"lfhcp/runs/{uuid.uuid4().hex}"
     url = f"s3://{prefix}"
-    remote = invoke("generate", "--run", url, *run_options(s3_server), "--executor", "dask-local", "--workers", "2", *ARGS)
+    remote = invoke(
+        "generate", "--run", url, *run_options(s3_server), "--executor", "dask-local", "--workers", "2", *ARGS
+    )
     assert remote.exit_code == 0, remote.output
     assert remote.output.count("dask: 2 workers") == 1
 
@@ -76,7 +99,10 @@ def test_a_run_on_s3_with_dask_workers_gives_the_local_folder_run_bytes(s3_serve
     assert comparable(results_on_s3(fs, prefix)) == comparable(results_on_disk(local))
     for stage in STAGES:  # every file the manifests list is in the bucket, whole
         for output in json.loads(fs.cat_file(f"{prefix}/{stage}/manifest.json"))["outputs"]:
-            assert hashlib.sha256(fs.cat_file(f"{prefix}/{stage}/{output['path']}")).hexdigest() == output["sha256"]
+            assert (
+                hashlib.sha256(fs.cat_file(f"{prefix}/{stage}/{output['path']}")).hexdigest()
+                == output["sha256"]
+            )
     assert fs.cat_file(f"{prefix}/render/_COMPLETE") == (local / "render" / "_COMPLETE").read_bytes()
     assert not [key for key in fs.find(prefix) if TMP_PREFIX in key or key.endswith("/parts")]
 
@@ -86,18 +112,34 @@ def test_a_run_on_s3_with_dask_workers_gives_the_local_folder_run_bytes(s3_serve
 
     status = invoke("status", "--run", url, *run_options(s3_server), "--json", *ARGS)
     assert status.exit_code == 0, status.output
-    assert {s["name"]: s["state"] for s in json.loads(status.stdout)["stages"]} == dict.fromkeys(STAGES, "complete")
+    assert {s["name"]: s["state"] for s in json.loads(status.stdout)["stages"]} == dict.fromkeys(
+        STAGES, "complete"
+    )
 
     storage = [f"--storage-option={key}={value}" for key, value in s3_server.items()]
     checked = invoke("verify", f"{url}/render", *storage)
     assert checked.exit_code == 0, checked.output
 
-    published = invoke("publish", "--run", url, *run_options(s3_server), "--to", str(tmp_path / "datasets"), "--version", "1.0.0")
+    published = invoke(
+        "publish",
+        "--run",
+        url,
+        *run_options(s3_server),
+        "--to",
+        str(tmp_path / "datasets"),
+        "--version",
+        "1.0.0",
+    )
     assert published.exit_code == 0, published.output
-    from_local = invoke("publish", "--run", str(local), "--to", str(tmp_path / "from-local"), "--version", "1.0.0")
+    from_local = invoke(
+        "publish", "--run", str(local), "--to", str(tmp_path / "from-local"), "--version", "1.0.0"
+    )
     assert from_local.exit_code == 0, from_local.output
     # The same data (the card names its own URL, and the report its run's timings).
-    fingerprints = [json.loads((tmp_path / dest / "1.0.0" / "dataset.json").read_text())["fingerprint"] for dest in ("datasets", "from-local")]
+    fingerprints = [
+        json.loads((tmp_path / dest / "1.0.0" / "dataset.json").read_text())["fingerprint"]
+        for dest in ("datasets", "from-local")
+    ]
     assert fingerprints[0] == fingerprints[1]
     assert invoke("verify", str(tmp_path / "datasets" / "1.0.0")).exit_code == 0
 

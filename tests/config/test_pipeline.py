@@ -70,9 +70,15 @@ def test_one_nested_override_changes_that_key_alone():
     assert cfg.coverage.theta == load_pipeline("quick").config.coverage.theta
 
 
-@pytest.mark.parametrize(("override", "key"), [("window.stride=true", "window.stride"), ("window.stride=1.5", "window.stride"),
-                                               ("sample.random_obstacles=1", "sample.random_obstacles"),
-                                               ("sample.seed=9223372036854775808", "sample.seed")])
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("window.stride=true", "window.stride"),
+        ("window.stride=1.5", "window.stride"),
+        ("sample.random_obstacles=1", "sample.random_obstacles"),
+        ("sample.seed=9223372036854775808", "sample.seed"),
+    ],
+)
 def test_values_of_the_wrong_type_or_beyond_64_bits_are_refused_naming_the_override(override, key):
     with pytest.raises(InputError) as err:
         load_pipeline("quick", [override])
@@ -87,7 +93,11 @@ def test_non_finite_numbers_are_refused_in_an_override_and_in_a_file(value, tmp_
     file.write_text(f"[sample]\nspeed_max = {value}\n")
     with pytest.raises(InputError) as err:
         load_pipeline(file)
-    assert err.value.file == str(file) and err.value.field == "sample.speed_max" and "finite" in err.value.problem
+    assert (
+        err.value.file == str(file)
+        and err.value.field == "sample.speed_max"
+        and "finite" in err.value.problem
+    )
 
 
 def test_a_pipeline_file_that_is_not_utf8_is_refused_naming_it(tmp_path):
@@ -120,13 +130,17 @@ def test_a_bad_value_says_the_fields_meaning_and_range():
     with pytest.raises(InputError) as err:
         load_pipeline("quick", ["filter.max_obstacles=0"])
     message = str(err.value)
-    assert "filter.max_obstacles" in message and ">= 1" in message and "<= 64" in message and "Nmax" in message
+    assert (
+        "filter.max_obstacles" in message and ">= 1" in message and "<= 64" in message and "Nmax" in message
+    )
 
 
 def test_the_old_name_of_s1_still_works_with_a_warning_and_both_names_are_refused(tmp_path):
     from lfhcp_data.errors import RenamedKeyWarning
 
-    with pytest.warns(RenamedKeyWarning, match="filter.samples_per_window is now called filter.draws_per_window"):
+    with pytest.warns(
+        RenamedKeyWarning, match="filter.samples_per_window is now called filter.draws_per_window"
+    ):
         assert load_pipeline("quick", ["filter.samples_per_window=3"]).config.filter.draws_per_window == 3
     old = tmp_path / "old.toml"
     old.write_text("[filter]\nsamples_per_window = 2\n")
@@ -134,7 +148,9 @@ def test_the_old_name_of_s1_still_works_with_a_warning_and_both_names_are_refuse
         assert load_pipeline(old).config.filter.draws_per_window == 2
     both = tmp_path / "both.toml"
     both.write_text("[filter]\nsamples_per_window = 2\ndraws_per_window = 2\n")
-    with pytest.raises(InputError, match="both.toml: filter.samples_per_window: is the old name of filter.draws_per_window"):
+    with pytest.raises(
+        InputError, match="both.toml: filter.samples_per_window: is the old name of filter.draws_per_window"
+    ):
         load_pipeline(both)
     # sample.samples_per_window (S2) is not renamed
     assert load_pipeline("quick", ["sample.samples_per_window=3"]).config.sample.samples_per_window == 3

@@ -11,7 +11,10 @@ PAPER_SMALL = ("window.stride=8", "sample.samples_per_window=3")
 def test_a_new_run_uses_the_named_pipeline_or_the_default():
     chosen = choose_pipeline(None, "run/pipeline.json", None, ())
     assert chosen.pipeline.source == "quick" and chosen.recorded is None and not chosen.differs
-    assert choose_pipeline(None, "x", "paper", PAPER_SMALL).pipeline.config == load_pipeline("paper", PAPER_SMALL).config
+    assert (
+        choose_pipeline(None, "x", "paper", PAPER_SMALL).pipeline.config
+        == load_pipeline("paper", PAPER_SMALL).config
+    )
 
 
 def test_a_run_without_pipeline_uses_its_record_and_sets_go_on_top():
@@ -21,7 +24,9 @@ def test_a_run_without_pipeline_uses_its_record_and_sets_go_on_top():
     assert same.pipeline.source == "paper" and same.pipeline.overrides == PAPER_SMALL
     more = choose_pipeline(record, "x", None, ("sample.samples_per_window=7",))
     assert more.differs and more.pipeline.config.sample.samples_per_window == 7
-    assert more.pipeline.config.window.stride == 8 and more.pipeline.config.hallucinate.phase1_epochs == 1000  # still paper's
+    assert (
+        more.pipeline.config.window.stride == 8 and more.pipeline.config.hallucinate.phase1_epochs == 1000
+    )  # still paper's
     assert more.pipeline.overrides == (*PAPER_SMALL, "sample.samples_per_window=7")
 
 

@@ -27,21 +27,44 @@ COVERAGE = {
 }
 
 
-def _stage(store: RunDir, stage: str, config: dict, inputs: dict[str, str], write: Callable[[Path], object] | None = None,
-           extra: dict | None = None) -> str:
+def _stage(
+    store: RunDir,
+    stage: str,
+    config: dict,
+    inputs: dict[str, str],
+    write: Callable[[Path], object] | None = None,
+    extra: dict | None = None,
+) -> str:
     """Build one stage folder the way the runner does (begin, write, commit); returns its fingerprint."""
     fp = hashlib.sha256(json.dumps([stage, config, inputs], sort_keys=True).encode()).hexdigest()
     out = store.begin(stage, fp)
     if write is not None:
         write(out)
-    store.commit(StageManifest(
-        stage=stage, code=NO_CODE, fingerprint=fp, config=config, inputs=inputs, outputs=store.list_outputs(stage),
-        extra=extra or {}, wall_time_s=0.1, package_version="test", created_at=datetime.now(UTC),
-    ))
+    store.commit(
+        StageManifest(
+            stage=stage,
+            code=NO_CODE,
+            fingerprint=fp,
+            config=config,
+            inputs=inputs,
+            outputs=store.list_outputs(stage),
+            extra=extra or {},
+            wall_time_s=0.1,
+            package_version="test",
+            created_at=datetime.now(UTC),
+        )
+    )
     return fp
 
 
-def build_run(root: Path, spec: SyntheticSpec = SMALL, *, coverage: bool = True, report: bool = True, licence: str | None = None) -> Path:
+def build_run(
+    root: Path,
+    spec: SyntheticSpec = SMALL,
+    *,
+    coverage: bool = True,
+    report: bool = True,
+    licence: str | None = None,
+) -> Path:
     """A run directory whose ingest, window, render (and coverage, report) stages are complete."""
     store = RunDir(root)
     source = {"source": "synthetic", "sha256": "synthetic", "rows": 3000, "duration_s": 60.0}
@@ -50,12 +73,29 @@ def build_run(root: Path, spec: SyntheticSpec = SMALL, *, coverage: bool = True,
     render_config: dict = {"seed": spec.seed, "windows": spec.windows, "samples": spec.samples_per_window}
     if licence:
         render_config["licence"] = licence
-    render = _stage(store, "render", render_config, {"window": window},
-                    lambda out: write_synthetic(out, spec, rows_per_chunk=CHUNK, rows_per_shard=SHARD))
+    render = _stage(
+        store,
+        "render",
+        render_config,
+        {"window": window},
+        lambda out: write_synthetic(out, spec, rows_per_chunk=CHUNK, rows_per_shard=SHARD),
+    )
     if coverage:
-        _stage(store, "coverage", {}, {"render": render}, lambda out: (out / "coverage.json").write_text(json.dumps(COVERAGE)))
+        _stage(
+            store,
+            "coverage",
+            {},
+            {"render": render},
+            lambda out: (out / "coverage.json").write_text(json.dumps(COVERAGE)),
+        )
     if report:
-        _stage(store, "report", {}, {"render": render}, lambda out: (out / "report.html").write_text("<html><body>report</body></html>\n"))
+        _stage(
+            store,
+            "report",
+            {},
+            {"render": render},
+            lambda out: (out / "report.html").write_text("<html><body>report</body></html>\n"),
+        )
     return root
 
 

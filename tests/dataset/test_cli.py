@@ -18,7 +18,19 @@ def invoke(*args: str):
 
 def test_publish_verify_inspect(make_run, tmp_path):
     run, dest = make_run(), tmp_path / "dest"
-    first = invoke("publish", "--run", str(run), "--to", str(dest), "--version", "1.2.3", "--licence", "CC0-1.0", "--splits", "0.7,0.2,0.1")
+    first = invoke(
+        "publish",
+        "--run",
+        str(run),
+        "--to",
+        str(dest),
+        "--version",
+        "1.2.3",
+        "--licence",
+        "CC0-1.0",
+        "--splits",
+        "0.7,0.2,0.1",
+    )
     assert first.exit_code == 0, first.output
     assert "published" in first.output and (dest / "1.2.3" / "dataset.json").is_file()
     again = invoke("publish", "--run", str(run), "--to", str(dest), "--version", "1.2.3")
@@ -28,12 +40,28 @@ def test_publish_verify_inspect(make_run, tmp_path):
     assert ok.exit_code == 0 and "intact" in ok.stdout
 
     summary = json.loads(invoke("inspect", str(dest / "1.2.3"), "--json").stdout)
-    assert summary["version"] == "1.2.3" and summary["licence"] == "CC0-1.0" and summary["splits"]["fractions"]["val"] == 0.2
-    assert summary["command"] == f"lfhcp-data publish --run {run} --to {dest} --version 1.2.3 --licence CC0-1.0 --splits 0.7,0.2,0.1"
+    assert (
+        summary["version"] == "1.2.3"
+        and summary["licence"] == "CC0-1.0"
+        and summary["splits"]["fractions"]["val"] == 0.2
+    )
+    assert (
+        summary["command"]
+        == f"lfhcp-data publish --run {run} --to {dest} --version 1.2.3 --licence CC0-1.0 --splits 0.7,0.2,0.1"
+    )
     assert summary["bytes"] > 0 and summary["counts"]["sequences"] == 48
     text = invoke("inspect", str(dest / "1.2.3"))
     assert text.exit_code == 0
-    for word in ("1.2.3", "lfhcp-dataset/1", "48 sequences", "obstacle_velocity", "(48, 27, 47, 2)", "coverage", "lineage", "command"):
+    for word in (
+        "1.2.3",
+        "lfhcp-dataset/1",
+        "48 sequences",
+        "obstacle_velocity",
+        "(48, 27, 47, 2)",
+        "coverage",
+        "lineage",
+        "command",
+    ):
         assert word in text.stdout
 
 
@@ -47,7 +75,17 @@ def test_verify_exits_1_naming_each_bad_file(published):
 
 
 def test_errors_are_one_line_with_a_fix(make_run, published, tmp_path):
-    refused = invoke("publish", "--run", str(make_run(coverage=False)), "--to", str(Path(published).parent), "--version", "1.0.0", "--splits", "0.5,0.5,0.5")
+    refused = invoke(
+        "publish",
+        "--run",
+        str(make_run(coverage=False)),
+        "--to",
+        str(Path(published).parent),
+        "--version",
+        "1.0.0",
+        "--splits",
+        "0.5,0.5,0.5",
+    )
     assert refused.exit_code == 1 and "--splits" in refused.output and "Fix:" in refused.output
     missing = invoke("inspect", str(tmp_path))
     assert missing.exit_code == 1 and "dataset.json" in missing.output and "Fix:" in missing.output

@@ -12,6 +12,7 @@ import zarr
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dataset.conftest import build_run
 from lfhcp_data.dataset.format import WINDOW_SPAN_STEPS
 from lfhcp_data.dataset.info import SplitDefaults
 from lfhcp_data.dataset.publish import publish_run
@@ -20,8 +21,6 @@ from lfhcp_data.dataset.splits import split_windows
 from lfhcp_data.errors import InputError
 from lfhcp_data.loader import ChunkBatchSampler, LfHCPDataset
 from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
-
-from .conftest import build_run
 
 # 120 windows, 60 steps apart, in 2 recordings (3,540 steps each): about 14 blocks of 300 steps.
 WIDE = SyntheticSpec(windows=120, samples_per_window=2, recordings=2, stride=60)
@@ -36,13 +35,16 @@ def wide(tmp_path_factory) -> str:
 
 def windows_table(url: str) -> dict[int, tuple[int, int]]:
     samples = open_dataset(url).samples()
-    return {w: (r, b) for w, r, b in zip(*(samples.column(c).to_pylist() for c in ("window_id", "recording", "base_step")))}
+    return {
+        w: (r, b)
+        for w, r, b in zip(*(samples.column(c).to_pylist() for c in ("window_id", "recording", "base_step")))
+    }
 
 
 def assert_no_leak(split_ids: dict[str, np.ndarray], origin: dict[int, tuple[int, int]], gap: int) -> None:
     names = list(split_ids)
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             assert not set(split_ids[a]) & set(split_ids[b]), f"a window in both {a} and {b}"
             for wa in split_ids[a]:
                 for wb in split_ids[b]:
@@ -59,12 +61,20 @@ def test_items_equal_the_arrays_they_come_from(wide):
         item = dataset[int(index)]
         s, t = int(item["sequence"]), int(item["step"])
         assert s in dataset.sequences and 5 <= t <= 42
-        np.testing.assert_array_equal(item["scans"].numpy(), scans[s, t - 4:t + 1].astype(np.float32) / np.float32(1000))
-        np.testing.assert_array_equal(item["past_actions"].numpy(), cmd[s, t - 5:t])
+        np.testing.assert_array_equal(
+            item["scans"].numpy(), scans[s, t - 4 : t + 1].astype(np.float32) / np.float32(1000)
+        )
+        np.testing.assert_array_equal(item["past_actions"].numpy(), cmd[s, t - 5 : t])
         np.testing.assert_array_equal(item["goal"].numpy(), goal[s, t])
-        np.testing.assert_array_equal(item["future_actions"].numpy(), cmd[s, t:t + 5])
+        np.testing.assert_array_equal(item["future_actions"].numpy(), cmd[s, t : t + 5])
     assert {k: tuple(v.shape) for k, v in dataset[0].items()} == {
-        "scans": (5, 720), "past_actions": (5, 2), "goal": (2,), "future_actions": (5, 2), "sequence": (), "step": ()}
+        "scans": (5, 720),
+        "past_actions": (5, 2),
+        "goal": (2,),
+        "future_actions": (5, 2),
+        "sequence": (),
+        "step": (),
+    }
     assert dataset[0]["scans"].dtype == torch.float32 and float(dataset[0]["scans"].max()) <= 5.0
 
 
@@ -111,13 +121,23 @@ def test_split_fractions_and_errors(wide):
 
 @settings(max_examples=60, deadline=None)
 @given(
-    bases=st.lists(st.tuples(st.integers(0, 2), st.integers(0, 20_000)), min_size=1, max_size=300, unique=True),
-    train=st.floats(0.0, 1.0), val_share=st.floats(0.0, 1.0), seed=st.integers(0, 2**31),
-    block=st.integers(1, 5000), gap=st.integers(WINDOW_SPAN_STEPS, 2000),
+    bases=st.lists(
+        st.tuples(st.integers(0, 2), st.integers(0, 20_000)), min_size=1, max_size=300, unique=True
+    ),
+    train=st.floats(0.0, 1.0),
+    val_share=st.floats(0.0, 1.0),
+    seed=st.integers(0, 2**31),
+    block=st.integers(1, 5000),
+    gap=st.integers(WINDOW_SPAN_STEPS, 2000),
 )
 def test_split_windows_never_leak(bases, train, val_share, seed, block, gap):
     val = (1 - train) * val_share
-    splits = SplitDefaults(fractions={"train": train, "val": val, "test": 1 - train - val}, seed=seed, block_steps=block, gap_steps=gap)
+    splits = SplitDefaults(
+        fractions={"train": train, "val": val, "test": 1 - train - val},
+        seed=seed,
+        block_steps=block,
+        gap_steps=gap,
+    )
     rec, base = np.array(bases).T
     ids = np.arange(len(bases)) * 3 + 7
     result = split_windows(ids, rec, base, splits)
@@ -125,7 +145,9 @@ def test_split_windows_never_leak(bases, train, val_share, seed, block, gap):
     assert all(np.array_equal(result[k], again[k]) for k in result)
     origin = {int(i): (int(r), int(b)) for i, r, b in zip(ids, rec, base)}
     assert_no_leak(result, origin, gap)
-    assert sum(len(v) for v in result.values()) <= len(bases) and all(set(v) <= set(ids) for v in result.values())
+    assert sum(len(v) for v in result.values()) <= len(bases) and all(
+        set(v) <= set(ids) for v in result.values()
+    )
 
 
 def test_split_windows_shares_and_the_gap_cost():
@@ -134,7 +156,9 @@ def test_split_windows_shares_and_the_gap_cost():
     assert len(result["test"]) == 100  # test keeps the block it was dealt
     assert 100 - 2 * 62 <= len(result["val"]) <= 100  # val loses at most a gap on each side
     assert 800 - 4 * 62 <= len(result["train"]) < 800
-    spread = split_windows(np.arange(10), np.zeros(10, np.int64), np.arange(10) * 1000, SplitDefaults(block_steps=1))
+    spread = split_windows(
+        np.arange(10), np.zeros(10, np.int64), np.arange(10) * 1000, SplitDefaults(block_steps=1)
+    )
     assert sum(len(v) for v in spread.values()) == 10  # windows 1000 steps apart: nothing dropped
 
 
@@ -146,7 +170,7 @@ def test_chunk_sampler_covers_every_item_once_and_touches_few_chunks(wide):
     chunks = dataset.item_chunks()[order]
     changes = int((np.diff(chunks) != 0).sum())
     assert changes > len(set(chunks.tolist()))  # items within a group of 2 chunks are mixed ...
-    per_256 = [len(set(chunks[i:i + 256].tolist())) for i in range(0, len(chunks), 256)]
+    per_256 = [len(set(chunks[i : i + 256].tolist())) for i in range(0, len(chunks), 256)]
     assert max(per_256) <= 4  # ... but a batch spans at most two groups of two chunks
     assert order == list(dataset.sampler(seed=3)) and order != list(dataset.sampler(seed=4))
     sampler.set_epoch(1)

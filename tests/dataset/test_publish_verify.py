@@ -12,6 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 import zarr
 
+from dataset.conftest import COVERAGE, SMALL
 from lfhcp_data.dataset import publish
 from lfhcp_data.dataset.files import manifest_table, parse_manifest
 from lfhcp_data.dataset.format import FormatTooNewError, FormatTooOldError
@@ -22,8 +23,6 @@ from lfhcp_data.dataset.verify import verify_dataset
 from lfhcp_data.errors import InputError, LfhcpError, StageError
 from lfhcp_data.loader import LfHCPDataset
 from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
-
-from .conftest import COVERAGE, SMALL
 
 
 def problems(url: str, quick: bool = False) -> dict[str, str]:
@@ -43,9 +42,20 @@ def test_round_trip_publish_verify_load(make_run, tmp_path):
     result = publish_run(run, str(tmp_path / "dest"), "1.0.0", command="lfhcp-data publish ...")
     assert result.status == "published" and result.url == str(tmp_path / "dest" / "1.0.0")
     names = sorted(p.name for p in Path(result.url).iterdir())
-    assert names == ["README.md", "dataset.json", "dataset.zarr", "manifest.parquet", "report.html", "samples.parquet"]
+    assert names == [
+        "README.md",
+        "dataset.json",
+        "dataset.zarr",
+        "manifest.parquet",
+        "report.html",
+        "samples.parquet",
+    ]
     report = verify_dataset(result.url)
-    assert report.ok and report.kind == "dataset" and report.files == len(parse_manifest(pq.read_table(Path(result.url) / "manifest.parquet"), "m"))
+    assert (
+        report.ok
+        and report.kind == "dataset"
+        and report.files == len(parse_manifest(pq.read_table(Path(result.url) / "manifest.parquet"), "m"))
+    )
 
     info = open_dataset(result.url).info
     assert info.format == "lfhcp-dataset/1" and info.version == "1.0.0" and info.licence == "CC-BY-4.0"
@@ -58,7 +68,14 @@ def test_round_trip_publish_verify_load(make_run, tmp_path):
     assert info.dcs.dcs == 61.5 and info.dcs.subsets[1].components == ["r"] and len(info.dcs.curve) == 2
     assert info.sources[0].sha256 == "synthetic" and info.command == "lfhcp-data publish ..."
     card = (Path(result.url) / "README.md").read_text()
-    for text in ("LfH-CP training dataset 1.0.0", "| sequences | 48 |", "61.50", "CC-BY-4.0", "LfHCPDataset(", info.fingerprint):
+    for text in (
+        "LfH-CP training dataset 1.0.0",
+        "| sequences | 48 |",
+        "61.50",
+        "CC-BY-4.0",
+        "LfHCPDataset(",
+        info.fingerprint,
+    ):
         assert text in card
 
     # The published arrays are the render folder's, byte for byte, and the loader reads them.
@@ -66,13 +83,15 @@ def test_round_trip_publish_verify_load(make_run, tmp_path):
     dataset = LfHCPDataset(result.url, split="all")
     item = dataset[len(dataset) - 1]
     s, t = int(item["sequence"]), int(item["step"])
-    np.testing.assert_array_equal(item["scans"].numpy(), render["scans"][s, t - 4:t + 1] / np.float32(1000))
+    np.testing.assert_array_equal(item["scans"].numpy(), render["scans"][s, t - 4 : t + 1] / np.float32(1000))
 
 
 def test_content_fingerprint_ignores_the_card_and_follows_the_data(make_run, tmp_path):
     a = publish_run(make_run(), str(tmp_path / "a"), "1.0.0", command="one").info
     b = publish_run(make_run(), str(tmp_path / "b"), "2.0.0", command="two", licence="CC0-1.0").info
-    c = publish_run(make_run(SyntheticSpec(windows=12, samples_per_window=4, seed=1)), str(tmp_path / "c"), "1.0.0").info
+    c = publish_run(
+        make_run(SyntheticSpec(windows=12, samples_per_window=4, seed=1)), str(tmp_path / "c"), "1.0.0"
+    ).info
     assert a.fingerprint == b.fingerprint != c.fingerprint
 
 
@@ -97,7 +116,9 @@ def test_flipped_byte_in_a_shard_is_named_by_full_verify_only(published):
     data = bytearray(shard.read_bytes())
     data[len(data) // 2] ^= 0xFF
     shard.write_bytes(bytes(data))
-    assert problems(published) == {"dataset.zarr/scans/c/1/0/0": "sha256 differs from the manifest (content changed)"}
+    assert problems(published) == {
+        "dataset.zarr/scans/c/1/0/0": "sha256 differs from the manifest (content changed)"
+    }
     assert problems(published, quick=True) == {}  # sizes and metadata only
 
 
@@ -120,7 +141,10 @@ def test_extra_file_is_named(published):
     (Path(published) / "dataset.zarr" / "scans" / "c" / "9").mkdir()
     (Path(published) / "dataset.zarr" / "scans" / "c" / "9" / "0").write_bytes(b"x")
     found = problems(published, quick=True)
-    assert found == {"notes.txt": "extra file, not in manifest.parquet", "dataset.zarr/scans/c/9/0": "extra file, not in manifest.parquet"}
+    assert found == {
+        "notes.txt": "extra file, not in manifest.parquet",
+        "dataset.zarr/scans/c/9/0": "extra file, not in manifest.parquet",
+    }
 
 
 def test_tampered_dataset_json_is_named(published):
@@ -128,19 +152,25 @@ def test_tampered_dataset_json_is_named(published):
     document = json.loads(path.read_text())
     document["licence"] = "MIT"
     path.write_text(json.dumps(document))
-    assert problems(published, quick=True) == {"dataset.json": "checksum mismatch: the file was edited after publishing"}
+    assert problems(published, quick=True) == {
+        "dataset.json": "checksum mismatch: the file was edited after publishing"
+    }
 
     document["counts"]["sequences"] = 47  # and recomputing the checksum does not hide a lie
     document["checksum"] = json_checksum(document)
     path.write_text(json.dumps(document))
     found = verify_dataset(published, quick=True).problems
-    assert {p.file for p in found} == {"dataset.json"} and "arrays.cmd.shape[0] differs from counts.sequences" in found[0].problem
+    assert {p.file for p in found} == {
+        "dataset.json"
+    } and "arrays.cmd.shape[0] differs from counts.sequences" in found[0].problem
 
     document["counts"]["sequences"] = 48
     document["counts"]["windows"] = 11
     document["checksum"] = json_checksum(document)
     path.write_text(json.dumps(document))
-    assert problems(published, quick=True) == {"dataset.json": "counts.windows is 11, samples.parquet gives 12"}
+    assert problems(published, quick=True) == {
+        "dataset.json": "counts.windows is 11, samples.parquet gives 12"
+    }
 
     path.write_text("{not json")
     assert "not valid JSON" in problems(published)["dataset.json"]
@@ -162,13 +192,24 @@ def test_zarr_metadata_and_schema_disagreeing_with_dataset_json_are_named(publis
     document = json.loads(meta.read_text())
     document["data_type"] = "float64"
     meta.write_text(json.dumps(document))
-    found = [p.problem for p in verify_dataset(published, quick=True).problems if p.file == "dataset.zarr/pose/zarr.json"]
+    found = [
+        p.problem
+        for p in verify_dataset(published, quick=True).problems
+        if p.file == "dataset.zarr/pose/zarr.json"
+    ]
     assert any("rewritten" in p for p in found)  # its size no longer matches the manifest
     assert any("data_type: is 'float64', format v1 has 'float32'" in p for p in found)
 
     samples = Path(published) / "samples.parquet"
     table = pq.read_table(samples)
-    pq.write_table(table.set_column(table.schema.get_field_index("seed"), "seed", pa.array(table.column("seed").to_numpy().astype(np.int64))), samples)
+    pq.write_table(
+        table.set_column(
+            table.schema.get_field_index("seed"),
+            "seed",
+            pa.array(table.column("seed").to_numpy().astype(np.int64)),
+        ),
+        samples,
+    )
     assert "schema: columns" in problems(published, quick=True)["samples.parquet"]
 
 
@@ -200,7 +241,9 @@ def test_same_version_same_content_is_a_no_op(make_run, published):
 def test_same_version_other_content_is_refused_and_a_new_version_is_not(make_run, published):
     other = make_run(SyntheticSpec(windows=12, samples_per_window=4, seed=7))
     before = (Path(published) / "dataset.json").read_bytes()
-    with pytest.raises(InputError, match="already published with other content.*Fix: publish under a new version"):
+    with pytest.raises(
+        InputError, match="already published with other content.*Fix: publish under a new version"
+    ):
         publish_run(other, str(Path(published).parent), "1.0.0")
     assert (Path(published) / "dataset.json").read_bytes() == before and verify_dataset(published).ok
     newer = publish_run(other, str(Path(published).parent), "1.1.0")
@@ -218,7 +261,9 @@ def test_interrupted_publish_is_refused_by_readers_then_completed(make_run, tmp_
         with pytest.raises(KeyboardInterrupt):
             publish_run(make_run(), str(dest), "1.0.0")
     version = str(dest / "1.0.0")
-    assert (dest / "1.0.0" / ".lfhcp-publish.json").is_file() and not (dest / "1.0.0" / "dataset.json").exists()
+    assert (dest / "1.0.0" / ".lfhcp-publish.json").is_file() and not (
+        dest / "1.0.0" / "dataset.json"
+    ).exists()
     with pytest.raises(InputError, match="incomplete"):
         open_dataset(version)
     with pytest.raises(InputError, match="incomplete"):
@@ -268,7 +313,9 @@ def test_reader_refuses_a_folder_that_is_not_a_dataset(tmp_path):
         open_dataset(str(tmp_path))
 
 
-@pytest.mark.parametrize("fmt, error", [("lfhcp-dataset/0", FormatTooOldError), ("lfhcp-dataset/2", FormatTooNewError)])
+@pytest.mark.parametrize(
+    "fmt, error", [("lfhcp-dataset/0", FormatTooOldError), ("lfhcp-dataset/2", FormatTooNewError)]
+)
 def test_unknown_major_format_versions_are_refused_with_distinct_errors(published, fmt, error):
     path = Path(published) / "dataset.json"
     document = json.loads(path.read_text())
@@ -302,6 +349,8 @@ def test_copied_version_folder_still_verifies(published, tmp_path):
 
 def test_malformed_coverage_json_is_an_input_error_naming_it(make_run, tmp_path):
     run = make_run()
-    (run / "coverage" / "coverage.json").write_text(json.dumps({"subsets": [{"components": ["r"], "dcs": "lots"}]}))
+    (run / "coverage" / "coverage.json").write_text(
+        json.dumps({"subsets": [{"components": ["r"], "dcs": "lots"}]})
+    )
     with pytest.raises(InputError, match="coverage.json: subsets.0.dcs"):
         publish_run(run, str(tmp_path / "dest"), "1.0.0")

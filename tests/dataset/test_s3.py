@@ -17,7 +17,11 @@ from lfhcp_data.testing.synthetic_dataset import SyntheticSpec
 
 @pytest.fixture(autouse=True)
 def dummy_credentials(monkeypatch):
-    for key, value in {"AWS_ACCESS_KEY_ID": "testing", "AWS_SECRET_ACCESS_KEY": "testing", "AWS_DEFAULT_REGION": "us-east-1"}.items():
+    for key, value in {
+        "AWS_ACCESS_KEY_ID": "testing",
+        "AWS_SECRET_ACCESS_KEY": "testing",
+        "AWS_DEFAULT_REGION": "us-east-1",
+    }.items():
         monkeypatch.setenv(key, value)
 
 
@@ -26,7 +30,9 @@ def test_publish_verify_load_and_republish_over_s3(make_run, s3_server, tmp_path
     result = publish_run(run, "s3://lfhcp/datasets/jackal", "1.0.0", storage_options=s3_server)
     assert result.status == "published" and result.url == "s3://lfhcp/datasets/jackal/1.0.0"
     fs = s3fs.S3FileSystem(**s3_server)
-    assert fs.isfile("lfhcp/datasets/jackal/1.0.0/dataset.json") and fs.isfile("lfhcp/datasets/jackal/1.0.0/report.html")
+    assert fs.isfile("lfhcp/datasets/jackal/1.0.0/dataset.json") and fs.isfile(
+        "lfhcp/datasets/jackal/1.0.0/report.html"
+    )
 
     report = verify_dataset(result.url, storage_options=s3_server)
     assert report.ok and report.files > 30
@@ -34,14 +40,20 @@ def test_publish_verify_load_and_republish_over_s3(make_run, s3_server, tmp_path
     local = publish_run(run, str(tmp_path / "local"), "1.0.0").url
     remote_ds = LfHCPDataset(result.url, split="all", storage_options=s3_server)
     local_ds = LfHCPDataset(local, split="all")
-    assert len(remote_ds) == len(local_ds) and open_dataset(result.url, s3_server).info.fingerprint == open_dataset(local).info.fingerprint
+    assert (
+        len(remote_ds) == len(local_ds)
+        and open_dataset(result.url, s3_server).info.fingerprint == open_dataset(local).info.fingerprint
+    )
     for index in (0, 777, len(local_ds) - 1):
         for key, value in local_ds[index].items():
             assert torch.equal(remote_ds[index][key], value)
     batch = next(iter(remote_ds.dataloader(batch_size=128, num_workers=2)))  # workers open S3 lazily
     assert batch["scans"].shape == (128, 5, 720) and np.isfinite(batch["scans"].numpy()).all()
 
-    assert publish_run(run, "s3://lfhcp/datasets/jackal", "1.0.0", storage_options=s3_server).status == "unchanged"
+    assert (
+        publish_run(run, "s3://lfhcp/datasets/jackal", "1.0.0", storage_options=s3_server).status
+        == "unchanged"
+    )
     other = make_run(SyntheticSpec(windows=12, samples_per_window=4, seed=3))
     with pytest.raises(InputError, match="already published with other content"):
         publish_run(other, "s3://lfhcp/datasets/jackal", "1.0.0", storage_options=s3_server)
@@ -51,7 +63,9 @@ def test_publish_verify_load_and_republish_over_s3(make_run, s3_server, tmp_path
     data[100] ^= 0x01
     fs.pipe_file(key, bytes(data))
     bad = verify_dataset(result.url, storage_options=s3_server)
-    assert [(p.file, p.problem) for p in bad.problems] == [("dataset.zarr/scans/c/2/0/0", "sha256 differs from the manifest (content changed)")]
+    assert [(p.file, p.problem) for p in bad.problems] == [
+        ("dataset.zarr/scans/c/2/0/0", "sha256 differs from the manifest (content changed)")
+    ]
 
 
 def test_s3_prefix_without_dataset_json_is_refused(s3_server):

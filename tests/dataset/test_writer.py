@@ -16,9 +16,20 @@ import zarr
 
 from lfhcp_data.dataset.files import folder_rows
 from lfhcp_data.dataset.format import ARRAYS, DEFAULT_K_SLOTS, FORMAT_VERSION
-from lfhcp_data.dataset.writer import create_dataset, missing_shards, write_file_manifest, write_samples, write_shard
+from lfhcp_data.dataset.writer import (
+    create_dataset,
+    missing_shards,
+    write_file_manifest,
+    write_samples,
+    write_shard,
+)
 from lfhcp_data.errors import InputError, LfhcpError
-from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, synthetic_arrays, synthetic_samples, write_synthetic
+from lfhcp_data.testing.synthetic_dataset import (
+    SyntheticSpec,
+    synthetic_arrays,
+    synthetic_samples,
+    write_synthetic,
+)
 
 SPEC = SyntheticSpec(windows=10, samples_per_window=4)  # 40 sequences
 CHUNK, SHARD = 4, 16  # shards 0, 1 of 16 and shard 2 of 8 sequences
@@ -77,15 +88,18 @@ def test_write_shard_then_read_back_every_array(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp-")]
 
 
-@pytest.mark.parametrize("change, match", [
-    (lambda a: a.pop("pose"), "missing \\['pose'\\]"),
-    (lambda a: a.update(scans=a["scans"][:-1]), "scans: shape"),
-    (lambda a: a.update(obstacle_kind=a["obstacle_kind"].astype(np.float64)), "obstacle_kind: dtype"),
-    (lambda a: a["scans"].__setitem__((3, 0, 0), 5001), "scans row 3: range above"),
-    (lambda a: a["obstacle_kind"].__setitem__((2, 0), 7), "obstacle_kind row 2"),
-    (lambda a: a["obstacles"].__setitem__((1, 0, 5, 0), np.nan), "obstacles row 1"),
-    (lambda a: a["obstacles"].__setitem__((0, 26, 5, 0), 1.0), "obstacles row 0"),
-])
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (lambda a: a.pop("pose"), "missing \\['pose'\\]"),
+        (lambda a: a.update(scans=a["scans"][:-1]), "scans: shape"),
+        (lambda a: a.update(obstacle_kind=a["obstacle_kind"].astype(np.float64)), "obstacle_kind: dtype"),
+        (lambda a: a["scans"].__setitem__((3, 0, 0), 5001), "scans row 3: range above"),
+        (lambda a: a["obstacle_kind"].__setitem__((2, 0), 7), "obstacle_kind row 2"),
+        (lambda a: a["obstacles"].__setitem__((1, 0, 5, 0), np.nan), "obstacles row 1"),
+        (lambda a: a["obstacles"].__setitem__((0, 26, 5, 0), 1.0), "obstacles row 0"),
+    ],
+)
 def test_write_shard_names_the_bad_array_and_row(tmp_path, change, match):
     path = new_dataset(tmp_path)
     arrays = shard_arrays(0)
@@ -124,8 +138,12 @@ def _crash_in_write(path: Path, index: int, after_renames: int | None) -> None:
     write_shard(path, index, shard_arrays(index))
 
 
-@pytest.mark.parametrize("after_renames", [None, 0, 3], ids=["while-writing", "before-renames", "between-renames"])
-def test_kill_minus_9_mid_shard_leaves_no_partial_shard_and_resume_gives_the_same_bytes(tmp_path, after_renames):
+@pytest.mark.parametrize(
+    "after_renames", [None, 0, 3], ids=["while-writing", "before-renames", "between-renames"]
+)
+def test_kill_minus_9_mid_shard_leaves_no_partial_shard_and_resume_gives_the_same_bytes(
+    tmp_path, after_renames
+):
     clean = new_dataset(tmp_path / "clean")
     for i in range(3):
         write_shard(clean, i, shard_arrays(i))
@@ -173,7 +191,9 @@ def test_write_samples_checks_the_table(tmp_path):
     with pytest.raises(InputError, match="missing \\['seed'\\]"):
         write_samples(tmp_path / "samples.parquet", table.drop(["seed"]))
     with pytest.raises(InputError, match="sequence_id"):
-        write_samples(tmp_path / "samples.parquet", table.set_column(0, "sequence_id", pa.array(np.arange(40)[::-1])))
+        write_samples(
+            tmp_path / "samples.parquet", table.set_column(0, "sequence_id", pa.array(np.arange(40)[::-1]))
+        )
     with pytest.raises(InputError, match="rows"):
         write_samples(tmp_path / "samples.parquet", table.slice(0, 39))
 
@@ -197,4 +217,6 @@ def test_write_file_manifest_lists_every_file_sorted_and_refuses_an_incomplete_d
 def test_write_synthetic_twice_gives_identical_manifests(tmp_path):
     write_synthetic(tmp_path / "a", SPEC, CHUNK, SHARD)
     write_synthetic(tmp_path / "b", SPEC, CHUNK, SHARD)
-    assert (tmp_path / "a" / "manifest.parquet").read_bytes() == (tmp_path / "b" / "manifest.parquet").read_bytes()
+    assert (tmp_path / "a" / "manifest.parquet").read_bytes() == (
+        tmp_path / "b" / "manifest.parquet"
+    ).read_bytes()

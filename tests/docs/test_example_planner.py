@@ -20,7 +20,9 @@ def example_module() -> str:
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
-def test_the_documented_planner_reaches_the_goal_and_stops_short_of_a_wall_of_obstacles(tmp_path, monkeypatch):
+def test_the_documented_planner_reaches_the_goal_and_stops_short_of_a_wall_of_obstacles(
+    tmp_path, monkeypatch
+):
     (tmp_path / "my_planner.py").write_text(example_module())
     monkeypatch.syspath_prepend(str(tmp_path))
     worlds = tmp_path / "worlds.json"
@@ -29,11 +31,23 @@ def test_the_documented_planner_reaches_the_goal_and_stops_short_of_a_wall_of_ob
     planner = "my_planner:make_planner"
 
     def evaluated():
-        return evaluate_folder([planner], str(tmp_path / "eval"), worlds=str(worlds), trials=1, planner_options={planner: {"speed": 1.5}})
+        return evaluate_folder(
+            [planner],
+            str(tmp_path / "eval"),
+            worlds=str(worlds),
+            trials=1,
+            planner_options={planner: {"speed": 1.5}},
+        )
 
     done = evaluated()
-    outcomes = {row["world_name"]: row["outcome"] for row in pq.read_table(tmp_path / "eval" / "episodes.parquet").to_pylist()}
+    outcomes = {
+        row["world_name"]: row["outcome"]
+        for row in pq.read_table(tmp_path / "eval" / "episodes.parquet").to_pylist()
+    }
     assert done.built and done.summary.planners[0].kind == planner
-    assert outcomes == {"empty": "success", "blocked": "timeout"}  # it stops short of the obstacles, never touches them
+    assert outcomes == {
+        "empty": "success",
+        "blocked": "timeout",
+    }  # it stops short of the obstacles, never touches them
     again = evaluated()
     assert not again.built and again.manifest.fingerprint == done.manifest.fingerprint

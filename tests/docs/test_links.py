@@ -113,15 +113,24 @@ def test_every_relative_link_resolves(page: Path):
 
 
 def test_the_readme_leads_to_every_page():
-    linked = {(REPO / target.partition("#")[0]).resolve() for _, target in link_targets((REPO / "README.md").read_text(encoding="utf-8"))
-              if not SCHEME.match(target)}
-    unlinked = [p.relative_to(REPO).as_posix() for p in pages(REPO) if p.name != "README.md" and p.resolve() not in linked]
+    linked = {
+        (REPO / target.partition("#")[0]).resolve()
+        for _, target in link_targets((REPO / "README.md").read_text(encoding="utf-8"))
+        if not SCHEME.match(target)
+    }
+    unlinked = [
+        p.relative_to(REPO).as_posix()
+        for p in pages(REPO)
+        if p.name != "README.md" and p.resolve() not in linked
+    ]
     assert unlinked == [], f"README.md does not link {unlinked}"
 
 
 def test_the_checker_finds_broken_links(tmp_path: Path):
     (tmp_path / "docs").mkdir()
-    (tmp_path / "docs" / "there.md").write_text("# There\n\n## A `code` heading (with punctuation)\n\n## Twice\n\n## Twice\n")
+    (tmp_path / "docs" / "there.md").write_text(
+        "# There\n\n## A `code` heading (with punctuation)\n\n## Twice\n\n## Twice\n"
+    )
     (tmp_path / "docs" / "picture.png").write_bytes(b"\x89PNG")
     (tmp_path / "README.md").write_text(
         "# Front\n\n"
@@ -135,12 +144,21 @@ def test_the_checker_finds_broken_links(tmp_path: Path):
     )
     problems = broken_links(tmp_path / "README.md", tmp_path)
     assert len(problems) == 5, problems
-    assert [p.split(": ")[1] for p in problems] == ["docs/gone.md", "docs/gone.png", "docs/there.md#nowhere", "../elsewhere.md", "docs/gone-too.md"]
+    assert [p.split(": ")[1] for p in problems] == [
+        "docs/gone.md",
+        "docs/gone.png",
+        "docs/there.md#nowhere",
+        "../elsewhere.md",
+        "docs/gone-too.md",
+    ]
     assert "no heading #nowhere" in problems[2] and "outside the repository" in problems[3]
 
 
 def test_slugs_follow_github():
     assert slug("Inputs (`ingest`)") == "inputs-ingest"
     assert slug("1. Input: raw odometry") == "1-input-raw-odometry"
-    assert slug("Why `public` accepts more than the public code's 3,741") == "why-public-accepts-more-than-the-public-codes-3741"
+    assert (
+        slug("Why `public` accepts more than the public code's 3,741")
+        == "why-public-accepts-more-than-the-public-codes-3741"
+    )
     assert slug("What `make demo` makes") == "what-make-demo-makes"

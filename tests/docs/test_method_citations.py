@@ -19,7 +19,8 @@ SHIPPED_SUFFIXES = frozenset({".py", ".toml", ".json", ".js", ".html", ".md"})
 _GAP = r"[\s#*/\"'`\])(]*"  # what may sit between the words: wraps, comment markers, quotes, link syntax
 _NUMBER = r"\d+(?:\.\d+)?"
 CITATION = re.compile(
-    rf"method\.md(?:'s)?{_GAP}sections?{_GAP}(?P<refs>{_NUMBER}(?:{_GAP}(?:,|and|&|-|–){_GAP}{_NUMBER})*)", re.IGNORECASE
+    rf"method\.md(?:'s)?{_GAP}sections?{_GAP}(?P<refs>{_NUMBER}(?:{_GAP}(?:,|and|&|-|–){_GAP}{_NUMBER})*)",
+    re.IGNORECASE,
 )
 SECTION = re.compile(r"^## (\d+)\. \S", re.MULTILINE)
 SUBSECTION = re.compile(r"^### (\d+\.\d+)\.? \S", re.MULTILINE)
@@ -28,7 +29,11 @@ FORBIDDEN = ("METHOD.md", "../shared")  # the team's brief and folder: no user h
 
 def shipped_files(repo: Path) -> list[Path]:
     """The files whose text users see: lfhcp_data/ sources and data, README.md, CONTRIBUTING.md, docs/."""
-    package = [p for p in (repo / "lfhcp_data").rglob("*") if p.is_file() and p.suffix in SHIPPED_SUFFIXES and "__pycache__" not in p.parts]
+    package = [
+        p
+        for p in (repo / "lfhcp_data").rglob("*")
+        if p.is_file() and p.suffix in SHIPPED_SUFFIXES and "__pycache__" not in p.parts
+    ]
     pages = [repo / name for name in ("README.md", "CONTRIBUTING.md") if (repo / name).is_file()]
     docs = [p for p in (repo / "docs").rglob("*") if p.is_file() and p.suffix in SHIPPED_SUFFIXES]
     return sorted(package + pages + docs)
@@ -74,7 +79,9 @@ def forbidden_mentions(repo: Path) -> list[str]:
     problems = []
     for path in shipped_files(repo):
         for line, text in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), start=1):
-            problems.extend(f"{path.relative_to(repo)}:{line}: mentions {word}" for word in FORBIDDEN if word in text)
+            problems.extend(
+                f"{path.relative_to(repo)}:{line}: mentions {word}" for word in FORBIDDEN if word in text
+            )
     return problems
 
 
@@ -89,7 +96,11 @@ def test_every_citation_names_a_section_of_method_md():
 
 def test_the_citations_are_found():
     # the code cites docs/method.md in some sixty places; finding none would mean the pattern broke
-    found = [c for path in shipped_files(REPO) for c in citations(path.read_text(encoding="utf-8", errors="replace"))]
+    found = [
+        c
+        for path in shipped_files(REPO)
+        for c in citations(path.read_text(encoding="utf-8", errors="replace"))
+    ]
     assert len(found) >= 30
     assert {n for _, n in found} >= {"2", "3", "4", "5", "6", "7", "8", "9", "10", "11"}
 
@@ -108,12 +119,16 @@ def test_the_checker_finds_bad_citations(tmp_path: Path):
         '"""\n'
         "# wrapped: see docs/method.md\n# section 7\n"
     )
-    (tmp_path / "lfhcp_data" / "pipelines" / "p.toml").write_text("# docs/method.md sections 1-2 fine, METHOD.md section 1 forbidden\n")
+    (tmp_path / "lfhcp_data" / "pipelines" / "p.toml").write_text(
+        "# docs/method.md sections 1-2 fine, METHOD.md section 1 forbidden\n"
+    )
     (tmp_path / "lfhcp_data" / "notes.txt").write_text("docs/method.md section 99 (not a shipped suffix)\n")
     (tmp_path / "README.md").write_text("See [method.md](docs/method.md) section 9 and ../shared/data.\n")
     problems = bad_citations(tmp_path)
     assert sorted(p.rsplit(" ", 1)[1] for p in problems) == ["1.5", "3", "4", "7", "9"], problems
-    assert any(p.startswith("lfhcp_data/module.py:5:") for p in problems), problems  # the wrapped one, on its first line
+    assert any(p.startswith("lfhcp_data/module.py:5:") for p in problems), (
+        problems
+    )  # the wrapped one, on its first line
     mentions = forbidden_mentions(tmp_path)
     assert sorted(m.rsplit(" ", 1)[1] for m in mentions) == ["../shared", "METHOD.md"], mentions
 

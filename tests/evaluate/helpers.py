@@ -10,11 +10,25 @@ import torch
 from lfhcp_data.evaluate.worlds import Obstacle, Point, Pose, Wall, World
 
 
-def world(name: str = "w", *, obstacles=(), walls=(), start=(3.0, 0.0, math.pi), goal=(0.0, 0.0), timeout: float = 30.0, tier: str = "t") -> World:
+def world(
+    name: str = "w",
+    *,
+    obstacles=(),
+    walls=(),
+    start=(3.0, 0.0, math.pi),
+    goal=(0.0, 0.0),
+    timeout: float = 30.0,
+    tier: str = "t",
+) -> World:
     """A small world: by default the robot 3 m from its goal, facing it."""
     return World(
-        name=name, tier=tier, start=Pose(x=start[0], y=start[1], yaw=start[2]), goal=Point(x=goal[0], y=goal[1]),
-        timeout_s=timeout, obstacles=list(obstacles), walls=[Wall(x_min=a, y_min=b, x_max=c, y_max=d) for a, b, c, d in walls],
+        name=name,
+        tier=tier,
+        start=Pose(x=start[0], y=start[1], yaw=start[2]),
+        goal=Point(x=goal[0], y=goal[1]),
+        timeout_s=timeout,
+        obstacles=list(obstacles),
+        walls=[Wall(x_min=a, y_min=b, x_max=c, y_max=d) for a, b, c, d in walls],
     )
 
 

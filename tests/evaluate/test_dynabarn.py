@@ -18,7 +18,12 @@ def worlds():
 
 def test_tiers_follow_table_iii(worlds):
     assert len(worlds) == 60
-    rows = [(0, 20, 5, 10, 0.5, 1.0), (20, 30, 5, 10, 1.0, 2.0), (30, 40, 10, 20, 0.5, 1.0), (40, 60, 10, 20, 1.0, 2.0)]
+    rows = [
+        (0, 20, 5, 10, 0.5, 1.0),
+        (20, 30, 5, 10, 1.0, 2.0),
+        (30, 40, 10, 20, 0.5, 1.0),
+        (40, 60, 10, 20, 1.0, 2.0),
+    ]
     assert [t.name for t in PAPER_TIERS] == ["easy", "medium", "medium", "hard"]
     for (a, b, n_lo, n_hi, s_lo, s_hi), tier in zip(rows, PAPER_TIERS):
         counts = [len(w.obstacles) for w in worlds[a:b]]
@@ -51,11 +56,24 @@ def test_nothing_is_on_the_robot_at_t0(worlds):
 
 def test_the_arena_is_dynabarns(worlds):
     w = worlds[0]
-    assert (w.start.x, w.start.y, w.goal.x, w.goal.y, w.timeout_s, w.goal_tolerance_m) == (11.0, 0.0, -9.0, 0.0, 100.0, 1.0)
-    assert w.wall_boxes().tolist() == [[-10.25, -10, -9.75, 10], [-10, 9.75, 10, 10.25], [-10, -10.25, 10, -9.75]]
+    assert (w.start.x, w.start.y, w.goal.x, w.goal.y, w.timeout_s, w.goal_tolerance_m) == (
+        11.0,
+        0.0,
+        -9.0,
+        0.0,
+        100.0,
+        1.0,
+    )
+    assert w.wall_boxes().tolist() == [
+        [-10.25, -10, -9.75, 10],
+        [-10, 9.75, 10, 10.25],
+        [-10, -10.25, 10, -9.75],
+    ]
 
 
 def test_the_seed_decides_everything():
     small = DynabarnConfig(seed=1, tiers=PAPER_TIERS[:1])
     assert worlds_json(generate_worlds(small)) == worlds_json(generate_worlds(small))
-    assert worlds_json(generate_worlds(small)) != worlds_json(generate_worlds(small.model_copy(update={"seed": 2})))
+    assert worlds_json(generate_worlds(small)) != worlds_json(
+        generate_worlds(small.model_copy(update={"seed": 2}))
+    )

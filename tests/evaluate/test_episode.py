@@ -16,8 +16,7 @@ from lfhcp_data.evaluate.planners.straight import StraightPlanner
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.kernels.raycast import render_scans_mm
 from lfhcp_data.kernels.sim.lidar import scan_metres
-
-from .helpers import mover, static, world
+from tests.evaluate.helpers import mover, static, world
 
 SETTINGS = EvaluationSettings()
 HALF_LENGTH = SETTINGS.footprint_length / 2
@@ -111,19 +110,35 @@ def test_the_planner_gets_scans_bit_identical_to_the_render_kernel_every_second_
     first, second, third = parked.seen[:3]
     assert first.scan_is_new and not second.scan_is_new and third.scan_is_new
     centres = w.tracks().positions(1.3)[None]
-    np.testing.assert_allclose(centres, [[[1.0, 1.5], [-0.7, -2.0]]], atol=1e-12)  # the mover 1.3 s along at 1 m/s
+    np.testing.assert_allclose(
+        centres, [[[1.0, 1.5], [-0.7, -2.0]]], atol=1e-12
+    )  # the mover 1.3 s along at 1 m/s
     expected = scan_metres(render_scans_mm(first.pose, centres, np.array([0.4, 0.5])))
     assert first.scan.dtype == np.float32 and first.scan.tobytes() == expected.tobytes()
     assert second.scan.tobytes() == first.scan.tobytes()
 
 
 def test_observations_carry_no_obstacle_state():
-    assert [f.name for f in dataclasses.fields(Observation)] == ["t", "scan", "scan_is_new", "pose", "velocity", "goal", "active"]
+    assert [f.name for f in dataclasses.fields(Observation)] == [
+        "t",
+        "scan",
+        "scan_is_new",
+        "pose",
+        "velocity",
+        "goal",
+        "active",
+    ]
 
 
 def test_lockstep_episodes_match_the_same_episodes_alone():
-    worlds = [world("a"), world("b", obstacles=[static(1.5, 0.0)]), world("c", obstacles=[mover([(0, 0, 3), (5, 0, -3)], 5.0)])]
-    together = run_episodes([EpisodeSpec(w, i, 0, 0.3) for i, w in enumerate(worlds)], StraightPlanner(), SETTINGS)
+    worlds = [
+        world("a"),
+        world("b", obstacles=[static(1.5, 0.0)]),
+        world("c", obstacles=[mover([(0, 0, 3), (5, 0, -3)], 5.0)]),
+    ]
+    together = run_episodes(
+        [EpisodeSpec(w, i, 0, 0.3) for i, w in enumerate(worlds)], StraightPlanner(), SETTINGS
+    )
     for i, w in enumerate(worlds):
         alone = run_episodes([EpisodeSpec(w, i, 0, 0.3)], StraightPlanner(), SETTINGS)[0]
         assert alone.outcome == together[i].outcome
@@ -132,7 +147,13 @@ def test_lockstep_episodes_match_the_same_episodes_alone():
 
 @pytest.mark.parametrize(
     ("success", "time_s", "path_m", "score"),
-    [(True, 25.0, 20.0, 10 / 25), (True, 10.0, 20.0, 0.5), (True, 100.0, 20.0, 10 / 80), (False, 25.0, 20.0, 0.0), (True, 6.0, 4.0, 2 / 6)],
+    [
+        (True, 25.0, 20.0, 10 / 25),
+        (True, 10.0, 20.0, 0.5),
+        (True, 100.0, 20.0, 10 / 80),
+        (False, 25.0, 20.0, 0.0),
+        (True, 6.0, 4.0, 2 / 6),
+    ],
 )
 def test_barn_score_hand_cases(success, time_s, path_m, score):
     assert barn_score(success, time_s, path_m) == pytest.approx(score)

@@ -16,18 +16,24 @@ from lfhcp_data.evaluate.planners.learned import LearnedPlanner
 from lfhcp_data.evaluate.planners.safety import SafetyGuard
 from lfhcp_data.evaluate.planners.straight import StraightPlanner
 from lfhcp_data.evaluate.settings import EvaluationSettings
-
-from .helpers import Recorder, StubPolicy, goal_seeker, static, world
+from tests.evaluate.helpers import Recorder, StubPolicy, goal_seeker, static, world
 
 SETTINGS = EvaluationSettings()
 
 
-def observe(scan: np.ndarray, *, new: bool = True, pose=(0.0, 0.0, 0.0), goal=(5.0, 0.0), active=None) -> Observation:
+def observe(
+    scan: np.ndarray, *, new: bool = True, pose=(0.0, 0.0, 0.0), goal=(5.0, 0.0), active=None
+) -> Observation:
     scan = np.atleast_2d(np.asarray(scan, dtype=np.float32))
     n = len(scan)
     return Observation(
-        t=0.0, scan=scan, scan_is_new=new, pose=np.tile(np.asarray(pose, float), (n, 1)), velocity=np.zeros((n, 2)),
-        goal=np.tile(np.asarray(goal, float), (n, 1)), active=np.ones(n, bool) if active is None else np.asarray(active),
+        t=0.0,
+        scan=scan,
+        scan_is_new=new,
+        pose=np.tile(np.asarray(pose, float), (n, 1)),
+        velocity=np.zeros((n, 2)),
+        goal=np.tile(np.asarray(goal, float), (n, 1)),
+        active=np.ones(n, bool) if active is None else np.asarray(active),
     )
 
 
@@ -65,12 +71,18 @@ def test_learned_buffers_executed_action_and_goal_follow_run_policy():
     first = planner.act(observe(a, pose=(0.0, 0.0, math.pi / 2), goal=(0.0, 4.0)))
     second = planner.act(observe(a, new=False))
     third = planner.act(observe(b, goal=(0.0, -4.0)))
-    np.testing.assert_allclose([first[0], second[0], third[0]], [[1, -1], [2, -2], [3, -3]])  # output[:, -1, 0]
+    np.testing.assert_allclose(
+        [first[0], second[0], third[0]], [[1, -1], [2, -2], [3, -3]]
+    )  # output[:, -1, 0]
     (s1, p1, g1), (s2, _, _), (s3, p3, g3) = recorder.calls
-    assert (s1.numpy() == 1.0).all() and (s2.numpy() == 1.0).all()  # L copies of the first scan; no new scan, no shift
+    assert (s1.numpy() == 1.0).all() and (
+        s2.numpy() == 1.0
+    ).all()  # L copies of the first scan; no new scan, no shift
     np.testing.assert_array_equal(s3.numpy()[0, :, 0], [1.0, 1.0, 2.0])
     np.testing.assert_array_equal(p1.numpy()[0], np.zeros((3, 2)))  # past actions start as zeros...
-    np.testing.assert_array_equal(p3.numpy()[0], [[0, 0], [1, -1], [2, -2]])  # ...and take every call's output
+    np.testing.assert_array_equal(
+        p3.numpy()[0], [[0, 0], [1, -1], [2, -2]]
+    )  # ...and take every call's output
     np.testing.assert_allclose(g1.numpy()[0], [1, 0], atol=1e-7)
     np.testing.assert_allclose(g3.numpy()[0], [0, -1], atol=1e-7)
 
@@ -92,12 +104,18 @@ def test_safety_check_stops_then_backs_up_and_the_buffer_keeps_the_policy_output
     scans[1, 330:390] = 0.6  # 0.6 m ahead: clear of the box rolled out at 1 m/s, not at 2 m/s
     scans[2, 330:390] = 0.15  # inside the box even at rest (its front is 0.21 m ahead)
     np.testing.assert_allclose(guard.act(observe(scans)), [[1, -1], [1, -1], [-0.2, 0.0]])  # call 1: v = 1
-    np.testing.assert_allclose(guard.act(observe(scans, new=False)), [[2, -2], [0, 0], [-0.2, 0.0]])  # call 2: stop
+    np.testing.assert_allclose(
+        guard.act(observe(scans, new=False)), [[2, -2], [0, 0], [-0.2, 0.0]]
+    )  # call 2: stop
     np.testing.assert_array_equal(guard.interventions(), [0, 1, 2])
-    np.testing.assert_array_equal(recorder.calls[1][1].numpy()[1], [[0, 0], [1, -1]])  # outputs, not the stops
+    np.testing.assert_array_equal(
+        recorder.calls[1][1].numpy()[1], [[0, 0], [1, -1]]
+    )  # outputs, not the stops
 
 
 def test_open_planner_wraps_learned_planners_in_the_safety_check_when_asked():
     for safety, kind in ((True, SafetyGuard), (False, LearnedPlanner)):
-        with open_planner(PlannerSpec("stub", "learned", policy=goal_seeker, safety=safety), SETTINGS) as planner:
+        with open_planner(
+            PlannerSpec("stub", "learned", policy=goal_seeker, safety=safety), SETTINGS
+        ) as planner:
             assert isinstance(planner, kind)

@@ -14,27 +14,46 @@ from lfhcp_data.evaluate.planners import PlannerSpec, planner_spec
 from lfhcp_data.evaluate.run import run_evaluation, trial_offsets
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.evaluate.worlds import WorldsFile, read_worlds, worlds_json
-from lfhcp_data.layout import EVALUATION_EPISODES, EVALUATION_PAGE, EVALUATION_SUMMARY, EVALUATION_TRAJECTORIES, EVALUATION_WORLDS
+from lfhcp_data.layout import (
+    EVALUATION_EPISODES,
+    EVALUATION_PAGE,
+    EVALUATION_SUMMARY,
+    EVALUATION_TRAJECTORIES,
+    EVALUATION_WORLDS,
+)
+from tests.evaluate.helpers import goal_seeker, mover, static, world
 
-from .helpers import goal_seeker, mover, static, world
-
-WORLDS = WorldsFile(source="tests", worlds=[
-    world("crossing", tier="easy", obstacles=[mover([(0, 1.5, 4), (4, 1.5, -4)], 8.0), static(0.5, 2.5)], timeout=8.0),
-    world("blocked", tier="hard", obstacles=[static(1.5, 0.1)], start=(4.0, 0.0, math.pi), timeout=8.0),
-    world("empty", tier="hard", walls=[(-1.5, -3, -1.2, 3)], timeout=8.0),
-])
+WORLDS = WorldsFile(
+    source="tests",
+    worlds=[
+        world(
+            "crossing",
+            tier="easy",
+            obstacles=[mover([(0, 1.5, 4), (4, 1.5, -4)], 8.0), static(0.5, 2.5)],
+            timeout=8.0,
+        ),
+        world("blocked", tier="hard", obstacles=[static(1.5, 0.1)], start=(4.0, 0.0, math.pi), timeout=8.0),
+        world("empty", tier="hard", walls=[(-1.5, -3, -1.2, 3)], timeout=8.0),
+    ],
+)
 SETTINGS = EvaluationSettings(episodes_per_task=2, trial_offset_max_s=4.0)
 FILES = (EVALUATION_EPISODES, EVALUATION_TRAJECTORIES, EVALUATION_SUMMARY, EVALUATION_WORLDS, EVALUATION_PAGE)
 
 
 def specs() -> list[PlannerSpec]:
-    return [planner_spec("straight", safety=True), planner_spec("dwa", safety=True), PlannerSpec("stub", "learned", policy=goal_seeker, safety=True)]
+    return [
+        planner_spec("straight", safety=True),
+        planner_spec("dwa", safety=True),
+        PlannerSpec("stub", "learned", policy=goal_seeker, safety=True),
+    ]
 
 
 @pytest.mark.integration  # worker processes
 def test_one_and_two_workers_write_the_same_bytes(tmp_path):
     for workers in (1, 2):
-        run_evaluation(specs(), WORLDS, tmp_path / str(workers), trials=2, seed=3, workers=workers, settings=SETTINGS)
+        run_evaluation(
+            specs(), WORLDS, tmp_path / str(workers), trials=2, seed=3, workers=workers, settings=SETTINGS
+        )
     for name in FILES:
         assert (tmp_path / "1" / name).read_bytes() == (tmp_path / "2" / name).read_bytes(), name
 
@@ -44,7 +63,11 @@ def test_the_files_agree_with_each_other(tmp_path):
     summary = run_evaluation(planners, WORLDS, tmp_path, trials=2, seed=3, settings=SETTINGS)
     episodes = pq.read_table(tmp_path / EVALUATION_EPISODES).to_pylist()
     assert len(episodes) == 2 * 3 * 2
-    assert [(e["planner"], e["world"], e["trial"]) for e in episodes[:3]] == [("straight", 0, 0), ("straight", 0, 1), ("straight", 1, 0)]
+    assert [(e["planner"], e["world"], e["trial"]) for e in episodes[:3]] == [
+        ("straight", 0, 0),
+        ("straight", 0, 1),
+        ("straight", 1, 0),
+    ]
     assert {e["safety"] for e in episodes if e["kind"] == "learned"} == {True}
     assert {e["safety"] for e in episodes if e["kind"] != "learned"} == {False}
     blocked = [e for e in episodes if e["world_name"] == "blocked" and e["planner"] == "straight"]
@@ -53,7 +76,13 @@ def test_the_files_agree_with_each_other(tmp_path):
     trajectories = pq.read_table(tmp_path / EVALUATION_TRAJECTORIES)
     assert trajectories.column_names == ["planner", "world", "trial", "t", "x", "y", "yaw", "v", "omega"]
     first = trajectories.slice(0, 1).to_pylist()[0]
-    assert (first["planner"], first["world"], first["trial"], first["t"], first["x"]) == ("straight", 0, 0, 0.0, 3.0)
+    assert (first["planner"], first["world"], first["trial"], first["t"], first["x"]) == (
+        "straight",
+        0,
+        0,
+        0.0,
+        3.0,
+    )
 
     on_disk = json.loads((tmp_path / EVALUATION_SUMMARY).read_text())
     assert on_disk == json.loads(summary.model_dump_json())
@@ -77,7 +106,9 @@ def test_trial_starts_are_seeded_per_world_and_trial_and_clear_of_the_robot():
     assert offsets == trial_offsets(w, 0, 3, seed=3, settings=SETTINGS)
     assert offsets != trial_offsets(w, 0, 3, seed=4, settings=SETTINGS) and len(set(offsets)) == 3
     assert all(0 <= o < SETTINGS.trial_offset_max_s for o in offsets)
-    assert trial_offsets(w, 0, 2, seed=3, settings=SETTINGS.model_copy(update={"trial_offset_max_s": 0.0})) == [0.0, 0.0]
+    assert trial_offsets(
+        w, 0, 2, seed=3, settings=SETTINGS.model_copy(update={"trial_offset_max_s": 0.0})
+    ) == [0.0, 0.0]
 
 
 def test_evaluate_refuses_bad_arguments_naming_them(tmp_path):
@@ -108,6 +139,8 @@ def test_evaluate_a_planner_folder_from_train_planner(tmp_path):
     folder_api.write_config(folder, config, [], model)
     worlds = tmp_path / "worlds.json"
     worlds.write_text(worlds_json(WorldsFile(worlds=[world("w", timeout=2.0)])))
-    summary = evaluate([str(folder), "straight"], str(worlds), tmp_path / "out", trials=1, safety=False, settings=SETTINGS)
+    summary = evaluate(
+        [str(folder), "straight"], str(worlds), tmp_path / "out", trials=1, safety=False, settings=SETTINGS
+    )
     learned = summary.planners[0]
     assert (learned.kind, learned.safety, learned.groups[-1].episodes) == ("learned", False, 1)

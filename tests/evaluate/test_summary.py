@@ -15,7 +15,11 @@ def test_wilson_interval_hand_cases():
     centre = (0.3 + z * z / 20) / (1 + z * z / 10)
     half = z / (1 + z * z / 10) * math.sqrt(0.3 * 0.7 / 10 + z * z / 400)
     rate = wilson(3, 10)
-    assert (rate.rate, rate.low, rate.high) == (0.3, pytest.approx(centre - half), pytest.approx(centre + half))
+    assert (rate.rate, rate.low, rate.high) == (
+        0.3,
+        pytest.approx(centre - half),
+        pytest.approx(centre + half),
+    )
     assert rate.low == pytest.approx(0.1078, abs=1e-4) and rate.high == pytest.approx(0.6032, abs=1e-4)
     none, every = wilson(0, 10), wilson(10, 10)
     assert (none.low, every.high) == (0.0, 1.0) and none.high == pytest.approx(z * z / (10 + z * z))
@@ -32,7 +36,12 @@ def test_student_t_interval_and_its_clipping():
 
 
 def test_group_rows_count_outcomes_and_time_only_successes():
-    g = group_summary("easy", ["success", "collision", "success", "timeout"], [10.0, 3.0, 30.0, 100.0], [0.5, 0.0, 1 / 3, 0.0])
+    g = group_summary(
+        "easy",
+        ["success", "collision", "success", "timeout"],
+        [10.0, 3.0, 30.0, 100.0],
+        [0.5, 0.0, 1 / 3, 0.0],
+    )
     assert (g.episodes, g.success.count, g.collision.count, g.timeout.count) == (4, 2, 1, 1)
     assert g.time_s.mean == 20.0 and g.time_s.n == 2
     assert g.score.mean == pytest.approx((0.5 + 1 / 3) / 4)

@@ -8,8 +8,7 @@ import pytest
 
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate.worlds import WORLDS_FORMAT, WorldsFile, parse_worlds, read_worlds, worlds_json
-
-from .helpers import mover, static, world
+from tests.evaluate.helpers import mover, static, world
 
 
 def document(**world_fields) -> str:
@@ -19,12 +18,36 @@ def document(**world_fields) -> str:
 @pytest.mark.parametrize(
     ("text", "field", "words"),
     [
-        (document(obstacles=[{"loop_s": 10, "keyframes": [[1, 0, 0], [2, 1, 1]]}]), "worlds[0].obstacles[0].keyframes", "t = 0"),
-        (document(obstacles=[{"loop_s": 10, "keyframes": [[0, 0, 0], [0, 1, 1]]}]), "worlds[0].obstacles[0].keyframes", "increase"),
-        (document(obstacles=[{"loop_s": 1, "keyframes": [[0, 0, 0], [2, 1, 1]]}]), "worlds[0].obstacles[0]", "loop_s"),
-        (document(obstacles=[{"loop_s": 10, "keyframes": [[0, 0]]}]), "worlds[0].obstacles[0].keyframes[0][2]", "required"),
-        (document(obstacles=[{"loop_s": 10, "radius": -1, "keyframes": [[0, 0, 0]]}]), "worlds[0].obstacles[0].radius", "greater than 0"),
-        (document(walls=[{"x_min": 1, "y_min": 0, "x_max": 1, "y_max": 2}]), "worlds[0].walls[0]", "x_min < x_max"),
+        (
+            document(obstacles=[{"loop_s": 10, "keyframes": [[1, 0, 0], [2, 1, 1]]}]),
+            "worlds[0].obstacles[0].keyframes",
+            "t = 0",
+        ),
+        (
+            document(obstacles=[{"loop_s": 10, "keyframes": [[0, 0, 0], [0, 1, 1]]}]),
+            "worlds[0].obstacles[0].keyframes",
+            "increase",
+        ),
+        (
+            document(obstacles=[{"loop_s": 1, "keyframes": [[0, 0, 0], [2, 1, 1]]}]),
+            "worlds[0].obstacles[0]",
+            "loop_s",
+        ),
+        (
+            document(obstacles=[{"loop_s": 10, "keyframes": [[0, 0]]}]),
+            "worlds[0].obstacles[0].keyframes[0][2]",
+            "required",
+        ),
+        (
+            document(obstacles=[{"loop_s": 10, "radius": -1, "keyframes": [[0, 0, 0]]}]),
+            "worlds[0].obstacles[0].radius",
+            "greater than 0",
+        ),
+        (
+            document(walls=[{"x_min": 1, "y_min": 0, "x_max": 1, "y_max": 2}]),
+            "worlds[0].walls[0]",
+            "x_min < x_max",
+        ),
         (document(timeout_s="long"), "worlds[0].timeout_s", "number"),
         (document(goal={"x": 1}), "worlds[0].goal.y", "required"),
         (document(speed=3), "worlds[0].speed", "Extra"),
@@ -50,7 +73,13 @@ def test_a_missing_file_is_an_input_error(tmp_path):
 
 
 def test_worlds_round_trip_through_their_json(tmp_path):
-    worlds = WorldsFile(source="test", worlds=[world("a", obstacles=[static(1, 2), mover([(0, 1, 1), (2.5, 3, 1)], 4.0)], walls=[(0, 0, 1, 1)]), world("b")])
+    worlds = WorldsFile(
+        source="test",
+        worlds=[
+            world("a", obstacles=[static(1, 2), mover([(0, 1, 1), (2.5, 3, 1)], 4.0)], walls=[(0, 0, 1, 1)]),
+            world("b"),
+        ],
+    )
     path = tmp_path / "worlds.json"
     path.write_text(worlds_json(worlds))
     again = read_worlds(path)
@@ -60,7 +89,12 @@ def test_worlds_round_trip_through_their_json(tmp_path):
 def test_defaults_are_dynabarns_protocol():
     w = parse_worlds(document(), "f").worlds[0]
     assert (w.start.x, w.start.y, w.goal.x, w.goal.y) == (11.0, 0.0, -9.0, 0.0)
-    assert (w.goal_tolerance_m, w.timeout_s, w.start_distance_m, w.optimal_path_m()) == (1.0, 100.0, 0.1, 20.0)
+    assert (w.goal_tolerance_m, w.timeout_s, w.start_distance_m, w.optimal_path_m()) == (
+        1.0,
+        100.0,
+        0.1,
+        20.0,
+    )
 
 
 def test_the_json_schema_documents_every_field():

@@ -30,8 +30,13 @@ pytestmark = pytest.mark.integration  # a Dask LocalCluster
 
 #: TINY, with a filter loose enough that some windows keep critical obstacles (so render draws
 #: real scans), several sample tasks and several render and coverage shards.
-ARGS = [*TINY, "--set=filter.max_loss_ratio=10", "--set=sample.windows_per_task=16",
-        "--set=render.rows_per_chunk=8", "--set=render.rows_per_shard=8"]
+ARGS = [
+    *TINY,
+    "--set=filter.max_loss_ratio=10",
+    "--set=sample.windows_per_task=16",
+    "--set=render.rows_per_chunk=8",
+    "--set=render.rows_per_shard=8",
+]
 PARALLEL = ("sample", "render", "coverage")  # the stages that run tasks on the executor
 runner = CliRunner()
 
@@ -52,7 +57,9 @@ def local_run(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def cluster():
     """A running two-worker cluster, joined through ``--executor dask --scheduler``."""
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0") as c:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0"
+    ) as c:
         yield c
 
 
@@ -71,7 +78,9 @@ def stage_manifest(run: Path, stage: str) -> dict:
 
 
 def assert_same_render(run: Path, local_run: Path) -> None:
-    assert (run / "render" / "manifest.parquet").read_bytes() == (local_run / "render" / "manifest.parquet").read_bytes()
+    assert (run / "render" / "manifest.parquet").read_bytes() == (
+        local_run / "render" / "manifest.parquet"
+    ).read_bytes()
     assert not list((run / "render").glob(f"{TMP_PREFIX}*"))
 
 
@@ -79,7 +88,9 @@ def test_dask_local_generate_gives_the_local_run_bytes(local_run, tmp_path):
     run = upstream_of(local_run, tmp_path / "run", (*PARALLEL, "report"))
     result = invoke("generate", "--run", str(run), "--executor", "dask-local", "--workers", "2", *ARGS)
     assert result.exit_code == 0, result.output
-    assert result.output.count("dask: 2 workers, 2 threads, scheduler tcp://127.0.0.1:") == 1  # one cluster for all of PARALLEL
+    assert (
+        result.output.count("dask: 2 workers, 2 threads, scheduler tcp://127.0.0.1:") == 1
+    )  # one cluster for all of PARALLEL
     assert stage_manifest(local_run, "render")["rows"]["sequences"] > 2 * 8  # several shards, with obstacles
     assert stage_manifest(local_run, "render")["counts"]["critical_sequences"] > 0
     assert_same_render(run, local_run)
@@ -88,11 +99,17 @@ def test_dask_local_generate_gives_the_local_run_bytes(local_run, tmp_path):
     assert stage_manifest(run, "report")["fingerprint"] == stage_manifest(local_run, "report")["fingerprint"]
 
 
-def test_a_worker_killed_mid_shard_is_retried_elsewhere_with_the_same_bytes(local_run, tmp_path, cluster, monkeypatch):
+def test_a_worker_killed_mid_shard_is_retried_elsewhere_with_the_same_bytes(
+    local_run, tmp_path, cluster, monkeypatch
+):
     run = upstream_of(local_run, tmp_path / "run", ("render", "coverage", "report"))
     marker = tmp_path / "worker-killed"
-    monkeypatch.setattr(render_stage, "render_shard", functools.partial(faults.render_dying_once, str(marker), 2))
-    result = invoke("render", "--run", str(run), "--executor", "dask", "--scheduler", cluster.scheduler_address, *ARGS)
+    monkeypatch.setattr(
+        render_stage, "render_shard", functools.partial(faults.render_dying_once, str(marker), 2)
+    )
+    result = invoke(
+        "render", "--run", str(run), "--executor", "dask", "--scheduler", cluster.scheduler_address, *ARGS
+    )
     assert result.exit_code == 0, result.output
     assert marker.exists()  # a worker did die halfway through shard 2
     assert_same_render(run, local_run)
@@ -102,8 +119,10 @@ def test_a_worker_killed_mid_shard_is_retried_elsewhere_with_the_same_bytes(loca
 
 
 def test_coverage_of_a_dataset_on_a_running_cluster_matches_the_local_pass(local_run, cluster):
-    docs = [json.loads(invoke("coverage", str(local_run / "render"), "--json", *flags, *ARGS).stdout)
-            for flags in ([], ["--executor", "dask", "--scheduler", cluster.scheduler_address])]
+    docs = [
+        json.loads(invoke("coverage", str(local_run / "render"), "--json", *flags, *ARGS).stdout)
+        for flags in ([], ["--executor", "dask", "--scheduler", cluster.scheduler_address])
+    ]
     assert docs[0] == docs[1]
 
 
@@ -112,19 +131,24 @@ def test_an_unreachable_scheduler_fails_fast_before_any_stage(tmp_path):
         s.bind(("127.0.0.1", 0))
         address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
     start = time.monotonic()
-    result = invoke("generate", "--run", str(tmp_path / "run"), "--executor", "dask", "--scheduler", address, *ARGS)
+    result = invoke(
+        "generate", "--run", str(tmp_path / "run"), "--executor", "dask", "--scheduler", address, *ARGS
+    )
     assert result.exit_code == 1
     assert time.monotonic() - start < CONNECT_TIMEOUT_S + 10
     assert f"cannot reach the Dask scheduler at {address}" in result.output and "Fix:" in result.output
     assert not (tmp_path / "run").exists()
 
 
-@pytest.mark.parametrize(("kind", "scheduler", "says"), [
-    ("dask", None, "needs the cluster's scheduler"),
-    ("local", "tcp://127.0.0.1:8786", "only used by --executor dask"),
-    ("dask-local", "tcp://127.0.0.1:8786", "only used by --executor dask"),
-    ("mpi", None, "unknown executor"),
-])
+@pytest.mark.parametrize(
+    ("kind", "scheduler", "says"),
+    [
+        ("dask", None, "needs the cluster's scheduler"),
+        ("local", "tcp://127.0.0.1:8786", "only used by --executor dask"),
+        ("dask-local", "tcp://127.0.0.1:8786", "only used by --executor dask"),
+        ("mpi", None, "unknown executor"),
+    ],
+)
 def test_impossible_executor_choices_are_clear_errors(kind, scheduler, says):
     with pytest.raises(ExecutorError, match=says):
         check_executor(kind, scheduler)
@@ -159,11 +183,16 @@ def test_tasks_stay_bounded_in_flight_and_results_match_the_local_pool(cluster):
 
 def test_a_task_error_reaches_the_driver_as_itself(cluster):
     with distributed.Client(cluster, set_as_default=False) as client, pytest.raises(ZeroDivisionError):
-        DaskExecutor(client, retries=0).run(functools.partial(divmod, 1), [1, 0, 2], lambda task, result: None)
+        DaskExecutor(client, retries=0).run(
+            functools.partial(divmod, 1), [1, 0, 2], lambda task, result: None
+        )
 
 
 def test_a_worker_with_another_version_is_refused(cluster):
-    with distributed.Client(cluster, set_as_default=False) as client, pytest.raises(ExecutorError, match="install lfhcp-data 0.0.0-other"):
+    with (
+        distributed.Client(cluster, set_as_default=False) as client,
+        pytest.raises(ExecutorError, match="install lfhcp-data 0.0.0-other"),
+    ):
         client.submit(run_on_worker, "0.0.0-other", abs, -1, pure=False).result()
 
 
@@ -176,4 +205,3 @@ def test_local_executor_runs_a_lone_task_inline():
 
 def _pid_of(task: int) -> int:
     return os.getpid()
-

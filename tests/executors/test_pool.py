@@ -29,7 +29,9 @@ class Opens:
         self.opened, self.closed, self.fail = 0, 0, fail
 
     @contextmanager
-    def __call__(self, kind: str, workers: int, scheduler: str | None, console: Console) -> Iterator[LocalExecutor]:
+    def __call__(
+        self, kind: str, workers: int, scheduler: str | None, console: Console
+    ) -> Iterator[LocalExecutor]:
         if self.fail:
             self.fail -= 1
             raise OSError("cluster did not start")
@@ -120,19 +122,13 @@ class Parallel(Stage):
         return StageResult(rows={"tasks": len(seen)})
 
 
-@pytest.fixture
-def two_parallel_stages(monkeypatch) -> None:
-    stages = [Parallel("first"), Parallel("second", ("first",))]
-    monkeypatch.setattr(runner, "PIPELINE", stages)
-    monkeypatch.setattr(runner, "STAGES", {s.name: s for s in stages})
-
-
-def test_a_run_opens_the_executor_once_for_its_parallel_stages_and_a_skipped_run_not_at_all(opens, two_parallel_stages, tmp_path):
+def test_a_run_opens_the_executor_once_for_its_parallel_stages_and_a_skipped_run_not_at_all(opens, tmp_path):
     run, config = RunDir(tmp_path / "run"), PipelineConfig()
-    manifests = runner.run_stages(run, config, RunOptions(console=QUIET))
+    stages = [Parallel("first"), Parallel("second", ("first",))]
+    manifests = runner.run_stages(run, config, RunOptions(console=QUIET), stages=stages)
     assert [m.rows["tasks"] for m in manifests] == [1, 1]
     assert (opens.opened, opens.closed) == (1, 1)
-    runner.run_stages(run, config, RunOptions(console=QUIET))  # both complete: skipped
+    runner.run_stages(run, config, RunOptions(console=QUIET), stages=stages)  # both complete: skipped
     assert (opens.opened, opens.closed) == (1, 1)
 
 
@@ -144,7 +140,11 @@ def test_generate_opens_one_executor_for_sample_render_and_coverage(monkeypatch,
         return real(kind, workers, scheduler, console)
 
     monkeypatch.setattr(factory, "open_executor", counting)
-    result = CliRunner().invoke(app, ["generate", "--run", str(tmp_path / "run"), "--workers", "1", *TINY], catch_exceptions=False)
+    result = CliRunner().invoke(
+        app, ["generate", "--run", str(tmp_path / "run"), "--workers", "1", *TINY], catch_exceptions=False
+    )
     assert result.exit_code == 0, result.output
-    assert all((tmp_path / "run" / stage / "manifest.json").is_file() for stage in ("sample", "render", "coverage"))
+    assert all(
+        (tmp_path / "run" / stage / "manifest.json").is_file() for stage in ("sample", "render", "coverage")
+    )
     assert opened == ["local"]

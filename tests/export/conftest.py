@@ -19,7 +19,13 @@ SPLITS = SplitDefaults(block_steps=120)
 
 def publish(root: Path, spec: SyntheticSpec, splits: SplitDefaults = SPLITS) -> str:
     """Publish a synthetic run of ``spec`` under ``root``; the version folder's URL."""
-    return publish_run(build_run(root / "run", spec, report=False), str(root / "dest"), "1.0.0", command="test", splits=splits).url
+    return publish_run(
+        build_run(root / "run", spec, report=False),
+        str(root / "dest"),
+        "1.0.0",
+        command="test",
+        splits=splits,
+    ).url
 
 
 @pytest.fixture(scope="session")
@@ -30,4 +36,6 @@ def split_dataset(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 def tree(folder: Path) -> dict[str, bytes]:
     """Every file under ``folder``: relative POSIX path -> bytes."""
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+    }

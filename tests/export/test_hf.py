@@ -45,7 +45,10 @@ def test_files_follow_the_split_layout(exported: Path, split_dataset: str):
         rows = split_table(exported, split).num_rows
         assert -(-rows // 12) == len(parts)
         if split != "gap":
-            assert np.array_equal(split_table(exported, split).column("sequence_id").to_numpy(), LfHCPDataset(split_dataset, split=split).sequences)
+            assert np.array_equal(
+                split_table(exported, split).column("sequence_id").to_numpy(),
+                LfHCPDataset(split_dataset, split=split).sequences,
+            )
     assert sum(split_table(exported, s).num_rows for s in splits) == 160
 
 
@@ -54,9 +57,19 @@ def test_features_are_declared_as_datasets_writes_them(exported: Path):
     features = json.loads(schema.metadata[b"huggingface"])["info"]["features"]
     assert features["scans"] == {"shape": [47, 720], "dtype": "float32", "_type": "Array2D"}
     assert features["obstacles"] == {"shape": [27, 47, 2], "dtype": "float32", "_type": "Array3D"}
-    assert features["obstacle_kind"] == {"feature": {"dtype": "int8", "_type": "Value"}, "length": 27, "_type": "List"}
-    assert features["kind"] == {"dtype": "string", "_type": "Value"} and features["seed"] == {"dtype": "uint64", "_type": "Value"}
-    assert schema.field("scans").metadata[b"ARROW:extension:name"] == b"datasets.features.features.Array2DExtensionType"
+    assert features["obstacle_kind"] == {
+        "feature": {"dtype": "int8", "_type": "Value"},
+        "length": 27,
+        "_type": "List",
+    }
+    assert features["kind"] == {"dtype": "string", "_type": "Value"} and features["seed"] == {
+        "dtype": "uint64",
+        "_type": "Value",
+    }
+    assert (
+        schema.field("scans").metadata[b"ARROW:extension:name"]
+        == b"datasets.features.features.Array2DExtensionType"
+    )
     assert schema.field("scans").type == pa.list_(pa.list_(pa.float32()))
 
 
@@ -67,9 +80,20 @@ def test_rows_round_trip_to_the_dataset(exported: Path, split_dataset: str):
     seq = t.column("sequence_id").to_numpy()
     scans = t.column("scans").combine_chunks().flatten().flatten().to_numpy().reshape(len(seq), 47, 720)
     assert np.array_equal(np.round(scans.astype(np.float64) * 1000).astype(np.uint16), group["scans"][:][seq])
-    obstacles = t.column("obstacles").combine_chunks().flatten().flatten().flatten().to_numpy(zero_copy_only=False).reshape(len(seq), 27, 47, 2)
+    obstacles = (
+        t.column("obstacles")
+        .combine_chunks()
+        .flatten()
+        .flatten()
+        .flatten()
+        .to_numpy(zero_copy_only=False)
+        .reshape(len(seq), 27, 47, 2)
+    )
     assert np.array_equal(obstacles, group["obstacles"][:][seq], equal_nan=True)
-    assert np.array_equal(t.column("obstacle_kind").combine_chunks().flatten().to_numpy().reshape(len(seq), 27), group["obstacle_kind"][:][seq])
+    assert np.array_equal(
+        t.column("obstacle_kind").combine_chunks().flatten().to_numpy().reshape(len(seq), 27),
+        group["obstacle_kind"][:][seq],
+    )
     assert t.select(samples.column_names).to_pylist() == samples.take(pa.array(seq)).to_pylist()
 
 
@@ -84,8 +108,11 @@ def test_row_groups_hold_the_asked_megabytes(exported: Path):
 @pytest.mark.integration
 def test_default_row_groups_fit_the_hub_viewer(tmp_path: Path):
     """900 obstacle-free sequences in one split: a full row group holds about 128 MiB, within 100-300 MB and the viewer's 286 MiB."""
-    url = publish(tmp_path, SyntheticSpec(windows=225, samples_per_window=4, recordings=1, stride=60, open_space_every=1),
-                  SplitDefaults(fractions={"train": 1.0, "val": 0.0, "test": 0.0}))
+    url = publish(
+        tmp_path,
+        SyntheticSpec(windows=225, samples_per_window=4, recordings=1, stride=60, open_space_every=1),
+        SplitDefaults(fractions={"train": 1.0, "val": 0.0, "test": 0.0}),
+    )
     export_dataset(url, "hf", str(tmp_path / "out"))
     first = pq.ParquetFile(next((tmp_path / "out/data").glob("train-00000-*.parquet")))
     arrow_bytes = first.read_row_group(0).nbytes

@@ -44,8 +44,19 @@ def client_venv(name: str, pins: tuple[str, ...]) -> Path:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if not (folder / ".installed").is_file():
             try:
-                subprocess.run([sys.executable, "-m", "venv", "--clear", str(folder)], check=True, capture_output=True, timeout=300)
-                subprocess.run([str(python), "-m", "pip", "install", "--quiet", *pins], check=True, capture_output=True, text=True, timeout=3000)
+                subprocess.run(
+                    [sys.executable, "-m", "venv", "--clear", str(folder)],
+                    check=True,
+                    capture_output=True,
+                    timeout=300,
+                )
+                subprocess.run(
+                    [str(python), "-m", "pip", "install", "--quiet", *pins],
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                    timeout=3000,
+                )
             except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
                 message = f"could not build the {name} venv with {' '.join(pins)}: {getattr(exc, 'stderr', '') or exc}"
                 if os.environ.get("CI") == "true":
@@ -57,7 +68,13 @@ def client_venv(name: str, pins: tuple[str, ...]) -> Path:
 
 def client_env(tmp_path: Path) -> dict[str, str]:
     """Offline Hugging Face settings with caches under the test's folder."""
-    return {**os.environ, "HF_HOME": str(tmp_path / "hf-home"), "HF_HUB_OFFLINE": "1", "HF_DATASETS_OFFLINE": "1", "PYTHONPATH": ""}
+    return {
+        **os.environ,
+        "HF_HOME": str(tmp_path / "hf-home"),
+        "HF_HUB_OFFLINE": "1",
+        "HF_DATASETS_OFFLINE": "1",
+        "PYTHONPATH": "",
+    }
 
 
 @pytest.fixture(scope="module")
@@ -71,10 +88,20 @@ def expected_arrays(url: str, dest: Path, path: Path) -> None:
     """The dataset's arrays in episode order, for a client to compare with (npz at ``path``)."""
     import pyarrow.parquet as pq
 
-    sequences = np.concatenate([pq.read_table(p, columns=["lfhcp/sequence_id"]).column(0).to_numpy()
-                                for p in sorted((dest / "meta/episodes").glob("*/*.parquet"))])
+    sequences = np.concatenate(
+        [
+            pq.read_table(p, columns=["lfhcp/sequence_id"]).column(0).to_numpy()
+            for p in sorted((dest / "meta/episodes").glob("*/*.parquet"))
+        ]
+    )
     group = open_dataset(url).group()
-    np.savez(path, scans=group["scans"][:][sequences], pose=group["pose"][:][sequences], cmd=group["cmd"][:][sequences], goal=group["goal"][:][sequences])
+    np.savez(
+        path,
+        scans=group["scans"][:][sequences],
+        pose=group["pose"][:][sequences],
+        cmd=group["cmd"][:][sequences],
+        goal=group["goal"][:][sequences],
+    )
 
 
 LEROBOT_CHILD = textwrap.dedent("""
@@ -109,30 +136,67 @@ LEROBOT_CHILD = textwrap.dedent("""
 def test_lerobot_dataset_loads_the_export(lerobot_export: Path, split_dataset: str, tmp_path: Path):
     venv = client_venv("lerobot-dataset", LEROBOT_PINS)
     expected_arrays(split_dataset, lerobot_export, tmp_path / "expected.npz")
-    done = subprocess.run([str(venv / "bin/python"), "-c", LEROBOT_CHILD, str(lerobot_export), str(tmp_path / "expected.npz")],
-                          capture_output=True, text=True, timeout=900, env=client_env(tmp_path))
+    done = subprocess.run(
+        [str(venv / "bin/python"), "-c", LEROBOT_CHILD, str(lerobot_export), str(tmp_path / "expected.npz")],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=client_env(tmp_path),
+    )
     assert done.returncode == 0, done.stderr[-4000:]
     out = json.loads(done.stdout.strip().splitlines()[-1])
     info = json.loads((lerobot_export / "meta/info.json").read_text())
     assert (out["frames"], out["episodes"], out["fps"]) == (160 * STEPS, 160, 10)
-    assert out["scan_dtype"] == "float32" and out["scan_mm_equal"] and out["pose_equal"] and out["goal_equal"] and out["cmd_equal"]
-    assert out["item"]["episode_index"] == 3 and out["item"]["frame_index"] == 10 and out["item"]["scan_shape"] == [720] and out["item"]["scan_equal"]
-    assert out["tasks"] == ["navigate to the goal among moving obstacles placed at the plan's critical points", "navigate to the goal in open space"]
-    assert out["windowed"] == {"scan_shape": [5, 720], "action_shape": [5, 2], "scan_is_pad": [True, True, True, True, False]}
+    assert (
+        out["scan_dtype"] == "float32"
+        and out["scan_mm_equal"]
+        and out["pose_equal"]
+        and out["goal_equal"]
+        and out["cmd_equal"]
+    )
+    assert (
+        out["item"]["episode_index"] == 3
+        and out["item"]["frame_index"] == 10
+        and out["item"]["scan_shape"] == [720]
+        and out["item"]["scan_equal"]
+    )
+    assert out["tasks"] == [
+        "navigate to the goal among moving obstacles placed at the plan's critical points",
+        "navigate to the goal in open space",
+    ]
+    assert out["windowed"] == {
+        "scan_shape": [5, 720],
+        "action_shape": [5, 2],
+        "scan_is_pad": [True, True, True, True, False],
+    }
     a, b = (int(x) for x in info["splits"]["val"].split(":"))
     assert out["val_frames"] == (b - a) * STEPS and out["stats_scan_mean_shape"] == [720]
 
 
 def test_lerobot_doctor_finds_no_failure(lerobot_export: Path, tmp_path: Path):
     venv = client_venv("lerobot-doctor", DOCTOR_PINS)
-    done = subprocess.run([str(venv / "bin/lerobot-doctor"), "check", str(lerobot_export), "--json"], capture_output=True, text=True,
-                          timeout=600, env=client_env(tmp_path))
+    done = subprocess.run(
+        [str(venv / "bin/lerobot-doctor"), "check", str(lerobot_export), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=client_env(tmp_path),
+    )
     assert done.returncode == 0, done.stderr[-4000:]
     report = json.loads(done.stdout)
     severity = {check["name"]: check["severity"] for check in report["checks"]}
     assert report["format_version"] == "v3" and report["summary"]["FAIL"] == 0, report
-    for name in ("Metadata & Format Compliance", "Temporal Consistency", "Feature Consistency", "Action Quality", "Portability"):
-        assert severity[name] == "PASS", (name, [c["messages"] for c in report["checks"] if c["name"] == name])
+    for name in (
+        "Metadata & Format Compliance",
+        "Temporal Consistency",
+        "Feature Consistency",
+        "Action Quality",
+        "Portability",
+    ):
+        assert severity[name] == "PASS", (
+            name,
+            [c["messages"] for c in report["checks"] if c["name"] == name],
+        )
 
 
 def test_datasets_loads_the_hf_export(split_dataset: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
@@ -149,7 +213,11 @@ def test_datasets_loads_the_hf_export(split_dataset: str, tmp_path: Path, monkey
     group = open_dataset(split_dataset).group()
     sequences = rows["sequence_id"]
     assert rows["scans"].shape == (len(sequences), 47, 720) and rows["scans"].dtype == np.float32
-    assert np.array_equal(np.round(rows["scans"].astype(np.float64) * 1000).astype(np.uint16), group["scans"][:][sequences])
+    assert np.array_equal(
+        np.round(rows["scans"].astype(np.float64) * 1000).astype(np.uint16), group["scans"][:][sequences]
+    )
     assert np.array_equal(rows["obstacles"], group["obstacles"][:][sequences], equal_nan=True)
     assert np.array_equal(rows["pose"], group["pose"][:][sequences])
-    assert len(datasets.load_dataset(str(dest), cache_dir=str(tmp_path / "cache2"))["train"]) == len(loaded["train"])
+    assert len(datasets.load_dataset(str(dest), cache_dir=str(tmp_path / "cache2"))["train"]) == len(
+        loaded["train"]
+    )

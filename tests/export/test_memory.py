@@ -25,7 +25,14 @@ ALLOWED_GROWTH_MIB = 30
 
 
 def peak_rss_mib(url: str, fmt: str, dest: Path) -> float:
-    done = subprocess.run([sys.executable, "-c", CHILD, url, fmt, str(dest)], cwd=REPO, capture_output=True, text=True, timeout=600, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", CHILD, url, fmt, str(dest)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
     return int(done.stdout.split()[-1]) / 1024
 
 
@@ -34,6 +41,9 @@ def peak_rss_mib(url: str, fmt: str, dest: Path) -> float:
 def test_peak_memory_does_not_grow_with_the_dataset(fmt: str, tmp_path: Path):
     sizes = {}
     for windows in (64, 256):  # 256 and 1,024 obstacle-free sequences, 32 and 128 Zarr chunks
-        url = publish(tmp_path / f"w{windows}", SyntheticSpec(windows=windows, samples_per_window=4, recordings=2, stride=60, open_space_every=1))
+        url = publish(
+            tmp_path / f"w{windows}",
+            SyntheticSpec(windows=windows, samples_per_window=4, recordings=2, stride=60, open_space_every=1),
+        )
         sizes[windows] = peak_rss_mib(url, fmt, tmp_path / f"w{windows}-out")
     assert sizes[256] - sizes[64] < ALLOWED_GROWTH_MIB, sizes

@@ -20,7 +20,10 @@ from lfhcp_data.export.record import RECORD_FILE
 from tests.export.conftest import tree
 
 REPO = Path(__file__).resolve().parents[2]
-OPTIONS = {"lerobot": LeRobotOptions(data_files_size_in_mb=1), "hf": HfOptions(row_group_mb=1, row_groups_per_file=2)}
+OPTIONS = {
+    "lerobot": LeRobotOptions(data_files_size_in_mb=1),
+    "hf": HfOptions(row_group_mb=1, row_groups_per_file=2),
+}
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +38,9 @@ def clean(split_dataset: str, tmp_path_factory: pytest.TempPathFactory) -> dict[
 
 
 @pytest.mark.parametrize("fmt", ["lerobot", "hf"])
-def test_a_failed_export_resumes_to_the_same_bytes(fmt: str, split_dataset: str, clean: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+def test_a_failed_export_resumes_to_the_same_bytes(
+    fmt: str, split_dataset: str, clean: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+):
     module = __import__(f"lfhcp_data.export.{fmt}", fromlist=["write_parquet"])
     real, calls = module.write_parquet, []
 
@@ -71,7 +76,11 @@ CHILD = textwrap.dedent("""
 def test_a_killed_export_resumes_to_the_same_bytes(split_dataset: str, clean: dict, tmp_path: Path):
     """SIGKILL mid-export (the child writes slowly so the kill lands between and inside files)."""
     dest = tmp_path / "out"
-    child = subprocess.Popen([sys.executable, "-c", CHILD, split_dataset, str(dest)], cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
+    child = subprocess.Popen(
+        [sys.executable, "-c", CHILD, split_dataset, str(dest)],
+        cwd=REPO,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and child.poll() is None:
@@ -101,7 +110,9 @@ def test_a_lost_file_of_a_complete_export_is_written_again(split_dataset: str, c
     export_dataset(split_dataset, "lerobot", str(tmp_path / "out"), options=OPTIONS["lerobot"])
     (tmp_path / "out/data/chunk-000/file-002.parquet").unlink()
     summary = export_dataset(split_dataset, "lerobot", str(tmp_path / "out"), options=OPTIONS["lerobot"])
-    assert summary.status == "resumed" and summary.written == 2 + 4  # that file, its episodes file, and the metadata
+    assert (
+        summary.status == "resumed" and summary.written == 2 + 4
+    )  # that file, its episodes file, and the metadata
     assert tree(tmp_path / "out") == clean["lerobot"]
 
 
@@ -126,7 +137,7 @@ def test_refusals(split_dataset: str, tmp_path: Path):
 
 
 def _remote_tree(fs: fsspec.AbstractFileSystem, root: str) -> dict[str, bytes]:
-    return {path[len(root) + 1:]: fs.cat_file(path) for path in sorted(fs.find(root))}
+    return {path[len(root) + 1 :]: fs.cat_file(path) for path in sorted(fs.find(root))}
 
 
 def test_export_to_memory_is_byte_identical(split_dataset: str, clean: dict):
@@ -143,12 +154,16 @@ def test_export_to_memory_is_byte_identical(split_dataset: str, clean: dict):
 def test_export_to_s3_is_byte_identical(split_dataset: str, clean: dict, s3_server: dict):
     import s3fs
 
-    export_dataset(split_dataset, "hf", "s3://lfhcp/exports/hf", dest_options=s3_server, options=OPTIONS["hf"])
+    export_dataset(
+        split_dataset, "hf", "s3://lfhcp/exports/hf", dest_options=s3_server, options=OPTIONS["hf"]
+    )
     fs = s3fs.S3FileSystem(**s3_server)
     assert _remote_tree(fs, "lfhcp/exports/hf") == clean["hf"]
 
 
-def test_leftover_temporaries_of_a_killed_writer_are_dropped(split_dataset: str, clean: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+def test_leftover_temporaries_of_a_killed_writer_are_dropped(
+    split_dataset: str, clean: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+):
     from lfhcp_data.export import lerobot
 
     def broken(*args, **kwargs):
@@ -158,7 +173,9 @@ def test_leftover_temporaries_of_a_killed_writer_are_dropped(split_dataset: str,
     with pytest.raises(OSError):
         export_dataset(split_dataset, "lerobot", str(tmp_path / "out"), options=OPTIONS["lerobot"])
     monkeypatch.undo()
-    assert json.loads((tmp_path / "out" / RECORD_FILE).read_text())["files"] == {}  # the folder is claimed before any data file
+    assert (
+        json.loads((tmp_path / "out" / RECORD_FILE).read_text())["files"] == {}
+    )  # the folder is claimed before any data file
     (tmp_path / "out/data/chunk-000").mkdir(parents=True)
     (tmp_path / "out/data/chunk-000/.tmp-host-99-file-000.parquet").write_bytes(b"half a file")
     (tmp_path / "out/.tmp-host-99-.lfhcp-export.json").write_text("{")

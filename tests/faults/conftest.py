@@ -16,8 +16,7 @@ from pathlib import Path
 import pytest
 
 from tests.dataset.conftest import build_run
-
-from .support import STAGES, TINY, invoke
+from tests.faults.support import STAGES, TINY, invoke
 
 
 @pytest.fixture(scope="session")
@@ -25,7 +24,9 @@ def _dataset_templates(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, 
     from lfhcp_data.dataset.publish import publish_run
 
     run = build_run(tmp_path_factory.mktemp("faults-template") / "run")
-    version = Path(publish_run(run, str(tmp_path_factory.mktemp("faults-dest") / "dest"), "1.0.0", command="test").url)
+    version = Path(
+        publish_run(run, str(tmp_path_factory.mktemp("faults-dest") / "dest"), "1.0.0", command="test").url
+    )
     return run, version
 
 
@@ -56,7 +57,9 @@ def tiny_run(_tiny_runs: dict[str, Path], tmp_path_factory: pytest.TempPathFacto
             for stage in STAGES[: STAGES.index(last) + 1]:
                 extra = ["--workers", "1"] if stage not in ("ingest",) else []
                 outcome = invoke(stage, "--run", str(run), *TINY, *extra)
-                assert outcome.code == 0 and outcome.exception is None, f"building the tiny run failed at {stage}:\n{outcome.output[-3000:]}"
+                assert outcome.code == 0 and outcome.exception is None, (
+                    f"building the tiny run failed at {stage}:\n{outcome.output[-3000:]}"
+                )
             _tiny_runs[last] = run
         return Path(shutil.copytree(_tiny_runs[last], tmp_path_factory.mktemp(f"run-{last}") / "run"))
 

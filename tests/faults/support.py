@@ -41,13 +41,18 @@ CHILD_ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE",
 TINY = TINY_RUN + [
     f"--set={key}"
     for key in (
-        "filter.max_loss_ratio=10", "sample.samples_per_window=4", "sample.windows_per_task=8",
-        "render.rows_per_chunk=8", "render.rows_per_shard=16",
+        "filter.max_loss_ratio=10",
+        "sample.samples_per_window=4",
+        "sample.windows_per_task=8",
+        "render.rows_per_chunk=8",
+        "render.rows_per_shard=16",
     )
 ]
 #: Stages in pipeline order.
 STAGES = ("ingest", "window", "hallucinate", "filter", "sample", "render", "coverage", "report")
-TMP_PREFIX = ".tmp-"  # what a writer's temporaries start with (README: "Files are written to a temporary name")
+TMP_PREFIX = (
+    ".tmp-"  # what a writer's temporaries start with (README: "Files are written to a temporary name")
+)
 COMPLETE = "_COMPLETE"  # a stage folder's completion marker, written last
 
 
@@ -65,7 +70,15 @@ class Outcome:
 
 def run_cli(*args: str, timeout: float = 300, preexec_fn: Any = None) -> Outcome:
     """``python -m lfhcp_data.cli ARGS`` in a child process, run from the repository root."""
-    proc = subprocess.run([*CLI, *args], cwd=REPO, env=CHILD_ENV, capture_output=True, text=True, timeout=timeout, preexec_fn=preexec_fn)
+    proc = subprocess.run(
+        [*CLI, *args],
+        cwd=REPO,
+        env=CHILD_ENV,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=preexec_fn,
+    )
     return Outcome(proc.returncode, proc.stdout + proc.stderr)
 
 
@@ -76,24 +89,36 @@ def invoke(*args: str) -> Outcome:
     from lfhcp_data.cli import app
 
     result = CliRunner().invoke(app, list(args), catch_exceptions=True)
-    escaped = result.exception if result.exception is not None and not isinstance(result.exception, SystemExit) else None
+    escaped = (
+        result.exception
+        if result.exception is not None and not isinstance(result.exception, SystemExit)
+        else None
+    )
     return Outcome(result.exit_code, result.output, escaped)
 
 
 def error_line(outcome: Outcome) -> str:
     """The one ``error:`` line of a refused command (fails the test when there is none, or several)."""
-    assert outcome.exception is None, f"the command raised {type(outcome.exception).__name__}: {outcome.exception} (a traceback, not an error line)"
+    assert outcome.exception is None, (
+        f"the command raised {type(outcome.exception).__name__}: {outcome.exception} (a traceback, not an error line)"
+    )
     assert "Traceback" not in outcome.output, f"a traceback was printed:\n{outcome.output[-3000:]}"
-    assert outcome.code != 0, f"the command succeeded (exit 0) where it must refuse:\n{outcome.output[-2000:]}"
+    assert outcome.code != 0, (
+        f"the command succeeded (exit 0) where it must refuse:\n{outcome.output[-2000:]}"
+    )
     lines = [line for line in outcome.output.splitlines() if line.startswith("error:")]
-    assert len(lines) == 1, f"expected exactly one line starting 'error:', got {len(lines)}:\n{outcome.output[-3000:]}"
+    assert len(lines) == 1, (
+        f"expected exactly one line starting 'error:', got {len(lines)}:\n{outcome.output[-3000:]}"
+    )
     return lines[0]
 
 
 HOUSE = re.compile(r"^error: (?P<file>.+?): (?P<where>.+?): (?P<problem>.+)\. Fix: (?P<fix>.+)$")
 
 
-def assert_refused(outcome: Outcome, file: str, field: str | None = None, row: int | None = None) -> re.Match[str]:
+def assert_refused(
+    outcome: Outcome, file: str, field: str | None = None, row: int | None = None
+) -> re.Match[str]:
     """A refusal in the house format ``error: <file>: <field>[ row R]: <problem>. Fix: <fix>``.
 
     ``file`` must be part of the file segment, ``field`` part of the field segment, and ``row``
@@ -102,15 +127,21 @@ def assert_refused(outcome: Outcome, file: str, field: str | None = None, row: i
     line = error_line(outcome)
     match = HOUSE.match(line)
     assert match, f"not in the house format '<file>: <field>[ row R]: <problem>. Fix: <fix>': {line}"
-    assert file in match["file"], f"the error names file {match['file']!r}, expected one containing {file!r}: {line}"
+    assert file in match["file"], (
+        f"the error names file {match['file']!r}, expected one containing {file!r}: {line}"
+    )
     if field is not None:
-        assert field in match["where"], f"the error names field {match['where']!r}, expected {field!r}: {line}"
+        assert field in match["where"], (
+            f"the error names field {match['where']!r}, expected {field!r}: {line}"
+        )
     if row is not None:
         assert re.search(rf"\brow {row}$", match["where"]), f"the error does not name row {row}: {line}"
     return match
 
 
-def assert_error_names(exc: BaseException, file: str, field: str | None = None, row: int | None = None) -> None:
+def assert_error_names(
+    exc: BaseException, file: str, field: str | None = None, row: int | None = None
+) -> None:
     """A library refusal: an InputError whose ``file`` contains ``file``, ``field`` contains ``field``, at ``row``."""
     from lfhcp_data.errors import InputError
 
@@ -135,7 +166,9 @@ def assert_nothing_half_written(run: Path, never_started: Iterable[str] = STAGES
     names = {p.name for p in run.iterdir()}
     assert names - {".lock"}, f"{run} was left holding only {sorted(names)} (a lock-only run folder)"
     started = sorted(n for n in never_started if (run / n).exists())
-    assert not started, f"stage folders {started} were left by a refused command (status shows them as partial)"
+    assert not started, (
+        f"stage folders {started} were left by a refused command (status shows them as partial)"
+    )
 
 
 # --- recordings, and damaging datasets and run stores --------------------------------------------
@@ -145,7 +178,9 @@ def write_csv(path: Path, data: dict[str, np.ndarray]) -> Path:
     """A recording in the pickle's keys (T rows at 50 Hz) as the tabular reader's CSV: columns
     t, x .. wz, cmd_v, cmd_w in SI units, world frame."""
     t = np.arange(len(data["pos"])) / 50.0
-    columns = np.column_stack([t, data["pos"], data["ori"], data["vel"], data["ang_vel"], data["cmd_vel"], data["cmd_ang_vel"]])
+    columns = np.column_stack(
+        [t, data["pos"], data["ori"], data["vel"], data["ang_vel"], data["cmd_vel"], data["cmd_ang_vel"]]
+    )
     header = "t,x,y,z,qx,qy,qz,qw,vx,vy,vz,wx,wy,wz,cmd_v,cmd_w"
     np.savetxt(path, columns, delimiter=",", header=header, comments="", fmt="%.9g")
     return path
@@ -172,9 +207,16 @@ def reseal(folder: Path, empty: Sequence[str] = ()) -> None:
     from lfhcp_data.dataset.info import counts_of, json_checksum
     from lfhcp_data.store.hashing import files_digest
 
-    followed = [p for p in sorted(folder.rglob("*")) if p.is_file()]  # rglob and is_file follow links, as a naive tool does
-    rows = [FileRow(rel, 0, EMPTY_SHA256) if rel in empty else FileRow(rel, p.stat().st_size, hashlib.sha256(p.read_bytes()).hexdigest())
-            for p in followed if listed(rel := p.relative_to(folder).as_posix())]
+    followed = [
+        p for p in sorted(folder.rglob("*")) if p.is_file()
+    ]  # rglob and is_file follow links, as a naive tool does
+    rows = [
+        FileRow(rel, 0, EMPTY_SHA256)
+        if rel in empty
+        else FileRow(rel, p.stat().st_size, hashlib.sha256(p.read_bytes()).hexdigest())
+        for p in followed
+        if listed(rel := p.relative_to(folder).as_posix())
+    ]
     rows += [FileRow(rel, 0, EMPTY_SHA256) for rel in empty if rel not in {r.path for r in rows}]
     manifest = manifest_bytes(rows)
     (folder / "manifest.parquet").write_bytes(manifest)
@@ -196,7 +238,11 @@ def edit_dataset_json(folder: Path, **changes: Any) -> None:
     path = folder / "dataset.json"
     document = json.loads(path.read_text())
     for key, value in changes.items():
-        document[key] = {**document[key], **value} if isinstance(value, dict) and isinstance(document.get(key), dict) else value
+        document[key] = (
+            {**document[key], **value}
+            if isinstance(value, dict) and isinstance(document.get(key), dict)
+            else value
+        )
     document["checksum"] = json_checksum(document)
     path.write_text(json.dumps(document, indent=2) + "\n")
 
@@ -219,7 +265,7 @@ def shard_file(folder: Path, array: str, shard: int) -> Path:
 
 def shard_index(blob: bytes, chunks_per_shard: int) -> list[tuple[int, int]]:
     """(offset, nbytes) of every chunk of a shard file (zarr's sharding codec, index at the end + crc32c)."""
-    index = blob[-(16 * chunks_per_shard + 4):-4]
+    index = blob[-(16 * chunks_per_shard + 4) : -4]
     return [struct.unpack_from("<QQ", index, 16 * i) for i in range(chunks_per_shard)]
 
 
@@ -303,8 +349,14 @@ print("PROBE " + json.dumps(result))
 MEMORY_CAP = 1_500_000_000  # bytes of heap a probe may take (RLIMIT_DATA): far below every bomb here
 
 
-def probe(expression: str, names: dict[str, str], *, timeout: float = 90, memory_cap: int = MEMORY_CAP,
-          trace_memory_errors: bool = False) -> dict[str, Any]:
+def probe(
+    expression: str,
+    names: dict[str, str],
+    *,
+    timeout: float = 90,
+    memory_cap: int = MEMORY_CAP,
+    trace_memory_errors: bool = False,
+) -> dict[str, Any]:
     """Evaluate ``expression`` in a child process limited to ``memory_cap`` bytes of heap and ``timeout`` s.
 
     ``names``: name -> module to import it from. Returns what happened: ``returned`` (and ``ok``,
@@ -318,23 +370,35 @@ def probe(expression: str, names: dict[str, str], *, timeout: float = 90, memory
         resource.setrlimit(resource.RLIMIT_DATA, (memory_cap, memory_cap))
 
     try:
-        argv = [sys.executable, "-c", PROBE, expression, json.dumps(names), "trace" if trace_memory_errors else "plain"]
-        proc = subprocess.run(argv, cwd=REPO, env=CHILD_ENV,
-                              capture_output=True, text=True, timeout=timeout, preexec_fn=limit)
+        argv = [
+            sys.executable,
+            "-c",
+            PROBE,
+            expression,
+            json.dumps(names),
+            "trace" if trace_memory_errors else "plain",
+        ]
+        proc = subprocess.run(
+            argv, cwd=REPO, env=CHILD_ENV, capture_output=True, text=True, timeout=timeout, preexec_fn=limit
+        )
     except subprocess.TimeoutExpired:
         return {"timed_out": True}
     lines = [line for line in proc.stdout.splitlines() if line.startswith("PROBE ")]
     assert lines, f"the probe died (exit {proc.returncode}):\n{proc.stderr[-3000:]}"
-    return {"timed_out": False, **json.loads(lines[-1][len("PROBE "):])}
+    return {"timed_out": False, **json.loads(lines[-1][len("PROBE ") :])}
 
 
 def assert_probe_refused(result: dict[str, Any], file: str, field: str | None = None) -> None:
     """The probed call ended, within its limits, with an LfhcpError naming ``file`` (and ``field``)."""
     assert not result["timed_out"], "the reader did not finish (it read forever or blocked on a special file)"
     assert "error" in result, f"the reader returned {result.get('returned')} instead of refusing"
-    assert result["error"] != "MemoryError" and "MemoryError" not in result["message"], f"the reader ran out of memory ({result['error']}: {result['message']})"
+    assert result["error"] != "MemoryError" and "MemoryError" not in result["message"], (
+        f"the reader ran out of memory ({result['error']}: {result['message']})"
+    )
     assert result["lfhcp"], f"{result['error']}: {result['message']} is not an LfhcpError"
-    assert not result["memory_errors"], f"the reader ran out of memory on the way (at {result['memory_errors'][:3]}) before refusing"
+    assert not result["memory_errors"], (
+        f"the reader ran out of memory on the way (at {result['memory_errors'][:3]}) before refusing"
+    )
     text = f"{result.get('file')} {result.get('field')} {result['message']}"
     assert file in text, f"the error does not name {file!r}: {result['message']}"
     if field is not None:
@@ -385,7 +449,7 @@ def _stat(pid: int) -> list[str] | None:
         text = Path(f"/proc/{pid}/stat").read_text()
     except (FileNotFoundError, ProcessLookupError, PermissionError):
         return None
-    return text[text.rindex(")") + 2:].split()
+    return text[text.rindex(")") + 2 :].split()
 
 
 def wait_until(condition: Any, timeout: float, poll: float = 0.05) -> bool:

@@ -17,8 +17,13 @@ import pytest
 
 from tests.dataset.conftest import build_run
 from tests.factories import recording, write_pickle
-
-from .support import assert_error_names, assert_nothing_half_written, assert_refused, invoke, write_csv
+from tests.faults.support import (
+    assert_error_names,
+    assert_nothing_half_written,
+    assert_refused,
+    invoke,
+    write_csv,
+)
 
 STEPS = 400
 ABSURD = 1e30
@@ -26,7 +31,12 @@ ABSURD = 1e30
 #: (pickle key, where in it, the field as the pickle's labels name it, the row named)
 CASES = [
     ("pos", (123, 0), "pos", 123),
-    ("pos", (slice(None), slice(None)), "pos", 0),  # every position at 1e30: today 0 sequences and an empty publish
+    (
+        "pos",
+        (slice(None), slice(None)),
+        "pos",
+        0,
+    ),  # every position at 1e30: today 0 sequences and an empty publish
     ("vel", (200, 1), "vel", 200),
     ("ang_vel", (77, 2), "ang_vel", 77),
     ("cmd_vel", (300,), "cmd_vel", 300),
@@ -122,5 +132,8 @@ def test_publish_refuses_an_empty_dataset(empty_run, tmp_path):
 
 def test_publish_command_refuses_an_empty_dataset_in_one_error_line(empty_run, tmp_path):
     dest = tmp_path / "dest"
-    assert_refused(invoke("publish", "--run", str(empty_run), "--to", str(dest), "--version", "1.0.0"), file=str(empty_run))
+    assert_refused(
+        invoke("publish", "--run", str(empty_run), "--to", str(dest), "--version", "1.0.0"),
+        file=str(empty_run),
+    )
     assert not (dest / "1.0.0" / "dataset.json").exists()

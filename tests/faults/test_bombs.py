@@ -19,12 +19,26 @@ from pathlib import Path
 
 import numpy as np
 
-from .support import array_meta, assert_probe_refused, assert_refused, edit_dataset_json, probe, run_cli, write_array_meta, zstd_bomb
+from tests.faults.support import (
+    array_meta,
+    assert_probe_refused,
+    assert_refused,
+    edit_dataset_json,
+    probe,
+    run_cli,
+    write_array_meta,
+    zstd_bomb,
+)
 
-CLI_MEMORY_CAP = 3_000_000_000  # bytes of heap for the CLI (its thread arenas reserve ~1.5 GB it never touches)
+CLI_MEMORY_CAP = (
+    3_000_000_000  # bytes of heap for the CLI (its thread arenas reserve ~1.5 GB it never touches)
+)
 PEAK_BOUND = 1_000_000_000  # bytes: an idle probe takes ~0.4 GB; every bomb here decodes to more than 2.7 GB
 LOADER = {"LfHCPDataset": "lfhcp_data.loader"}
-COVERAGE = {"dataset_coverage": "lfhcp_data.stages.coverage.stream", "CoverageConfig": "lfhcp_data.config.coverage"}
+COVERAGE = {
+    "dataset_coverage": "lfhcp_data.stages.coverage.stream",
+    "CoverageConfig": "lfhcp_data.config.coverage",
+}
 VERIFY = {"verify_dataset": "lfhcp_data.dataset.verify"}
 
 
@@ -33,7 +47,10 @@ def plant_bomb(folder: Path, array: str, rows: int) -> int:
     meta = array_meta(folder, array)
     trailing = meta["shape"][1:]
     meta["chunk_grid"]["configuration"]["chunk_shape"] = [rows, *trailing]
-    meta["codecs"] = [{"name": "bytes", "configuration": {"endian": "little"}}, {"name": "zstd", "configuration": {"level": 1, "checksum": False}}]
+    meta["codecs"] = [
+        {"name": "bytes", "configuration": {"endian": "little"}},
+        {"name": "zstd", "configuration": {"level": 1, "checksum": False}},
+    ]
     root = folder / "dataset.zarr" / array
     shutil.rmtree(root / "c")
     write_array_meta(folder, array, meta)
@@ -61,7 +78,9 @@ def dataset_json(folder: Path) -> dict:
 def assert_refused_in_bounds(result: dict, array: str, decoded: int) -> None:
     """The probe refused with an LfhcpError naming ``array``, its peak memory far below the bomb's ``decoded`` bytes."""
     assert_probe_refused(result, file=array)
-    assert result["maxrss_bytes"] < min(PEAK_BOUND, decoded / 3), f"peak memory {result['maxrss_bytes'] / 1e9:.2f} GB: the bomb was decoded"
+    assert result["maxrss_bytes"] < min(PEAK_BOUND, decoded / 3), (
+        f"peak memory {result['maxrss_bytes'] / 1e9:.2f} GB: the bomb was decoded"
+    )
 
 
 def test_bomb_file_is_small_and_decodes_to_its_declared_size():
@@ -83,14 +102,25 @@ def test_loader_refuses_a_bomb_before_decoding_it(dataset):
 def test_loader_refuses_a_bomb_that_dataset_json_agrees_with(dataset):
     """dataset.json edited to declare the same huge chunk: format v1's own bounds must still refuse it."""
     decoded = plant_bomb(dataset, "goal", 10_000_000)
-    edit_dataset_json(dataset, arrays={"goal": {**dataset_json(dataset)["arrays"]["goal"], "chunks": [10_000_000, 47, 2], "shards": [10_000_000, 47, 2]}})
+    edit_dataset_json(
+        dataset,
+        arrays={
+            "goal": {
+                **dataset_json(dataset)["arrays"]["goal"],
+                "chunks": [10_000_000, 47, 2],
+                "shards": [10_000_000, 47, 2],
+            }
+        },
+    )
     result = probe(f"LfHCPDataset({str(dataset)!r}, split='all')[0]", LOADER, trace_memory_errors=True)
     assert_refused_in_bounds(result, "goal", decoded)
 
 
 def test_coverage_refuses_a_bomb_before_decoding_it(dataset):
     decoded = plant_bomb(dataset, "pose", 10_000_000)
-    result = probe(f"dataset_coverage({str(dataset)!r}, CoverageConfig())", COVERAGE, trace_memory_errors=True)
+    result = probe(
+        f"dataset_coverage({str(dataset)!r}, CoverageConfig())", COVERAGE, trace_memory_errors=True
+    )
     assert_refused_in_bounds(result, "pose", decoded)
 
 
@@ -102,8 +132,12 @@ def test_verify_reports_a_bomb_without_decoding_it(dataset):
     assert not result["timed_out"] and "error" not in result, result
     problems = [f"{file}: {problem}" for file, problem in result["problems"]]
     assert not result["ok"] and any("obstacle_kind" in text for text in problems), problems
-    assert not result["memory_errors"], f"verify tried to decode the bomb and ran out of memory (at {result['memory_errors'][:3]})"
-    assert result["maxrss_bytes"] < min(PEAK_BOUND, decoded / 3), f"peak memory {result['maxrss_bytes'] / 1e9:.2f} GB: the bomb was decoded"
+    assert not result["memory_errors"], (
+        f"verify tried to decode the bomb and ran out of memory (at {result['memory_errors'][:3]})"
+    )
+    assert result["maxrss_bytes"] < min(PEAK_BOUND, decoded / 3), (
+        f"peak memory {result['maxrss_bytes'] / 1e9:.2f} GB: the bomb was decoded"
+    )
 
 
 def test_coverage_command_refuses_a_bomb_in_one_error_line(dataset):

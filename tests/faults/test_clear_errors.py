@@ -24,9 +24,7 @@ import pytest
 import zarr
 from zarr.storage import LocalStore
 
-from tests.runs import SMALL
-
-from .support import (
+from tests.faults.support import (
     COMPLETE,
     TINY,
     array_meta,
@@ -41,6 +39,7 @@ from .support import (
     temporaries,
     write_array_meta,
 )
+from tests.runs import SMALL
 
 # --- configuration ------------------------------------------------------------------------------------
 
@@ -63,13 +62,19 @@ def test_a_single_nested_override_changes_the_coverage_fingerprint_only(tmp_path
     def fingerprints(*extra: str) -> dict[str, str]:
         outcome = invoke("status", "--run", str(tmp_path / "run"), "--json", *SMALL, *extra)
         assert outcome.code == 0 and outcome.exception is None, outcome.output
-        return {s["name"]: s["fingerprint"] for s in json.loads(outcome.output[outcome.output.index("{"):])["stages"]}
+        return {
+            s["name"]: s["fingerprint"]
+            for s in json.loads(outcome.output[outcome.output.index("{") :])["stages"]
+        }
 
     default, finer = fingerprints(), fingerprints("--set", "coverage.r.resolution=0.05")
     assert [name for name in default if default[name] != finer[name]] == ["coverage", "report"]
 
 
-NON_FINITE_KEYS = ["filter.absolute_loss_keep", "hallucinate.decoder.max_velocity"]  # keys that accept inf today
+NON_FINITE_KEYS = [
+    "filter.absolute_loss_keep",
+    "hallucinate.decoder.max_velocity",
+]  # keys that accept inf today
 
 
 @pytest.mark.parametrize("key", NON_FINITE_KEYS)
@@ -110,10 +115,18 @@ def test_generate_with_inf_is_refused_and_leaves_no_lock_only_run(tmp_path, wher
         outcome = invoke("generate", "--run", str(run), "--set", "filter.absolute_loss_keep=inf")
         file = "--set"
     else:
-        outcome = invoke("generate", "--run", str(run), "--pipeline", str(toml_file(tmp_path / "mine.toml", "filter", "absolute_loss_keep", "inf")))
+        outcome = invoke(
+            "generate",
+            "--run",
+            str(run),
+            "--pipeline",
+            str(toml_file(tmp_path / "mine.toml", "filter", "absolute_loss_keep", "inf")),
+        )
         file = "mine.toml"
     assert_refused(outcome, file=file, field="filter.absolute_loss_keep")
-    assert not run.exists(), f"a refused configuration left {sorted(p.name for p in run.iterdir())} in a new run folder"
+    assert not run.exists(), (
+        f"a refused configuration left {sorted(p.name for p in run.iterdir())} in a new run folder"
+    )
 
 
 @pytest.mark.parametrize("where", ["--set", "toml"])
@@ -131,7 +144,11 @@ def test_a_seed_beyond_64_bits_is_refused_at_configuration_time(tmp_path, where)
 
 
 def test_status_refuses_a_seed_beyond_64_bits_in_one_error_line(tmp_path):
-    assert_refused(invoke("status", "--run", str(tmp_path / "run"), "--set", f"sample.seed={2**64}"), file="--set", field="sample.seed")
+    assert_refused(
+        invoke("status", "--run", str(tmp_path / "run"), "--set", f"sample.seed={2**64}"),
+        file="--set",
+        field="sample.seed",
+    )
 
 
 def test_a_pipeline_file_that_is_not_utf8_is_refused_naming_it(tmp_path):
@@ -143,7 +160,9 @@ def test_a_pipeline_file_that_is_not_utf8_is_refused_naming_it(tmp_path):
     with pytest.raises(InputError) as raised:
         load_pipeline(path)
     assert_error_names(raised.value, file="latin1.toml")
-    assert_refused(invoke("status", "--run", str(tmp_path / "run"), "--pipeline", str(path)), file="latin1.toml")
+    assert_refused(
+        invoke("status", "--run", str(tmp_path / "run"), "--pipeline", str(path)), file="latin1.toml"
+    )
 
 
 @pytest.mark.parametrize("where", ["--set", "toml"])
@@ -243,7 +262,14 @@ def test_a_read_only_run_folder_is_one_error_line_and_resumes_once_writable(tmp_
     probe_dir.mkdir()
     probe_dir.chmod(0o555)
     try:
-        writable = subprocess.run([sys.executable, "-c", f"open({str(probe_dir / 'x')!r}, 'w')"], preexec_fn=drop_write_override, capture_output=True).returncode == 0
+        writable = (
+            subprocess.run(
+                [sys.executable, "-c", f"open({str(probe_dir / 'x')!r}, 'w')"],
+                preexec_fn=drop_write_override,
+                capture_output=True,
+            ).returncode
+            == 0
+        )
     except (OSError, subprocess.SubprocessError) as exc:
         pytest.skip(f"cannot take away this user's right to write a read-only folder here ({exc})")
     if writable:
@@ -264,7 +290,9 @@ def test_a_read_only_run_folder_is_one_error_line_and_resumes_once_writable(tmp_
 
 def _under_upstream(run: Path, file: str) -> bool:
     """Whether ``file`` lies in a stage folder render reads (blaming an input that is not the problem)."""
-    return any(file.startswith(str(run / stage)) for stage in ("ingest", "window", "hallucinate", "filter", "sample"))
+    return any(
+        file.startswith(str(run / stage)) for stage in ("ingest", "window", "hallucinate", "filter", "sample")
+    )
 
 
 @pytest.mark.integration
@@ -286,8 +314,12 @@ def test_renaming_the_run_before_a_shard_task_reads_is_an_error_about_the_run(ti
     outcome = invoke("render", "--run", str(run), *TINY, "--workers", "1")
     assert calls, "render never started a shard task: the injection point is gone"
     match = assert_refused(outcome, file=str(run))
-    assert not _under_upstream(run, match["file"]), f"the error blames an input file, not the moved run folder: {match.group(0)}"
-    assert not run.exists(), f"files recreated at the old path: {sorted(p.relative_to(run).as_posix() for p in run.rglob('*'))[:10]}"
+    assert not _under_upstream(run, match["file"]), (
+        f"the error blames an input file, not the moved run folder: {match.group(0)}"
+    )
+    assert not run.exists(), (
+        f"files recreated at the old path: {sorted(p.relative_to(run).as_posix() for p in run.rglob('*'))[:10]}"
+    )
 
 
 @pytest.mark.integration
@@ -310,7 +342,9 @@ def test_renaming_the_run_as_a_shard_is_written_recreates_nothing_at_the_old_pat
     outcome = invoke("render", "--run", str(run), *TINY, "--workers", "1")
     assert calls, "render never wrote a shard file through atomic.write_bytes: the injection point is gone"
     assert_refused(outcome, file=str(run))
-    assert not run.exists(), f"files recreated at the old path: {sorted(p.relative_to(run).as_posix() for p in run.rglob('*'))[:10]}"
+    assert not run.exists(), (
+        f"files recreated at the old path: {sorted(p.relative_to(run).as_posix() for p in run.rglob('*'))[:10]}"
+    )
     assert not (moved / "render" / COMPLETE).exists()
 
 
@@ -330,7 +364,11 @@ def test_non_finite_windows_are_refused_before_training_naming_the_file_and_row(
     windows[:, 100, 2] = value
     array[FIRST_BAD_WINDOW:] = windows
     rehash_stage_manifest(run / "window")
-    match = assert_refused(invoke("hallucinate", "--run", str(run), *TINY, "--workers", "1"), file="windows.zarr", row=FIRST_BAD_WINDOW)
+    match = assert_refused(
+        invoke("hallucinate", "--run", str(run), *TINY, "--workers", "1"),
+        file="windows.zarr",
+        row=FIRST_BAD_WINDOW,
+    )
     assert "encoder" in match.group(0)
     assert_nothing_half_written(run, never_started=["hallucinate"])
 
@@ -362,7 +400,9 @@ def test_verify_names_the_array_whose_codec_is_unknown(dataset):
 
     unknown_codec(dataset, "cmd")
     report = verify_dataset(str(dataset))
-    assert any("dataset.zarr/cmd" in p.file for p in report.problems), [(p.file, p.problem) for p in report.problems]
+    assert any("dataset.zarr/cmd" in p.file for p in report.problems), [
+        (p.file, p.problem) for p in report.problems
+    ]
 
 
 def test_coverage_command_refuses_an_unknown_codec_in_one_error_line(dataset):
@@ -412,7 +452,9 @@ def test_loader_refuses_more_samples_than_array_rows(longer_samples):
 
 def test_coverage_command_refuses_more_samples_than_array_rows_in_one_error_line(longer_samples):
     """Guard (passes today: an error naming the arrays' shapes and samples.parquet)."""
-    match = assert_refused(invoke("coverage", str(longer_samples), "--workers", "1"), file=str(longer_samples))
+    match = assert_refused(
+        invoke("coverage", str(longer_samples), "--workers", "1"), file=str(longer_samples)
+    )
     assert "samples.parquet" in match.group(0)
 
 
@@ -420,4 +462,7 @@ def test_verify_reports_more_samples_than_array_rows(longer_samples):
     """Guard (passes today)."""
     from lfhcp_data.dataset.verify import verify_dataset
 
-    assert any(p.file == "samples.parquet" and "56 rows" in p.problem for p in verify_dataset(str(longer_samples)).problems)
+    assert any(
+        p.file == "samples.parquet" and "56 rows" in p.problem
+        for p in verify_dataset(str(longer_samples)).problems
+    )

@@ -15,14 +15,16 @@ import pytest
 import zarr
 from zarr.storage import LocalStore
 
-from .support import array_meta, assert_refused, invoke, shard_file, shard_index
+from tests.faults.support import array_meta, assert_refused, invoke, shard_file, shard_index
 
 SILENT_TRIES = 400  # byte positions tried for a flip that decodes silently
 
 
 def read_rows(folder: Path, array: str, a: int, b: int) -> np.ndarray:
     """Rows [a, b) of an array, read with zarr directly (no lfhcp_data check in the way)."""
-    return zarr.open_array(store=LocalStore(str(folder / "dataset.zarr" / array), read_only=True), mode="r")[a:b]
+    return zarr.open_array(store=LocalStore(str(folder / "dataset.zarr" / array), read_only=True), mode="r")[
+        a:b
+    ]
 
 
 def flip_inside_chunk(folder: Path, array: str, shard: int, chunk_in_shard: int) -> int:
@@ -64,8 +66,12 @@ def test_loader_fails_on_a_flipped_bit_in_a_cmd_chunk(dataset):
     flip_inside_chunk(dataset, "cmd", shard=1, chunk_in_shard=1)
     with pytest.raises(LfhcpError) as raised:
         served = LfHCPDataset(dataset, split="all")[24 * 38 + 5]
-        changed = not all(np.array_equal(served[k].numpy(), clean[k].numpy()) for k in ("past_actions", "future_actions"))
-        pytest.fail(f"the loader served the corrupted chunk without an error ({'changed values' if changed else 'values unchanged'})")
+        changed = not all(
+            np.array_equal(served[k].numpy(), clean[k].numpy()) for k in ("past_actions", "future_actions")
+        )
+        pytest.fail(
+            f"the loader served the corrupted chunk without an error ({'changed values' if changed else 'values unchanged'})"
+        )
     assert "cmd" in str(raised.value), f"the error does not name the array: {raised.value}"
 
 

@@ -16,7 +16,7 @@ import zarr
 from zarr.core.buffer import default_buffer_prototype
 from zarr.storage import LocalStore, MemoryStore
 
-from .support import array_meta, assert_refused, invoke, reseal, shard_file
+from tests.faults.support import array_meta, assert_refused, invoke, reseal, shard_file
 
 STEPS_PER_SEQUENCE = 38  # items of one sequence with history 5 and horizon 5 (47 - 5 - 5 + 1)
 
@@ -28,7 +28,9 @@ def first_item(sequence: int) -> int:
 
 def names_the_place(text: str, array: str, shard: int, chunk: int) -> bool:
     """Whether an error names ``array`` and its shard (key ``c/<shard>/...`` or "shard N") or chunk ("chunk N")."""
-    return array in text and bool(re.search(rf"c/{shard}/0|shard\D{{0,3}}{shard}\b|chunk\D{{0,3}}\(?{chunk}\b", text))
+    return array in text and bool(
+        re.search(rf"c/{shard}/0|shard\D{{0,3}}{shard}\b|chunk\D{{0,3}}\(?{chunk}\b", text)
+    )
 
 
 def drop_chunk_from_shard(folder: Path, array: str, shard: int, chunk_in_shard: int) -> None:
@@ -36,13 +38,19 @@ def drop_chunk_from_shard(folder: Path, array: str, shard: int, chunk_in_shard: 
     meta = array_meta(folder, array)
     outer = meta["chunk_grid"]["configuration"]["chunk_shape"][0]
     inner = meta["codecs"][0]["configuration"]["chunk_shape"][0]
-    original = zarr.open_array(store=LocalStore(str(folder / "dataset.zarr" / array), read_only=True), mode="r")
-    buffers = {"zarr.json": default_buffer_prototype().buffer.from_bytes((folder / "dataset.zarr" / array / "zarr.json").read_bytes())}
+    original = zarr.open_array(
+        store=LocalStore(str(folder / "dataset.zarr" / array), read_only=True), mode="r"
+    )
+    buffers = {
+        "zarr.json": default_buffer_prototype().buffer.from_bytes(
+            (folder / "dataset.zarr" / array / "zarr.json").read_bytes()
+        )
+    }
     rebuilt = zarr.open_array(store=MemoryStore(buffers), mode="r+")
     for c in range(outer // inner):
         if c != chunk_in_shard:
             a = shard * outer + c * inner
-            rebuilt[a:a + inner] = original[a:a + inner]
+            rebuilt[a : a + inner] = original[a : a + inner]
     key = shard_file(folder, array, shard).relative_to(folder / "dataset.zarr" / array).as_posix()
     shard_file(folder, array, shard).write_bytes(buffers[key].to_bytes())
 
@@ -56,7 +64,9 @@ def test_loader_refuses_a_missing_shard(dataset, array, shard, sequence):
     shard_file(dataset, array, shard).unlink()
     with pytest.raises(LfhcpError) as raised:
         LfHCPDataset(dataset, split="all")[first_item(sequence)]
-    assert names_the_place(str(raised.value), array, shard, sequence // 8), f"the error does not name {array} shard {shard}: {raised.value}"
+    assert names_the_place(str(raised.value), array, shard, sequence // 8), (
+        f"the error does not name {array} shard {shard}: {raised.value}"
+    )
 
 
 def test_loader_refuses_a_chunk_missing_from_its_shard(dataset):
@@ -66,10 +76,15 @@ def test_loader_refuses_a_chunk_missing_from_its_shard(dataset):
 
     drop_chunk_from_shard(dataset, "scans", shard=0, chunk_in_shard=1)
     loader = LfHCPDataset(dataset, split="all")
-    assert loader[first_item(2)]["scans"].shape == (5, 720)  # chunk 0 of the shard is still there and readable
+    assert loader[first_item(2)]["scans"].shape == (
+        5,
+        720,
+    )  # chunk 0 of the shard is still there and readable
     with pytest.raises(LfhcpError) as raised:
         loader[first_item(10)]
-    assert names_the_place(str(raised.value), "scans", 0, 1), f"the error does not name scans chunk 1 / shard 0: {raised.value}"
+    assert names_the_place(str(raised.value), "scans", 0, 1), (
+        f"the error does not name scans chunk 1 / shard 0: {raised.value}"
+    )
 
 
 @pytest.mark.parametrize("quick", [False, True], ids=["full", "quick"])
@@ -84,7 +99,9 @@ def test_verify_reports_every_missing_shard_even_with_a_rebuilt_manifest(dataset
     assert not report.ok, "verify calls a dataset with two shards missing intact"
     found = [f"{p.file}: {p.problem}" for p in report.problems]
     for array, shard in (("scans", 1), ("goal", 2)):
-        assert any(names_the_place(text, array, shard, 2 * shard) for text in found), f"{array} shard {shard} not reported: {found}"
+        assert any(names_the_place(text, array, shard, 2 * shard) for text in found), (
+            f"{array} shard {shard} not reported: {found}"
+        )
 
 
 def test_verify_reports_a_chunk_missing_from_its_shard_even_with_a_rebuilt_manifest(dataset):
@@ -94,7 +111,9 @@ def test_verify_reports_a_chunk_missing_from_its_shard_even_with_a_rebuilt_manif
     reseal(dataset)
     report = verify_dataset(str(dataset))
     found = [f"{p.file}: {p.problem}" for p in report.problems]
-    assert not report.ok and any(names_the_place(text, "cmd", 2, 4) for text in found), f"the missing chunk is not reported: {found}"
+    assert not report.ok and any(names_the_place(text, "cmd", 2, 4) for text in found), (
+        f"the missing chunk is not reported: {found}"
+    )
 
 
 def test_coverage_refuses_a_missing_obstacles_shard(dataset):
@@ -106,7 +125,9 @@ def test_coverage_refuses_a_missing_obstacles_shard(dataset):
     shard_file(dataset, "obstacles", 1).unlink()
     with pytest.raises(LfhcpError) as raised:
         dataset_coverage(str(dataset), CoverageConfig())
-    assert names_the_place(str(raised.value), "obstacles", 1, 2), f"the error does not name obstacles shard 1: {raised.value}"
+    assert names_the_place(str(raised.value), "obstacles", 1, 2), (
+        f"the error does not name obstacles shard 1: {raised.value}"
+    )
 
 
 def test_coverage_command_refuses_a_missing_shard_in_one_error_line(dataset):

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from .support import (
+from tests.faults.support import (
     CHILD_ENV,
     COMPLETE,
     PAUSED_CLI,
@@ -37,8 +37,9 @@ DEATH_BOUND_S = 10.0  # how long the orphans may take to notice their parent is 
 QUIET_S = 2.0  # how long the run is watched for new files after the release
 
 
-def _kill_parent_mid_task(argv: list[str], paused: Path, go: Path, sig: signal.Signals, watched: Path,
-                          workers: int = 2) -> tuple[dict[int, str], list[int], list[str]]:
+def _kill_parent_mid_task(
+    argv: list[str], paused: Path, go: Path, sig: signal.Signals, watched: Path, workers: int = 2
+) -> tuple[dict[int, str], list[int], list[str]]:
     """Start ``argv``, wait until ``workers`` workers are paused mid-task, send ``sig`` to the parent
     only, release the tasks and watch ``watched``.
 
@@ -47,20 +48,30 @@ def _kill_parent_mid_task(argv: list[str], paused: Path, go: Path, sig: signal.S
     ``watched`` after the parent died.
     """
     paused.mkdir()
-    parent = subprocess.Popen(argv, cwd=REPO, env={**CHILD_ENV, "LFHCP_FAULTS_PAUSED": str(paused), "LFHCP_FAULTS_GO": str(go)},
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    parent = subprocess.Popen(
+        argv,
+        cwd=REPO,
+        env={**CHILD_ENV, "LFHCP_FAULTS_PAUSED": str(paused), "LFHCP_FAULTS_GO": str(go)},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     children: dict[int, str] = {}
     try:
         if not wait_until(lambda: len(list(paused.iterdir())) >= workers, timeout=120):
             parent.kill()
             pytest.fail(f"the workers never started their tasks:\n{parent.communicate()[1].decode()[-3000:]}")
         children = descendants_of(parent.pid)
-        assert {int(p.name) for p in paused.iterdir()} <= set(children), "the paused tasks do not run in the parent's descendants"
+        assert {int(p.name) for p in paused.iterdir()} <= set(children), (
+            "the paused tasks do not run in the parent's descendants"
+        )
         os.kill(parent.pid, sig)
         try:
             parent.wait(timeout=30)
         except subprocess.TimeoutExpired:
-            pytest.fail(f"the parent did not exit within 30 s of {sig.name} (it waits for its paused workers)")
+            pytest.fail(
+                f"the parent did not exit within 30 s of {sig.name} (it waits for its paused workers)"
+            )
         before = files_under(watched)
         go.write_text("go\n")
         wait_until(lambda: not alive(children), timeout=DEATH_BOUND_S)
@@ -80,7 +91,9 @@ def test_pool_workers_die_with_their_parent_and_write_nothing_after(tmp_path, si
     argv = [sys.executable, "-c", PAUSED_POOL, str(paused), str(go), str(out)]
     children, survivors, new = _kill_parent_mid_task(argv, paused, go, sig, watched=out)
     assert len(children) >= 2
-    assert not survivors, f"{len(survivors)} of the parent's {len(children)} processes (workers, resource tracker) outlived it by {DEATH_BOUND_S:g} s"
+    assert not survivors, (
+        f"{len(survivors)} of the parent's {len(children)} processes (workers, resource tracker) outlived it by {DEATH_BOUND_S:g} s"
+    )
     assert not new, f"orphaned workers wrote {new} after their parent died"
 
 
@@ -93,13 +106,18 @@ def test_generate_workers_die_with_it_and_write_no_part_after(tiny_run, tmp_path
     paused, go = tmp_path / "paused", tmp_path / "go"
     argv = [sys.executable, "-c", PAUSED_CLI, "generate", "--run", str(run), "--workers", "2", *TINY]
     children, survivors, new = _kill_parent_mid_task(argv, paused, go, sig, watched=run)
-    assert not survivors, f"{len(survivors)} of generate's {len(children)} child processes outlived it by {DEATH_BOUND_S:g} s"
+    assert not survivors, (
+        f"{len(survivors)} of generate's {len(children)} child processes outlived it by {DEATH_BOUND_S:g} s"
+    )
     assert not new, f"orphaned workers wrote {new} into the run after generate died"
 
 
 def _sample_tables(run: Path) -> dict[str, str]:
     """sha256 of each of the sample stage's three tables."""
-    return {name: sha256(run / "sample" / name) for name in ("sequences.parquet", "obstacles.parquet", "windows.parquet")}
+    return {
+        name: sha256(run / "sample" / name)
+        for name in ("sequences.parquet", "obstacles.parquet", "windows.parquet")
+    }
 
 
 @pytest.mark.integration
@@ -137,7 +155,9 @@ def test_a_task_of_another_fingerprint_never_commits_into_the_stage_being_built(
     def begin_then_stale_writers(self, stage, *args, **kwargs):
         folder = real_begin(self, stage, *args, **kwargs)
         if stage == "sample":
-            (Path(folder) / SCRATCH).mkdir(exist_ok=True)  # as the new run is about to look for finished parts there
+            (Path(folder) / SCRATCH).mkdir(
+                exist_ok=True
+            )  # as the new run is about to look for finished parts there
             for task in stale:
                 try:
                     real_task(task)
@@ -151,8 +171,14 @@ def test_a_task_of_another_fingerprint_never_commits_into_the_stage_being_built(
     assert second.code == 0 and second.exception is None, second.output
     assert outcomes, "the runner never began the sample folder for the new fingerprint"
     assert _sample_tables(run) == expected, (
-        f"seed-1 tables differ from a clean seed-1 run: parts of seed-0 tasks were committed into them (stale tasks: {outcomes[:2]})")
+        f"seed-1 tables differ from a clean seed-1 run: parts of seed-0 tasks were committed into them (stale tasks: {outcomes[:2]})"
+    )
     assert json.loads((run / "sample" / "manifest.json").read_text())["config"]["seed"] == 1
-    leftovers = sorted(p.relative_to(run).as_posix() for p in (run / "sample").rglob("*") if p.is_file()
-                       and p.name not in {"sequences.parquet", "obstacles.parquet", "windows.parquet", "manifest.json", COMPLETE})
+    leftovers = sorted(
+        p.relative_to(run).as_posix()
+        for p in (run / "sample").rglob("*")
+        if p.is_file()
+        and p.name
+        not in {"sequences.parquet", "obstacles.parquet", "windows.parquet", "manifest.json", COMPLETE}
+    )
     assert not leftovers, f"stale parts left in the completed stage folder: {leftovers}"

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from .support import assert_refused, files_under, invoke
+from tests.faults.support import assert_refused, files_under, invoke
 
 
 def destination_with(dest: Path, rel: str, data: bytes) -> Path:
@@ -24,8 +24,11 @@ def destination_with(dest: Path, rel: str, data: bytes) -> Path:
     return path
 
 
-@pytest.mark.parametrize("rel", ["dataset.zarr/mydata.bin", "README.md", "dataset.zarr/scans/c/9/0/0"],
-                         ids=["inside-dataset.zarr", "a-dataset-name", "a-shard-name"])
+@pytest.mark.parametrize(
+    "rel",
+    ["dataset.zarr/mydata.bin", "README.md", "dataset.zarr/scans/c/9/0/0"],
+    ids=["inside-dataset.zarr", "a-dataset-name", "a-shard-name"],
+)
 def test_publish_refuses_a_destination_holding_a_users_file_and_keeps_it(dataset_run, tmp_path, rel):
     from lfhcp_data.dataset.publish import publish_run
     from lfhcp_data.errors import LfhcpError
@@ -35,9 +38,13 @@ def test_publish_refuses_a_destination_holding_a_users_file_and_keeps_it(dataset
     before = files_under(dest)
     with pytest.raises(LfhcpError) as raised:
         publish_run(dataset_run, str(dest), "1.0.0", command="test")
-    assert mine.read_bytes() == b"the user's own bytes\n", "publish deleted or changed a file it did not write"
+    assert mine.read_bytes() == b"the user's own bytes\n", (
+        "publish deleted or changed a file it did not write"
+    )
     assert files_under(dest) == before, "publish changed the destination it refused"
-    assert str(dest / "1.0.0") in str(raised.value), f"the error does not name the destination folder: {raised.value}"
+    assert str(dest / "1.0.0") in str(raised.value), (
+        f"the error does not name the destination folder: {raised.value}"
+    )
 
 
 def test_publish_command_refuses_it_in_one_error_line(dataset_run, tmp_path):

@@ -13,7 +13,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from .support import assert_error_names, replace_samples, reseal
+from tests.faults.support import assert_error_names, replace_samples, reseal
 
 ROW = 4  # the first of window 1's four sequences (rows 4 .. 7)
 #: (column, value at ROW): outside 0..n-1; before the recording's start; below 0; beyond any
@@ -28,7 +28,14 @@ def damage(folder, column: str, value: int) -> None:
     values = table.column(column).to_numpy().copy()
     window = table.column("window_id").to_numpy()
     values[window == window[ROW] if column == "base_step" else ROW] = value
-    replace_samples(folder, table.set_column(table.schema.get_field_index(column), table.schema.field(column), pa.array(values, table.schema.field(column).type)))
+    replace_samples(
+        folder,
+        table.set_column(
+            table.schema.get_field_index(column),
+            table.schema.field(column),
+            pa.array(values, table.schema.field(column).type),
+        ),
+    )
     reseal(folder)
 
 
@@ -40,7 +47,9 @@ def test_verify_reports_an_out_of_range_value(dataset, column, value):
     damage(dataset, column, value)
     report = verify_dataset(str(dataset))
     named = [p for p in report.problems if "samples.parquet" in p.file and column in p.problem]
-    assert named, f"verify does not report {column} = {value} in samples.parquet: {[(p.file, p.problem) for p in report.problems]}"
+    assert named, (
+        f"verify does not report {column} = {value} in samples.parquet: {[(p.file, p.problem) for p in report.problems]}"
+    )
 
 
 @pytest.mark.parametrize(("column", "value"), CASES, ids=IDS)

@@ -15,8 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from tests.factories import recording, write_pickle
-
-from .support import invoke, write_csv
+from tests.faults.support import invoke, write_csv
 
 STEPS = 400  # 8 s at 50 Hz, more than one window
 SHIFT_M = 3.0
@@ -27,7 +26,9 @@ def ingest_state(run: Path) -> str:
     """The ingest stage's state as ``status --json`` reports it."""
     outcome = invoke("status", "--run", str(run), "--json")
     assert outcome.code == 0, outcome.output
-    return {s["name"]: s["state"] for s in json.loads(outcome.output[outcome.output.index("{"):])["stages"]}["ingest"]
+    return {s["name"]: s["state"] for s in json.loads(outcome.output[outcome.output.index("{") :])["stages"]}[
+        "ingest"
+    ]
 
 
 def ingested_x(run: Path) -> np.ndarray:

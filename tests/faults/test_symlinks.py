@@ -16,15 +16,28 @@ from pathlib import Path
 
 import pytest
 
+from tests.faults.support import (
+    COMPLETE,
+    assert_error_names,
+    assert_probe_refused,
+    assert_refused,
+    invoke,
+    probe,
+    reseal,
+    shard_file,
+)
 from tests.runs import SMALL
 
-from .support import COMPLETE, assert_error_names, assert_probe_refused, assert_refused, invoke, probe, reseal, shard_file
-
 HANG_TIMEOUT_S = 30.0
-PEAK_BOUND = 1_000_000_000  # bytes of resident memory a refusing reader stays below (an idle probe takes ~0.4 GB)
+PEAK_BOUND = (
+    1_000_000_000  # bytes of resident memory a refusing reader stays below (an idle probe takes ~0.4 GB)
+)
 VERIFY = {"verify_dataset": "lfhcp_data.dataset.verify"}
 LOADER = {"LfHCPDataset": "lfhcp_data.loader"}
-COVERAGE = {"dataset_coverage": "lfhcp_data.stages.coverage.stream", "CoverageConfig": "lfhcp_data.config.coverage"}
+COVERAGE = {
+    "dataset_coverage": "lfhcp_data.stages.coverage.stream",
+    "CoverageConfig": "lfhcp_data.config.coverage",
+}
 
 
 def link_to_copy_outside(path: Path, outside: Path) -> Path:
@@ -50,60 +63,100 @@ def make_fifo(path: Path) -> None:
 
 def assert_verify_reports(result: dict, rel: str) -> None:
     """The probed verify finished within its limits and reported a problem naming ``rel``."""
-    assert not result["timed_out"], f"verify did not finish in {HANG_TIMEOUT_S:g} s (it read forever or blocked on a special file)"
+    assert not result["timed_out"], (
+        f"verify did not finish in {HANG_TIMEOUT_S:g} s (it read forever or blocked on a special file)"
+    )
     assert "error" not in result, f"verify raised {result.get('error')}: {result.get('message')}"
-    assert result["maxrss_bytes"] < PEAK_BOUND, f"verify took {result['maxrss_bytes'] / 1e9:.2f} GB: it read the special file"
+    assert result["maxrss_bytes"] < PEAK_BOUND, (
+        f"verify took {result['maxrss_bytes'] / 1e9:.2f} GB: it read the special file"
+    )
     problems = [f"{file}: {problem}" for file, problem in result["problems"]]
     assert not result["ok"] and any(rel in text for text in problems), f"no problem names {rel}: {problems}"
-    assert not result["memory_errors"], f"verify read until it ran out of memory (at {result['memory_errors'][:3]})"
+    assert not result["memory_errors"], (
+        f"verify read until it ran out of memory (at {result['memory_errors'][:3]})"
+    )
 
 
 # --- special files: verify, the loader and coverage must neither hang nor read them ----------------
 
 
-@pytest.mark.parametrize("rel", ["README.md", "dataset.zarr/obstacle_kind/c/0/0"], ids=["the-card", "a-shard"])
+@pytest.mark.parametrize(
+    "rel", ["README.md", "dataset.zarr/obstacle_kind/c/0/0"], ids=["the-card", "a-shard"]
+)
 def test_verify_refuses_a_link_to_dev_zero_that_the_manifest_lists_as_empty(dataset, rel):
     """/dev/zero's size is 0, so a manifest row of 0 bytes passes the size check and hashing it never ends."""
     link_to(dataset / rel, "/dev/zero")
     reseal(dataset, empty=[rel])
-    assert_verify_reports(probe(f"verify_dataset({str(dataset)!r})", VERIFY, timeout=HANG_TIMEOUT_S, trace_memory_errors=True), rel)
+    assert_verify_reports(
+        probe(f"verify_dataset({str(dataset)!r})", VERIFY, timeout=HANG_TIMEOUT_S, trace_memory_errors=True),
+        rel,
+    )
 
 
 def test_verify_reports_a_manifest_linked_to_dev_zero(dataset):
     """Guard (passes today: a character device is no file, so the manifest is reported missing)."""
     link_to(dataset / "manifest.parquet", "/dev/zero")
-    assert_verify_reports(probe(f"verify_dataset({str(dataset)!r})", VERIFY, timeout=HANG_TIMEOUT_S, trace_memory_errors=True), "manifest.parquet")
+    assert_verify_reports(
+        probe(f"verify_dataset({str(dataset)!r})", VERIFY, timeout=HANG_TIMEOUT_S, trace_memory_errors=True),
+        "manifest.parquet",
+    )
 
 
 def test_verify_refuses_a_fifo(dataset):
     make_fifo(dataset / "samples.parquet")
-    assert_verify_reports(probe(f"verify_dataset({str(dataset)!r})", VERIFY, timeout=HANG_TIMEOUT_S, trace_memory_errors=True), "samples.parquet")
+    assert_verify_reports(
+        probe(f"verify_dataset({str(dataset)!r})", VERIFY, timeout=HANG_TIMEOUT_S, trace_memory_errors=True),
+        "samples.parquet",
+    )
 
 
 def test_loader_refuses_a_fifo(dataset):
     make_fifo(dataset / "samples.parquet")
-    result = probe(f"LfHCPDataset({str(dataset)!r}, split='train')", LOADER, timeout=HANG_TIMEOUT_S, trace_memory_errors=True)
+    result = probe(
+        f"LfHCPDataset({str(dataset)!r}, split='train')",
+        LOADER,
+        timeout=HANG_TIMEOUT_S,
+        trace_memory_errors=True,
+    )
     assert_probe_refused(result, file="samples.parquet")
 
 
 def test_loader_refuses_a_shard_linked_to_dev_zero(dataset):
     link_to(shard_file(dataset, "scans", 0), "/dev/zero")
-    result = probe(f"LfHCPDataset({str(dataset)!r}, split='all')[0]", LOADER, timeout=HANG_TIMEOUT_S, trace_memory_errors=True)
+    result = probe(
+        f"LfHCPDataset({str(dataset)!r}, split='all')[0]",
+        LOADER,
+        timeout=HANG_TIMEOUT_S,
+        trace_memory_errors=True,
+    )
     assert_probe_refused(result, file="scans")
-    assert result["maxrss_bytes"] < PEAK_BOUND, f"the loader took {result['maxrss_bytes'] / 1e9:.2f} GB: it read /dev/zero"
+    assert result["maxrss_bytes"] < PEAK_BOUND, (
+        f"the loader took {result['maxrss_bytes'] / 1e9:.2f} GB: it read /dev/zero"
+    )
 
 
 def test_coverage_refuses_a_shard_linked_to_dev_zero(dataset):
     link_to(shard_file(dataset, "obstacles", 1), "/dev/zero")
-    result = probe(f"dataset_coverage({str(dataset)!r}, CoverageConfig())", COVERAGE, timeout=HANG_TIMEOUT_S, trace_memory_errors=True)
+    result = probe(
+        f"dataset_coverage({str(dataset)!r}, CoverageConfig())",
+        COVERAGE,
+        timeout=HANG_TIMEOUT_S,
+        trace_memory_errors=True,
+    )
     assert_probe_refused(result, file="obstacles")
-    assert result["maxrss_bytes"] < PEAK_BOUND, f"coverage took {result['maxrss_bytes'] / 1e9:.2f} GB: it read /dev/zero"
+    assert result["maxrss_bytes"] < PEAK_BOUND, (
+        f"coverage took {result['maxrss_bytes'] / 1e9:.2f} GB: it read /dev/zero"
+    )
 
 
 # --- links to files outside the dataset: same bytes, so only the link itself is wrong -------------
 
 
-@pytest.mark.parametrize("rel", ["dataset.zarr/scans/c/1/0/0", "samples.parquet", "dataset.zarr/scans"], ids=["a-shard", "samples", "an-array-folder"])
+@pytest.mark.parametrize(
+    "rel",
+    ["dataset.zarr/scans/c/1/0/0", "samples.parquet", "dataset.zarr/scans"],
+    ids=["a-shard", "samples", "an-array-folder"],
+)
 def test_verify_reports_a_link_outside_the_dataset_even_with_a_rebuilt_manifest(dataset, tmp_path, rel):
     """A linked folder is a guard (passes today: its files are not listed through the link, so they are missing)."""
     from lfhcp_data.dataset.verify import verify_dataset
@@ -112,7 +165,9 @@ def test_verify_reports_a_link_outside_the_dataset_even_with_a_rebuilt_manifest(
     reseal(dataset)
     report = verify_dataset(str(dataset))
     problems = [f"{p.file}: {p.problem}" for p in report.problems]
-    assert not report.ok and any(rel in text for text in problems), f"verify calls a dataset holding a link to outside intact: {problems}"
+    assert not report.ok and any(rel in text for text in problems), (
+        f"verify calls a dataset holding a link to outside intact: {problems}"
+    )
 
 
 def test_loader_refuses_samples_linked_outside_the_dataset(dataset, tmp_path):
@@ -167,6 +222,9 @@ def test_publish_refuses_a_render_folder_holding_a_link(dataset_run, tmp_path):
     """A shard of the run's render folder linked to its copy outside the run: publish copies it today."""
     link_to_copy_outside(shard_file(dataset_run / "render", "goal", 1), tmp_path / "elsewhere")
     dest = tmp_path / "dest"
-    match = assert_refused(invoke("publish", "--run", str(dataset_run), "--to", str(dest), "--version", "1.0.0"), file=str(dataset_run))
+    match = assert_refused(
+        invoke("publish", "--run", str(dataset_run), "--to", str(dest), "--version", "1.0.0"),
+        file=str(dataset_run),
+    )
     assert "goal/c/1" in match.group(0), f"the error does not name the linked shard: {match.group(0)}"
     assert not (dest / "1.0.0" / "dataset.json").exists()

@@ -30,7 +30,9 @@ def as_seed(run: Path, seed: int) -> None:
     path = run / "pipeline.json"
     record = json.loads(path.read_text())
     record["config"]["hallucinate"]["seed"] = seed
-    record["overrides"] = [o for o in record["overrides"] if not o.startswith("hallucinate.seed=")] + [f"hallucinate.seed={seed}"]
+    record["overrides"] = [o for o in record["overrides"] if not o.startswith("hallucinate.seed=")] + [
+        f"hallucinate.seed={seed}"
+    ]
     path.write_text(json.dumps(record))
 
 
@@ -39,7 +41,9 @@ def flip_first_verdict(run: Path) -> None:
     table = pq.read_table(path)
     accepted = table.column("accepted").to_pylist()
     accepted[0] = not accepted[0]
-    pq.write_table(table.set_column(table.schema.get_field_index("accepted"), "accepted", pa.array(accepted)), path)
+    pq.write_table(
+        table.set_column(table.schema.get_field_index("accepted"), "accepted", pa.array(accepted)), path
+    )
 
 
 def test_two_seeds_make_one_row_with_their_mean_spread_and_disagreement(tiny_run: Path, tmp_path: Path):

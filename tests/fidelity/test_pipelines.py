@@ -8,7 +8,13 @@ from lfhcp_data.config.pipeline import load_pipeline, pipeline_names
 PUBLIC_RULES = {
     "window": {"stride": 1},
     "hallucinate": {"prior": "critical_distance", "validation_fraction": 0.0},
-    "filter": {"window_stride": 4, "loss_ratio": "public", "keep_first_obstacle": True, "absolute_loss_keep": 5.0, "max_tries": 10},
+    "filter": {
+        "window_stride": 4,
+        "loss_ratio": "public",
+        "keep_first_obstacle": True,
+        "absolute_loss_keep": 5.0,
+        "max_tries": 10,
+    },
     "sample": {"check_steps": "reference", "fov_axis": "velocity", "validity": "public_batches"},
 }
 
@@ -31,10 +37,18 @@ def test_the_pipelines_ship_with_the_package():
 def test_public_is_paper_with_every_public_code_rule_and_nothing_else():
     public, paper = load_pipeline("public").config, load_pipeline("paper").config
     changed = differences(public, paper)
-    assert {stage: {key: new for key, (new, _) in keys.items()} for stage, keys in changed.items() if stage != "coverage"} == PUBLIC_RULES
+    assert {
+        stage: {key: new for key, (new, _) in keys.items()}
+        for stage, keys in changed.items()
+        if stage != "coverage"
+    } == PUBLIC_RULES
     assert set(changed.get("coverage", {})) <= {"authors_frame"}
     # batches of 100 draws, 11 of them, S2 = 50: the paper's values of the same keys (render_demo_2D_mpi.py:58-59, the paper's S2)
-    assert (public.sample.max_tries, public.sample.max_batches, public.sample.samples_per_window) == (100, 11, 50)
+    assert (public.sample.max_tries, public.sample.max_batches, public.sample.samples_per_window) == (
+        100,
+        11,
+        50,
+    )
 
 
 def test_diverse_is_paper_with_the_coverage_guided_selection_alone():
@@ -45,6 +59,16 @@ def test_diverse_is_paper_with_the_coverage_guided_selection_alone():
 
 def test_the_paper_keeps_the_papers_reading_of_every_rule():
     paper = load_pipeline("paper").config
-    assert (paper.filter.loss_ratio, paper.filter.keep_first_obstacle, paper.filter.absolute_loss_keep, paper.filter.max_tries,
-            paper.filter.window_stride) == ("paper", False, None, 1, 1)
-    assert (paper.sample.check_steps, paper.sample.validity, paper.sample.fov_axis, paper.sample.selection) == ("plan", "per_sample", "heading", "random")
+    assert (
+        paper.filter.loss_ratio,
+        paper.filter.keep_first_obstacle,
+        paper.filter.absolute_loss_keep,
+        paper.filter.max_tries,
+        paper.filter.window_stride,
+    ) == ("paper", False, None, 1, 1)
+    assert (
+        paper.sample.check_steps,
+        paper.sample.validity,
+        paper.sample.fov_axis,
+        paper.sample.selection,
+    ) == ("plan", "per_sample", "heading", "random")

@@ -65,8 +65,12 @@ def test_authors_grid_is_the_one_behind_the_published_numbers():
     # on the 73 x 19 x 73 x 11 grid (floor(span / res) + 1 equal bins), not on docs/method.md's 72 x 19 x 72 x 10.
     assert [b.n_bins for b in AUTHORS_BINS] == [19, 73, 11, 73]
     np.testing.assert_allclose(AUTHORS_BINS[1].edges, np.linspace(-180, 180, 74))
-    printed = {("theta", "s"): 99.12826899128268, ("s", "psi"): 91.40722291407222,
-               ("r", "theta", "s", "psi"): 11.051114197749786, ("theta", "psi"): 89.05986113717395}
+    printed = {
+        ("theta", "s"): 99.12826899128268,
+        ("s", "psi"): 91.40722291407222,
+        ("r", "theta", "s", "psi"): 11.051114197749786,
+        ("theta", "psi"): 89.05986113717395,
+    }
     authors = dict(zip(COMPONENTS, (b.n_bins for b in AUTHORS_BINS)))
     paper = dict(zip(COMPONENTS, (b.n_bins for b in PAPER_BINS)))
     for subset, percent in printed.items():
@@ -100,17 +104,31 @@ def test_hand_picked_edge_values():
 
 @pytest.mark.parametrize("spec", PAPER_BINS, ids=lambda b: b.name)
 def test_bounds_are_inclusive_and_exact(spec):
-    idx, inside = spec.index(np.array([spec.low, spec.high, np.nextafter(spec.low, -np.inf),
-                                       np.nextafter(spec.high, np.inf), np.nan, np.inf]))
+    idx, inside = spec.index(
+        np.array(
+            [
+                spec.low,
+                spec.high,
+                np.nextafter(spec.low, -np.inf),
+                np.nextafter(spec.high, np.inf),
+                np.nan,
+                np.inf,
+            ]
+        )
+    )
     assert inside.tolist() == [True, True, False, False, False, False]
     assert idx[:2].tolist() == [0, spec.n_bins - 1]
 
 
 @pytest.mark.parametrize(
     "kwargs",
-    [dict(low=1.0, high=1.0, resolution=0.1), dict(low=0.0, high=1.0, resolution=0.0),
-     dict(low=0.0, high=float("nan"), resolution=0.1), dict(low=0.0, high=1.0, resolution=0.1, rule="exact"),
-     dict(low="0", high=1.0, resolution=0.1)],
+    [
+        dict(low=1.0, high=1.0, resolution=0.1),
+        dict(low=0.0, high=1.0, resolution=0.0),
+        dict(low=0.0, high=float("nan"), resolution=0.1),
+        dict(low=0.0, high=1.0, resolution=0.1, rule="exact"),
+        dict(low="0", high=1.0, resolution=0.1),
+    ],
 )
 def test_bad_bin_specs_are_rejected(kwargs):
     with pytest.raises(ValueError):
@@ -164,8 +182,13 @@ def test_a_point_out_of_bounds_in_any_component_counts_in_no_subset(column, side
     single.update(one_point(), np.array([0]))
     assert acc.dcs_table() == single.dcs_table()
     by_component = {c: int(c == COMPONENTS[column]) for c in COMPONENTS}
-    assert acc.points() == {"seen": 2, "kept": 1, "out_of_bounds": 1, "missing": 0,
-                            "out_of_bounds_by_component": by_component}
+    assert acc.points() == {
+        "seen": 2,
+        "kept": 1,
+        "out_of_bounds": 1,
+        "missing": 0,
+        "out_of_bounds_by_component": by_component,
+    }
 
 
 def test_nan_points_are_excluded_and_counted_as_missing():
@@ -182,16 +205,34 @@ def test_dcs_table_is_in_table_two_order():
         frozenset(c) for k in range(1, 5) for c in itertools.combinations(COMPONENTS, k)
     }
     assert [s for s, _ in CoverageAccumulator().dcs_table()] == [
-        ("r", "theta", "s", "psi"), ("r", "theta", "s"), ("theta", "s", "psi"), ("r", "s", "psi"),
-        ("r", "theta", "psi"), ("theta", "s"), ("r", "s"), ("r", "theta"), ("r", "psi"), ("theta", "psi"),
-        ("s", "psi"), ("r",), ("theta",), ("s",), ("psi",),
+        ("r", "theta", "s", "psi"),
+        ("r", "theta", "s"),
+        ("theta", "s", "psi"),
+        ("r", "s", "psi"),
+        ("r", "theta", "psi"),
+        ("theta", "s"),
+        ("r", "s"),
+        ("r", "theta"),
+        ("r", "psi"),
+        ("theta", "psi"),
+        ("s", "psi"),
+        ("r",),
+        ("theta",),
+        ("s",),
+        ("psi",),
     ]
 
 
 def random_points(rng: np.random.Generator, n: int) -> np.ndarray:
     """Points (n, 4) straddling the paper's bounds, some NaN."""
-    points = np.column_stack([rng.uniform(0.0, 2.5, n), rng.uniform(-180, 180, n),
-                              rng.uniform(0.8, 2.2, n), rng.uniform(-180, 180, n)])
+    points = np.column_stack(
+        [
+            rng.uniform(0.0, 2.5, n),
+            rng.uniform(-180, 180, n),
+            rng.uniform(0.8, 2.2, n),
+            rng.uniform(-180, 180, n),
+        ]
+    )
     points[rng.random(n) < 0.05, rng.integers(0, 4)] = np.nan
     return points
 
@@ -235,8 +276,12 @@ def test_curve_is_monotone_and_equals_recomputation_with_only_small_ids():
     assert [v for _, v in theta_curve] == [acc.dcs(("theta",), below=1), acc.dcs(("theta",), below=5)]
 
 
-SMALL_BINS = (BinSpec("r", 0.0, 1.0, 0.25), BinSpec("theta", -180.0, 180.0, 120.0),
-              BinSpec("s", 1.0, 2.0, 0.5), BinSpec("psi", -180.0, 180.0, 90.0))
+SMALL_BINS = (
+    BinSpec("r", 0.0, 1.0, 0.25),
+    BinSpec("theta", -180.0, 180.0, 120.0),
+    BinSpec("s", 1.0, 2.0, 0.5),
+    BinSpec("psi", -180.0, 180.0, 90.0),
+)
 coordinate = st.one_of(st.floats(-200.0, 200.0), st.floats(-1.0, 2.5), st.just(float("nan")))
 
 
@@ -364,11 +409,13 @@ def test_components_broadcast_over_the_dataset_arrays():
 
 def test_pair_components_picks_the_two_nearest_present_obstacles():
     nan = [np.nan] * 4
-    steps = np.array([
-        [[1.0, 10.0, 1.5, 0.0], [0.5, -20.0, 1.5, 0.0], [1.8, 30.0, 1.5, 0.0]],  # three: nearest two
-        [[1.0, 10.0, 1.5, 0.0], nan, nan],                                     # one obstacle only
-        [nan, [0.7, 5.0, 1.2, 0.0], [0.7, 6.0, 1.2, 0.0]],                     # a tie: lower slot first
-    ])
+    steps = np.array(
+        [
+            [[1.0, 10.0, 1.5, 0.0], [0.5, -20.0, 1.5, 0.0], [1.8, 30.0, 1.5, 0.0]],  # three: nearest two
+            [[1.0, 10.0, 1.5, 0.0], nan, nan],  # one obstacle only
+            [nan, [0.7, 5.0, 1.2, 0.0], [0.7, 6.0, 1.2, 0.0]],  # a tie: lower slot first
+        ]
+    )
     pairs = pair_components(steps)
     np.testing.assert_array_equal(pairs[0], [0.5, -20.0, 1.0, 10.0])
     assert np.isnan(pairs[1]).all()
@@ -401,8 +448,14 @@ def test_pair_grid_counts_reachable_bins_and_swaps_far_first_pairs():
     assert acc.dcs() == 100.0 and acc.curve([0, 1]) == [(0, 0.0), (1, 100.0)]
     assert [b.name for b in pair_bins()] == ["r1", "theta1", "r2", "theta2"]
     with pytest.raises(ValueError, match="share"):
-        PairCoverageAccumulator((BinSpec("r1", 0.15, 2.0, 0.1), BinSpec("theta1", -180, 180, 5),
-                                 BinSpec("r2", 0.15, 3.0, 0.1), BinSpec("theta2", -180, 180, 5)))
+        PairCoverageAccumulator(
+            (
+                BinSpec("r1", 0.15, 2.0, 0.1),
+                BinSpec("theta1", -180, 180, 5),
+                BinSpec("r2", 0.15, 3.0, 0.1),
+                BinSpec("theta2", -180, 180, 5),
+            )
+        )
     restored = PairCoverageAccumulator.from_arrays(acc.to_arrays())
     assert restored.dcs() == 100.0
 
@@ -431,7 +484,9 @@ def test_shifted_bearings_are_the_bearings_seen_with_the_world_yaw_added():
     shifted = shift_bearings(np.stack(obstacle_components(pose, pos, vel, 0.5), axis=-1), base)
     world = pose.copy()
     world[:, 2] += np.radians(base)
-    np.testing.assert_allclose(shifted, np.stack(obstacle_components(world, pos, vel, 0.5), axis=-1), atol=1e-9)
+    np.testing.assert_allclose(
+        shifted, np.stack(obstacle_components(world, pos, vel, 0.5), axis=-1), atol=1e-9
+    )
 
 
 # ---------------------------------------------------------------- coverage-guided choice
@@ -489,7 +544,9 @@ def test_candidate_bins_are_the_coverage_bins_of_each_candidate():
     sets = candidate_bins(poses, positions, velocities, 0.5)
     assert len(sets) == 5 and len(sets[3]) == 0
     for c in range(5):
-        points = np.stack(obstacle_components(poses, positions[c], velocities[c], 0.5), axis=-1).reshape(-1, 4)
+        points = np.stack(obstacle_components(poses, positions[c], velocities[c], 0.5), axis=-1).reshape(
+            -1, 4
+        )
         binned = flat_bins(points, PAPER_BINS)
         np.testing.assert_array_equal(sets[c], np.unique(binned.flat[binned.kept]))
     with pytest.raises(ValueError, match="poses"):

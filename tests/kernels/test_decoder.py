@@ -57,7 +57,9 @@ def reference_objective(
     feasible = (torch.relu(v.abs() - cfg.max_velocity) ** 2).sum((1, 2)) / cfg.knot_dt**2 + (
         torch.relu(a.abs() - cfg.max_acceleration) ** 2
     ).sum((1, 2))
-    return cfg.smoothness_weight * smooth + cfg.collision_weight * collision + cfg.feasibility_weight * feasible
+    return (
+        cfg.smoothness_weight * smooth + cfg.collision_weight * collision + cfg.feasibility_weight * feasible
+    )
 
 
 def stationarity(problem, result, cfg: DecoderParams) -> tuple[torch.Tensor, torch.Tensor]:
@@ -307,8 +309,15 @@ def test_zero_length_plans():
 def test_absent_and_far_obstacles_change_nothing():
     problem = random_problems(16, 10, "soft", seed=6)
     free = solve(problem.reference_pts, problem.obstacle_centres[:, :0], 0.5, problem.presence[:, :0])
-    absent = solve(problem.reference_pts, problem.obstacle_centres, problem.obstacle_radii, torch.zeros_like(problem.presence))
-    far = solve(problem.reference_pts, problem.obstacle_centres + 1e6, problem.obstacle_radii, problem.presence)
+    absent = solve(
+        problem.reference_pts,
+        problem.obstacle_centres,
+        problem.obstacle_radii,
+        torch.zeros_like(problem.presence),
+    )
+    far = solve(
+        problem.reference_pts, problem.obstacle_centres + 1e6, problem.obstacle_radii, problem.presence
+    )
     for result in (absent, far):
         assert result.converged.all() and _finite(result)
         torch.testing.assert_close(result.control_points, free.control_points, rtol=0, atol=1e-12)
@@ -358,8 +367,15 @@ def test_any_finite_input_gives_a_finite_converged_plan(seed, scale, n_obstacles
         (lambda p: {**p, "presence": p["presence"] + float("inf")}, "NaN or inf"),
     ],
     ids=[
-        "short-reference", "centre-shape", "presence-shape", "radii-shape", "presence-dtype", "radius-string",
-        "integer-reference", "nan-centres", "inf-presence",
+        "short-reference",
+        "centre-shape",
+        "presence-shape",
+        "radii-shape",
+        "presence-dtype",
+        "radius-string",
+        "integer-reference",
+        "nan-centres",
+        "inf-presence",
     ],
 )
 def test_bad_inputs_raise_value_error(change, message):
@@ -371,8 +387,12 @@ def test_bad_inputs_raise_value_error(change, message):
 def test_radius_as_scalar_tensor_and_number_agree():
     problem = random_problems(4, 3, "one_hot", seed=9)
     as_number = solve(problem.reference_pts, problem.obstacle_centres, 0.5, problem.presence)
-    as_tensor = solve(problem.reference_pts, problem.obstacle_centres, torch.tensor(0.5, dtype=F64), problem.presence)
-    per_obstacle = solve(problem.reference_pts, problem.obstacle_centres, torch.full((4, 3), 0.5, dtype=F64), problem.presence)
+    as_tensor = solve(
+        problem.reference_pts, problem.obstacle_centres, torch.tensor(0.5, dtype=F64), problem.presence
+    )
+    per_obstacle = solve(
+        problem.reference_pts, problem.obstacle_centres, torch.full((4, 3), 0.5, dtype=F64), problem.presence
+    )
     torch.testing.assert_close(as_number.control_points, as_tensor.control_points)
     torch.testing.assert_close(as_number.control_points, per_obstacle.control_points)
 
@@ -381,7 +401,12 @@ def test_config_defaults_and_validation():
     cfg = DecoderConfig()
     assert (cfg.smoothness_weight, cfg.collision_weight, cfg.feasibility_weight) == (1.0, 0.1, 1.0)
     assert (cfg.max_velocity, cfg.max_acceleration, cfg.clearance, cfg.knot_dt) == (2.0, 10.0, 0.4, 0.15)
-    for bad in ({"smoothness_weight": 0.0}, {"collision_weight": -1.0}, {"knot_dt": 0.0}, {"max_iterations": 0}):
+    for bad in (
+        {"smoothness_weight": 0.0},
+        {"collision_weight": -1.0},
+        {"knot_dt": 0.0},
+        {"max_iterations": 0},
+    ):
         with pytest.raises(ValidationError):
             DecoderConfig(**bad)
     with pytest.raises(ValidationError):
@@ -389,7 +414,9 @@ def test_config_defaults_and_validation():
     with pytest.raises(ValidationError):
         cfg.clearance = 0.5  # frozen
     assert cfg.params() == DecoderParams()  # the configuration's defaults are the kernel's
-    assert DecoderConfig(collision_weight=0.3, max_iterations=7).params() == DecoderParams(collision_weight=0.3, max_iterations=7)
+    assert DecoderConfig(collision_weight=0.3, max_iterations=7).params() == DecoderParams(
+        collision_weight=0.3, max_iterations=7
+    )
 
 
 def test_knot_dt_is_pinned_to_the_windowing_spacing():

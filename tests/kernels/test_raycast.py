@@ -87,8 +87,9 @@ def test_wrap_around_at_180_degrees_with_a_full_circle_of_beams():
     centres = [[-2.0, 0.3]]
     scan = one(centres, [0.5], n_beams=361, fov_deg=360.0)
     assert scan[:5].max() < 5.0 and scan[-5:].max() < 5.0
-    np.testing.assert_allclose(scan, render_scans_loop(np.zeros((1, 3)), [centres], [0.5],
-                                                       n_beams=361, fov_deg=360.0)[0], atol=1e-6)
+    np.testing.assert_allclose(
+        scan, render_scans_loop(np.zeros((1, 3)), [centres], [0.5], n_beams=361, fov_deg=360.0)[0], atol=1e-6
+    )
 
 
 def test_wide_obstacle_whose_window_crosses_180_degrees_into_the_field_of_view():
@@ -142,7 +143,9 @@ def test_per_scan_radii_match_scan_by_scan_rendering():
     radii = np.random.default_rng(6).uniform(0.2, 0.6, centres.shape[:2])
     batch = render_scans(poses, centres, radii)
     for i in range(5):
-        np.testing.assert_array_equal(batch[i], render_scans(poses[i:i + 1], centres[i:i + 1], radii[i])[0])
+        np.testing.assert_array_equal(
+            batch[i], render_scans(poses[i : i + 1], centres[i : i + 1], radii[i])[0]
+        )
 
 
 def test_a_batch_of_several_blocks_equals_scan_by_scan():
@@ -150,7 +153,7 @@ def test_a_batch_of_several_blocks_equals_scan_by_scan():
     batch = render_scans(poses, centres, radii)
     assert batch.shape == (200, 720) and batch.dtype == np.float32
     for i in range(0, 200, 13):
-        np.testing.assert_array_equal(batch[i], render_scans(poses[i:i + 1], centres[i:i + 1], radii)[0])
+        np.testing.assert_array_equal(batch[i], render_scans(poses[i : i + 1], centres[i : i + 1], radii)[0])
 
 
 def test_ellipse_with_equal_semi_axes_equals_the_circle():
@@ -167,15 +170,25 @@ def test_ellipse_with_equal_semi_axes_equals_the_circle():
 )
 def test_rotated_ellipse_on_the_middle_beam(yaw, half_width):
     # Semi-axes 1 and 0.25 at (3, 0): along the beam the ellipse reaches 1 / sqrt(cos^2/a^2 + sin^2/b^2).
-    scan = render_scans(np.zeros((1, 3)), np.array([[[3.0, 0.0]]]), semi_axes=np.array([[1.0, 0.25]]),
-                        ellipse_yaw=np.array([yaw]), n_beams=ODD)[0]
+    scan = render_scans(
+        np.zeros((1, 3)),
+        np.array([[[3.0, 0.0]]]),
+        semi_axes=np.array([[1.0, 0.25]]),
+        ellipse_yaw=np.array([yaw]),
+        n_beams=ODD,
+    )[0]
     assert scan[360] == pytest.approx(3 - half_width, abs=1e-6)
 
 
 def test_ellipse_yaw_is_in_the_window_frame():
     # The sensor turned by 90 degrees sees the same ellipse end-on: along the window x axis.
-    scan = render_scans(np.array([[0.0, 0.0, np.pi / 2]]), np.array([[[0.0, 3.0]]]),
-                        semi_axes=np.array([[1.0, 0.25]]), ellipse_yaw=np.array([0.0]), n_beams=ODD)[0]
+    scan = render_scans(
+        np.array([[0.0, 0.0, np.pi / 2]]),
+        np.array([[[0.0, 3.0]]]),
+        semi_axes=np.array([[1.0, 0.25]]),
+        ellipse_yaw=np.array([0.0]),
+        n_beams=ODD,
+    )[0]
     assert scan[360] == pytest.approx(2.75, abs=1e-6)
 
 
@@ -225,8 +238,10 @@ def test_culling_never_drops_a_beam_the_loop_peer_hits(centres, radius, yaw, n_b
 def test_ellipses_agree_with_the_loop_peer_on_random_scenes():
     poses, centres, _ = random_scenes(12, 6)
     rng = np.random.default_rng(12)
-    args = dict(semi_axes=rng.uniform(0.1, 0.8, (*centres.shape[:2], 2)),
-                ellipse_yaw=rng.uniform(-np.pi, np.pi, centres.shape[:2]))
+    args = dict(
+        semi_axes=rng.uniform(0.1, 0.8, (*centres.shape[:2], 2)),
+        ellipse_yaw=rng.uniform(-np.pi, np.pi, centres.shape[:2]),
+    )
     ours, peer = render_scans(poses, centres, **args), render_scans_loop(poses, centres, **args)
     assert np.abs(ours - peer).max() < 1e-3
 
@@ -281,10 +296,17 @@ def test_render_scans_mm_is_quantise_mm_of_render_scans_bit_for_bit(n_scans):
     assert mm.dtype == np.uint16 and mm.shape == (n_scans, 720)
     np.testing.assert_array_equal(mm, quantise_mm(render_scans(poses, centres, radii)))
     rng = np.random.default_rng(13)
-    ellipses = dict(semi_axes=rng.uniform(0.1, 0.8, (*centres.shape[:2], 2)),
-                    ellipse_yaw=rng.uniform(-np.pi, np.pi, centres.shape[:2]), n_beams=90, fov_deg=360.0, max_range=3.0)
-    np.testing.assert_array_equal(render_scans_mm(poses, centres, **ellipses),
-                                  quantise_mm(render_scans(poses, centres, **ellipses), max_range=3.0))
+    ellipses = dict(
+        semi_axes=rng.uniform(0.1, 0.8, (*centres.shape[:2], 2)),
+        ellipse_yaw=rng.uniform(-np.pi, np.pi, centres.shape[:2]),
+        n_beams=90,
+        fov_deg=360.0,
+        max_range=3.0,
+    )
+    np.testing.assert_array_equal(
+        render_scans_mm(poses, centres, **ellipses),
+        quantise_mm(render_scans(poses, centres, **ellipses), max_range=3.0),
+    )
 
 
 def test_render_scans_mm_checks_like_render_scans_and_quantise_mm():

@@ -37,13 +37,25 @@ def test_goal_to_the_left_and_at_the_end():
 
 def test_obstacle_states_pass_through_origin_at_t0():
     steps = np.array([0, 50, 100])
-    pos, vel = obstacle_states(np.array([[1.0, 2.0]]), np.array([1.0]), np.array([[1.0, 0.0]]),
-                               np.array([[0.0, 2.0]]), np.zeros((1, 2)), steps)
+    pos, vel = obstacle_states(
+        np.array([[1.0, 2.0]]),
+        np.array([1.0]),
+        np.array([[1.0, 0.0]]),
+        np.array([[0.0, 2.0]]),
+        np.zeros((1, 2)),
+        steps,
+    )
     np.testing.assert_allclose(pos[0, 1], [1.0, 2.0])  # step 50 is t = 1 s = t0
     np.testing.assert_allclose(pos[0, 0], [0.0, 2.0 + 1.0])  # dt = -1: x - 1, y + a/2
     np.testing.assert_allclose(vel[0, 2], [1.0, 2.0])
-    nan_pos, _ = obstacle_states(np.full((1, 2), np.nan), np.array([np.nan]), np.full((1, 2), np.nan),
-                                 np.full((1, 2), np.nan), np.full((1, 2), np.nan), steps)
+    nan_pos, _ = obstacle_states(
+        np.full((1, 2), np.nan),
+        np.array([np.nan]),
+        np.full((1, 2), np.nan),
+        np.full((1, 2), np.nan),
+        np.full((1, 2), np.nan),
+        steps,
+    )
     assert np.isnan(nan_pos).all()
 
 
@@ -55,8 +67,13 @@ def test_surely_seen_agrees_with_rendering_when_it_says_yes():
     centres = rng.uniform(-8, 8, (n, k, s, 2))
     radii = np.full((n, k), 0.5)
     sure = surely_seen(poses, centres, radii, 270.0, 5.0)
-    scans = quantise_mm(render_scans(poses.reshape(n * s, 3), centres.transpose(0, 2, 1, 3).reshape(n * s, k, 2),
-                                     np.repeat(radii, s, axis=0)))
+    scans = quantise_mm(
+        render_scans(
+            poses.reshape(n * s, 3),
+            centres.transpose(0, 2, 1, 3).reshape(n * s, k, 2),
+            np.repeat(radii, s, axis=0),
+        )
+    )
     truth = (scans.reshape(n, s, -1) < 5000).any(axis=(1, 2))
     assert sure.any() and not sure.all()
     assert not (sure & ~truth).any()  # never claims a return that rendering does not find
@@ -93,8 +110,13 @@ def test_surely_seen_small_radii_agree_with_rendering_when_it_says_yes():
     centres = rng.uniform(-5.5, 5.5, (n, k, s, 2))
     radii = rng.uniform(0.005, 0.05, (n, k))
     sure = surely_seen(poses, centres, radii, 270.0, 5.0)
-    scans = quantise_mm(render_scans(poses.reshape(n * s, 3), centres.transpose(0, 2, 1, 3).reshape(n * s, k, 2),
-                                     np.repeat(radii, s, axis=0)))
+    scans = quantise_mm(
+        render_scans(
+            poses.reshape(n * s, 3),
+            centres.transpose(0, 2, 1, 3).reshape(n * s, k, 2),
+            np.repeat(radii, s, axis=0),
+        )
+    )
     truth = (scans.reshape(n, s, -1) < 5000).any(axis=(1, 2))
     assert sure.any() and (truth & ~sure).any()
     assert not (sure & ~truth).any()  # never claims a return that rendering does not find

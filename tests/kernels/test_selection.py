@@ -14,7 +14,14 @@ import torch
 from lfhcp_data.kernels.decoder.decode import solve
 from lfhcp_data.kernels.decoder.params import DecoderParams
 from lfhcp_data.kernels.selection import one_hot_presence, select
-from lfhcp_data.kernels.selection_rules import ACCEPTED, LOSS_RATIO, NO_USEFUL_OBSTACLE, REASONS, TOO_CLOSE, SelectionRules
+from lfhcp_data.kernels.selection_rules import (
+    ACCEPTED,
+    LOSS_RATIO,
+    NO_USEFUL_OBSTACLE,
+    REASONS,
+    TOO_CLOSE,
+    SelectionRules,
+)
 
 DECODER = DecoderParams()
 RADIUS = 0.5
@@ -40,7 +47,16 @@ def window(makers: list[list[float]], when: list[int]) -> tuple[torch.Tensor, to
 
 def run(plan, candidates: list[list[float]], when: list[int], rules: SelectionRules = SelectionRules()):
     reference, pos, vel = plan
-    return select(reference, pos, vel, torch.tensor([candidates], dtype=torch.float64), torch.tensor([when]), RADIUS, DECODER, rules)
+    return select(
+        reference,
+        pos,
+        vel,
+        torch.tensor([candidates], dtype=torch.float64),
+        torch.tensor([when]),
+        RADIUS,
+        DECODER,
+        rules,
+    )
 
 
 def test_the_obstacle_that_made_the_plan_is_chosen_and_far_ones_never():
@@ -122,13 +138,20 @@ def test_windows_batched_together_get_what_they_get_alone():
     ]
     alone = [run(plan, cands, when) for plan, cands, when in cases]
     together = select(
-        torch.cat([p[0] for p, _, _ in cases]), torch.cat([p[1] for p, _, _ in cases]), torch.cat([p[2] for p, _, _ in cases]),
-        torch.tensor([c for _, c, _ in cases], dtype=torch.float64), torch.tensor([w for _, _, w in cases]), RADIUS, DECODER,
+        torch.cat([p[0] for p, _, _ in cases]),
+        torch.cat([p[1] for p, _, _ in cases]),
+        torch.cat([p[2] for p, _, _ in cases]),
+        torch.tensor([c for _, c, _ in cases], dtype=torch.float64),
+        torch.tensor([w for _, _, w in cases]),
+        RADIUS,
+        DECODER,
     )
     for i, single in enumerate(alone):
         assert together.order[i].tolist() == single.order[0].tolist()
         assert together.reason[i] == single.reason[0]
-        assert float(together.final_loss[i]) == pytest.approx(float(single.final_loss[0]), rel=1e-9, abs=1e-15)
+        assert float(together.final_loss[i]) == pytest.approx(
+            float(single.final_loss[0]), rel=1e-9, abs=1e-15
+        )
     assert together.reason.tolist()[2] == NO_USEFUL_OBSTACLE
 
 
@@ -137,7 +160,15 @@ def test_bad_inputs_are_value_errors():
     with pytest.raises(ValueError, match="t_crit must lie"):
         run(plan, [FAR], [34])
     with pytest.raises(ValueError, match="N >= 1"):
-        select(plan[0], plan[1], plan[2], torch.zeros(1, 0, 2, dtype=torch.float64), torch.zeros(1, 0, dtype=torch.int64), RADIUS, DECODER)
+        select(
+            plan[0],
+            plan[1],
+            plan[2],
+            torch.zeros(1, 0, 2, dtype=torch.float64),
+            torch.zeros(1, 0, dtype=torch.int64),
+            RADIUS,
+            DECODER,
+        )
     with pytest.raises(ValueError, match="max_obstacles"):
         SelectionRules(max_obstacles=0)
 
@@ -150,18 +181,35 @@ def test_the_public_ratio_keeps_a_window_the_paper_ratio_rejects():
     public = run(plan, weaker, [MIDDLE], SelectionRules(loss_ratio="public"))
     assert int(paper.reason) == LOSS_RATIO and 0.1 < float(paper.ratio) < 0.2
     assert int(public.reason) == ACCEPTED and float(public.ratio) < 0.1
-    assert float(paper.ratio) == pytest.approx(float(paper.final_loss) / float(paper.baseline_loss), rel=1e-12)
+    assert float(paper.ratio) == pytest.approx(
+        float(paper.final_loss) / float(paper.baseline_loss), rel=1e-12
+    )
     assert public.order.tolist() == paper.order.tolist()  # the rounds use the training loss either way
 
 
 def test_the_public_ratio_is_positions_only_against_the_chord():
     reference, pos, vel = window([[2.4, -0.6]], [MIDDLE])
-    result = select(reference, pos, vel, torch.tensor([[[2.4, -0.8]]], dtype=torch.float64), torch.tensor([[MIDDLE]]),
-                    RADIUS, DECODER, SelectionRules(loss_ratio="public"))
-    decoded = solve(reference, torch.tensor([[[2.4, -0.8]]], dtype=torch.float64), RADIUS,
-                    one_hot_presence(torch.tensor([[MIDDLE]]), torch.float64), DECODER)
+    result = select(
+        reference,
+        pos,
+        vel,
+        torch.tensor([[[2.4, -0.8]]], dtype=torch.float64),
+        torch.tensor([[MIDDLE]]),
+        RADIUS,
+        DECODER,
+        SelectionRules(loss_ratio="public"),
+    )
+    decoded = solve(
+        reference,
+        torch.tensor([[[2.4, -0.8]]], dtype=torch.float64),
+        RADIUS,
+        one_hot_presence(torch.tensor([[MIDDLE]]), torch.float64),
+        DECODER,
+    )
     numerator = float(((pos - decoded.positions) ** 2).sum(dim=1).mean())  # sum over steps, mean over x, y
-    chord = pos[:, :1] + torch.linspace(0, 1, pos.shape[1], dtype=torch.float64)[None, :, None] * (pos[:, -1:] - pos[:, :1])
+    chord = pos[:, :1] + torch.linspace(0, 1, pos.shape[1], dtype=torch.float64)[None, :, None] * (
+        pos[:, -1:] - pos[:, :1]
+    )
     denominator = float(((chord - pos) ** 2).sum())  # sum over steps and over x, y
     assert int(result.n_selected) == 1
     assert float(result.ratio) == pytest.approx(numerator / denominator, rel=1e-9)

@@ -9,13 +9,23 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from lfhcp_data.kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH, box_circle_gaps, box_corners, box_wall_gaps
+from lfhcp_data.kernels.sim.footprint import (
+    JACKAL_LENGTH,
+    JACKAL_WIDTH,
+    box_circle_gaps,
+    box_corners,
+    box_wall_gaps,
+)
 
 HL, HW = 0.25, 0.2
 
 
 def circle_gap(pose, centre, radius=0.5) -> float:
-    return float(box_circle_gaps(np.array([pose], float), HL, HW, np.array([[centre]], float), np.array([radius]))[0, 0])
+    return float(
+        box_circle_gaps(np.array([pose], float), HL, HW, np.array([[centre]], float), np.array([radius]))[
+            0, 0
+        ]
+    )
 
 
 def wall_gap(pose, wall) -> float:
@@ -51,7 +61,9 @@ def test_rotated_box_against_a_circle():
 
 
 def test_empty_circle_slots_are_infinitely_far():
-    gaps = box_circle_gaps(np.zeros((1, 3)), HL, HW, np.array([[[np.nan, np.nan], [1.0, 0.0]]]), np.array([np.nan, 0.5]))
+    gaps = box_circle_gaps(
+        np.zeros((1, 3)), HL, HW, np.array([[[np.nan, np.nan], [1.0, 0.0]]]), np.array([np.nan, 0.5])
+    )
     assert gaps[0, 0] == np.inf and gaps[0, 1] == pytest.approx(1.0 - HL - 0.5)
 
 
@@ -79,7 +91,9 @@ def test_a_wall_corner_nearest_to_a_turned_box_face():
     yaw, d = math.pi / 4, 0.3
     normal = np.array([math.cos(yaw), math.sin(yaw)])
     corner = (HL + d) * normal
-    assert wall_gap((0, 0, yaw), (corner[0], corner[1], corner[0] + 1, corner[1] + 1)) == pytest.approx(d, abs=1e-12)
+    assert wall_gap((0, 0, yaw), (corner[0], corner[1], corner[0] + 1, corner[1] + 1)) == pytest.approx(
+        d, abs=1e-12
+    )
 
 
 def test_empty_wall_slots_are_infinitely_far():
@@ -101,7 +115,9 @@ def test_wall_gaps_match_dense_sampling_on_random_scenes():
         wall = np.concatenate([lo, lo + rng.uniform(0.05, 1.5, 2)])
         gap = wall_gap(pose, wall)
         box = _boundary(box_corners(pose, HL, HW))
-        rect = _boundary(np.array([[wall[0], wall[1]], [wall[2], wall[1]], [wall[2], wall[3]], [wall[0], wall[3]]]))
+        rect = _boundary(
+            np.array([[wall[0], wall[1]], [wall[2], wall[1]], [wall[2], wall[3]], [wall[0], wall[3]]])
+        )
         sampled = cKDTree(rect).query(box)[0].min()
         inside = ((box >= wall[:2]) & (box <= wall[2:])).all(axis=1).any()
         if gap > 0:

@@ -30,7 +30,14 @@ def test_a_longer_loop_returns_linearly_to_the_first_keyframe():
 
 
 def test_static_obstacles_and_one_time_per_track():
-    tracks = make_tracks([np.array([[0, 3, 4]]), np.array([[0, 0, 0], [1, 1, 0]]), np.array([[0, 0, 0], [2, 0, 2], [3, 0, 0]])], [5.0, 1.0, 3.0])
+    tracks = make_tracks(
+        [
+            np.array([[0, 3, 4]]),
+            np.array([[0, 0, 0], [1, 1, 0]]),
+            np.array([[0, 0, 0], [2, 0, 2], [3, 0, 0]]),
+        ],
+        [5.0, 1.0, 3.0],
+    )
     assert len(tracks) == 3
     at = tracks.positions(np.array([2.7, 0.25, 1.0]))
     np.testing.assert_allclose(at, [[3, 4], [0.25, 0], [0, 1]], atol=1e-12)

@@ -7,12 +7,21 @@ import math
 import numpy as np
 import pytest
 
-from lfhcp_data.kernels.sim.kinematics import JACKAL, DriveLimits, advance_pose, clip_command, ramp_velocity, wrap_angle
+from lfhcp_data.kernels.sim.kinematics import (
+    JACKAL,
+    DriveLimits,
+    advance_pose,
+    clip_command,
+    ramp_velocity,
+    wrap_angle,
+)
 
 
 def test_straight_line_along_the_heading():
     pose = advance_pose(np.array([1.0, 2.0, math.pi / 6]), np.array([2.0, 0.0]), 1.5)
-    np.testing.assert_allclose(pose, [1.0 + 3.0 * math.cos(math.pi / 6), 2.0 + 3.0 * math.sin(math.pi / 6), math.pi / 6], atol=1e-12)
+    np.testing.assert_allclose(
+        pose, [1.0 + 3.0 * math.cos(math.pi / 6), 2.0 + 3.0 * math.sin(math.pi / 6), math.pi / 6], atol=1e-12
+    )
 
 
 def test_pure_rotation_stays_in_place():
@@ -61,7 +70,12 @@ def test_yaw_is_wrapped():
 def test_commands_are_clipped_to_the_jackal_limits_and_nan_stops():
     out = clip_command(np.array([[3.0, -9.0], [-2.5, 1.0], [np.nan, np.inf]]))
     np.testing.assert_array_equal(out, [[2.0, -4.0], [-2.0, 1.0], [0.0, 0.0]])
-    assert (JACKAL.max_speed, JACKAL.max_yaw_rate, JACKAL.max_accel, JACKAL.max_yaw_accel) == (2.0, 4.0, 20.0, 25.0)
+    assert (JACKAL.max_speed, JACKAL.max_yaw_rate, JACKAL.max_accel, JACKAL.max_yaw_accel) == (
+        2.0,
+        4.0,
+        20.0,
+        25.0,
+    )
 
 
 def test_velocity_ramps_at_most_the_acceleration_times_the_step():

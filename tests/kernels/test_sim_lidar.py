@@ -55,7 +55,9 @@ def test_sensor_inside_a_wall_reads_zero_and_a_beam_along_a_face_grazes_it():
 
 def test_behind_and_out_of_range_walls_are_not_seen():
     poses = np.array([[0.0, 0.0, 0.0]])
-    assert (wall_ranges(poses, np.array([[-4.0, -0.1, -3.0, 0.1]])) < 5.0).sum() == 0  # in the 90 deg blind spot
+    assert (
+        wall_ranges(poses, np.array([[-4.0, -0.1, -3.0, 0.1]])) < 5.0
+    ).sum() == 0  # in the 90 deg blind spot
     assert (wall_ranges(poses, np.array([[6.0, -1.0, 7.0, 1.0]])) == 5.0).all()
 
 

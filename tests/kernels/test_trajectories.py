@@ -158,9 +158,7 @@ def test_critical_obstacles_pass_exactly_through_their_points(order, sample_id):
         )
         np.testing.assert_array_equal(at_crit, CRIT_XY[i : i + 1])
     # ... and the returned trajectories are that motion law at the plan steps
-    np.testing.assert_allclose(
-        motion_positions(CRIT_XY, T_CRIT, v, TIMES, a, j), out.positions, atol=1e-12
-    )
+    np.testing.assert_allclose(motion_positions(CRIT_XY, T_CRIT, v, TIMES, a, j), out.positions, atol=1e-12)
     # at the nearest plan step the error is at most the distance covered in the clock offset
     steps = np.round(T_CRIT * 50).astype(int)
     on_plan = steps >= 0
@@ -175,9 +173,7 @@ def test_critical_obstacles_pass_exactly_through_their_points(order, sample_id):
 def test_critical_points_exact_at_reference_steps_on_the_public_clock(order):
     clock = reference_clock_times()
     params = TrajectoryParams(motion_order=order)
-    out = sample_critical_obstacles(
-        sample_rng(2, 5, 0), CRIT_XY, T_CRIT, PLAN_XY, PLAN_YAW, clock, params
-    )
+    out = sample_critical_obstacles(sample_rng(2, 5, 0), CRIT_XY, T_CRIT, PLAN_XY, PLAN_YAW, clock, params)
     assert isinstance(out, CriticalSample)
     steps = np.round(T_CRIT * 50).astype(int)
     on_plan = steps >= 0
@@ -215,9 +211,7 @@ def test_critical_draws_lie_in_their_ranges():
         assert (np.linalg.norm(out.acceleration, axis=-1) <= params.accel_max).all()
         assert (np.linalg.norm(out.jerk, axis=-1) <= params.jerk_max).all()
         assert ((out.tries >= 1) & (out.tries <= params.max_tries)).all()
-    first = sample_critical_obstacles(
-        sample_rng(3, 1, 0), CRIT_XY, T_CRIT, PLAN_XY, PLAN_YAW, TIMES
-    )
+    first = sample_critical_obstacles(sample_rng(3, 1, 0), CRIT_XY, T_CRIT, PLAN_XY, PLAN_YAW, TIMES)
     assert isinstance(first, CriticalSample)
     np.testing.assert_array_equal(first.acceleration, 0.0)
     np.testing.assert_array_equal(first.jerk, 0.0)
@@ -245,14 +239,10 @@ def test_critical_takes_the_first_valid_of_all_tries(order):
             terms.append(mag[..., None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1))
         a, j = (terms + [None, None])[:2]
         pos = motion_positions(crit[:, None], t_crit[:, None], v, TIMES, a, j)  # (M, R, T, 2)
-        valid = (min_surface_distance(pos, PLAN_XY) > 0.15) & in_view_somewhere(
-            pos, PLAN_XY, PLAN_YAW
-        )
+        valid = (min_surface_distance(pos, PLAN_XY) > 0.15) & in_view_somewhere(pos, PLAN_XY, PLAN_YAW)
         assert isinstance(out, CriticalSample)
         np.testing.assert_array_equal(out.tries, valid.argmax(axis=1) + 1)
-        np.testing.assert_allclose(
-            out.positions, pos[np.arange(len(crit)), out.tries - 1], atol=1e-12
-        )
+        np.testing.assert_allclose(out.positions, pos[np.arange(len(crit)), out.tries - 1], atol=1e-12)
 
 
 def test_critical_point_on_the_plan_fails_with_a_reason_in_bounded_time():
@@ -260,9 +250,7 @@ def test_critical_point_on_the_plan_fails_with_a_reason_in_bounded_time():
     crit[2] = PLAN_XY[round(T_CRIT[2] * 50)]  # sits on the robot at its own critical time
     params = TrajectoryParams(max_tries=1000)
     start = time.perf_counter()
-    out = sample_critical_obstacles(
-        sample_rng(5, 0, 0), crit, T_CRIT, PLAN_XY, PLAN_YAW, TIMES, params
-    )
+    out = sample_critical_obstacles(sample_rng(5, 0, 0), crit, T_CRIT, PLAN_XY, PLAN_YAW, TIMES, params)
     assert time.perf_counter() - start < 2.0
     assert isinstance(out, CriticalFailure)
     assert out.reason == CRITICAL_NO_VALID_TRAJECTORY == "critical_no_valid_trajectory"
@@ -276,9 +264,7 @@ def test_field_of_view_axis_heading_versus_velocity():
     plan_xy = np.stack([-TIMES, np.zeros(T)], axis=-1)
     plan_yaw = np.zeros(T)
     crit, t_crit = np.array([[-12.0, 0.0]]), np.array([2.25])
-    by_heading = sample_critical_obstacles(
-        sample_rng(6, 0, 0), crit, t_crit, plan_xy, plan_yaw, TIMES
-    )
+    by_heading = sample_critical_obstacles(sample_rng(6, 0, 0), crit, t_crit, plan_xy, plan_yaw, TIMES)
     assert isinstance(by_heading, CriticalFailure)
     assert by_heading.fov_rejections == (100,) and by_heading.clearance_rejections == (0,)
     params = TrajectoryParams(fov_axis="velocity")
@@ -295,10 +281,16 @@ def test_the_velocity_axis_follows_the_recorded_velocity_when_given():
     standing = np.zeros((T, 2))
     crit, t_crit = np.array([[-12.0, 0.0]]), np.array([2.25])
     params = TrajectoryParams(fov_axis="velocity")
-    from_positions = sample_critical_obstacles(sample_rng(6, 0, 0), crit, t_crit, standing, np.zeros(T), TIMES, params)
-    assert isinstance(from_positions, CriticalFailure) and from_positions.fov_rejections == (100,)  # standing: +x
+    from_positions = sample_critical_obstacles(
+        sample_rng(6, 0, 0), crit, t_crit, standing, np.zeros(T), TIMES, params
+    )
+    assert isinstance(from_positions, CriticalFailure) and from_positions.fov_rejections == (
+        100,
+    )  # standing: +x
     recorded = np.tile([-1.0, 0.0], (T, 1))
-    from_velocity = sample_critical_obstacles(sample_rng(6, 0, 0), crit, t_crit, standing, np.zeros(T), TIMES, params, plan_vel=recorded)
+    from_velocity = sample_critical_obstacles(
+        sample_rng(6, 0, 0), crit, t_crit, standing, np.zeros(T), TIMES, params, plan_vel=recorded
+    )
     assert isinstance(from_velocity, CriticalSample)
     assert in_view_somewhere(from_velocity.positions, standing, np.full(T, np.pi)).all()
 
@@ -318,7 +310,9 @@ def test_checking_only_the_reference_steps_admits_a_touch_between_them():
     crit, t_crit = np.array([[0.08, 0.64]]), np.array([0.08])
     every = sample_critical_obstacles(sample_rng(1, 0, 0), crit, t_crit, plan_xy, yaw, TIMES)
     assert isinstance(every, CriticalFailure) and every.clearance_rejections == (100,)
-    reference = sample_critical_obstacles(sample_rng(1, 0, 0), crit, t_crit, plan_xy, yaw, TIMES, TrajectoryParams(check_steps="reference"))
+    reference = sample_critical_obstacles(
+        sample_rng(1, 0, 0), crit, t_crit, plan_xy, yaw, TIMES, TrajectoryParams(check_steps="reference")
+    )
     assert isinstance(reference, CriticalSample)
     steps = check_indices(T, "reference")
     assert min_surface_distance(reference.positions[:, steps], plan_xy[steps]).min() > 0.15
@@ -333,10 +327,16 @@ def test_the_public_batch_rule_drops_a_window_the_per_sample_rule_keeps():
     about 23 valid in 100, S2 = 20 passes and S2 = 50 fails in all 11 batches, while one valid
     candidate of 100 per sample is easy."""
     plan_xy, yaw = np.stack([TIMES, np.zeros(T)], axis=-1), np.zeros(T)
-    per_sample = [sample_critical_obstacles(sample_rng(3, 9, s), *LATERAL, plan_xy, yaw, TIMES) for s in range(50)]
+    per_sample = [
+        sample_critical_obstacles(sample_rng(3, 9, s), *LATERAL, plan_xy, yaw, TIMES) for s in range(50)
+    ]
     assert all(isinstance(x, CriticalSample) for x in per_sample)
     fifty = sample_critical_batches(window_rng(3, 9), *LATERAL, plan_xy, yaw, TIMES, 50)
-    assert isinstance(fifty, CriticalFailure) and fifty.reason == CRITICAL_TOO_FEW_IN_BATCH and fifty.obstacles == (0,)
+    assert (
+        isinstance(fifty, CriticalFailure)
+        and fifty.reason == CRITICAL_TOO_FEW_IN_BATCH
+        and fifty.obstacles == (0,)
+    )
     assert 100 - fifty.clearance_rejections[0] < 50
     twenty = sample_critical_batches(window_rng(3, 9), *LATERAL, plan_xy, yaw, TIMES, 20)
     assert isinstance(twenty, tuple) and len(twenty) == 20
@@ -352,9 +352,13 @@ def test_batch_samples_are_the_valid_draws_of_one_batch_in_draw_order():
     assert (batch == batch[0]).all()  # every sample from the same batch
     for s in samples:
         velocity = s.speed[:, None] * np.stack([np.cos(s.heading), np.sin(s.heading)], axis=-1)
-        np.testing.assert_allclose(s.positions, evaluate_motion(CRIT_XY[:3], T_CRIT[:3], velocity, TIMES)[0], atol=1e-12)
+        np.testing.assert_allclose(
+            s.positions, evaluate_motion(CRIT_XY[:3], T_CRIT[:3], velocity, TIMES)[0], atol=1e-12
+        )
         for i in range(3):  # through its critical point at t_crit
-            np.testing.assert_array_equal(motion_positions(CRIT_XY[i], T_CRIT[i], velocity[i], T_CRIT[i : i + 1])[0], CRIT_XY[i])
+            np.testing.assert_array_equal(
+                motion_positions(CRIT_XY[i], T_CRIT[i], velocity[i], T_CRIT[i : i + 1])[0], CRIT_XY[i]
+            )
         assert (min_surface_distance(s.positions, plan_xy) > 0.15).all()
         assert in_view_somewhere(s.positions, plan_xy, yaw).all()
         assert ((s.speed >= 1.0) & (s.speed <= 2.0)).all()
@@ -366,9 +370,7 @@ def test_full_circle_field_of_view_sees_everything():
     plan_xy = np.stack([-TIMES, np.zeros(T)], axis=-1)
     crit, t_crit = np.array([[-12.0, 0.0]]), np.array([2.25])
     params = TrajectoryParams(fov_deg=360.0)
-    out = sample_critical_obstacles(
-        sample_rng(6, 0, 0), crit, t_crit, plan_xy, np.zeros(T), TIMES, params
-    )
+    out = sample_critical_obstacles(sample_rng(6, 0, 0), crit, t_crit, plan_xy, np.zeros(T), TIMES, params)
     assert isinstance(out, CriticalSample) and out.tries[0] == 1
 
 
@@ -439,9 +441,7 @@ def test_critical_rejects_bad_inputs(kwargs):
 @pytest.mark.parametrize("sample_id", range(10))
 def test_random_obstacles_start_in_front_and_keep_clearance(sample_id):
     params = TrajectoryParams()
-    out = sample_random_obstacles(
-        sample_rng(11, 3, sample_id), None, PLAN_XY, PLAN_YAW, TIMES, params
-    )
+    out = sample_random_obstacles(sample_rng(11, 3, sample_id), None, PLAN_XY, PLAN_YAW, TIMES, params)
     assert params.random_count_min <= out.requested <= params.random_count_max
     assert out.count == out.requested  # easy scene: every slot filled
     assert out.positions.shape == (out.count, T, 2) and out.velocities.shape == (out.count, T, 2)
@@ -451,9 +451,7 @@ def test_random_obstacles_start_in_front_and_keep_clearance(sample_id):
     assert (min_surface_distance(out.positions, PLAN_XY) > params.random_clearance).all()
     assert ((out.speed >= 1) & (out.speed <= 2)).all()
     expected_v = out.speed[:, None] * np.stack([np.cos(out.heading), np.sin(out.heading)], axis=-1)
-    np.testing.assert_allclose(
-        out.velocities, np.broadcast_to(expected_v[:, None], out.velocities.shape)
-    )
+    np.testing.assert_allclose(out.velocities, np.broadcast_to(expected_v[:, None], out.velocities.shape))
     np.testing.assert_allclose(
         out.positions, start[:, None] + expected_v[:, None] * TIMES[:, None], atol=1e-12
     )
@@ -462,9 +460,7 @@ def test_random_obstacles_start_in_front_and_keep_clearance(sample_id):
 def test_random_count_range_is_inclusive_and_drawn_here():
     params = TrajectoryParams(random_count_min=2, random_count_max=4)
     counts = {
-        sample_random_obstacles(
-            sample_rng(12, 0, s), None, PLAN_XY, PLAN_YAW, TIMES, params
-        ).requested
+        sample_random_obstacles(sample_rng(12, 0, s), None, PLAN_XY, PLAN_YAW, TIMES, params).requested
         for s in range(60)
     }
     assert counts == {2, 3, 4}
@@ -489,9 +485,7 @@ def test_random_returns_fewer_when_no_candidate_fits():
 
 
 def test_random_avoid_obstacles_keeps_them_apart():
-    critical = sample_critical_obstacles(
-        sample_rng(15, 0, 0), CRIT_XY, T_CRIT, PLAN_XY, PLAN_YAW, TIMES
-    )
+    critical = sample_critical_obstacles(sample_rng(15, 0, 0), CRIT_XY, T_CRIT, PLAN_XY, PLAN_YAW, TIMES)
     assert isinstance(critical, CriticalSample)
     params = TrajectoryParams(random_avoid_obstacles=True)
     out = sample_random_obstacles(
@@ -557,9 +551,7 @@ def test_goal_directions_point_to_the_plan_end_in_the_robot_frame():
 
 def test_command_direction_turns_for_one_second():
     d = command_directions(np.array([[2.0, 0.5], [1.0, 0.0], [0.0, 1.0]]))
-    np.testing.assert_allclose(
-        d, [[2 * np.cos(0.5), 2 * np.sin(0.5)], [1.0, 0.0], [0.0, 0.0]], atol=1e-12
-    )
+    np.testing.assert_allclose(d, [[2 * np.cos(0.5), 2 * np.sin(0.5)], [1.0, 0.0], [0.0, 0.0]], atol=1e-12)
 
 
 def test_open_space_fast_straight_aligned_run_qualifies():
@@ -575,9 +567,7 @@ def test_open_space_slow_run_does_not_qualify():
     assert not is_open_space(0.9, cmd, goal_directions(xy, yaw))  # strictly above 0.9 m/s
 
 
-@pytest.mark.parametrize(
-    "aligned_share, expected", [(0.85, False), (0.89, False), (0.9, True), (0.95, True)]
-)
+@pytest.mark.parametrize("aligned_share, expected", [(0.85, False), (0.89, False), (0.9, True), (0.95, True)])
 def test_open_space_needs_ninety_percent_aligned(aligned_share, expected):
     steps = 200
     goal = np.tile([1.0, 0.0], (steps, 1))
@@ -637,4 +627,6 @@ def test_the_configuration_refuses_bad_values(kwargs):
 
 def test_the_configurations_defaults_are_the_kernels():
     assert SampleConfig().trajectory_params() == TrajectoryParams()
-    assert SampleConfig(motion_order=3, fov_axis="velocity").trajectory_params() == TrajectoryParams(motion_order=3, fov_axis="velocity")
+    assert SampleConfig(motion_order=3, fov_axis="velocity").trajectory_params() == TrajectoryParams(
+        motion_order=3, fov_axis="velocity"
+    )

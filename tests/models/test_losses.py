@@ -59,7 +59,9 @@ def test_obstacle_overlap_is_weighted_by_co_occurrence():
 def test_overlap_gradients_are_finite_for_coincident_centres():
     centres = torch.zeros(1, 2, 2, requires_grad=True)
     reference = torch.zeros(1, 34, 2)
-    loss = obstacle_overlap(centres, torch.ones(1, 2, 34), 0.5) + plan_overlap(centres, reference, torch.ones(1, 2, 34), 0.5, 0.4)
+    loss = obstacle_overlap(centres, torch.ones(1, 2, 34), 0.5) + plan_overlap(
+        centres, reference, torch.ones(1, 2, 34), 0.5, 0.4
+    )
     loss.backward()
     assert bool(torch.isfinite(centres.grad).all())
 

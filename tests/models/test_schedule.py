@@ -58,6 +58,8 @@ def test_overlap_weights_ramp_in_over_750_epochs_of_phase_two():
 def test_short_schedules_keep_both_ends():
     short = HallucinateConfig(phase1_epochs=1, phase2_epochs=3, tau_anneal_epochs=2)
     assert [epoch_plan(e, short).mask.kind for e in range(4)] == ["ones", "soft", "soft", "hard"]
-    assert epoch_plan(1, short).tau == pytest.approx(2048.0) and epoch_plan(2, short).tau == pytest.approx(0.1)
+    assert epoch_plan(1, short).tau == pytest.approx(2048.0) and epoch_plan(2, short).tau == pytest.approx(
+        0.1
+    )
     with pytest.raises(ValueError, match="tau_anneal_epochs"):
         HallucinateConfig(phase2_epochs=10, tau_anneal_epochs=11)

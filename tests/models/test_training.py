@@ -18,8 +18,14 @@ TINY = dict(n_obstacles=3, batch_size=16, batches_per_epoch=2, validation_window
 def test_training_lowers_the_reconstruction_loss_by_half_in_40_steps(plans: Plans):
     """Seeded: 20 phase-1 epochs of 2 steps on 73 windows halve the loss (it falls about 90 %)."""
     config = HallucinateConfig(
-        n_obstacles=4, phase1_epochs=20, phase2_epochs=0, tau_anneal_epochs=0, batch_size=32,
-        batches_per_epoch=2, learning_rate=3e-3, validation_fraction=0.2,
+        n_obstacles=4,
+        phase1_epochs=20,
+        phase2_epochs=0,
+        tau_anneal_epochs=0,
+        batch_size=32,
+        batches_per_epoch=2,
+        learning_rate=3e-3,
+        validation_fraction=0.2,
     )
     log = Trainer(config, plans.take(torch.arange(0, len(plans), 3)), torch.device("cpu")).run().log
     assert sum(row["steps"] for row in log) == 40
@@ -83,8 +89,12 @@ def test_resume_after_a_kill_gives_the_same_final_weights(plans: Plans, tmp_path
     assert resumed_trainer.next_epoch == 4
     resumed = resumed_trainer.run()
 
-    for a, b in ((clean.model.state_dict(), resumed.model.state_dict()), (clean.phase1_state, resumed.phase1_state)):
+    for a, b in (
+        (clean.model.state_dict(), resumed.model.state_dict()),
+        (clean.phase1_state, resumed.phase1_state),
+    ):
         assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
     def comparable(log):
         return [{k: str(v) for k, v in row.items() if k != "wall_time_s"} for row in log]  # str: nan == nan
 

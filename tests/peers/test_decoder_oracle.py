@@ -12,7 +12,9 @@ from __future__ import annotations
 import pytest
 import torch
 
-pytest.importorskip("cvxpylayers", reason="the oracle needs cvxpy and cvxpylayers: pip install 'lfhcp-data[oracle]'")
+pytest.importorskip(
+    "cvxpylayers", reason="the oracle needs cvxpy and cvxpylayers: pip install 'lfhcp-data[oracle]'"
+)
 
 from lfhcp_data.kernels.bspline import basis_matrices
 from lfhcp_data.kernels.decoder.decode import solve
@@ -66,7 +68,9 @@ def test_control_points_and_gradients_match_the_oracle(layers, n_obstacles, pres
 
     ours_in = [t.clone().requires_grad_(True) for t in problem]
     ours = solve(*ours_in)
-    (plan_grad,) = torch.autograd.grad(_loss(ours.control_points, target).sum(), ours.control_points, retain_graph=True)
+    (plan_grad,) = torch.autograd.grad(
+        _loss(ours.control_points, target).sum(), ours.control_points, retain_graph=True
+    )
     _loss(ours.control_points, target).sum().backward()
     oracle_in = [t.clone().requires_grad_(True) for t in problem]
     reference = layers[n_obstacles](*oracle_in)
@@ -85,7 +89,9 @@ def test_control_points_and_gradients_match_the_oracle(layers, n_obstacles, pres
         floor = 1e-2 * torch.linalg.norm(plan_grad.flatten(1), dim=1)
         scale = torch.maximum(torch.linalg.norm(theirs, dim=1), floor)
         relative = torch.linalg.norm(mine - theirs, dim=1) / scale
-        assert float(relative.max()) < 1e-3, f"{name} gradients differ by {float(relative.max()):.2e} relative"
+        assert float(relative.max()) < 1e-3, (
+            f"{name} gradients differ by {float(relative.max()):.2e} relative"
+        )
 
 
 @pytest.mark.parametrize("n_obstacles, presence, seed", [(10, "soft", 40), (10, "one_hot", 41)])

@@ -14,7 +14,15 @@ import pyarrow as pa
 import pytest
 
 from lfhcp_data.config.planner import PlannerConfig
-from lfhcp_data.dataset.format import BEAMS, DATASET_ZARR, EMPTY, MAX_RANGE_MM, SAMPLES_FILE, SAMPLES_SCHEMA, STEPS
+from lfhcp_data.dataset.format import (
+    BEAMS,
+    DATASET_ZARR,
+    EMPTY,
+    MAX_RANGE_MM,
+    SAMPLES_FILE,
+    SAMPLES_SCHEMA,
+    STEPS,
+)
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.dataset.writer import create_dataset, write_file_manifest, write_samples, write_shard
 from lfhcp_data.planner import TrainingSummary, train_planner
@@ -44,35 +52,70 @@ def learnable_arrays(n: int, seed: int) -> dict[str, np.ndarray]:
     cmd = np.stack([0.3 * distance, -side * 0.4 * (3.4 - distance)], -1).astype(np.float32)
     goal = np.broadcast_to(np.array([1.0, 0.0], np.float32), (n, STEPS, 2)).copy()
     return {
-        "scans": scans, "pose": np.zeros((n, STEPS, 3), np.float32), "cmd": cmd, "goal": goal,
+        "scans": scans,
+        "pose": np.zeros((n, STEPS, 3), np.float32),
+        "cmd": cmd,
+        "goal": goal,
         "obstacles": np.full((n, K_SLOTS, STEPS, 2), np.nan, np.float32),
         "obstacle_velocity": np.full((n, K_SLOTS, STEPS, 2), np.nan, np.float32),
-        "obstacle_kind": np.full((n, K_SLOTS), EMPTY, np.int8), "obstacle_radius": np.full((n, K_SLOTS), np.nan, np.float32),
+        "obstacle_kind": np.full((n, K_SLOTS), EMPTY, np.int8),
+        "obstacle_radius": np.full((n, K_SLOTS), np.nan, np.float32),
     }
 
 
-def samples_table(windows: int, per_window: int, kinds: Callable[[int], str] = lambda w: "critical") -> pa.Table:
+def samples_table(
+    windows: int, per_window: int, kinds: Callable[[int], str] = lambda w: "critical"
+) -> pa.Table:
     """samples.parquet for ``windows`` windows of ``per_window`` sequences, one split block apart."""
     s = np.arange(windows * per_window)
     w = s // per_window
-    return pa.Table.from_pydict({
-        "sequence_id": s, "window_id": w, "sample_id": s % per_window, "kind": [kinds(int(x)) for x in w],
-        "n_critical": np.zeros_like(s), "n_random": np.zeros_like(s), "seed": s.astype(np.uint64),
-        "recording": np.zeros_like(s), "base_step": w * BLOCK_STEPS,
-    }, schema=SAMPLES_SCHEMA)
+    return pa.Table.from_pydict(
+        {
+            "sequence_id": s,
+            "window_id": w,
+            "sample_id": s % per_window,
+            "kind": [kinds(int(x)) for x in w],
+            "n_critical": np.zeros_like(s),
+            "n_random": np.zeros_like(s),
+            "seed": s.astype(np.uint64),
+            "recording": np.zeros_like(s),
+            "base_step": w * BLOCK_STEPS,
+        },
+        schema=SAMPLES_SCHEMA,
+    )
 
 
-def _commit(store: RunDir, stage: str, inputs: dict[str, str], write: Callable[[Path], object] | None = None, extra: dict | None = None) -> str:
+def _commit(
+    store: RunDir,
+    stage: str,
+    inputs: dict[str, str],
+    write: Callable[[Path], object] | None = None,
+    extra: dict | None = None,
+) -> str:
     fp = hashlib.sha256(json.dumps([stage, inputs]).encode()).hexdigest()
     out = store.begin(stage, fp)
     if write is not None:
         write(out)
-    store.commit(StageManifest(stage=stage, code=NO_CODE, fingerprint=fp, config={}, inputs=inputs, outputs=store.list_outputs(stage),
-                               extra=extra or {}, wall_time_s=0.0, package_version="test", created_at=datetime.now(UTC)))
+    store.commit(
+        StageManifest(
+            stage=stage,
+            code=NO_CODE,
+            fingerprint=fp,
+            config={},
+            inputs=inputs,
+            outputs=store.list_outputs(stage),
+            extra=extra or {},
+            wall_time_s=0.0,
+            package_version="test",
+            created_at=datetime.now(UTC),
+        )
+    )
     return fp
 
 
-def publish_arrays(root: Path, arrays: dict[str, np.ndarray], samples: pa.Table, rows_per_chunk: int = 8) -> str:
+def publish_arrays(
+    root: Path, arrays: dict[str, np.ndarray], samples: pa.Table, rows_per_chunk: int = 8
+) -> str:
     """Publish ``arrays`` (every format array, axis 0 = sequence) and ``samples`` as version 1.0.0; its URL."""
     n = len(samples)
 
@@ -95,7 +138,9 @@ def publish_arrays(root: Path, arrays: dict[str, np.ndarray], samples: pa.Table,
 @pytest.fixture(scope="session")
 def learnable(tmp_path_factory: pytest.TempPathFactory) -> str:
     """60 windows x 2 sequences of the learnable dataset (about 48 / 6 / 6 windows in train / val / test)."""
-    return publish_arrays(tmp_path_factory.mktemp("learnable"), learnable_arrays(120, seed=0), samples_table(60, 2))
+    return publish_arrays(
+        tmp_path_factory.mktemp("learnable"), learnable_arrays(120, seed=0), samples_table(60, 2)
+    )
 
 
 @pytest.fixture(autouse=True)
@@ -115,8 +160,17 @@ SMALL_MODEL = dict(embed_dim=32, feedforward=64, cnn_channels=(8, 16))
 
 def small_config(**overrides: object) -> PlannerConfig:
     """A fast configuration: the small model, batch 64, a step schedule of ``steps``, no loader workers."""
-    values: dict[str, object] = dict(SMALL_MODEL, batch_size=64, learning_rate=3e-3, steps=100, log_every=10, validate_every=50,
-                                     checkpoint_every=50, val_batches=2, loader_workers=0)
+    values: dict[str, object] = dict(
+        SMALL_MODEL,
+        batch_size=64,
+        learning_rate=3e-3,
+        steps=100,
+        log_every=10,
+        validate_every=50,
+        checkpoint_every=50,
+        val_batches=2,
+        loader_workers=0,
+    )
     return PlannerConfig(**{**values, **overrides})
 
 

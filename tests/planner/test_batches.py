@@ -8,15 +8,19 @@ import zarr
 
 from lfhcp_data.loader import LfHCPDataset
 from lfhcp_data.planner.batches import PlannerBatch, augmented, clipped, flipped
-
-from .conftest import small_config
+from tests.planner.conftest import small_config
 
 
 def hand_batch(history: int = 5, horizon: int = 5, start: int = 3) -> tuple[PlannerBatch, np.ndarray]:
     """One item cut from a sequence whose cmd[j] = (j, 100 + j), at window start ``start``."""
     cmd = np.stack([np.arange(47.0), 100 + np.arange(47.0)], 1).astype(np.float32)
     past, future = cmd[start : start + history], cmd[start + history : start + history + horizon]
-    batch = PlannerBatch(torch.zeros(1, history, 720), torch.from_numpy(past)[None], torch.zeros(1, 2), torch.from_numpy(future)[None])
+    batch = PlannerBatch(
+        torch.zeros(1, history, 720),
+        torch.from_numpy(past)[None],
+        torch.zeros(1, 2),
+        torch.from_numpy(future)[None],
+    )
     return batch, cmd
 
 
@@ -49,7 +53,12 @@ def test_loader_items_are_the_public_windows(learnable: str):
 
 def random_batch(seed: int = 0, b: int = 6) -> PlannerBatch:
     g = torch.Generator().manual_seed(seed)
-    return PlannerBatch(torch.rand(b, 5, 720, generator=g) * 6, torch.randn(b, 5, 2, generator=g), torch.randn(b, 2, generator=g), torch.randn(b, 5, 2, generator=g))
+    return PlannerBatch(
+        torch.rand(b, 5, 720, generator=g) * 6,
+        torch.randn(b, 5, 2, generator=g),
+        torch.randn(b, 2, generator=g),
+        torch.randn(b, 5, 2, generator=g),
+    )
 
 
 def test_mirror_reverses_beams_and_negates_omega_and_goal_y_of_chosen_items_only():
@@ -65,7 +74,10 @@ def test_mirror_reverses_beams_and_negates_omega_and_goal_y_of_chosen_items_only
         assert torch.equal(out.future_actions[i, :, 1], sign * batch.future_actions[i, :, 1])
         assert torch.equal(out.goal[i], torch.stack([batch.goal[i, 0], sign * batch.goal[i, 1]]))
     twice = flipped(out, mirror)
-    for a, b in zip((twice.scans, twice.past_actions, twice.goal, twice.future_actions), (batch.scans, batch.past_actions, batch.goal, batch.future_actions)):
+    for a, b in zip(
+        (twice.scans, twice.past_actions, twice.goal, twice.future_actions),
+        (batch.scans, batch.past_actions, batch.goal, batch.future_actions),
+    ):
         assert torch.equal(a, b)
 
 
@@ -80,7 +92,9 @@ def test_clip_caps_ranges_at_the_maximum_only():
 
 def test_augmentation_without_mirror_or_noise_is_the_clip():
     batch = random_batch()
-    out = augmented(batch, small_config(flip_probability=0.0, noise_sigma=0.0), torch.Generator().manual_seed(0))
+    out = augmented(
+        batch, small_config(flip_probability=0.0, noise_sigma=0.0), torch.Generator().manual_seed(0)
+    )
     assert torch.equal(out.scans, clipped(batch, 5.0).scans)
     assert torch.equal(out.goal, batch.goal)
 
@@ -90,10 +104,14 @@ def test_augmentation_mirrors_about_p_of_the_items_and_adds_sigma_noise_after_th
     scans = torch.full((b, 5, 720), 7.0)
     scans[:, :, :360] = 1.0  # the left half near: a mirrored item has it on the right
     batch = PlannerBatch(scans, torch.ones(b, 5, 2), torch.ones(b, 2), torch.ones(b, 5, 2))
-    out = augmented(batch, small_config(flip_probability=0.3, noise_sigma=0.03), torch.Generator().manual_seed(1))
+    out = augmented(
+        batch, small_config(flip_probability=0.3, noise_sigma=0.03), torch.Generator().manual_seed(1)
+    )
     mirrored = out.goal[:, 1] < 0
     assert torch.equal(mirrored, out.future_actions[:, 0, 1] < 0)
-    assert torch.equal(mirrored, out.scans[:, 0, :360].mean(-1) > 3)  # beams reversed exactly where omega flipped
+    assert torch.equal(
+        mirrored, out.scans[:, 0, :360].mean(-1) > 3
+    )  # beams reversed exactly where omega flipped
     share = mirrored.double().mean().item()
     assert abs(share - 0.3) < 4 * (0.3 * 0.7 / b) ** 0.5  # binomial, 4 sigma
     far = torch.where(mirrored[:, None, None], out.scans[..., :360], out.scans[..., 360:])

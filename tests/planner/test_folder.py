@@ -32,7 +32,10 @@ def test_folder_holds_its_files_and_a_manifest_of_them(trained):
     assert config["format"] == "lfhcp-planner/1" and config["parameters"] == summary.parameters
     assert config["datasets"][0]["fingerprint"] == summary.datasets[0].fingerprint
     metrics = json.loads((out / METRICS_FILE).read_text())
-    assert metrics["beats_baselines"] is True and metrics["test"]["planner"]["loss"] == summary.metrics.errors["planner"].loss
+    assert (
+        metrics["beats_baselines"] is True
+        and metrics["test"]["planner"]["loss"] == summary.metrics.errors["planner"].loss
+    )
     card = (out / CARD_FILE).read_text()
     assert summary.datasets[0].fingerprint in card and "repeat the last action" in card
 
@@ -63,7 +66,15 @@ def test_a_folder_without_config_is_refused(tmp_path: Path):
         load_planner(tmp_path)
 
 
-@pytest.mark.parametrize(("fmt", "message"), [("lfhcp-planner/2", "newer"), ("lfhcp-planner/0", "older"), ("lfhcp-dataset/1", "not a planner format"), (None, "not a planner format")])
+@pytest.mark.parametrize(
+    ("fmt", "message"),
+    [
+        ("lfhcp-planner/2", "newer"),
+        ("lfhcp-planner/0", "older"),
+        ("lfhcp-dataset/1", "not a planner format"),
+        (None, "not a planner format"),
+    ],
+)
 def test_an_unknown_format_is_refused(trained, tmp_path: Path, fmt, message: str):
     folder = copy_of(trained, tmp_path)
     config = json.loads((folder / CONFIG_FILE).read_text())

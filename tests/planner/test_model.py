@@ -20,7 +20,9 @@ def test_parameter_count_at_the_paper_sizes_is_the_hand_count():
     conv = (1 * 16 * 5 + 16) + (16 * 32 * 5 + 32)
     scan = linear(32, 256) + 2 * 256  # projection + LayerNorm
     past_action = linear(2, 256)
-    encoder_layer = linear(256, 3 * 256) + linear(256, 256) + linear(256, 256) + linear(256, 256) + 2 * 2 * 256
+    encoder_layer = (
+        linear(256, 3 * 256) + linear(256, 256) + linear(256, 256) + linear(256, 256) + 2 * 2 * 256
+    )
     goal = linear(2, 64) + linear(64, 64)
     head = linear(320, 128) + linear(128, 128) + linear(128, 2 * 5)
     hand = conv + scan + past_action + 2 * encoder_layer + goal + head
@@ -38,12 +40,38 @@ def test_output_is_batch_positions_horizon_actions(history: int, horizon: int):
 
 def test_state_dict_keys_are_the_public_modules():
     keys = set(MotionPlannerTransformer(PlannerConfig()).state_dict())
-    expected = {"lidar_cnn.0.weight", "lidar_cnn.0.bias", "lidar_cnn.2.weight", "lidar_cnn.2.bias", "lidar_proj.weight", "lidar_proj.bias",
-                "lidar_norm.weight", "lidar_norm.bias", "cmd_projection.weight", "cmd_projection.bias", "pos_encoder.pe",
-                "goal_mlp.0.weight", "goal_mlp.0.bias", "goal_mlp.2.weight", "goal_mlp.2.bias",
-                *(f"action_head.{i}.{p}" for i in (0, 3, 6) for p in ("weight", "bias"))}
-    layer = {"self_attn.in_proj_weight", "self_attn.in_proj_bias", "self_attn.out_proj.weight", "self_attn.out_proj.bias",
-             "linear1.weight", "linear1.bias", "linear2.weight", "linear2.bias", "norm1.weight", "norm1.bias", "norm2.weight", "norm2.bias"}
+    expected = {
+        "lidar_cnn.0.weight",
+        "lidar_cnn.0.bias",
+        "lidar_cnn.2.weight",
+        "lidar_cnn.2.bias",
+        "lidar_proj.weight",
+        "lidar_proj.bias",
+        "lidar_norm.weight",
+        "lidar_norm.bias",
+        "cmd_projection.weight",
+        "cmd_projection.bias",
+        "pos_encoder.pe",
+        "goal_mlp.0.weight",
+        "goal_mlp.0.bias",
+        "goal_mlp.2.weight",
+        "goal_mlp.2.bias",
+        *(f"action_head.{i}.{p}" for i in (0, 3, 6) for p in ("weight", "bias")),
+    }
+    layer = {
+        "self_attn.in_proj_weight",
+        "self_attn.in_proj_bias",
+        "self_attn.out_proj.weight",
+        "self_attn.out_proj.bias",
+        "linear1.weight",
+        "linear1.bias",
+        "linear2.weight",
+        "linear2.bias",
+        "norm1.weight",
+        "norm1.bias",
+        "norm2.weight",
+        "norm2.bias",
+    }
     expected |= {f"transformer.layers.{i}.{k}" for i in (0, 1) for k in layer}
     assert keys == expected
 
@@ -67,12 +95,17 @@ def test_the_goal_reaches_every_position():
     model = MotionPlannerTransformer(PlannerConfig()).eval()
     scans, past = torch.rand(2, 5, 720) * 5, torch.randn(2, 5, 2)
     with torch.no_grad():
-        a, b = model(scans, past, torch.tensor([[1.0, 0.0]] * 2)), model(scans, past, torch.tensor([[0.0, 1.0]] * 2))
+        a, b = (
+            model(scans, past, torch.tensor([[1.0, 0.0]] * 2)),
+            model(scans, past, torch.tensor([[0.0, 1.0]] * 2)),
+        )
     assert all(not torch.allclose(a[:, t], b[:, t]) for t in range(5))
 
 
 @pytest.mark.parametrize(("channels", "kernel"), [((16, 32), 5), ((4,), 3), ((3, 4, 5), 3), ((2, 3), 1)])
-def test_pooled_features_equal_the_public_conv_relu_maxpool_stack_and_its_gradients(channels: tuple[int, ...], kernel: int):
+def test_pooled_features_equal_the_public_conv_relu_maxpool_stack_and_its_gradients(
+    channels: tuple[int, ...], kernel: int
+):
     torch.manual_seed(1)
     model = MotionPlannerTransformer(PlannerConfig(cnn_channels=channels, cnn_kernel=kernel)).double()
     scans = torch.rand(6, 40, dtype=torch.float64) * 5
@@ -82,7 +115,9 @@ def test_pooled_features_equal_the_public_conv_relu_maxpool_stack_and_its_gradie
     public = model.lidar_cnn(scans.unsqueeze(1)).squeeze(-1)
     ours = pooled_features(model.convolutions, scans)
     assert torch.allclose(ours, public, rtol=0, atol=1e-12)
-    for a, b in zip(torch.autograd.grad(public.square().sum(), params), torch.autograd.grad(ours.square().sum(), params)):
+    for a, b in zip(
+        torch.autograd.grad(public.square().sum(), params), torch.autograd.grad(ours.square().sum(), params)
+    ):
         assert torch.allclose(a, b, rtol=1e-10, atol=1e-12)
 
 

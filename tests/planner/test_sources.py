@@ -14,16 +14,31 @@ import pytest
 from lfhcp_data.dataset.reader import open_dataset
 from lfhcp_data.errors import InputError
 from lfhcp_data.loader import LfHCPDataset
-from lfhcp_data.planner.mixing import CACHE_MARGIN, MixedBatchSampler, MixedDataset, SourceStream, start_cursors
-from lfhcp_data.planner.sources import apportion, batch_counts, check_planner_fields, open_sources, subset_batches
-
-from .conftest import learnable_arrays, publish_arrays, samples_table, small_config
+from lfhcp_data.planner.mixing import (
+    CACHE_MARGIN,
+    MixedBatchSampler,
+    MixedDataset,
+    SourceStream,
+    start_cursors,
+)
+from lfhcp_data.planner.sources import (
+    apportion,
+    batch_counts,
+    check_planner_fields,
+    open_sources,
+    subset_batches,
+)
+from tests.planner.conftest import learnable_arrays, publish_arrays, samples_table, small_config
 
 
 @pytest.fixture(scope="module")
 def two_kinds(tmp_path_factory: pytest.TempPathFactory) -> str:
     """60 windows x 2 sequences, every other window open_space."""
-    return publish_arrays(tmp_path_factory.mktemp("kinds"), learnable_arrays(120, seed=1), samples_table(60, 2, lambda w: "open_space" if w % 2 else "critical"))
+    return publish_arrays(
+        tmp_path_factory.mktemp("kinds"),
+        learnable_arrays(120, seed=1),
+        samples_table(60, 2, lambda w: "open_space" if w % 2 else "critical"),
+    )
 
 
 def test_kinds_filter_keeps_only_those_kinds_and_never_moves_a_window_between_splits(two_kinds: str):
@@ -35,7 +50,9 @@ def test_kinds_filter_keeps_only_those_kinds_and_never_moves_a_window_between_sp
             assert len(part.sequences) and set(kind[part.sequences]) == {k}
             assert set(part.windows) <= set(every.windows)
         assert np.array_equal(np.sort(np.concatenate([p.sequences for p in parts.values()])), every.sequences)
-        assert np.array_equal(LfHCPDataset(two_kinds, split, kinds=("critical", "open_space")).sequences, every.sequences)
+        assert np.array_equal(
+            LfHCPDataset(two_kinds, split, kinds=("critical", "open_space")).sequences, every.sequences
+        )
 
 
 @pytest.mark.parametrize("kinds", [(), ("static",), "critical"])
@@ -65,7 +82,9 @@ def test_weights_follow_kinds_and_datasets(two_kinds: str, learnable: str):
     assert np.allclose(sizes.weights, np.array(items) / sum(items))
 
 
-@pytest.mark.parametrize("config", [small_config(kinds=("open_space",)), small_config(kind_weights=(1.0, 1.0))])
+@pytest.mark.parametrize(
+    "config", [small_config(kinds=("open_space",)), small_config(kind_weights=(1.0, 1.0))]
+)
 def test_a_kind_missing_from_a_dataset_is_refused(learnable: str, config):
     with pytest.raises(InputError, match="no train items of kind open_space"):
         open_sources([learnable], "train", config)
@@ -83,17 +102,26 @@ def test_a_source_starved_by_its_weight_is_refused(two_kinds: str):
 
 
 def test_a_split_without_windows_is_refused(tmp_path: Path):
-    url = publish_arrays(tmp_path, learnable_arrays(6, seed=2), samples_table(3, 2))  # 3 windows: no room for three splits
+    url = publish_arrays(
+        tmp_path, learnable_arrays(6, seed=2), samples_table(3, 2)
+    )  # 3 windows: no room for three splits
     with pytest.raises(InputError, match="split"):
         open_sources([url], "test", small_config())
 
 
 def test_a_dataset_without_planner_arrays_is_refused(learnable: str):
     dataset = open_dataset(learnable)
-    no_cmd = replace(dataset, info=dataset.info.model_copy(update={"arrays": {k: v for k, v in dataset.info.arrays.items() if k != "cmd"}}))
+    no_cmd = replace(
+        dataset,
+        info=dataset.info.model_copy(
+            update={"arrays": {k: v for k, v in dataset.info.arrays.items() if k != "cmd"}}
+        ),
+    )
     with pytest.raises(InputError, match="arrays.cmd"):
         check_planner_fields(no_cmd)
-    wrong = dict(dataset.info.arrays, goal=dataset.info.arrays["goal"].model_copy(update={"dtype": "float64"}))
+    wrong = dict(
+        dataset.info.arrays, goal=dataset.info.arrays["goal"].model_copy(update={"dtype": "float64"})
+    )
     with pytest.raises(InputError, match="arrays.goal"):
         check_planner_fields(replace(dataset, info=dataset.info.model_copy(update={"arrays": wrong})))
 
@@ -113,7 +141,9 @@ def test_a_stream_runs_epoch_after_epoch_each_a_seeded_permutation(learnable: st
     data = LfHCPDataset(learnable, "train")
     stream = SourceStream(data, seed=7, window=4)
     epoch0, epoch1 = stream.order(0).copy(), stream.order(1).copy()
-    assert np.array_equal(np.sort(epoch0), np.arange(len(data))) and np.array_equal(np.sort(epoch1), np.arange(len(data)))
+    assert np.array_equal(np.sort(epoch0), np.arange(len(data))) and np.array_equal(
+        np.sort(epoch1), np.arange(len(data))
+    )
     assert not np.array_equal(epoch0, epoch1)
     assert np.array_equal(SourceStream(data, seed=7, window=4).order(1), epoch1)
     items, cursor = stream.take((0, len(data) - 10), 25)  # across the epoch boundary
@@ -141,7 +171,9 @@ def test_the_sliding_shuffle_mixes_window_chunks_and_decodes_each_once_per_epoch
                 if len(cache) > window + CACHE_MARGIN:
                     cache.popitem(last=False)
     assert misses == len(np.unique(chunk))
-    assert np.median(spread) >= window  # a batch (64 items, a fifth of a chunk's) draws from every chunk in the window
+    assert (
+        np.median(spread) >= window
+    )  # a batch (64 items, a fifth of a chunk's) draws from every chunk in the window
     assert max(spread) <= window + 1
 
 
@@ -151,7 +183,13 @@ def test_resuming_at_a_cursor_serves_the_remaining_batches_of_the_uninterrupted_
     assert counts == [48, 16]
 
     def sampler(cursors: np.ndarray, first: int) -> MixedBatchSampler:
-        return MixedBatchSampler([SourceStream(d, seed=3 + i, window=4) for i, d in enumerate(sources.datasets)], counts, cursors, first, 60)
+        return MixedBatchSampler(
+            [SourceStream(d, seed=3 + i, window=4) for i, d in enumerate(sources.datasets)],
+            counts,
+            cursors,
+            first,
+            60,
+        )
 
     full = list(sampler(start_cursors(2), 0))
     assert [p.number for p in full] == list(range(60))

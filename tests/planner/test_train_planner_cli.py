@@ -13,10 +13,23 @@ from lfhcp_data.store.manifest import StageManifest
 from tests.runs import invoke
 
 #: The small, fast planner of conftest.small_config, as --set overrides of the quick pipeline's [planner].
-SMALL = [f"--set=planner.{key}" for key in (
-    "embed_dim=32", "feedforward=64", "cnn_channels=[8, 16]", "batch_size=64", "learning_rate=0.003", "steps=20",
-    "log_every=10", "validate_every=10", "checkpoint_every=10", "val_batches=2", "test_batches=2", "loader_workers=0",
-)]
+SMALL = [
+    f"--set=planner.{key}"
+    for key in (
+        "embed_dim=32",
+        "feedforward=64",
+        "cnn_channels=[8, 16]",
+        "batch_size=64",
+        "learning_rate=0.003",
+        "steps=20",
+        "log_every=10",
+        "validate_every=10",
+        "checkpoint_every=10",
+        "val_batches=2",
+        "test_batches=2",
+        "loader_workers=0",
+    )
+]
 
 
 def manifest_of(folder: Path) -> StageManifest:
@@ -30,7 +43,9 @@ def test_trains_once_then_skips_and_verifies(learnable: str, tmp_path: Path):
     assert "train-planner: done" in first.output and (out / COMPLETE).is_file()
     manifest = manifest_of(out)
     assert manifest.stage == "train-planner" and manifest.rows["steps"] == 20
-    assert manifest.inputs == {"dataset0": json.loads((Path(learnable) / "dataset.json").read_text())["fingerprint"]}
+    assert manifest.inputs == {
+        "dataset0": json.loads((Path(learnable) / "dataset.json").read_text())["fingerprint"]
+    }
     assert "loader_workers" not in manifest.config["planner"]  # speed only: never part of the fingerprint
     assert load_planner(out).config.steps == 20 and not (out / "checkpoint.pt").exists()
 
@@ -72,9 +87,16 @@ def test_a_refused_dataset_leaves_no_folder(learnable: str, tmp_path: Path):
     result = invoke("train-planner", "--out", str(out), *SMALL)
     assert result.exit_code == 1 and "no dataset given" in result.output and not out.exists()
     # Refused once training is being set up (the learnable dataset holds no open-space sequence):
-    result = invoke("train-planner", learnable, "--out", str(out), *SMALL, "--set", 'planner.kinds=["open_space"]')
+    result = invoke(
+        "train-planner", learnable, "--out", str(out), *SMALL, "--set", 'planner.kinds=["open_space"]'
+    )
     assert result.exit_code == 1 and "no train items of kind open_space" in result.output
     assert not out.exists()
     out.mkdir()  # a folder the user made is kept, empty
-    assert invoke("train-planner", learnable, "--out", str(out), *SMALL, "--set", 'planner.kinds=["open_space"]').exit_code == 1
+    assert (
+        invoke(
+            "train-planner", learnable, "--out", str(out), *SMALL, "--set", 'planner.kinds=["open_space"]'
+        ).exit_code
+        == 1
+    )
     assert out.is_dir() and not any(out.iterdir())

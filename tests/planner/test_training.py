@@ -20,8 +20,7 @@ from lfhcp_data.planner import load_planner, train_planner
 from lfhcp_data.planner.evaluation import planner_loss
 from lfhcp_data.planner.folder import CHECKPOINT_FILE, LOG_FILE, WEIGHTS_FILE
 from lfhcp_data.planner.training import StepReport
-
-from .conftest import small_config
+from tests.planner.conftest import small_config
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -54,7 +53,12 @@ def test_resumed_run_ends_with_the_uninterrupted_weights_bit_for_bit(learnable: 
     config = small_config(steps=12, log_every=2, validate_every=4, checkpoint_every=4, test_batches=1)
     clean = train_planner([learnable], tmp_path / "clean", config)
     with pytest.raises(Interrupt):
-        train_planner([learnable], tmp_path / "resumed", config.model_copy(update={"loader_workers": 1}), on_step=stop_at(7))
+        train_planner(
+            [learnable],
+            tmp_path / "resumed",
+            config.model_copy(update={"loader_workers": 1}),
+            on_step=stop_at(7),
+        )
     assert torch.load(tmp_path / "resumed" / CHECKPOINT_FILE, weights_only=True)["step"] == 4
     again = train_planner([learnable], tmp_path / "resumed", config)
     assert again.resumed_from == 4 and clean.resumed_from == 0
@@ -91,7 +95,9 @@ def test_training_leaves_the_callers_generator_alone(learnable: str, tmp_path: P
     torch.manual_seed(123)
     expected = torch.rand(3)
     torch.manual_seed(123)
-    train_planner([learnable], tmp_path, small_config(steps=2, log_every=1, validate_every=2, checkpoint_every=2))
+    train_planner(
+        [learnable], tmp_path, small_config(steps=2, log_every=1, validate_every=2, checkpoint_every=2)
+    )
     assert torch.equal(torch.rand(3), expected)
 
 
@@ -109,7 +115,9 @@ train_planner([{url!r}], Path(sys.argv[1]), small_config(steps=60, checkpoint_ev
 
 
 def run(script: Path, out: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(script), str(out)], cwd=REPO, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    return subprocess.Popen(
+        [sys.executable, str(script), str(out)], cwd=REPO, env={**os.environ, "OMP_NUM_THREADS": "1"}
+    )
 
 
 @pytest.mark.integration

@@ -30,4 +30,3 @@ def rec() -> dict[str, np.ndarray]:
 def pickled(tmp_path: Path, rec: dict[str, np.ndarray], config: IngestConfig) -> Odometry:
     """The recording read through the pickle reader: what every other format must reproduce."""
     return read_source(write_pickle(tmp_path / "rec.p", rec), config)
-

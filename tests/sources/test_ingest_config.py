@@ -10,7 +10,12 @@ from lfhcp_data.config.ingest import IngestConfig, SyntheticConfig
 
 def test_defaults():
     config = IngestConfig()
-    assert (config.rate_hz, config.max_gap_s, config.quat_tolerance, config.min_steps) == (50.0, 0.5, 0.01, 249)
+    assert (config.rate_hz, config.max_gap_s, config.quat_tolerance, config.min_steps) == (
+        50.0,
+        0.5,
+        0.01,
+        249,
+    )
     assert config.odom_topic is None and config.cmd_topic is None and config.cmd_timeout_s == 0.5
     assert config.synthetic == SyntheticConfig()
     assert (config.synthetic.duration_s, config.synthetic.max_speed) == (120.0, 2.0)

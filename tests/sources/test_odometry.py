@@ -16,14 +16,42 @@ from lfhcp_data.sources import ODOMETRY_COLUMNS, ODOMETRY_SCHEMA, Odometry, from
 
 def test_the_schema_has_the_documented_columns_typed_with_units():
     assert ODOMETRY_COLUMNS == (
-        "t", "x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz", "cmd_v", "cmd_w"
+        "t",
+        "x",
+        "y",
+        "z",
+        "qx",
+        "qy",
+        "qz",
+        "qw",
+        "vx",
+        "vy",
+        "vz",
+        "wx",
+        "wy",
+        "wz",
+        "cmd_v",
+        "cmd_w",
     )
     assert ODOMETRY_SCHEMA.names == list(ODOMETRY_COLUMNS)
     units = {field.name: field.metadata[b"unit"].decode() for field in ODOMETRY_SCHEMA}
     assert units == {
-        "t": "s", "x": "m", "y": "m", "z": "m", "qx": "1", "qy": "1", "qz": "1", "qw": "1",
-        "vx": "m/s", "vy": "m/s", "vz": "m/s", "wx": "rad/s", "wy": "rad/s", "wz": "rad/s",
-        "cmd_v": "m/s", "cmd_w": "rad/s",
+        "t": "s",
+        "x": "m",
+        "y": "m",
+        "z": "m",
+        "qx": "1",
+        "qy": "1",
+        "qz": "1",
+        "qw": "1",
+        "vx": "m/s",
+        "vy": "m/s",
+        "vz": "m/s",
+        "wx": "rad/s",
+        "wy": "rad/s",
+        "wz": "rad/s",
+        "cmd_v": "m/s",
+        "cmd_w": "rad/s",
     }
     for field in ODOMETRY_SCHEMA:
         assert field.type == pa.float64() and not field.nullable and field.metadata[b"description"]
@@ -33,8 +61,16 @@ finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
 
 @settings(max_examples=25, deadline=None)
-@given(st.integers(1, 30).flatmap(lambda n: st.tuples(*(arrays(np.float64, shape, elements=finite) for shape in (
-    (n,), (n, 3), (n, 4), (n, 3), (n, 3), (n,), (n,))))))
+@given(
+    st.integers(1, 30).flatmap(
+        lambda n: st.tuples(
+            *(
+                arrays(np.float64, shape, elements=finite)
+                for shape in ((n,), (n, 3), (n, 4), (n, 3), (n, 3), (n,), (n,))
+            )
+        )
+    )
+)
 def test_to_table_and_from_table_round_trip_bit_for_bit(columns):
     odom = Odometry(*columns)
     table = to_table(odom)
@@ -67,6 +103,22 @@ def test_from_table_names_missing_columns_and_nulls(pickled):
 
 def test_an_odometry_of_the_wrong_shape_cannot_be_built(pickled):
     with pytest.raises(ValueError, match="Odometry.ori"):
-        Odometry(pickled.t, pickled.pos, pickled.ori[:, :3], pickled.vel, pickled.ang_vel, pickled.cmd_v, pickled.cmd_w)
+        Odometry(
+            pickled.t,
+            pickled.pos,
+            pickled.ori[:, :3],
+            pickled.vel,
+            pickled.ang_vel,
+            pickled.cmd_v,
+            pickled.cmd_w,
+        )
     with pytest.raises(ValueError, match="Odometry.cmd_v"):
-        Odometry(pickled.t, pickled.pos, pickled.ori, pickled.vel, pickled.ang_vel, pickled.cmd_v[:-1], pickled.cmd_w)
+        Odometry(
+            pickled.t,
+            pickled.pos,
+            pickled.ori,
+            pickled.vel,
+            pickled.ang_vel,
+            pickled.cmd_v[:-1],
+            pickled.cmd_w,
+        )

@@ -21,8 +21,14 @@ def test_synthetic_needs_no_file(config):
 @pytest.mark.parametrize(
     ("make", "problem"),
     [
-        (lambda tmp: (tmp / "notes.txt").write_text("hi") and tmp / "notes.txt", "unknown kind of file (.txt)"),
-        (lambda tmp: (tmp / "README").write_text("hi") and tmp / "README", "unknown kind of file (no suffix)"),
+        (
+            lambda tmp: (tmp / "notes.txt").write_text("hi") and tmp / "notes.txt",
+            "unknown kind of file (.txt)",
+        ),
+        (
+            lambda tmp: (tmp / "README").write_text("hi") and tmp / "README",
+            "unknown kind of file (no suffix)",
+        ),
         (lambda tmp: tmp / "absent.p", "does not exist"),
         (lambda tmp: (tmp / "folder").mkdir() or tmp / "folder", "is a directory without metadata.yaml"),
     ],

@@ -31,7 +31,9 @@ WRITERS = {
 
 @pytest.mark.parametrize("stamped", [False, True], ids=["Twist", "TwistStamped"])
 @pytest.mark.parametrize("kind", WRITERS)
-def test_a_bag_reads_to_the_same_table_as_the_pickle_of_the_same_data(tmp_path, kind, stamped, rec, pickled, config):
+def test_a_bag_reads_to_the_same_table_as_the_pickle_of_the_same_data(
+    tmp_path, kind, stamped, rec, pickled, config
+):
     bag = WRITERS[kind](tmp_path / "run", rec, cmd_stamped=stamped)
     odom = read_source(bag, config)
     assert odom.t[0] == BAG_START_S  # the bag keeps its clock
@@ -103,13 +105,19 @@ def test_jittered_stamps_are_interpolated_onto_the_uniform_clock(tmp_path, confi
     # Commands: the latest one at or before each clock time (zero-order hold; a stamp within
     # ON_GRID_TOLERANCE_S after a clock time counts as at it).
     clock_abs = t_raw[0] + rel
-    held = [truth["cmd_vel"][max(i for i in range(400) if t_raw[i] <= c + ON_GRID_TOLERANCE_S)] for c in clock_abs]
+    held = [
+        truth["cmd_vel"][max(i for i in range(400) if t_raw[i] <= c + ON_GRID_TOLERANCE_S)] for c in clock_abs
+    ]
     np.testing.assert_array_equal(odom.cmd_v, held)
 
 
-def test_header_stamps_time_odometry_and_stamped_commands_but_twist_uses_record_time(tmp_path, rec, pickled, config):
+def test_header_stamps_time_odometry_and_stamped_commands_but_twist_uses_record_time(
+    tmp_path, rec, pickled, config
+):
     delay = 30_000_000  # every message recorded 30 ms (1.5 periods) after its stamp
-    stamped = read_source(write_ros2_bag(tmp_path / "a", rec, cmd_stamped=True, record_delay_ns=delay), config)
+    stamped = read_source(
+        write_ros2_bag(tmp_path / "a", rec, cmd_stamped=True, record_delay_ns=delay), config
+    )
     assert stamped.t[0] == BAG_START_S
     assert_same_odometry(stamped, pickled, atol=1e-12, relative_t=True)
     plain = read_source(write_ros2_bag(tmp_path / "b", rec, cmd_stamped=False, record_delay_ns=delay), config)
@@ -159,7 +167,10 @@ def test_ambiguous_topics_are_refused_listing_the_candidates(tmp_path, rec, conf
     chosen = config.model_copy(update={"odom_topic": "/b/odom"})
     assert len(read_source(bag, chosen).t) == 400
     many_cmds = write_ros1_bag(
-        tmp_path / "cmds.bag", rec, cmd_topic="/a/cmd", other_topics={"/b/cmd": "geometry_msgs/msg/TwistStamped"}
+        tmp_path / "cmds.bag",
+        rec,
+        cmd_topic="/a/cmd",
+        other_topics={"/b/cmd": "geometry_msgs/msg/TwistStamped"},
     )
     with pytest.raises(InputError, match="/a/cmd, /b/cmd"):
         read_source(many_cmds, config)
@@ -168,15 +179,23 @@ def test_ambiguous_topics_are_refused_listing_the_candidates(tmp_path, rec, conf
 
 def test_a_configured_topic_must_exist_with_the_right_type(tmp_path, rec, config):
     bag = write_ros2_bag(tmp_path / "bag", rec)
-    with pytest.raises(InputError, match="topic /nope is not in the bag; nav_msgs/msg/Odometry topics: /odom"):
+    with pytest.raises(
+        InputError, match="topic /nope is not in the bag; nav_msgs/msg/Odometry topics: /odom"
+    ):
         read_source(bag, config.model_copy(update={"odom_topic": "/nope"}))
-    with pytest.raises(InputError, match="topic /cmd_vel is geometry_msgs/msg/Twist, not nav_msgs/msg/Odometry"):
+    with pytest.raises(
+        InputError, match="topic /cmd_vel is geometry_msgs/msg/Twist, not nav_msgs/msg/Odometry"
+    ):
         read_source(bag, config.model_copy(update={"odom_topic": "/cmd_vel"}))
 
 
 def test_a_bag_without_odometry_is_refused_listing_its_topics(tmp_path, rec, config):
-    bag = write_ros2_bag(tmp_path / "bag", rec, odom_topics=(), other_topics={"/scan": "sensor_msgs/msg/LaserScan"})
-    problem = r"no nav_msgs/msg/Odometry topic in the bag \(topics: /cmd_vel \(geometry_msgs/msg/Twist\), /scan"
+    bag = write_ros2_bag(
+        tmp_path / "bag", rec, odom_topics=(), other_topics={"/scan": "sensor_msgs/msg/LaserScan"}
+    )
+    problem = (
+        r"no nav_msgs/msg/Odometry topic in the bag \(topics: /cmd_vel \(geometry_msgs/msg/Twist\), /scan"
+    )
     with pytest.raises(InputError, match=problem):
         read_source(bag, config)
 

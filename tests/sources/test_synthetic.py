@@ -72,9 +72,13 @@ def test_velocity_is_the_world_frame_derivative_of_position(long_run):
     assert np.median(error) < 1e-9 and error.max() <= robot.max_accel * 0.02
     moving = _speed(odom) > 0.1
     heading = np.arctan2(odom.vel[moving, 1], odom.vel[moving, 0])
-    np.testing.assert_allclose(np.angle(np.exp(1j * (heading - yaw_from_quat(odom.ori[moving])))), 0, atol=1e-9)
+    np.testing.assert_allclose(
+        np.angle(np.exp(1j * (heading - yaw_from_quat(odom.ori[moving])))), 0, atol=1e-9
+    )
     yaw = np.unwrap(yaw_from_quat(odom.ori))
-    np.testing.assert_allclose(np.gradient(yaw, 0.02)[1:-1], odom.ang_vel[1:-1, 2], atol=robot.max_yaw_accel * 0.02)
+    np.testing.assert_allclose(
+        np.gradient(yaw, 0.02)[1:-1], odom.ang_vel[1:-1, 2], atol=robot.max_yaw_accel * 0.02
+    )
 
 
 def test_the_robot_is_planar(long_run):

@@ -70,4 +70,3 @@ def test_a_25hz_table_is_resampled_to_50hz(tmp_path, config):
     np.testing.assert_allclose(yaw, np.unwrap(yaw_from_quat(trajectory(odom.t)["ori"])), atol=1e-4)
     np.testing.assert_array_equal(odom.cmd_v[1::2], truth["cmd_vel"][:-1])
     np.testing.assert_array_equal(odom.cmd_v[::2], truth["cmd_vel"])
-

@@ -47,13 +47,23 @@ PICKLE_CASES = {
     "missing key": (_drop("vel"), "vel", None, "missing key"),
     "missing keys": (_drop("vel", "cmd_ang_vel"), "vel, cmd_ang_vel", None, "missing keys"),
     "length mismatch": (_replace("ori", lambda a: a[:-3]), "ori", None, "has 397 rows but pos has 400"),
-    "command length mismatch": (_replace("cmd_vel", lambda a: a[:10]), "cmd_vel", None, "has 10 rows but pos has 400"),
+    "command length mismatch": (
+        _replace("cmd_vel", lambda a: a[:10]),
+        "cmd_vel",
+        None,
+        "has 10 rows but pos has 400",
+    ),
     "wrong width": (_replace("pos", lambda a: a[:, :2]), "pos", None, "has shape (400, 2), expected (T, 3)"),
     "not numeric": (_replace("cmd_vel", lambda a: a.astype(str)), "cmd_vel", None, "not a numeric array"),
     "not an array": (_replace("vel", lambda a: a.tolist()), "vel", None, "list, not a numeric array"),
     "nan": (_set("pos", 17, 1, np.nan), "pos[:, 1]", 17, "value is nan"),
     "inf": (_set("cmd_vel", 300, None, np.inf), "cmd_vel", 300, "value is inf"),
-    "quaternion off unit norm": (_set("ori", 42, slice(None), np.float32(0.75)), "ori", 42, "quaternion norm is 1.5"),
+    "quaternion off unit norm": (
+        _set("ori", 42, slice(None), np.float32(0.75)),
+        "ori",
+        42,
+        "quaternion norm is 1.5",
+    ),
     "zero quaternion": (_set("ori", 99, slice(None), 0.0), "ori", 99, "quaternion norm is 0"),
     "empty": (lambda d: d.update({k: v[:0] for k, v in d.items()}), "pos", None, "recording is empty"),
 }
@@ -104,8 +114,13 @@ def _table_file(tmp_path, suffix, t):
     """The factory recording with stamps t (T,) s, written as Parquet or CSV."""
     data = {k: v.astype(np.float64) for k, v in recording(len(t)).items()}
     odom = Odometry(
-        t=t, pos=data["pos"], ori=data["ori"], vel=data["vel"], ang_vel=data["ang_vel"],
-        cmd_v=data["cmd_vel"], cmd_w=data["cmd_ang_vel"],
+        t=t,
+        pos=data["pos"],
+        ori=data["ori"],
+        vel=data["vel"],
+        ang_vel=data["ang_vel"],
+        cmd_v=data["cmd_vel"],
+        cmd_w=data["cmd_ang_vel"],
     )
     path = tmp_path / f"stamps{suffix}"
     (pq.write_table if suffix == ".parquet" else pa_csv.write_csv)(to_table(odom), path)
@@ -142,7 +157,9 @@ def test_bad_timestamps_name_the_row(tmp_path, case, suffix, config):
 
 
 def test_a_gap_within_the_bound_is_interpolated(tmp_path, config):
-    path = _table_file(tmp_path, ".parquet", _stamps_with(lambda t: t.__setitem__(slice(100, None), t[100:] + 0.3)))
+    path = _table_file(
+        tmp_path, ".parquet", _stamps_with(lambda t: t.__setitem__(slice(100, None), t[100:] + 0.3))
+    )
     odom = read_source(path, config)
     assert len(odom.t) == 400 + 15
     np.testing.assert_allclose(np.diff(odom.t), 0.02, atol=1e-12)
@@ -207,16 +224,40 @@ def _pickled_list(tmp, _odom):
 
 
 FILE_CASES = {
-    "zero-byte pickle": (lambda tmp, odom: _truncated(_pickle_file(tmp, odom), 0), "file", "file is empty (0 bytes)"),
-    "truncated pickle": (lambda tmp, odom: _truncated(_pickle_file(tmp, odom), 0.6), "pickle", "cannot be read as"),
+    "zero-byte pickle": (
+        lambda tmp, odom: _truncated(_pickle_file(tmp, odom), 0),
+        "file",
+        "file is empty (0 bytes)",
+    ),
+    "truncated pickle": (
+        lambda tmp, odom: _truncated(_pickle_file(tmp, odom), 0.6),
+        "pickle",
+        "cannot be read as",
+    ),
     "not a pickle": (_text_file, "pickle", "cannot be read as a pickle"),
     "pickle of a list": (_pickled_list, "pickle", "holds a list, not a dict"),
-    "zero-byte parquet": (lambda tmp, odom: _truncated(_parquet(tmp, odom), 0), "file", "file is empty (0 bytes)"),
-    "truncated parquet": (lambda tmp, odom: _truncated(_parquet(tmp, odom), 0.5), "parquet", "cannot be read as"),
+    "zero-byte parquet": (
+        lambda tmp, odom: _truncated(_parquet(tmp, odom), 0),
+        "file",
+        "file is empty (0 bytes)",
+    ),
+    "truncated parquet": (
+        lambda tmp, odom: _truncated(_parquet(tmp, odom), 0.5),
+        "parquet",
+        "cannot be read as",
+    ),
     "zero-byte csv": (lambda tmp, odom: _truncated(_csv(tmp, odom), 0), "file", "file is empty (0 bytes)"),
-    "csv ragged last line": (lambda tmp, odom: _ragged(_csv(tmp, odom)), "csv", "line has 3 fields but the header has"),
+    "csv ragged last line": (
+        lambda tmp, odom: _ragged(_csv(tmp, odom)),
+        "csv",
+        "line has 3 fields but the header has",
+    ),
     "csv header only": (lambda tmp, odom: _header_only(_csv(tmp, odom)), "t", "recording is empty (0 rows)"),
-    "zero-byte bag": (lambda tmp, odom: _truncated(_bag_file(tmp, odom), 0), "file", "file is empty (0 bytes)"),
+    "zero-byte bag": (
+        lambda tmp, odom: _truncated(_bag_file(tmp, odom), 0),
+        "file",
+        "file is empty (0 bytes)",
+    ),
     "truncated bag": (lambda tmp, odom: _truncated(_bag_file(tmp, odom), 0.5), "bag", "cannot be read"),
 }
 

@@ -21,7 +21,15 @@ from lfhcp_data.dataset.format import BEAMS, CRITICAL, EMPTY, MAX_RANGE_MM, RAND
 from lfhcp_data.dataset.info import DcsSummary
 from lfhcp_data.dataset.writer import create_dataset, write_samples, write_shard
 from lfhcp_data.errors import InputError
-from lfhcp_data.kernels.coverage import AUTHORS_BINS, COMPONENTS, PAPER_BINS, PAPER_SUBSETS, CoverageAccumulator, obstacle_components, shift_bearings
+from lfhcp_data.kernels.coverage import (
+    AUTHORS_BINS,
+    COMPONENTS,
+    PAPER_BINS,
+    PAPER_SUBSETS,
+    CoverageAccumulator,
+    obstacle_components,
+    shift_bearings,
+)
 from lfhcp_data.layout import COVERAGE_DOCUMENT, COVERAGE_TABLE, FILTER_DRAWS, WINDOW_ARRAYS
 from lfhcp_data.stages.base import StageContext
 from lfhcp_data.stages.coverage.authors import window_yaw_deg
@@ -43,8 +51,15 @@ def centres(spec) -> np.ndarray:
     return (spec.edges[:-1] + spec.edges[1:]) / 2
 
 
-def write_points(folder: Path, points: np.ndarray, kinds: np.ndarray | None = None, slots: int = 27, sample_of=lambda s: s % 50,
-                 shard: int = 256, seed: int = 0) -> Path:
+def write_points(
+    folder: Path,
+    points: np.ndarray,
+    kinds: np.ndarray | None = None,
+    slots: int = 27,
+    sample_of=lambda s: s % 50,
+    shard: int = 256,
+    seed: int = 0,
+) -> Path:
     """A v1 dataset whose obstacle-steps have exactly the components ``points`` (P, 4) r, theta, s, psi.
 
     Points fill (sequence, slot, step) in C order; the last slot's unused steps repeat its first
@@ -53,16 +68,22 @@ def write_points(folder: Path, points: np.ndarray, kinds: np.ndarray | None = No
     """
     n_slots = -(-len(points) // STEPS)
     last_first = points[(n_slots - 1) * STEPS]
-    padded = np.concatenate([points, np.repeat(last_first[None], n_slots * STEPS - len(points), axis=0)]).reshape(n_slots, STEPS, 4)
+    padded = np.concatenate(
+        [points, np.repeat(last_first[None], n_slots * STEPS - len(points), axis=0)]
+    ).reshape(n_slots, STEPS, 4)
     n = -(-n_slots // slots)
-    pose = np.stack([_poses(np.random.default_rng([seed, i])) for i in range(n)])  # (n, 47, 3), sequence i's from its own seed
+    pose = np.stack(
+        [_poses(np.random.default_rng([seed, i])) for i in range(n)]
+    )  # (n, 47, 3), sequence i's from its own seed
     seq, slot = np.divmod(np.arange(n_slots), slots)
     r, theta, s, psi = (padded[..., i] for i in range(4))
     yaw = pose[seq, :, 2]
     bearing, heading = yaw + np.radians(theta), yaw + np.radians(psi)
     obstacles = np.full((n, slots, STEPS, 2), np.nan)
     velocity = np.full((n, slots, STEPS, 2), np.nan)
-    obstacles[seq, slot] = pose[seq, :, :2] + (r + RADIUS)[..., None] * np.stack([np.cos(bearing), np.sin(bearing)], -1)
+    obstacles[seq, slot] = pose[seq, :, :2] + (r + RADIUS)[..., None] * np.stack(
+        [np.cos(bearing), np.sin(bearing)], -1
+    )
     velocity[seq, slot] = s[..., None] * np.stack([np.cos(heading), np.sin(heading)], -1)
     kind = np.full((n, slots), EMPTY, np.int8)
     kind[seq, slot] = CRITICAL if kinds is None else kinds
@@ -71,17 +92,37 @@ def write_points(folder: Path, points: np.ndarray, kinds: np.ndarray | None = No
     layout = create_dataset(zarr_path, n, slots, rows_per_chunk=min(32, shard), rows_per_shard=shard)
     for i in range(layout.n_shards):
         a, b = layout.shard_rows(i)
-        write_shard(zarr_path, i, {
-            "scans": np.full((b - a, STEPS, BEAMS), MAX_RANGE_MM, np.uint16), "pose": pose[a:b],
-            "cmd": np.zeros((b - a, STEPS, 2)), "goal": np.zeros((b - a, STEPS, 2)),
-            "obstacles": obstacles[a:b], "obstacle_velocity": velocity[a:b], "obstacle_kind": kind[a:b], "obstacle_radius": radius[a:b],
-        })
+        write_shard(
+            zarr_path,
+            i,
+            {
+                "scans": np.full((b - a, STEPS, BEAMS), MAX_RANGE_MM, np.uint16),
+                "pose": pose[a:b],
+                "cmd": np.zeros((b - a, STEPS, 2)),
+                "goal": np.zeros((b - a, STEPS, 2)),
+                "obstacles": obstacles[a:b],
+                "obstacle_velocity": velocity[a:b],
+                "obstacle_kind": kind[a:b],
+                "obstacle_radius": radius[a:b],
+            },
+        )
     ids = np.arange(n)
-    write_samples(folder / "samples.parquet", pa.table({
-        "sequence_id": ids, "window_id": ids // 50, "sample_id": np.array([sample_of(i) for i in ids]), "kind": ["critical"] * n,
-        "n_critical": (kind == CRITICAL).sum(1), "n_random": (kind == RANDOM).sum(1), "seed": np.zeros(n, np.uint64),
-        "recording": np.zeros(n, np.int32), "base_step": ids,
-    }).cast(SAMPLES_SCHEMA))
+    write_samples(
+        folder / "samples.parquet",
+        pa.table(
+            {
+                "sequence_id": ids,
+                "window_id": ids // 50,
+                "sample_id": np.array([sample_of(i) for i in ids]),
+                "kind": ["critical"] * n,
+                "n_critical": (kind == CRITICAL).sum(1),
+                "n_random": (kind == RANDOM).sum(1),
+                "seed": np.zeros(n, np.uint64),
+                "recording": np.zeros(n, np.int32),
+                "base_step": ids,
+            }
+        ).cast(SAMPLES_SCHEMA),
+    )
     return folder
 
 
@@ -109,7 +150,12 @@ def test_one_point_per_joint_bin_gives_100_percent(every_bin: Path):
     assert all(s.dcs == 100.0 for s in doc.subsets)
     assert doc.joint_bins == 984_960
     assert doc.points["kept"] == 984_960 + 18  # the last slot's padding repeats its first point
-    assert doc.points["out_of_bounds"] == 1 and doc.points["out_of_bounds_by_component"] == {"r": 1, "theta": 0, "s": 0, "psi": 0}
+    assert doc.points["out_of_bounds"] == 1 and doc.points["out_of_bounds_by_component"] == {
+        "r": 1,
+        "theta": 0,
+        "s": 0,
+        "psi": 0,
+    }
 
 
 def test_half_the_theta_bins_gives_50_percent_for_theta(tmp_path: Path):
@@ -118,14 +164,23 @@ def test_half_the_theta_bins_gives_50_percent_for_theta(tmp_path: Path):
     doc = dataset_coverage(str(write_points(tmp_path, points)), CoverageConfig())
     table = {tuple(x.components): x.dcs for x in doc.subsets}
     assert table[("theta",)] == 50.0
-    assert table[("r",)] == pytest.approx(100 / 19) and table[("s",)] == 10.0 and table[("psi",)] == pytest.approx(100 / 72)
+    assert (
+        table[("r",)] == pytest.approx(100 / 19)
+        and table[("s",)] == 10.0
+        and table[("psi",)] == pytest.approx(100 / 72)
+    )
     assert table[("r", "theta", "s", "psi")] == pytest.approx(100 * 36 / 984_960)
     assert doc.curve[-1].samples == 1  # one sequence: S2 = 1
 
 
 def test_out_of_bounds_points_are_excluded(tmp_path: Path):
     inside = [1.0, 12.5, 1.55, -22.5]  # bin centres: float32 storage never moves them across an edge
-    outside = [[2.6, 12.5, 1.55, -22.5], [0.1, 12.5, 1.55, -22.5], [1.0, 12.5, 0.5, -22.5], [1.0, 12.5, 2.5, -22.5]]
+    outside = [
+        [2.6, 12.5, 1.55, -22.5],
+        [0.1, 12.5, 1.55, -22.5],
+        [1.0, 12.5, 0.5, -22.5],
+        [1.0, 12.5, 2.5, -22.5],
+    ]
     points = np.array([inside] * STEPS + [p for p in outside for _ in range(STEPS)])
     doc = dataset_coverage(str(write_points(tmp_path, points)), CoverageConfig())
     assert doc.points["kept"] == STEPS and doc.points["out_of_bounds"] == 4 * STEPS
@@ -135,7 +190,9 @@ def test_out_of_bounds_points_are_excluded(tmp_path: Path):
 
 def test_pairs_score_only_steps_with_two_critical_obstacles(tmp_path: Path):
     one = [1.0, 12.5, 1.55, 2.5]
-    single = dataset_coverage(str(write_points(tmp_path / "single", np.array([one] * STEPS * 3), slots=1)), CoverageConfig())
+    single = dataset_coverage(
+        str(write_points(tmp_path / "single", np.array([one] * STEPS * 3), slots=1)), CoverageConfig()
+    )
     assert single.pairs.dcs == 0.0 and single.pairs.points["seen"] == 0
     two = np.array([one] * STEPS + [[0.5, -87.5, 1.55, 2.5]] * STEPS)  # two slots of one sequence
     double = dataset_coverage(str(write_points(tmp_path / "double", two, slots=2)), CoverageConfig())
@@ -151,19 +208,26 @@ def test_pairs_score_only_steps_with_two_critical_obstacles(tmp_path: Path):
 def synthetic(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """96 sequences (8 windows x 12 samples, S2 = 12) of the format's synthetic generator, in 4 shards of 24."""
     folder = tmp_path_factory.mktemp("synthetic")
-    write_synthetic(folder, SyntheticSpec(windows=8, samples_per_window=12, seed=3), rows_per_chunk=6, rows_per_shard=24)
+    write_synthetic(
+        folder, SyntheticSpec(windows=8, samples_per_window=12, seed=3), rows_per_chunk=6, rows_per_shard=24
+    )
     return folder
 
 
 def in_memory(folder: Path, kind_wanted: int = CRITICAL) -> CoverageAccumulator:
     """The reference: every array read whole, one update with every obstacle-step of the wanted kind."""
     group = zarr.open_group(str(folder / "dataset.zarr"), mode="r")
-    pose, pos, vel, kind, radius = (group[n][:] for n in ("pose", "obstacles", "obstacle_velocity", "obstacle_kind", "obstacle_radius"))
+    pose, pos, vel, kind, radius = (
+        group[n][:] for n in ("pose", "obstacles", "obstacle_velocity", "obstacle_kind", "obstacle_radius")
+    )
     ids = pq.read_table(folder / "samples.parquet").column("sample_id").to_numpy()
     parts = obstacle_components(pose[:, None], pos, vel, radius[..., None])  # 4 x (n, K, T)
     points = np.stack(parts, axis=-1)[kind == kind_wanted]  # (U, T, 4)
     acc = CoverageAccumulator()
-    acc.update(points.reshape(-1, 4), np.broadcast_to(ids[:, None, None], kind.shape + (STEPS,))[kind == kind_wanted].reshape(-1))
+    acc.update(
+        points.reshape(-1, 4),
+        np.broadcast_to(ids[:, None, None], kind.shape + (STEPS,))[kind == kind_wanted].reshape(-1),
+    )
     return acc
 
 
@@ -182,7 +246,12 @@ def test_streaming_is_independent_of_workers_and_order(synthetic: Path):
     serial = summarize(stream_grids(source, config), source, config)
     assert summarize(stream_grids(source, config, workers=2), source, config) == serial
     spec = GridSpec.of(config)
-    tasks = [CoverageTask(source.url, source.layout, a, min(a + 7, source.n_sequences), source.sample_id[a : a + 7], spec) for a in range(0, source.n_sequences, 7)]
+    tasks = [
+        CoverageTask(
+            source.url, source.layout, a, min(a + 7, source.n_sequences), source.sample_id[a : a + 7], spec
+        )
+        for a in range(0, source.n_sequences, 7)
+    ]
     backwards = spec.empty()
     for task in reversed(tasks):
         backwards.merge(Grids.from_arrays(task_grids(task)))
@@ -202,22 +271,38 @@ def test_random_obstacles_never_change_the_headline(tmp_path: Path):
     r, theta, s, psi = (centres(b) for b in PAPER_BINS)
     critical = grid_points(r[::3], theta[::5], s[:2], psi[::7])
     n_slots = -(-len(critical) // STEPS)
-    extra = grid_points(r, theta, s[5:], psi[::2])[: 30 * STEPS]  # 30 slots of random obstacles elsewhere in the grid
+    extra = grid_points(r, theta, s[5:], psi[::2])[
+        : 30 * STEPS
+    ]  # 30 slots of random obstacles elsewhere in the grid
     kinds = np.array([CRITICAL] * n_slots + [RANDOM] * 30)
     padded = np.concatenate([critical, np.repeat(critical[:1], n_slots * STEPS - len(critical), axis=0)])
     two = lambda s: s % 2  # S2 = 2 in both, though the random slots add a sequence  # noqa: E731
-    with_random = dataset_coverage(str(write_points(tmp_path / "with", np.concatenate([padded, extra]), kinds, sample_of=two)), CoverageConfig())
-    without = dataset_coverage(str(write_points(tmp_path / "without", padded, sample_of=two)), CoverageConfig())
-    assert with_random.subsets == without.subsets and with_random.curve == without.curve and with_random.points == without.points
+    with_random = dataset_coverage(
+        str(write_points(tmp_path / "with", np.concatenate([padded, extra]), kinds, sample_of=two)),
+        CoverageConfig(),
+    )
+    without = dataset_coverage(
+        str(write_points(tmp_path / "without", padded, sample_of=two)), CoverageConfig()
+    )
+    assert (
+        with_random.subsets == without.subsets
+        and with_random.curve == without.curve
+        and with_random.points == without.points
+    )
     assert with_random.pairs == without.pairs and with_random.authors_grid == without.authors_grid
     assert with_random.random.points["seen"] == 30 * STEPS and without.random.points["seen"] == 0
-    assert with_random.random.subsets[0].dcs > 0 and with_random.obstacles == {"critical": n_slots, "random": 30}
+    assert with_random.random.subsets[0].dcs > 0 and with_random.obstacles == {
+        "critical": n_slots,
+        "random": 30,
+    }
 
 
 # ---------------------------------------------------------------- the stage and its files
 
 
-WORLD_YAW = np.array([10.0, 50.0, -120.0, 170.0, 95.0, -30.0, 0.0, 135.0])  # deg, the synthetic dataset's 8 windows
+WORLD_YAW = np.array(
+    [10.0, 50.0, -120.0, 170.0, 95.0, -30.0, 0.0, 135.0]
+)  # deg, the synthetic dataset's 8 windows
 
 
 def stage_run(tmp_path: Path, synthetic: Path, accepted: np.ndarray, config: CoverageConfig | None = None):
@@ -231,12 +316,28 @@ def stage_run(tmp_path: Path, synthetic: Path, accepted: np.ndarray, config: Cov
     group = zarr.open_group(str(run.stage_dir("window") / WINDOW_ARRAYS), mode="w")
     group.create_array("odom_ori", data=ori)
     run.stage_dir("filter").mkdir()
-    pq.write_table(pa.table({"window_id": np.arange(8), "sample": np.zeros(8, np.int32), "accepted": accepted}),
-                   run.stage_dir("filter") / FILTER_DRAWS)
-    manifests = {name: StageManifest(stage=name, code=NO_CODE, fingerprint=c * 64, config={}, inputs={}, outputs=[], wall_time_s=0.0,
-                                     package_version="test", created_at=datetime.now(UTC)) for name, c in (("window", "c"), ("filter", "d"), ("render", "a"))}
+    pq.write_table(
+        pa.table({"window_id": np.arange(8), "sample": np.zeros(8, np.int32), "accepted": accepted}),
+        run.stage_dir("filter") / FILTER_DRAWS,
+    )
+    manifests = {
+        name: StageManifest(
+            stage=name,
+            code=NO_CODE,
+            fingerprint=c * 64,
+            config={},
+            inputs={},
+            outputs=[],
+            wall_time_s=0.0,
+            package_version="test",
+            created_at=datetime.now(UTC),
+        )
+        for name, c in (("window", "c"), ("filter", "d"), ("render", "a"))
+    }
     out = run.begin("coverage", "b" * 64)
-    return CoverageStage().run(StageContext(run, out, config or CoverageConfig(), manifests, RunOptions(console=Console(quiet=True)))), out
+    return CoverageStage().run(
+        StageContext(run, out, config or CoverageConfig(), manifests, RunOptions(console=Console(quiet=True)))
+    ), out
 
 
 def test_stage_writes_coverage_json_and_parquet(synthetic: Path, tmp_path: Path):
@@ -244,28 +345,45 @@ def test_stage_writes_coverage_json_and_parquet(synthetic: Path, tmp_path: Path)
     document = json.loads((out / COVERAGE_DOCUMENT).read_text())
     assert list(document)[:3] == ["subsets", "curve", "points"]
     assert [s["components"] for s in document["subsets"]] == [list(s) for s in PAPER_SUBSETS]
-    assert document["subsets"][0]["components"] == list(COMPONENTS) and set(document["subsets"][0]) == {"components", "dcs"}
+    assert document["subsets"][0]["components"] == list(COMPONENTS) and set(document["subsets"][0]) == {
+        "components",
+        "dcs",
+    }
     assert all(set(p) == {"samples", "dcs"} for p in document["curve"])
     assert {"random", "pairs", "authors_grid", "authors_frame", "bins", "samples_per_window"} <= set(document)
-    assert DcsSummary.model_validate({"dcs": document["subsets"][0]["dcs"], "subsets": document["subsets"], "curve": document["curve"]})
+    assert DcsSummary.model_validate(
+        {"dcs": document["subsets"][0]["dcs"], "subsets": document["subsets"], "curve": document["curve"]}
+    )
     table = pq.read_table(out / COVERAGE_TABLE)
     assert table.num_rows == 15 and table.column("components").to_pylist()[0] == "r,theta,s,psi"
-    assert table.column("paper_dcs").to_pylist() == [None] * 15  # S2 = 12: nothing is computed the paper's way
+    assert (
+        table.column("paper_dcs").to_pylist() == [None] * 15
+    )  # S2 = 12: nothing is computed the paper's way
     assert table.column("authors_frame_dcs").to_pylist()[0] == document["authors_frame"]["subsets"][0]["dcs"]
     bins = table.column("joint_bins").to_pylist()
     assert bins[0] == 984_960 and bins[-1] == 72 and math.prod(b.n_bins for b in PAPER_BINS) == bins[0]
-    assert table.column("occupied_bins").to_pylist()[0] == round(document["subsets"][0]["dcs"] * 984_960 / 100)
-    assert result.counts["dcs"] == document["subsets"][0]["dcs"] and result.extra == {"samples_per_window": 12}
+    assert table.column("occupied_bins").to_pylist()[0] == round(
+        document["subsets"][0]["dcs"] * 984_960 / 100
+    )
+    assert result.counts["dcs"] == document["subsets"][0]["dcs"] and result.extra == {
+        "samples_per_window": 12
+    }
     assert result.counts["dcs_authors_frame"] == document["authors_frame"]["subsets"][0]["dcs"]
 
 
-def test_the_authors_frame_turns_every_4th_accepted_windows_bearings_by_its_world_yaw(synthetic: Path, tmp_path: Path):
+def test_the_authors_frame_turns_every_4th_accepted_windows_bearings_by_its_world_yaw(
+    synthetic: Path, tmp_path: Path
+):
     accepted = np.array([True, False, True, True, True, False, True, True])  # ranks 0 and 4: windows 0 and 6
-    np.testing.assert_array_equal(np.isfinite(window_yaw_deg_of(tmp_path / "probe", synthetic, accepted)), [1, 0, 0, 0, 0, 0, 1, 0])
+    np.testing.assert_array_equal(
+        np.isfinite(window_yaw_deg_of(tmp_path / "probe", synthetic, accepted)), [1, 0, 0, 0, 0, 0, 1, 0]
+    )
     _, out = stage_run(tmp_path / "run", synthetic, accepted)
     frame = json.loads((out / COVERAGE_DOCUMENT).read_text())["authors_frame"]
     group = zarr.open_group(str(synthetic / "dataset.zarr"), mode="r")
-    pose, pos, vel, kind, radius = (group[n][:] for n in ("pose", "obstacles", "obstacle_velocity", "obstacle_kind", "obstacle_radius"))
+    pose, pos, vel, kind, radius = (
+        group[n][:] for n in ("pose", "obstacles", "obstacle_velocity", "obstacle_kind", "obstacle_radius")
+    )
     samples = pq.read_table(synthetic / "samples.parquet")
     window, ids = samples.column("window_id").to_numpy(), samples.column("sample_id").to_numpy()
     comps = np.stack(obstacle_components(pose[:, None], pos, vel, radius[..., None]), axis=-1)  # (n, K, T, 4)
@@ -273,10 +391,16 @@ def test_the_authors_frame_turns_every_4th_accepted_windows_bearings_by_its_worl
     for w in (0, 6):
         rows = (window == w)[:, None] & (kind == CRITICAL)
         turned = shift_bearings(comps[rows], WORLD_YAW[w])
-        reference.update(turned.reshape(-1, 4), np.repeat(np.broadcast_to(ids[:, None], kind.shape)[rows], STEPS))
+        reference.update(
+            turned.reshape(-1, 4), np.repeat(np.broadcast_to(ids[:, None], kind.shape)[rows], STEPS)
+        )
     assert [s["dcs"] for s in frame["subsets"]] == [d for _, d in reference.dcs_table()]
     assert frame["windows"] == 2 and frame["sequences"] == 24 and frame["samples_below"] == 50
-    assert frame["differs"] == "S2 = 12 (the paper's 50)" and all(s["paper"] is None for s in frame["subsets"]) and frame["paper_curve"] is None
+    assert (
+        frame["differs"] == "S2 = 12 (the paper's 50)"
+        and all(s["paper"] is None for s in frame["subsets"])
+        and frame["paper_curve"] is None
+    )
     assert "diagnostic" in frame["label"] and "[0, 1]" in frame["paper_note"]
     assert [p["samples"] for p in frame["curve"]] == [1, 2, 5, 10, 12]
 
@@ -288,24 +412,44 @@ def window_yaw_deg_of(root: Path, synthetic: Path, accepted: np.ndarray) -> np.n
 
 def test_the_paper_is_quoted_only_beside_the_diagnostic_computed_its_way(tmp_path: Path):
     folder = tmp_path / "fifty"
-    write_synthetic(folder, SyntheticSpec(windows=8, samples_per_window=50, seed=4), rows_per_chunk=50, rows_per_shard=200)
+    write_synthetic(
+        folder, SyntheticSpec(windows=8, samples_per_window=50, seed=4), rows_per_chunk=50, rows_per_shard=200
+    )
     _, out = stage_run(tmp_path / "run", folder, np.ones(8, bool))
     doc = json.loads((out / COVERAGE_DOCUMENT).read_text())
     frame = doc["authors_frame"]
     assert frame["differs"] is None
-    assert [s["paper"] for s in frame["subsets"]] == [PAPER_TABLE_II[tuple(s["components"])][0] for s in frame["subsets"]]
-    assert [p["samples"] for p in frame["paper_curve"]] == [10, 20, 50, 100] and frame["paper_curve"][2]["dcs"] == 62.21
-    assert all(r["paper"] is None for r in doc["authors_grid"]["subsets"]) and doc["authors_grid"]["paper_curve"] is None
+    assert [s["paper"] for s in frame["subsets"]] == [
+        PAPER_TABLE_II[tuple(s["components"])][0] for s in frame["subsets"]
+    ]
+    assert [p["samples"] for p in frame["paper_curve"]] == [10, 20, 50, 100] and frame["paper_curve"][2][
+        "dcs"
+    ] == 62.21
+    assert (
+        all(r["paper"] is None for r in doc["authors_grid"]["subsets"])
+        and doc["authors_grid"]["paper_curve"] is None
+    )
     assert pq.read_table(out / COVERAGE_TABLE).column("paper_dcs").to_pylist()[0] == 62.21
     columns = dict(load_coverage(out / COVERAGE_DOCUMENT).comparison_columns())
-    assert list(columns) == ["authors' grid, robot frame", "authors' frame, diagnostic", "paper LfH-CP", "paper Dyna-LfLH, speed [0, 1] m/s"]
+    assert list(columns) == [
+        "authors' grid, robot frame",
+        "authors' frame, diagnostic",
+        "paper LfH-CP",
+        "paper Dyna-LfLH, speed [0, 1] m/s",
+    ]
     assert columns["paper LfH-CP"][0] == 62.21 and columns["paper Dyna-LfLH, speed [0, 1] m/s"][0] == 11.05
     published = dataset_coverage(str(folder), CoverageConfig())  # a dataset alone has no world yaw
-    assert published.authors_frame is None and "window and filter stages" in published.authors_frame_unavailable
-    assert [title for title, _ in published.comparison_columns()] == ["authors' grid, robot frame"]  # no paper column beside it
+    assert (
+        published.authors_frame is None and "window and filter stages" in published.authors_frame_unavailable
+    )
+    assert [title for title, _ in published.comparison_columns()] == [
+        "authors' grid, robot frame"
+    ]  # no paper column beside it
     line = headline(published)
     assert "62.21" in line and "authors' frame at S2 = 50" in line and "diagnostic" not in line
-    assert dataset_coverage(str(folder), CoverageConfig(authors_frame=False)).authors_frame_unavailable is None
+    assert (
+        dataset_coverage(str(folder), CoverageConfig(authors_frame=False)).authors_frame_unavailable is None
+    )
 
 
 def test_not_a_dataset_is_an_input_error(tmp_path: Path, synthetic: Path):
@@ -332,10 +476,17 @@ def test_an_empty_dataset_scores_zero(tmp_path: Path):
     assert all(s.dcs == 0.0 for s in doc.subsets) and doc.points["seen"] == 0
 
 
-@pytest.mark.parametrize("bad", [
-    {"curve_samples": [5, 2]}, {"curve_samples": []}, {"curve_samples": [0, 1]},
-    {"r": {"low": 2.0, "high": 0.15, "resolution": 0.1}}, {"s": {"low": 1, "high": 2, "resolution": 0}}, {"unknown": 1},
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"curve_samples": [5, 2]},
+        {"curve_samples": []},
+        {"curve_samples": [0, 1]},
+        {"r": {"low": 2.0, "high": 0.15, "resolution": 0.1}},
+        {"s": {"low": 1, "high": 2, "resolution": 0}},
+        {"unknown": 1},
+    ],
+)
 def test_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):
         CoverageConfig.model_validate(bad)
@@ -343,6 +494,8 @@ def test_config_rejects_bad_values(bad):
 
 def test_samples_without_sample_ids_are_an_input_error(tmp_path: Path, synthetic: Path):
     shutil.copytree(synthetic / "dataset.zarr", tmp_path / "dataset.zarr")
-    pq.write_table(pq.read_table(synthetic / "samples.parquet").drop_columns(["sample_id"]), tmp_path / "samples.parquet")
+    pq.write_table(
+        pq.read_table(synthetic / "samples.parquet").drop_columns(["sample_id"]), tmp_path / "samples.parquet"
+    )
     with pytest.raises(InputError, match="samples.parquet: schema: columns"):
         open_source(str(tmp_path))

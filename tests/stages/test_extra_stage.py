@@ -58,7 +58,9 @@ def test_an_extra_stage_runs_after_the_pipeline_is_a_noop_again_and_reruns_when_
     states = {p.stage.name: p.state.value for p in plan_stages(run, pipeline, options, stages)}
     assert set(states.values()) == {"complete"}
     relabelled = (*PIPELINE, KindsStage(KindsConfig(label="by kind")))
-    assert {p.stage.name: p.state.value for p in plan_stages(run, pipeline, options, relabelled)}["kinds"] == "stale"
+    assert {p.stage.name: p.state.value for p in plan_stages(run, pipeline, options, relabelled)}[
+        "kinds"
+    ] == "stale"
     run_stages(run, pipeline, options, ["kinds"], stages=relabelled)
     assert "by kind" in json.loads((tiny_run / "kinds" / "kinds.json").read_text())
 

@@ -17,12 +17,20 @@ from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store.run import RunDir
 
 TINY = [
-    "ingest.synthetic.duration_s=30", "hallucinate.n_obstacles=5", "hallucinate.phase1_epochs=3",
-    "hallucinate.phase2_epochs=3", "hallucinate.tau_anneal_epochs=2", "hallucinate.batch_size=32",
-    "hallucinate.batches_per_epoch=2", "hallucinate.reconstruction_windows=2",
-    "filter.max_loss_ratio=0.9", "filter.batch_windows=64",  # a loose rule, so that a barely trained h passes some
+    "ingest.synthetic.duration_s=30",
+    "hallucinate.n_obstacles=5",
+    "hallucinate.phase1_epochs=3",
+    "hallucinate.phase2_epochs=3",
+    "hallucinate.tau_anneal_epochs=2",
+    "hallucinate.batch_size=32",
+    "hallucinate.batches_per_epoch=2",
+    "hallucinate.reconstruction_windows=2",
+    "filter.max_loss_ratio=0.9",
+    "filter.batch_windows=64",  # a loose rule, so that a barely trained h passes some
     # the paper's rules (quick takes the public code's): the tests below switch the public ones on themselves
-    "filter.loss_ratio=paper", "filter.keep_first_obstacle=false", "filter.absolute_loss_keep=none",
+    "filter.loss_ratio=paper",
+    "filter.keep_first_obstacle=false",
+    "filter.absolute_loss_keep=none",
 ]
 ALL = ["ingest", "window", "hallucinate", "filter"]
 
@@ -69,7 +77,12 @@ def test_windows_and_critical_points_agree(filtered):
     assert np.isfinite(points.select("x", "y").to_numpy()).all()
 
     counts = manifest.counts
-    assert manifest.rows == {"windows": 157, "slots": 157, "accepted": len(kept), "critical_points": len(points)}
+    assert manifest.rows == {
+        "windows": 157,
+        "slots": 157,
+        "accepted": len(kept),
+        "critical_points": len(points),
+    }
     assert counts["acceptance_rate"] == pytest.approx(len(kept) / 157)
     assert counts["mean_critical_points"] == pytest.approx(len(points) / len(kept))
     assert sum(counts[f"rejected_{r}"] for r in REASONS[1:]) == 157 - len(kept)
@@ -93,7 +106,9 @@ def test_the_same_config_gives_the_same_tables_and_retries_only_add_acceptances(
     assert early["accepted"].all()  # a slot stops drawing early only once accepted
     assert retried.counts["acceptance_rate"] >= manifest.counts["acceptance_rate"]
     accepted = windows.filter(pl.col("accepted"))
-    assert set(zip(points["window_id"], points["sample"])) == set(zip(accepted["window_id"], accepted["sample"]))
+    assert set(zip(points["window_id"], points["sample"])) == set(
+        zip(accepted["window_id"], accepted["sample"])
+    )
 
 
 def upstream_copy(root, dest):
@@ -103,12 +118,16 @@ def upstream_copy(root, dest):
     return dest
 
 
-def test_the_ratio_column_is_the_paper_ratio_and_the_manifest_counts_the_verdicts_near_the_threshold(filtered, tmp_path):
+def test_the_ratio_column_is_the_paper_ratio_and_the_manifest_counts_the_verdicts_near_the_threshold(
+    filtered, tmp_path
+):
     copy = upstream_copy(filtered[0], tmp_path / "run")
     manifest = run(copy, (), ["filter"])
     windows, _ = tables(copy)
     ratio = windows["loss_ratio"].to_numpy()
-    np.testing.assert_allclose(ratio, (windows["final_loss"] / windows["baseline_loss"]).to_numpy(), rtol=1e-12)
+    np.testing.assert_allclose(
+        ratio, (windows["final_loss"] / windows["baseline_loss"]).to_numpy(), rtol=1e-12
+    )
     assert ((ratio <= 0.9) | ~windows["accepted"].to_numpy()).all()
     offset = np.abs(ratio / 0.9 - 1)
     assert manifest.counts["ratio_within_1pct_of_threshold"] == (offset <= 0.01).sum()
@@ -124,12 +143,18 @@ def test_the_public_rules_judge_by_their_own_ratio_and_always_keep_a_first_obsta
     assert (windows["n_selected"] >= 1).all() and "no_useful_obstacle" not in set(windows["reason"])
     ratio, final = windows["loss_ratio"].to_numpy(), windows["final_loss"].to_numpy()
     judged = windows["reason"].is_in(["accepted", "loss_ratio"]).to_numpy()
-    np.testing.assert_array_equal(windows["accepted"].to_numpy()[judged], ((ratio <= 0.9) | (final <= 0.5))[judged])
+    np.testing.assert_array_equal(
+        windows["accepted"].to_numpy()[judged], ((ratio <= 0.9) | (final <= 0.5))[judged]
+    )
     paper_windows, _ = tables(tmp_path / "paper")
     paper_ratio = paper_windows["loss_ratio"].to_numpy()
     both = np.isfinite(ratio) & np.isfinite(paper_ratio)
-    assert both.sum() > 10 and not np.allclose(ratio[both], paper_ratio[both])  # positions against the chord, not the paper's ratio
-    assert paper.counts["rejected_no_useful_obstacle"] > 0  # the paper's rule does reject some windows keep_first keeps
+    assert both.sum() > 10 and not np.allclose(
+        ratio[both], paper_ratio[both]
+    )  # positions against the chord, not the paper's ratio
+    assert (
+        paper.counts["rejected_no_useful_obstacle"] > 0
+    )  # the paper's rule does reject some windows keep_first keeps
 
 
 def test_a_window_stride_evaluates_every_kth_window_and_sample_follows_it(filtered, tmp_path):

@@ -23,11 +23,16 @@ def straight_window(window_id: int, critical: bool = True, speed: float = 1.0) -
     cmd = np.stack([np.full_like(t, speed), np.zeros_like(t)], axis=1)
     xy = np.array([[2.0, 0.9], [3.5, -1.0]]) if critical else np.zeros((0, 2))
     tc = np.array([1.95, 3.3]) if critical else np.zeros(0)
-    return WindowInput(window_id, critical, xy, tc, plan, np.zeros(233), cmd, speed, np.gradient(plan, t, axis=0))
+    return WindowInput(
+        window_id, critical, xy, tc, plan, np.zeros(233), cmd, speed, np.gradient(plan, t, axis=0)
+    )
 
 
 def run_sample(windows, config, workers=1, per_task=2):
-    tasks = [Task(i, tuple(windows[a : a + per_task]), config) for i, a in enumerate(range(0, len(windows), per_task))]
+    tasks = [
+        Task(i, tuple(windows[a : a + per_task]), config)
+        for i, a in enumerate(range(0, len(windows), per_task))
+    ]
     out = {}
     with LocalExecutor(workers) as executor:
         executor.run(sample_windows, tasks, lambda task, tables: out.__setitem__(task.index, tables))
@@ -36,7 +41,7 @@ def run_sample(windows, config, workers=1, per_task=2):
 
 def test_sample_makes_s2_sequences_with_critical_obstacles_through_their_points():
     config = SampleConfig(samples_per_window=4, random_count_min=2, random_count_max=3)
-    (seqs, obs, wins), = run_sample([straight_window(7)], config)
+    ((seqs, obs, wins),) = run_sample([straight_window(7)], config)
     kinds = seqs.column("kind").to_pylist()
     assert kinds.count("critical") == 4 and set(kinds) <= {"critical", "open_space"}
     assert wins.column("critical_sequences").to_pylist() == [4]
@@ -52,7 +57,9 @@ def test_sample_makes_s2_sequences_with_critical_obstacles_through_their_points(
 
 def test_fast_aligned_window_gives_open_space_and_slow_one_does_not():
     config = SampleConfig(samples_per_window=1, random_obstacles=False)
-    (seqs, _, wins), = run_sample([straight_window(0, critical=False, speed=1.2), straight_window(1, critical=False, speed=0.5)], config)
+    ((seqs, _, wins),) = run_sample(
+        [straight_window(0, critical=False, speed=1.2), straight_window(1, critical=False, speed=0.5)], config
+    )
     assert seqs.column("window_id").to_pylist() == [0]
     assert seqs.column("kind").to_pylist() == ["open_space"]
     assert wins.column("reason").to_pylist() == ["not_accepted_by_filter"] * 2
@@ -60,8 +67,10 @@ def test_fast_aligned_window_gives_open_space_and_slow_one_does_not():
 
 def test_an_impossible_critical_point_drops_the_window_with_its_reason():
     w = straight_window(3)
-    blocked = WindowInput(3, True, np.array([[1.0, 0.0]]), np.array([1.0]), w.plan_pos, w.plan_yaw, w.cmd, 0.5, w.plan_vel)
-    (seqs, obs, wins), = run_sample([blocked], SampleConfig(samples_per_window=3, max_tries=20))
+    blocked = WindowInput(
+        3, True, np.array([[1.0, 0.0]]), np.array([1.0]), w.plan_pos, w.plan_yaw, w.cmd, 0.5, w.plan_vel
+    )
+    ((seqs, obs, wins),) = run_sample([blocked], SampleConfig(samples_per_window=3, max_tries=20))
     assert seqs.num_rows == 0 and obs.num_rows == 0
     assert wins.column("reason").to_pylist() == ["critical_no_valid_trajectory"]
 
@@ -71,6 +80,7 @@ def test_sampling_is_independent_of_workers_and_task_size():
     config = SampleConfig(samples_per_window=3)
     one = run_sample(windows, config, workers=1, per_task=4)
     two = run_sample(windows, config, workers=2, per_task=1)
+
     def concat(parts, i):
         table = pa.concat_tables([p[i] for p in parts])
         return table.drop_columns([c for c in ("candidate_id",) if c in table.column_names])
@@ -84,11 +94,17 @@ def run_coverage(windows, config, workers=1, per_task=2):
     spans = [tuple(windows[a : a + per_task]) for a in range(0, len(windows), per_task)]
     pools = {}
     with LocalExecutor(workers) as executor:
-        executor.run(pool_windows, [Task(i, ws, config) for i, ws in enumerate(spans)], lambda task, table: pools.__setitem__(task.index, table))
+        executor.run(
+            pool_windows,
+            [Task(i, ws, config) for i, ws in enumerate(spans)],
+            lambda task, table: pools.__setitem__(task.index, table),
+        )
     selection = choose_draws(pa.concat_tables([pools[i] for i in sorted(pools)]), config.samples_per_window)
     rows = selection.to_pylist()
     draws = {w: tuple(r["draw"] for r in rows if r["window_id"] == w) for w in {r["window_id"] for r in rows}}
-    tasks = [Task(i, ws, config, draws=tuple(draws.get(w.window_id) for w in ws)) for i, ws in enumerate(spans)]
+    tasks = [
+        Task(i, ws, config, draws=tuple(draws.get(w.window_id) for w in ws)) for i, ws in enumerate(spans)
+    ]
     out = {}
     with LocalExecutor(workers) as executor:
         executor.run(sample_windows, tasks, lambda task, tables: out.__setitem__(task.index, tables))
@@ -98,8 +114,17 @@ def run_coverage(windows, config, workers=1, per_task=2):
 def crossing_window(window_id: int) -> WindowInput:
     """A straight window whose critical points lie close beside the path: many draws collide."""
     w = straight_window(window_id)
-    return WindowInput(window_id, True, np.array([[2.0, 0.75], [3.0, -0.7]]), np.array([1.95, 3.0]), w.plan_pos, w.plan_yaw, w.cmd,
-                       w.mean_speed, w.plan_vel)
+    return WindowInput(
+        window_id,
+        True,
+        np.array([[2.0, 0.75], [3.0, -0.7]]),
+        np.array([1.95, 3.0]),
+        w.plan_pos,
+        w.plan_yaw,
+        w.cmd,
+        w.mean_speed,
+        w.plan_vel,
+    )
 
 
 COVERAGE = dict(samples_per_window=6, pool_factor=4, random_count_min=2, random_count_max=4, open_space=False)
@@ -112,20 +137,39 @@ def critical_bins(windows, seqs, obs):
     out = []
     for i in range(seqs.num_rows):
         crit = scenes.kind[i] == 1
-        comps = np.stack(obstacle_components(scenes.poses[i], pos[i, crit], vel[i, crit], radius[i, crit][:, None]), axis=-1)
+        comps = np.stack(
+            obstacle_components(scenes.poses[i], pos[i, crit], vel[i, crit], radius[i, crit][:, None]),
+            axis=-1,
+        )
         binned = flat_bins(comps.reshape(-1, 4), PAPER_BINS)
         out.append(set(binned.flat[binned.kept].tolist()))
     return out
 
 
 def test_coverage_guided_samples_obey_every_rule_of_g_and_keep_the_random_selections_windows():
-    windows = [crossing_window(0), straight_window(1), WindowInput(2, True, np.array([[1.0, 0.0]]), np.array([1.0]),
-               *[getattr(straight_window(2), f) for f in ("plan_pos", "plan_yaw", "cmd", "mean_speed", "plan_vel")])]
+    windows = [
+        crossing_window(0),
+        straight_window(1),
+        WindowInput(
+            2,
+            True,
+            np.array([[1.0, 0.0]]),
+            np.array([1.0]),
+            *[
+                getattr(straight_window(2), f)
+                for f in ("plan_pos", "plan_yaw", "cmd", "mean_speed", "plan_vel")
+            ],
+        ),
+    ]
     config = SampleConfig(selection="coverage", **COVERAGE)
     selection, parts = run_coverage(windows, config, per_task=3)  # one task: candidate ids are rows
     seqs, obs, wins = (pa.concat_tables([p[i] for p in parts]) for i in range(3))
     random_wins = pa.concat_tables([p[2] for p in run_sample(windows, SampleConfig(**COVERAGE))])
-    assert wins.column("reason").to_pylist() == random_wins.column("reason").to_pylist() == [None, None, "critical_no_valid_trajectory"]
+    assert (
+        wins.column("reason").to_pylist()
+        == random_wins.column("reason").to_pylist()
+        == [None, None, "critical_no_valid_trajectory"]
+    )
     assert sorted(set(selection.column("window_id").to_pylist())) == [0, 1]
     assert selection.column("draw").to_numpy().max() >= 6  # some picks come from beyond the first S2 draws
     crit = obs.filter(pa.compute.equal(obs.column("kind"), 1))
@@ -134,7 +178,14 @@ def test_coverage_guided_samples_obey_every_rule_of_g_and_keep_the_random_select
     velocity = np.stack([f["vx"], f["vy"]], axis=-1)
     speed = np.linalg.norm(velocity, axis=-1)
     assert ((speed >= 1.0 - 1e-12) & (speed <= 2.0 + 1e-12)).all()
-    pos, _ = obstacle_states(np.stack([f["x"], f["y"]], -1), f["t0"], velocity, np.zeros_like(velocity), np.zeros_like(velocity), np.arange(233))
+    pos, _ = obstacle_states(
+        np.stack([f["x"], f["y"]], -1),
+        f["t0"],
+        velocity,
+        np.zeros_like(velocity),
+        np.zeros_like(velocity),
+        np.arange(233),
+    )
     plan = np.stack([w.plan_pos for w in windows])[seqs.column("window_id").to_numpy()[owner]]
     gap = np.linalg.norm(pos - plan, axis=-1)
     assert (gap > 0.5 + 0.15).all()  # clear of the plan at every step
@@ -143,7 +194,9 @@ def test_coverage_guided_samples_obey_every_rule_of_g_and_keep_the_random_select
     expected = {0: [[2.0, 0.75], [3.0, -0.7]], 1: [[2.0, 0.9], [3.5, -1.0]]}
     for row in seqs.to_pylist():
         mine = owner == row["candidate_id"]
-        np.testing.assert_allclose(np.stack([f["x"][mine], f["y"][mine]], -1), expected[row["window_id"]])  # through the points
+        np.testing.assert_allclose(
+            np.stack([f["x"][mine], f["y"][mine]], -1), expected[row["window_id"]]
+        )  # through the points
 
 
 def test_coverage_guided_choice_is_independent_of_workers_and_tasks_and_of_random_obstacles():
@@ -152,16 +205,24 @@ def test_coverage_guided_choice_is_independent_of_workers_and_tasks_and_of_rando
     one_sel, one = run_coverage(windows, config, workers=1, per_task=5)
     two_sel, two = run_coverage(windows, config, workers=2, per_task=2)
     assert one_sel.equals(two_sel)
-    for i in range(3):  # candidate ids are local to a task (the stage renumbers them), so compare without them
+    for i in range(
+        3
+    ):  # candidate ids are local to a task (the stage renumbers them), so compare without them
         a, b = (pa.concat_tables([p[i] for p in parts]) for parts in (one, two))
-        assert a.drop_columns([c for c in ("candidate_id",) if c in a.column_names]).equals(b.drop_columns([c for c in ("candidate_id",) if c in b.column_names]))
-    quiet, _ = run_coverage(windows, SampleConfig(selection="coverage", **{**COVERAGE, "random_obstacles": False}))
+        assert a.drop_columns([c for c in ("candidate_id",) if c in a.column_names]).equals(
+            b.drop_columns([c for c in ("candidate_id",) if c in b.column_names])
+        )
+    quiet, _ = run_coverage(
+        windows, SampleConfig(selection="coverage", **{**COVERAGE, "random_obstacles": False})
+    )
     assert quiet.equals(one_sel)  # random obstacles never enter the choice
 
 
 def test_coverage_guided_samples_cover_at_least_the_bins_of_the_first_draws():
     windows = [crossing_window(i) if i % 2 else straight_window(i) for i in range(6)]
-    guided_sel, guided = run_coverage(windows, SampleConfig(selection="coverage", **COVERAGE), per_task=6)  # one task: ids as rows
+    guided_sel, guided = run_coverage(
+        windows, SampleConfig(selection="coverage", **COVERAGE), per_task=6
+    )  # one task: ids as rows
     plain = run_sample(windows, SampleConfig(**COVERAGE), per_task=6)
     covered = {}
     for name, parts in (("guided", guided), ("random", plain)):
@@ -186,7 +247,9 @@ def scenes_from(windows, seqs, obs, k=27) -> Scenes:
 
 def test_rendered_scans_see_the_critical_obstacle_and_has_return_is_exact():
     windows = [straight_window(0)]
-    (seqs, obs, _), = run_sample(windows, SampleConfig(samples_per_window=5, random_obstacles=False, open_space=False))
+    ((seqs, obs, _),) = run_sample(
+        windows, SampleConfig(samples_per_window=5, random_obstacles=False, open_space=False)
+    )
     scenes = scenes_from(windows, seqs, obs)
     scans = scans_of(scenes)
     assert scans.shape == (5, 47, 720) and scans.dtype == np.uint16

@@ -67,13 +67,17 @@ def test_the_task_split_never_changes_the_bytes_of_the_three_tables(upstream, tm
     assert windows.num_rows > 3 * 2  # windows_per_task=3 really made several tasks
     assert windows.column("window_id").to_pylist() == list(range(windows.num_rows))
     sequences = pq.read_table(one / SAMPLE_SEQUENCES)
-    assert sequences.column("candidate_id").to_pylist() == list(range(sequences.num_rows))  # global ids, in order
+    assert sequences.column("candidate_id").to_pylist() == list(
+        range(sequences.num_rows)
+    )  # global ids, in order
     obstacle_ids = pq.read_table(one / SAMPLE_OBSTACLES, columns=["candidate_id"]).column(0).to_numpy()
     assert (obstacle_ids[1:] >= obstacle_ids[:-1]).all() and obstacle_ids.max() < sequences.num_rows
 
     a, b = (json.loads((d / "manifest.json").read_text()) for d in (one, many))
     assert a["fingerprint"] != b["fingerprint"]  # another configuration ...
-    assert a["outputs"] == b["outputs"] and a["rows"] == b["rows"] and a["counts"] == b["counts"]  # ... same data
+    assert (
+        a["outputs"] == b["outputs"] and a["rows"] == b["rows"] and a["counts"] == b["counts"]
+    )  # ... same data
 
 
 def test_row_group_size_changes_only_the_layout_not_the_rows(upstream, tmp_path, monkeypatch):
@@ -99,10 +103,14 @@ def test_a_run_killed_after_writing_the_tables_drops_its_parts_on_resume(upstrea
     run_stage(tmp_path / "run", "sample")
     assert not (out / SCRATCH).exists() and (out / COMPLETE).is_file()
     assert {name: (out / name).read_bytes() for name in TABLES} == reference
-    assert all(not o["path"].startswith(SCRATCH) for o in json.loads((out / "manifest.json").read_text())["outputs"])
+    assert all(
+        not o["path"].startswith(SCRATCH) for o in json.loads((out / "manifest.json").read_text())["outputs"]
+    )
 
 
-def test_with_several_filter_draws_a_window_takes_the_points_of_its_first_accepted_draw_only(upstream, tmp_path):
+def test_with_several_filter_draws_a_window_takes_the_points_of_its_first_accepted_draw_only(
+    upstream, tmp_path
+):
     run = tmp_path / "run"
     for name in ("ingest", "window", "hallucinate"):
         shutil.copytree(upstream / name, run / name)
@@ -115,15 +123,28 @@ def test_with_several_filter_draws_a_window_takes_the_points_of_its_first_accept
         if row["accepted"]:
             first[row["window_id"]] = min(first.get(row["window_id"], row["sample"]), row["sample"])
     points = pq.read_table(run / "filter" / "critical_points.parquet").to_pylist()
-    expected = {w: sum(1 for p in points if p["window_id"] == w and p["sample"] == s) for w, s in first.items()}
-    assert any(sum(1 for r in slots if r["window_id"] == w and r["accepted"]) > 1 for w in first), "no window with two accepted draws"
+    expected = {
+        w: sum(1 for p in points if p["window_id"] == w and p["sample"] == s) for w, s in first.items()
+    }
+    assert any(sum(1 for r in slots if r["window_id"] == w and r["accepted"]) > 1 for w in first), (
+        "no window with two accepted draws"
+    )
     sequences = pq.read_table(run / "sample" / SAMPLE_SEQUENCES).to_pylist()
     got = {r["window_id"]: r["n_critical"] for r in sequences if r["kind"] == "critical"}
     assert got == {w: n for w, n in expected.items() if w in got} and set(got) <= set(first)
 
 
-def test_coverage_guided_sampling_is_independent_of_the_task_split_and_beats_the_first_draws(upstream, tmp_path):
-    guided = ("--set", "sample.selection=coverage", "--set", "sample.pool_factor=3", "--set", "sample.samples_per_window=6")
+def test_coverage_guided_sampling_is_independent_of_the_task_split_and_beats_the_first_draws(
+    upstream, tmp_path
+):
+    guided = (
+        "--set",
+        "sample.selection=coverage",
+        "--set",
+        "sample.pool_factor=3",
+        "--set",
+        "sample.samples_per_window=6",
+    )
     one = sample_in_copy(upstream, tmp_path / "per64", *guided)
     many = sample_in_copy(upstream, tmp_path / "per3", *guided, "--set", "sample.windows_per_task=3")
     for name in TABLES:

@@ -24,7 +24,10 @@ def test_shared_recording_gives_25001_windows_matching_the_public_code(shared_re
     options = RunOptions(sources=(str(shared_recording),), console=Console(quiet=True))
     manifests = run_stages(run, config, options, ["ingest", "window"])
     assert manifests[0].rows == {"odometry": 25249}
-    assert manifests[0].extra["sources"][0]["sha256"] == "b11b595a515e0227ae1f4fed379847da1db758ccfcf86f8fd0b8b5f504000312"
+    assert (
+        manifests[0].extra["sources"][0]["sha256"]
+        == "b11b595a515e0227ae1f4fed379847da1db758ccfcf86f8fd0b8b5f504000312"
+    )
     assert manifests[1].rows == {"windows": 25001}
 
     index = pq.read_table(tmp_path / "window" / "index.parquet")

@@ -51,24 +51,34 @@ def mem() -> Iterator[UPath]:
 
 def manifest_for(run: RunDir, stage: str, fp: str, outputs: list[OutputFile] | None = None) -> StageManifest:
     return StageManifest(
-        stage=stage, code=NO_CODE, fingerprint=fp, config={}, inputs={},
+        stage=stage,
+        code=NO_CODE,
+        fingerprint=fp,
+        config={},
+        inputs={},
         outputs=run.list_outputs(stage) if outputs is None else outputs,
-        wall_time_s=0.0, package_version="test", created_at=datetime.now(UTC),
+        wall_time_s=0.0,
+        package_version="test",
+        created_at=datetime.now(UTC),
     )
 
 
 # --- store_path ---------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("where", "expected"), [("/x", Path("/x")), ("rel/x", Path("rel/x")), ("file:///x", Path("/x")),
-                                                 (Path("/y/z"), Path("/y/z"))])
+@pytest.mark.parametrize(
+    ("where", "expected"),
+    [("/x", Path("/x")), ("rel/x", Path("rel/x")), ("file:///x", Path("/x")), (Path("/y/z"), Path("/y/z"))],
+)
 def test_local_paths_and_file_urls_are_plain_paths(where, expected):
     path = store_path(where)
     assert type(path) is type(Path()) and path == expected
     assert not is_remote(path)
 
 
-@pytest.mark.parametrize("where", [UPath("file:///x/y"), UPath("local:///x/y"), UPath("/x/y"), "local:///x/y"])
+@pytest.mark.parametrize(
+    "where", [UPath("file:///x/y"), UPath("local:///x/y"), UPath("/x/y"), "local:///x/y"]
+)
 def test_a_local_upath_or_local_url_is_a_plain_path(where):
     path = store_path(where)
     assert type(path) is type(Path()) and path == Path("/x/y")
@@ -91,9 +101,14 @@ def test_storage_options_go_to_fsspec_configuration_never_into_the_path(fsspec_c
     assert isinstance(path, UPath) and is_remote(path) and not isinstance(path, Path)
     assert path.protocol == "memory" and str(path) == f"memory://{name}/run"
     assert dict(path.storage_options) == {}
-    assert b"s3cr3t-value" not in pickle.dumps(path) and b"s3cr3t-value" not in pickle.dumps(path / "sample" / "x.parquet")
+    assert b"s3cr3t-value" not in pickle.dumps(path) and b"s3cr3t-value" not in pickle.dumps(
+        path / "sample" / "x.parquet"
+    )
     assert fsspec_conf["memory"] == {"secret": "s3cr3t-value", "colour": "blue"}
-    assert json.loads(os.environ["FSSPEC_MEMORY"]) == {"secret": "s3cr3t-value", "colour": "blue"}  # what spawned workers read
+    assert json.loads(os.environ["FSSPEC_MEMORY"]) == {
+        "secret": "s3cr3t-value",
+        "colour": "blue",
+    }  # what spawned workers read
     store_path(f"memory://{name}/other", {"colour": "red"})
     assert fsspec_conf["memory"] == {"secret": "s3cr3t-value", "colour": "red"}  # merged, the new value wins
     assert store_path(path) is path  # already a URL path: kept as it is
@@ -101,8 +116,12 @@ def test_storage_options_go_to_fsspec_configuration_never_into_the_path(fsspec_c
 
 def test_a_child_process_reads_the_configured_options(fsspec_conf, tmp_path):
     store_path("memory://lfhcp-child/run", {"colour": "green"})
-    out = subprocess.run([sys.executable, "-c", "import fsspec.config; print(fsspec.config.conf['memory']['colour'])"],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", "import fsspec.config; print(fsspec.config.conf['memory']['colour'])"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert out.stdout.strip() == "green"
 
 
@@ -135,10 +154,16 @@ def test_write_bytes_remove_and_list_files_round_trip_on_memory(mem):
     assert list_files(mem) == {"a/one.bin": 2}
 
 
-def test_write_bytes_through_a_scratch_elsewhere_leaves_no_temporary_even_when_the_rename_fails(tmp_path, monkeypatch):
+def test_write_bytes_through_a_scratch_elsewhere_leaves_no_temporary_even_when_the_rename_fails(
+    tmp_path, monkeypatch
+):
     target = tmp_path / "g.zarr" / "x" / "c" / "0"
     scratch = atomic.tmp_sibling(target, within=tmp_path)
-    assert scratch.parent == tmp_path and scratch.name.endswith("-g.zarr_x_c_0") and scratch.name.startswith(TMP_PREFIX)
+    assert (
+        scratch.parent == tmp_path
+        and scratch.name.endswith("-g.zarr_x_c_0")
+        and scratch.name.startswith(TMP_PREFIX)
+    )
     atomic.write_bytes(target, b"whole", scratch=scratch)
     assert target.read_bytes() == b"whole" and list_files(tmp_path) == {"g.zarr/x/c/0": 5}
 
@@ -200,7 +225,9 @@ def test_staged_path_on_memory_leaves_nothing_when_the_block_fails(mem):
         tmp.write_text("half")
         raise RuntimeError("boom")
     with pytest.raises(RuntimeError, match="boom"), atomic.staged_path(folder) as tmp_dir:
-        arrays.create_array(arrays.open_new_group(tmp_dir), "x", (4,), "int32", chunk_rows=2, zstd_level=0)[:] = 1
+        arrays.create_array(arrays.open_new_group(tmp_dir), "x", (4,), "int32", chunk_rows=2, zstd_level=0)[
+            :
+        ] = 1
         raise RuntimeError("boom")
     assert list_files(mem) == {}
     assert not tmp.exists() and not tmp_dir.exists()
@@ -214,8 +241,13 @@ def test_staged_path_on_memory_leaves_nothing_when_the_block_fails(mem):
 # --- clean_temporaries ---------------------------------------------------------------------------
 
 
-LEFTOVERS = [f"{TMP_PREFIX}host-1-top.parquet", f"a/{TMP_PREFIX}host-2-mid.bin", f"a/b/c/{TMP_PREFIX}deep.json",
-             f"a/{TMP_PREFIX}host-3-g.zarr/zarr.json", f"a/{TMP_PREFIX}host-3-g.zarr/x/c/0"]
+LEFTOVERS = [
+    f"{TMP_PREFIX}host-1-top.parquet",
+    f"a/{TMP_PREFIX}host-2-mid.bin",
+    f"a/b/c/{TMP_PREFIX}deep.json",
+    f"a/{TMP_PREFIX}host-3-g.zarr/zarr.json",
+    f"a/{TMP_PREFIX}host-3-g.zarr/x/c/0",
+]
 KEPT = ["keep.txt", "a/keep.bin", "a/b/c/keep.json", "a/not.tmp-file", "a/g.zarr/zarr.json", "a/g.zarr/x/c/0"]
 
 
@@ -265,7 +297,13 @@ def test_run_dir_lifecycle_on_memory(mem):
     assert run.state("s", FP_A) is StageState.COMPLETE and run.state("s", FP_B) is StageState.STALE
     manifest = run.manifest("s")
     assert manifest is not None and manifest.fingerprint == FP_A and manifest.outputs == outputs
-    assert set(list_files(out)) == {"data.bin", "g.zarr/zarr.json", f"{TMP_PREFIX}h-1-half.bin", MANIFEST, COMPLETE}
+    assert set(list_files(out)) == {
+        "data.bin",
+        "g.zarr/zarr.json",
+        f"{TMP_PREFIX}h-1-half.bin",
+        MANIFEST,
+        COMPLETE,
+    }
     assert (out / COMPLETE).read_text().strip() == FP_A
 
     # the same object from another RunDir on the URL (what a second command sees)
@@ -293,8 +331,14 @@ def test_list_outputs_trusts_a_known_sha256_only_when_the_size_matches(mem, monk
     real = hashlib.sha256(b"aaaa").hexdigest()
     fake = "f" * 64  # not the hash of anything written: if it shows up, the file was not read
     hashed: list[str] = []
-    real_sha256_file = hashing.sha256_file  # what RunDir.list_outputs reads files with (through hashing.hash_files)
-    monkeypatch.setattr(hashing, "sha256_file", lambda path, progress=None: hashed.append(path.name) or real_sha256_file(path, progress))
+    real_sha256_file = (
+        hashing.sha256_file
+    )  # what RunDir.list_outputs reads files with (through hashing.hash_files)
+    monkeypatch.setattr(
+        hashing,
+        "sha256_file",
+        lambda path, progress=None: hashed.append(path.name) or real_sha256_file(path, progress),
+    )
 
     trusted = run.list_outputs("s", known={"a.bin": OutputFile(path="a.bin", bytes=4, sha256=fake)})
     assert trusted[0] == OutputFile(path="a.bin", bytes=4, sha256=fake)
@@ -314,9 +358,17 @@ def test_run_lock_on_a_url_is_a_lease_object_that_excludes_a_second_holder(mem):
     url = str(mem / "run")
     with RunLock(url) as held:
         lease = json.loads((mem / "run" / LOCK).read_bytes())
-        assert (lease["host"], lease["pid"]) == (socket.gethostname(), os.getpid()) and lease["expires_at"] > time.time()
+        assert (lease["host"], lease["pid"]) == (socket.gethostname(), os.getpid()) and lease[
+            "expires_at"
+        ] > time.time()
         # another writer (here: another lease holder in this process) is refused, naming the holder
-        with pytest.raises(StageError, match=f"{url}: lock: run is in use by host {socket.gethostname()} process {os.getpid()}"), RunLock(url):
+        with (
+            pytest.raises(
+                StageError,
+                match=f"{url}: lock: run is in use by host {socket.gethostname()} process {os.getpid()}",
+            ),
+            RunLock(url),
+        ):
             pass
         with RunLock(str(mem / "other")):  # another run is not blocked
             pass
@@ -328,7 +380,9 @@ def test_run_lock_on_a_url_is_a_lease_object_that_excludes_a_second_holder(mem):
 
 def test_a_killed_writers_expired_lease_is_taken_over_and_a_live_one_is_renewed(mem):
     url = str(mem / "run")
-    (mem / "run" / LOCK).write_bytes(json.dumps({"host": "elsewhere", "pid": 1, "token": "t", "expires_at": time.time() + 0.6}).encode())
+    (mem / "run" / LOCK).write_bytes(
+        json.dumps({"host": "elsewhere", "pid": 1, "token": "t", "expires_at": time.time() + 0.6}).encode()
+    )
     with pytest.raises(StageError, match="run is in use by host elsewhere process 1"), RunLock(url):
         pass
     time.sleep(0.7)  # the killed writer's lease expires
@@ -338,7 +392,9 @@ def test_a_killed_writers_expired_lease_is_taken_over_and_a_live_one_is_renewed(
         time.sleep(0.5)  # a renewal (every lease_s / 3) moved the expiry on
         assert json.loads((mem / "run" / LOCK).read_bytes())["expires_at"] > first["expires_at"]
         # someone overwrites the lease: the holder notices and refuses to go on
-        (mem / "run" / LOCK).write_bytes(json.dumps({"host": "thief", "pid": 2, "token": "x", "expires_at": time.time() + 60}).encode())
+        (mem / "run" / LOCK).write_bytes(
+            json.dumps({"host": "thief", "pid": 2, "token": "x", "expires_at": time.time() + 60}).encode()
+        )
         time.sleep(0.5)
         with pytest.raises(StageError, match="lost its lease"):
             held.check()

@@ -24,8 +24,15 @@ FP_A, FP_B = "a" * 64, "b" * 64
 
 def manifest_for(run: RunDir, stage: str, fp: str) -> StageManifest:
     return StageManifest(
-        stage=stage, code=NO_CODE, fingerprint=fp, config={}, inputs={}, outputs=run.list_outputs(stage),
-        wall_time_s=0.0, package_version="test", created_at=datetime.now(UTC),
+        stage=stage,
+        code=NO_CODE,
+        fingerprint=fp,
+        config={},
+        inputs={},
+        outputs=run.list_outputs(stage),
+        wall_time_s=0.0,
+        package_version="test",
+        created_at=datetime.now(UTC),
     )
 
 
@@ -42,7 +49,10 @@ def test_fingerprint_depends_on_every_part_and_not_on_key_order():
 def test_sha256_of_file_and_tree(tmp_path):
     (tmp_path / "d").mkdir()
     (tmp_path / "d" / "x").write_bytes(b"abc")
-    assert sha256_file(tmp_path / "d" / "x") == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    assert (
+        sha256_file(tmp_path / "d" / "x")
+        == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    )
     before = sha256_tree(tmp_path / "d")
     (tmp_path / "d" / "y").write_bytes(b"")
     assert sha256_tree(tmp_path / "d") != before
@@ -136,7 +146,12 @@ def test_input_errors_survive_a_process_boundary():
     from lfhcp_data.errors import InputError
 
     err = pickle.loads(pickle.dumps(InputError("a.csv", "t", "goes back", "sort it", row=4)))
-    assert (err.file, err.field, err.row, str(err)) == ("a.csv", "t", 4, "a.csv: t row 4: goes back. Fix: sort it")
+    assert (err.file, err.field, err.row, str(err)) == (
+        "a.csv",
+        "t",
+        4,
+        "a.csv: t row 4: goes back. Fix: sort it",
+    )
 
 
 def test_a_relative_run_folder_is_made_absolute_for_tasks_on_other_machines(tmp_path, monkeypatch):

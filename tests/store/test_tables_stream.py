@@ -19,12 +19,14 @@ from lfhcp_data.store.tables import (
     write_parquet_stream,
 )
 
-SCHEMA = pa.schema([
-    pa.field("id", pa.int64(), nullable=False),
-    pa.field("slot", pa.int16(), nullable=False),
-    pa.field("x", pa.float64(), nullable=False),
-    pa.field("kind", pa.string(), nullable=True),
-])
+SCHEMA = pa.schema(
+    [
+        pa.field("id", pa.int64(), nullable=False),
+        pa.field("slot", pa.int16(), nullable=False),
+        pa.field("x", pa.float64(), nullable=False),
+        pa.field("kind", pa.string(), nullable=True),
+    ]
+)
 GROUP = 16
 
 
@@ -33,7 +35,10 @@ def rows(n: int = 100, seed: int = 0) -> pa.Table:
     rng = np.random.default_rng(seed)
     ids = np.sort(rng.integers(0, n // 2, n)).astype(np.int64)
     kinds = [None if i % 7 == 0 else f"k{i % 3}" for i in range(n)]
-    return pa.Table.from_pydict({"id": ids, "slot": np.arange(n, dtype=np.int16), "x": rng.normal(size=n), "kind": kinds}, schema=SCHEMA)
+    return pa.Table.from_pydict(
+        {"id": ids, "slot": np.arange(n, dtype=np.int16), "x": rng.normal(size=n), "kind": kinds},
+        schema=SCHEMA,
+    )
 
 
 def split(table: pa.Table, cuts: list[int]) -> list[pa.Table]:
@@ -73,10 +78,14 @@ def test_the_split_of_the_input_never_changes_the_bytes_or_the_row_groups(tmp_pa
 
 def test_input_is_cast_to_the_schema_and_an_exact_multiple_has_no_short_group(tmp_path):
     table = rows(64)
-    loose = pa.Table.from_pydict({
-        "id": table.column("id").cast(pa.int32()), "slot": table.column("slot").cast(pa.int64()),
-        "x": table.column("x"), "kind": table.column("kind"),
-    })
+    loose = pa.Table.from_pydict(
+        {
+            "id": table.column("id").cast(pa.int32()),
+            "slot": table.column("slot").cast(pa.int64()),
+            "x": table.column("x"),
+            "kind": table.column("kind"),
+        }
+    )
     a, b = tmp_path / "a.parquet", tmp_path / "b.parquet"
     assert write_parquet_stream([loose], SCHEMA, a, GROUP) == 64
     assert write_parquet_stream(split(table, [5, 30]), SCHEMA, b, GROUP) == 64
@@ -93,7 +102,11 @@ def test_row_groups_larger_than_the_data_give_one_group(tmp_path):
     assert read_parquet(path).equals(table)
 
 
-@pytest.mark.parametrize("inputs", [[], [SCHEMA.empty_table()], [SCHEMA.empty_table()] * 3], ids=["none", "one_empty", "three_empty"])
+@pytest.mark.parametrize(
+    "inputs",
+    [[], [SCHEMA.empty_table()], [SCHEMA.empty_table()] * 3],
+    ids=["none", "one_empty", "three_empty"],
+)
 def test_no_rows_give_a_readable_empty_file_with_the_schema(tmp_path, inputs):
     path = tmp_path / "empty.parquet"
     assert write_parquet_stream(iter(inputs), SCHEMA, path, GROUP) == 0
@@ -141,15 +154,30 @@ def expected_groups(path, lo: int, hi: int) -> list[int]:
     return [g for g, (a, b) in enumerate(pairwise(bounds)) if ids[a] <= hi and ids[b - 1] >= lo]
 
 
-def test_read_parquet_range_returns_exactly_the_rows_in_range_reading_only_their_groups(tmp_path, spied_groups):
+def test_read_parquet_range_returns_exactly_the_rows_in_range_reading_only_their_groups(
+    tmp_path, spied_groups
+):
     table = rows(200, seed=3)
     path = tmp_path / "t.parquet"
     write_parquet_stream(split(table, [7, 90]), SCHEMA, path, GROUP)
     ids = table.column("id").to_numpy()
-    straddler = next(int(ids[i]) for i in range(GROUP, 200, GROUP) if ids[i - 1] == ids[i])  # an id in two groups
+    straddler = next(
+        int(ids[i]) for i in range(GROUP, 200, GROUP) if ids[i - 1] == ids[i]
+    )  # an id in two groups
     first, last = int(ids[0]), int(ids[-1])
-    ranges = [(first, last), (first - 50, last + 50), (10, 20), (straddler, straddler), (int(ids[37]), int(ids[37])),
-              (first, first), (last, last), (-100, first - 1), (last + 1, last + 100), (20, 10), (33, 34)]
+    ranges = [
+        (first, last),
+        (first - 50, last + 50),
+        (10, 20),
+        (straddler, straddler),
+        (int(ids[37]), int(ids[37])),
+        (first, first),
+        (last, last),
+        (-100, first - 1),
+        (last + 1, last + 100),
+        (20, 10),
+        (33, 34),
+    ]
     for lo, hi in ranges:
         spied_groups.clear()
         got = read_parquet_range(path, "id", lo, hi)
@@ -204,7 +232,9 @@ def test_stream_write_and_range_read_round_trip_on_memory(tmp_path, spied_groups
         got = read_parquet_range(path, "id", 8, 15)
         mask = pc.and_(pc.greater_equal(table.column("id"), 8), pc.less_equal(table.column("id"), 15))
         assert got.equals(table.filter(mask))
-        assert spied_groups == [expected_groups(local, 8, 15)] and len(spied_groups[0]) < len(group_sizes(local))
+        assert spied_groups == [expected_groups(local, 8, 15)] and len(spied_groups[0]) < len(
+            group_sizes(local)
+        )
         with pytest.raises(InputError, match="missing"):
             read_parquet_range(root / "sample" / "absent.parquet", "id", 0, 1)
     finally:

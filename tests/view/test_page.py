@@ -46,32 +46,48 @@ async def painted(page: Browser) -> dict:
 
 async def session(viewer: Viewer, page: Browser, shot: Path) -> None:
     await page.send("Page.enable")
-    await page.send("Emulation.setDeviceMetricsOverride", width=1500, height=900, deviceScaleFactor=1, mobile=False)
+    await page.send(
+        "Emulation.setDeviceMetricsOverride", width=1500, height=900, deviceScaleFactor=1, mobile=False
+    )
     await page.send("Page.navigate", url=f"{viewer.url}?sequence=33&step=0")
     await page.wait_for(f"{SCENE}.dataset.ready === 'true' && {SCENE}.dataset.sequence === '33'")
     first = await drawn(page)
     assert first["step"] == "0"
-    assert (int(first["beams"]), int(first["beamSumMm"])) == returns(viewer, 33, 0) and int(first["beams"]) > 0
+    assert (int(first["beams"]), int(first["beamSumMm"])) == returns(viewer, 33, 0) and int(
+        first["beams"]
+    ) > 0
     before = await painted(page)
     assert before["share"] > PAINTED and before["colours"] > COLOURS, before["share"]
 
-    await page.evaluate("(() => { const s = document.getElementById('step'); s.value = 30; s.dispatchEvent(new Event('input')); })()")
+    await page.evaluate(
+        "(() => { const s = document.getElementById('step'); s.value = 30; s.dispatchEvent(new Event('input')); })()"
+    )
     await page.wait_for(f"{SCENE}.dataset.step === '30'")
     scrubbed = await drawn(page)
     assert (int(scrubbed["beams"]), int(scrubbed["beamSumMm"])) == returns(viewer, 33, 30)
     assert (await painted(page))["image"] != before["image"]
 
     await page.evaluate("document.getElementById('play').click()")
-    await page.wait_for(f"Number({SCENE}.dataset.step) >= 33 || Number({SCENE}.dataset.step) < 30", timeout=10)
+    await page.wait_for(
+        f"Number({SCENE}.dataset.step) >= 33 || Number({SCENE}.dataset.step) < 30", timeout=10
+    )
     await page.evaluate("document.getElementById('play').click()")
 
-    await page.evaluate("(() => { const f = document.getElementById('search'); f.window.value = 8; f.requestSubmit(); })()")
-    await page.wait_for("document.querySelectorAll('#list tbody tr').length === 4 && document.querySelector('#list tbody tr').dataset.id === '32'")
+    await page.evaluate(
+        "(() => { const f = document.getElementById('search'); f.window.value = 8; f.requestSubmit(); })()"
+    )
+    await page.wait_for(
+        "document.querySelectorAll('#list tbody tr').length === 4 && document.querySelector('#list tbody tr').dataset.id === '32'"
+    )
     await page.evaluate("document.querySelectorAll('#list tbody tr')[2].click()")
     await page.wait_for(f"{SCENE}.dataset.sequence === '34' && {SCENE}.dataset.step === '0'")
-    assert (int((await drawn(page))["beams"]), int((await drawn(page))["beamSumMm"])) == returns(viewer, 34, 0)
+    assert (int((await drawn(page))["beams"]), int((await drawn(page))["beamSumMm"])) == returns(
+        viewer, 34, 0
+    )
 
-    await page.evaluate("(() => { const s = document.getElementById('step'); s.value = 20; s.dispatchEvent(new Event('input')); })()")
+    await page.evaluate(
+        "(() => { const s = document.getElementById('step'); s.value = 20; s.dispatchEvent(new Event('input')); })()"
+    )
     await page.wait_for(f"{SCENE}.dataset.step === '20'")
     png = base64.b64decode((await page.send("Page.captureScreenshot", format="png"))["data"])
     shot.write_bytes(png)

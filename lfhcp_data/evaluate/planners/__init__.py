@@ -23,13 +23,13 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from ...errors import InputError
-from ...registry import Registry, load_object
-from ...store.code_identity import code_identity
-from ...store.hashing import fingerprint
-from ..settings import EvaluationSettings
-from .base import Observation, Planner
-from .safety import SafetyGuard
+from lfhcp_data.errors import InputError
+from lfhcp_data.evaluate.planners.base import Observation, Planner
+from lfhcp_data.evaluate.planners.safety import SafetyGuard
+from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.registry import Registry, load_object
+from lfhcp_data.store.code_identity import code_identity
+from lfhcp_data.store.hashing import fingerprint
 
 #: Planner factories by name: ``factory(**options) -> Planner``.
 PLANNERS: Registry[Callable[..., Planner]] = Registry("planner", "lfhcp_data.planners")
@@ -38,7 +38,16 @@ PLANNERS.register("dwa", "lfhcp_data.evaluate.planners.dwa:dwa_planner")
 
 LEARNED = "learned"
 
-__all__ = ["LEARNED", "PLANNERS", "Observation", "Planner", "PlannerSpec", "open_planner", "planner_fingerprint", "planner_spec"]
+__all__ = [
+    "LEARNED",
+    "PLANNERS",
+    "Observation",
+    "Planner",
+    "PlannerSpec",
+    "open_planner",
+    "planner_fingerprint",
+    "planner_spec",
+]
 
 
 @dataclass(frozen=True)
@@ -67,16 +76,27 @@ def planner_spec(name: str, *, safety: bool, options: Mapping[str, Any] | None =
     folder = Path(name)
     if name not in PLANNERS.names() and folder.is_dir():
         if options:
-            raise InputError(name, "--planner-option", "a learned planner takes no options", "give options to a registered planner only")
-        from .learned import load_folder_policy
+            raise InputError(
+                name,
+                "--planner-option",
+                "a learned planner takes no options",
+                "give options to a registered planner only",
+            )
+        from lfhcp_data.evaluate.planners.learned import load_folder_policy
 
         loader = partial(load_folder_policy, str(folder.resolve()))
         loader()  # fail here, not in a worker, on a folder that does not load
         return PlannerSpec(label=name, kind=LEARNED, policy=loader, safety=safety)
     if name not in PLANNERS.names() and ":" not in name:
-        raise InputError(name, "planner", "neither a registered planner, an import path nor a folder",
-                         f"give one of {', '.join(PLANNERS.names())}, package.module:factory, or the folder train-planner wrote")
-    spec = PlannerSpec(label=name, kind=name, factory=PLANNERS.path(name), options=tuple(sorted(options.items())))
+        raise InputError(
+            name,
+            "planner",
+            "neither a registered planner, an import path nor a folder",
+            f"give one of {', '.join(PLANNERS.names())}, package.module:factory, or the folder train-planner wrote",
+        )
+    spec = PlannerSpec(
+        label=name, kind=name, factory=PLANNERS.path(name), options=tuple(sorted(options.items()))
+    )
     build_planner(spec)
     return spec
 
@@ -89,12 +109,22 @@ def build_planner(spec: PlannerSpec) -> Planner:
     try:
         planner = factory(**dict(spec.options))
     except TypeError as exc:
-        raise InputError(spec.label, "--planner-option", f"the planner's factory refused its options ({exc})",
-                         "give only the keyword options its factory takes") from None
-    missing = [method for method in ("reset", "act", "interventions") if not callable(getattr(planner, method, None))]
+        raise InputError(
+            spec.label,
+            "--planner-option",
+            f"the planner's factory refused its options ({exc})",
+            "give only the keyword options its factory takes",
+        ) from None
+    missing = [
+        method for method in ("reset", "act", "interventions") if not callable(getattr(planner, method, None))
+    ]
     if missing:
-        raise InputError(spec.label, "planner", f"{spec.factory} made a {type(planner).__name__}, which has no {', '.join(missing)}",
-                         "return an object with the Planner protocol (lfhcp_data.evaluate.planners.base.Planner)")
+        raise InputError(
+            spec.label,
+            "planner",
+            f"{spec.factory} made a {type(planner).__name__}, which has no {', '.join(missing)}",
+            "return an object with the Planner protocol (lfhcp_data.evaluate.planners.base.Planner)",
+        )
     built: Planner = planner
     return built
 
@@ -106,7 +136,9 @@ def planner_fingerprint(spec: PlannerSpec, folder_fingerprint: Callable[[str], s
     if spec.factory is None:
         return folder_fingerprint(spec.label)
     module = spec.factory.partition(":")[0]
-    return fingerprint("planner", code_identity(module).sha256, {"factory": spec.factory, "options": dict(spec.options)}, {})
+    return fingerprint(
+        "planner", code_identity(module).sha256, {"factory": spec.factory, "options": dict(spec.options)}, {}
+    )
 
 
 @contextmanager
@@ -115,7 +147,7 @@ def open_planner(spec: PlannerSpec, settings: EvaluationSettings) -> Iterator[Pl
     if spec.factory is not None:
         yield build_planner(spec)
         return
-    from .learned import LearnedPlanner, one_torch_thread
+    from lfhcp_data.evaluate.planners.learned import LearnedPlanner, one_torch_thread
 
     if spec.policy is None:
         raise ValueError(f"learned planner {spec.label!r} has no policy loader")

@@ -13,7 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ...kernels.frames import to_robot_frame
+from lfhcp_data.kernels.frames import to_robot_frame
 
 
 @dataclass(frozen=True)
@@ -64,4 +64,6 @@ def goal_direction(pose: np.ndarray, goal: np.ndarray) -> np.ndarray:
     ahead, left = to_robot_frame(dx, dy, pose[:, 2])
     norm = np.hypot(ahead, left)
     safe = np.where(norm > 0, norm, 1.0)
-    return np.where(norm[:, None] > 0, np.stack([ahead / safe, left / safe], axis=-1), [1.0, 0.0]).astype(np.float32)
+    return np.where(norm[:, None] > 0, np.stack([ahead / safe, left / safe], axis=-1), [1.0, 0.0]).astype(
+        np.float32
+    )

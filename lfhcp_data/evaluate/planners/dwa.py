@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ...kernels.raycast import beam_angles
-from ...kernels.sim.footprint import point_box_distance
-from .base import Observation, goal_direction
+from lfhcp_data.evaluate.planners.base import Observation, goal_direction
+from lfhcp_data.kernels.raycast import beam_angles
+from lfhcp_data.kernels.sim.footprint import point_box_distance
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,12 @@ class DwaPlanner:
         self._times = np.arange(1, round(p.sim_time / p.sim_dt) + 1) * p.sim_dt  # (S,)
         self._hl = p.footprint_length / 2
         self._hw = p.footprint_width / 2
-        self._reach = max(p.max_speed, -p.escape_speed) * p.sim_time + np.hypot(self._hl, self._hw) + p.padding + p.inflation_radius
+        self._reach = (
+            max(p.max_speed, -p.escape_speed) * p.sim_time
+            + np.hypot(self._hl, self._hw)
+            + p.padding
+            + p.inflation_radius
+        )
 
     def reset(self, n_episodes: int) -> None:
         """Start ``n_episodes`` episodes (the planner keeps no state between steps)."""
@@ -101,7 +106,10 @@ class DwaPlanner:
         ranges = scans[:, ::stride].astype(np.float64)
         angles = beam_angles(scans.shape[1])[::stride]
         near = ranges < min(self.p.obstacle_range, self._reach)
-        return [np.column_stack([r * np.cos(a), r * np.sin(a)]) for r, a in ((ranges[b, near[b]], angles[near[b]]) for b in range(len(scans)))]
+        return [
+            np.column_stack([r * np.cos(a), r * np.sin(a)])
+            for r, a in ((ranges[b, near[b]], angles[near[b]]) for b in range(len(scans)))
+        ]
 
     def _rollouts(self, commands: np.ndarray) -> np.ndarray:
         """Robot-frame poses (B, C, S, 3) along commands (B, C, 2) held for the simulated times."""
@@ -128,12 +136,16 @@ class DwaPlanner:
             near = np.isfinite(centre_gap)  # (C, S)
             gap = np.full(near.shape, np.inf)
             if near.any():
-                exact = point_box_distance(cloud[None, :, :], poses[b][near][:, None, :], self._hl, self._hw).min(axis=1)
+                exact = point_box_distance(
+                    cloud[None, :, :], poses[b][near][:, None, :], self._hl, self._hw
+                ).min(axis=1)
                 gap[near] = exact
             out[b] = gap.min(axis=1)
         return out - self.p.padding
 
-    def _choose(self, points: list[np.ndarray], velocity: np.ndarray, direction: np.ndarray, distance: np.ndarray) -> np.ndarray:
+    def _choose(
+        self, points: list[np.ndarray], velocity: np.ndarray, direction: np.ndarray, distance: np.ndarray
+    ) -> np.ndarray:
         """The best command (B, 2) of the forward window, else an in-place turn, else the escape."""
         p, b = self.p, len(points)
         v_lo = np.maximum(p.min_speed, velocity[:, 0] - p.accel * p.period)
@@ -152,14 +164,18 @@ class DwaPlanner:
         path = np.where(along[..., 0] >= 0, lateral, np.hypot(end[..., 0], end[..., 1]))
         local_goal = direction * np.minimum(p.local_goal_m, distance)[:, None]
         goal = np.hypot(*(end - local_goal[:, None, :]).transpose(2, 0, 1))
-        occupancy = np.where(clearance <= p.inflation_radius, 252.0 * np.exp(-p.cost_scaling * clearance), 0.0)
+        occupancy = np.where(
+            clearance <= p.inflation_radius, 252.0 * np.exp(-p.cost_scaling * clearance), 0.0
+        )
         cost = p.path_scale * path + p.goal_scale * goal + p.obstacle_scale * occupancy
         cost = np.where(clearance > 0, cost, np.inf)
         best = cost.argmin(axis=1)
         command = forward[np.arange(b), best]
         stuck = ~np.isfinite(cost[np.arange(b), best])
         if stuck.any():
-            command[stuck] = self._turn_or_escape([points[i] for i in np.flatnonzero(stuck)], direction[stuck])
+            command[stuck] = self._turn_or_escape(
+                [points[i] for i in np.flatnonzero(stuck)], direction[stuck]
+            )
         return command
 
     def _turn_or_escape(self, points: list[np.ndarray], direction: np.ndarray) -> np.ndarray:

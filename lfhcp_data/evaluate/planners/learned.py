@@ -26,8 +26,8 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from ...errors import InputError
-from .base import Observation, goal_direction
+from lfhcp_data.errors import InputError
+from lfhcp_data.evaluate.planners.base import Observation, goal_direction
 
 
 class LoadedPolicy(Protocol):
@@ -52,7 +52,7 @@ class LoadedPolicy(Protocol):
 @lru_cache(maxsize=8)
 def load_folder_policy(folder: str) -> LoadedPolicy:
     """The planner of a ``train-planner`` folder (loaded once per process)."""
-    from ...planner.folder import load_planner
+    from lfhcp_data.planner.folder import load_planner
 
     return load_planner(Path(folder))
 
@@ -106,7 +106,12 @@ class LearnedPlanner:
             )
         expected = (len(rows), self.history, self.horizon, 2)
         if tuple(actions.shape) != expected:
-            raise InputError("planner", "model output", f"shape {tuple(actions.shape)}, expected {expected} (B, L, N, 2)", "evaluate a planner folder written by train-planner")
+            raise InputError(
+                "planner",
+                "model output",
+                f"shape {tuple(actions.shape)}, expected {expected} (B, L, N, 2)",
+                "evaluate a planner folder written by train-planner",
+            )
         command = actions[:, -1, 0].to(torch.float32).numpy()
         self._actions[rows] = np.concatenate([self._actions[rows, 1:], command[:, None]], axis=1)
         out[rows] = command

@@ -13,14 +13,16 @@ from typing import Literal
 
 import numpy as np
 
-from ...kernels.sim.safety import command_unsafe
-from .base import Observation, Planner
+from lfhcp_data.evaluate.planners.base import Observation, Planner
+from lfhcp_data.kernels.sim.safety import command_unsafe
 
 
 class SafetyGuard:
     """A planner whose commands pass the public code's safety check first (see the module notes)."""
 
-    def __init__(self, inner: Planner, *, metric: Literal["euclidean", "l1"] = "euclidean", backup_speed: float = -0.2):
+    def __init__(
+        self, inner: Planner, *, metric: Literal["euclidean", "l1"] = "euclidean", backup_speed: float = -0.2
+    ):
         self.inner, self.metric, self.backup_speed = inner, metric, backup_speed
         self._replaced = np.zeros(0, dtype=np.int64)
 
@@ -34,7 +36,9 @@ class SafetyGuard:
         command = np.array(self.inner.act(observation), dtype=np.float64)
         unsafe = command_unsafe(observation.scan, command, metric=self.metric) & observation.active
         if unsafe.any():
-            stop_fails = command_unsafe(observation.scan[unsafe], np.zeros((int(unsafe.sum()), 2)), metric=self.metric)
+            stop_fails = command_unsafe(
+                observation.scan[unsafe], np.zeros((int(unsafe.sum()), 2)), metric=self.metric
+            )
             command[unsafe] = np.where(stop_fails[:, None], [self.backup_speed, 0.0], [0.0, 0.0])
             self._replaced += unsafe
         return command

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Observation, goal_direction
+from lfhcp_data.evaluate.planners.base import Observation, goal_direction
 
 CRUISE_SPEED = 1.0
 """m/s: about the recorded Jackal's cruise speed (docs/method.md section 1: about 0.8 m/s), so the row

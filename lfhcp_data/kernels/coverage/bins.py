@@ -154,7 +154,11 @@ def flat_bins(points: np.ndarray, bins: Sequence[BinSpec]) -> Binned:
         flat += _bin_of(columns[k], spec, scratch)
     flat = np.where(kept, flat, np.int32(math.prod(b.n_bins for b in bins)))
     # a missing component is not out of bounds; without missing values the cheaper count suffices
-    out_of_bounds_by = np.count_nonzero(~inside & ~missing, axis=1) if missing.any() else n_points - np.count_nonzero(inside, axis=1)
+    out_of_bounds_by = (
+        np.count_nonzero(~inside & ~missing, axis=1)
+        if missing.any()
+        else n_points - np.count_nonzero(inside, axis=1)
+    )
     return Binned(flat, kept, missing, np.asarray(out_of_bounds_by, dtype=np.int64))
 
 

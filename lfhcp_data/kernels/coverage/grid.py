@@ -151,7 +151,9 @@ class MinIdGrid:
             )
         grid = cls(
             [
-                BinSpec(name, float(low), float(high), float(res), cast(Rule, rule))  # BinSpec refuses any other rule
+                BinSpec(
+                    name, float(low), float(high), float(res), cast(Rule, rule)
+                )  # BinSpec refuses any other rule
                 for name, (low, high, res), rule in zip(names, params, rules)
             ]
         )

@@ -49,7 +49,11 @@ class BinSets:
 
 
 def candidate_bins(
-    poses: np.ndarray, positions: np.ndarray, velocities: np.ndarray, radius: float, bins: Sequence[BinSpec] = PAPER_BINS
+    poses: np.ndarray,
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    radius: float,
+    bins: Sequence[BinSpec] = PAPER_BINS,
 ) -> BinSets:
     """The bin sets of C candidates of one window.
 
@@ -62,7 +66,9 @@ def candidate_bins(
     positions = np.asarray(positions, dtype=np.float64)
     velocities = np.asarray(velocities, dtype=np.float64)
     if positions.ndim != 4 or positions.shape[-1] != 2 or positions.shape != velocities.shape:
-        raise ValueError(f"positions and velocities must have the same shape (C, M, S, 2), got {positions.shape} and {velocities.shape}")
+        raise ValueError(
+            f"positions and velocities must have the same shape (C, M, S, 2), got {positions.shape} and {velocities.shape}"
+        )
     if poses.shape != (positions.shape[2], 3):
         raise ValueError(f"poses must have shape ({positions.shape[2]}, 3), got {poses.shape}")
     n_candidates = positions.shape[0]

@@ -8,12 +8,21 @@ from functools import lru_cache
 import torch
 
 from lfhcp_data.kernels.bspline import N_CONTROL, basis_matrices
+from lfhcp_data.kernels.decoder.implicit import NewtonCorrection
+from lfhcp_data.kernels.decoder.newton import minimise
+from lfhcp_data.kernels.decoder.objective import (
+    Slots,
+    apply_rows,
+    excess,
+    gradient,
+    hinge_shift,
+    objective,
+    operators,
+    residuals,
+    slots,
+)
 from lfhcp_data.kernels.decoder.params import DecoderParams
-
-from .implicit import NewtonCorrection
-from .newton import minimise
-from .objective import Slots, apply_rows, excess, gradient, hinge_shift, objective, operators, residuals, slots
-from .terms import obstacle_terms, straight_line
+from lfhcp_data.kernels.decoder.terms import obstacle_terms, straight_line
 
 _COMPUTE_DTYPE = torch.float64
 """Every solve runs in float64 whatever the input dtype: the smoothness Hessian of the free points has
@@ -46,7 +55,9 @@ class DecoderResult:
 def _basis(knot_dt: float, dtype: torch.dtype, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
     """The (233, 34) position and velocity basis matrices as tensors, cached per dtype and device."""
     mats = basis_matrices(knot_dt)
-    return torch.tensor(mats.position, dtype=dtype, device=device), torch.tensor(mats.velocity, dtype=dtype, device=device)
+    return torch.tensor(mats.position, dtype=dtype, device=device), torch.tensor(
+        mats.velocity, dtype=dtype, device=device
+    )
 
 
 def _check_finite(name: str, tensor: torch.Tensor) -> None:
@@ -77,7 +88,9 @@ def parse_inputs(
     if reference_pts.dtype not in (torch.float32, torch.float64):
         raise ValueError(f"reference_pts must be float32 or float64, got {reference_pts.dtype}")
     if reference_pts.dim() != 3 or reference_pts.shape[1:] != (N_CONTROL, 2):
-        raise ValueError(f"reference_pts must have shape (B, {N_CONTROL}, 2), got {tuple(reference_pts.shape)}")
+        raise ValueError(
+            f"reference_pts must have shape (B, {N_CONTROL}, 2), got {tuple(reference_pts.shape)}"
+        )
     batch = reference_pts.shape[0]
     dtype, device = reference_pts.dtype, reference_pts.device
 
@@ -120,7 +133,9 @@ def parse_inputs(
     elif isinstance(obstacle_radii, (int, float)) and not isinstance(obstacle_radii, bool):
         radii = torch.full((batch, n_obstacles), float(obstacle_radii), dtype=dtype, device=device)
     else:
-        raise ValueError(f"obstacle_radii must be a number or a torch.Tensor, got {type(obstacle_radii).__name__}")
+        raise ValueError(
+            f"obstacle_radii must be a number or a torch.Tensor, got {type(obstacle_radii).__name__}"
+        )
 
     for name, tensor in (
         ("reference_pts", reference_pts),
@@ -129,7 +144,12 @@ def parse_inputs(
         ("presence", presence),
     ):
         _check_finite(name, tensor)
-    return reference_pts.to(_COMPUTE_DTYPE), centres.to(_COMPUTE_DTYPE), radii.to(_COMPUTE_DTYPE), presence.to(_COMPUTE_DTYPE)
+    return (
+        reference_pts.to(_COMPUTE_DTYPE),
+        centres.to(_COMPUTE_DTYPE),
+        radii.to(_COMPUTE_DTYPE),
+        presence.to(_COMPUTE_DTYPE),
+    )
 
 
 def solve(

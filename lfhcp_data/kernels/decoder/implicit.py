@@ -14,7 +14,7 @@ from typing import Any
 import torch
 from torch.autograd.function import once_differentiable
 
-from . import linalg
+from lfhcp_data.kernels.decoder import linalg
 
 
 class NewtonCorrection(torch.autograd.Function):

@@ -93,7 +93,9 @@ def solve(factor: torch.Tensor, rhs: torch.Tensor) -> torch.Tensor:
         return rhs.clone()
     if not uses_dense(rhs.device):
         x = rhs.contiguous().clone()
-        _, info = lapack.dpbtrs(_lapack_view(factor.contiguous()), x.reshape(-1, 1).numpy(), lower=1, overwrite_b=1)
+        _, info = lapack.dpbtrs(
+            _lapack_view(factor.contiguous()), x.reshape(-1, 1).numpy(), lower=1, overwrite_b=1
+        )
         if info != 0:
             raise RuntimeError(f"dpbtrs rejected argument {-info}; the band storage is malformed")
         return x

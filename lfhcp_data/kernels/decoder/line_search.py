@@ -19,9 +19,8 @@ from typing import NamedTuple
 
 import torch
 
+from lfhcp_data.kernels.decoder.objective import Residuals, Slots, hinge_bands, residuals
 from lfhcp_data.kernels.decoder.params import DecoderParams
-
-from .objective import Residuals, Slots, hinge_bands, residuals
 
 MAX_ROOT_STEPS = 30
 """Cap on the one-dimensional steps; samples still searching then take the bracket's low end."""
@@ -51,7 +50,9 @@ def exact_step(
     base_a = 2.0 * ls * (torch.sum(at.acc * rate.acc, dim=1) + torch.sum(at.jerk * rate.jerk, dim=1))
     base_b = 2.0 * ls * (torch.sum(rate.acc**2, dim=1) + torch.sum(rate.jerk**2, dim=1))
     k, n_slots = slot.offset.shape
-    lower, upper, weight = hinge_bands(n_slots, step_pts.shape[1] // 2, config, step_pts.dtype, step_pts.device)
+    lower, upper, weight = hinge_bands(
+        n_slots, step_pts.shape[1] // 2, config, step_pts.dtype, step_pts.device
+    )
     # Each hinge is w * (excess of s + alpha u beyond [lower, upper])^2.
     s, u = at.values, rate.values  # (k, M)
     first = 2.0 * weight * u  # phi' gains first * excess, phi'' gains second while the excess is not 0

@@ -20,11 +20,19 @@ from typing import NamedTuple
 
 import torch
 
+from lfhcp_data.kernels.decoder import linalg
+from lfhcp_data.kernels.decoder.line_search import exact_step
+from lfhcp_data.kernels.decoder.objective import (
+    Operators,
+    Slots,
+    active_set,
+    excess,
+    gradient,
+    hessian_bands,
+    residuals,
+    select,
+)
 from lfhcp_data.kernels.decoder.params import DecoderParams
-
-from . import linalg
-from .line_search import exact_step
-from .objective import Operators, Slots, active_set, excess, gradient, hessian_bands, residuals, select
 
 
 class NewtonResult(NamedTuple):
@@ -42,7 +50,9 @@ class NewtonResult(NamedTuple):
     converged: torch.Tensor
 
 
-def _factors(active: torch.Tensor, slot: Slots, config: DecoderParams, ops: Operators) -> tuple[torch.Tensor, torch.Tensor]:
+def _factors(
+    active: torch.Tensor, slot: Slots, config: DecoderParams, ops: Operators
+) -> tuple[torch.Tensor, torch.Tensor]:
     """The factor of each sample's piece: the smoothness factor where no hinge is active, a fresh
     factorisation elsewhere. active (k, M) 0/1 floats; slot of the k samples. Returns the factors
     and ok (k,), False where a factorisation failed."""
@@ -53,7 +63,9 @@ def _factors(active: torch.Tensor, slot: Slots, config: DecoderParams, ops: Oper
     factor = ops.smooth_factor.expand(k, *ops.smooth_factor.shape[1:]).clone()
     ok = torch.ones(k, dtype=torch.bool, device=active.device)
     if build.numel():
-        fresh, fresh_ok = linalg.factorize(hessian_bands(active.index_select(0, build), select(slot, build), config, ops))
+        fresh, fresh_ok = linalg.factorize(
+            hessian_bands(active.index_select(0, build), select(slot, build), config, ops)
+        )
         factor.index_copy_(0, build, fresh)
         ok.index_copy_(0, build, fresh_ok)
     return factor, ok
@@ -130,5 +142,7 @@ def minimise(line_values: torch.Tensor, slot: Slots, config: DecoderParams, ops:
 
     failed = (~converged).nonzero().squeeze(1)
     if failed.numel():
-        out_factor.index_copy_(0, failed, ops.smooth_factor.expand(failed.numel(), *ops.smooth_factor.shape[1:]))
+        out_factor.index_copy_(
+            0, failed, ops.smooth_factor.expand(failed.numel(), *ops.smooth_factor.shape[1:])
+        )
     return NewtonResult(out_pts, out_factor, iterations, converged)

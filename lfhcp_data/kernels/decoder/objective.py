@@ -29,11 +29,10 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
+from lfhcp_data.kernels.decoder import linalg
+from lfhcp_data.kernels.decoder.linalg import BANDS
 from lfhcp_data.kernels.decoder.params import DecoderParams
-
-from . import linalg
-from .linalg import BANDS
-from .terms import Terms
+from lfhcp_data.kernels.decoder.terms import Terms
 
 
 class Slots(NamedTuple):
@@ -64,7 +63,9 @@ def slots(terms: Terms, n_control: int) -> Slots:
     band_index = (band_index * interior[..., None].to(torch.int64)).flatten(1)
     d = terms.direction.detach()
     outer = torch.stack((d[..., 0] * d[..., 0], d[..., 1] * d[..., 1], d[..., 0] * d[..., 1]), dim=-1)
-    return Slots(terms.direction.flatten(1), terms.offset, point_index, band_index, outer * interior[..., None])
+    return Slots(
+        terms.direction.flatten(1), terms.offset, point_index, band_index, outer * interior[..., None]
+    )
 
 
 def select(slot: Slots, index: torch.Tensor) -> Slots:
@@ -131,7 +132,9 @@ def operators(n_control: int, config: DecoderParams, dtype: torch.dtype, device:
     weight = 2.0 * limit_weight(config)
     # Gradient rows act on the flattened points and on the limit excesses flattened the same way.
     grad_smooth = np.kron(smooth[1:-1], per_axis).T
-    grad_limit = np.concatenate([np.kron(b[1:-1], per_axis).T for b in (weight * d1.T, weight * d2.T)], axis=0)
+    grad_limit = np.concatenate(
+        [np.kron(b[1:-1], per_axis).T for b in (weight * d1.T, weight * d2.T)], axis=0
+    )
     smooth_bands = _to_bands(np.kron(smooth[1:-1, 1:-1], per_axis))
 
     def tensor(x: np.ndarray) -> torch.Tensor:
@@ -151,7 +154,10 @@ def hinge_bands(
     limit = np.concatenate((np.full(2 * (n_control - 1), v_lim), np.full(2 * (n_control - 2), a_lim)))
     lower = np.concatenate((np.full(n_slots, -np.inf), -limit))
     upper = np.concatenate((np.zeros(n_slots), limit))
-    weight = np.concatenate((np.full(n_slots, config.collision_weight), np.full(limit.shape, limit_weight(config))))
+    weight = np.concatenate(
+        (np.full(n_slots, config.collision_weight), np.full(limit.shape, limit_weight(config)))
+    )
+
     def tensor(values: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(values, dtype=dtype, device=device)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..bspline import KNOT_DT
+from lfhcp_data.kernels.bspline import KNOT_DT
 
 
 @dataclass(frozen=True)

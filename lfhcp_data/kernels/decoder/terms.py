@@ -130,9 +130,7 @@ def obstacle_terms(
         index, filled = _switched_on_slots(on.flatten(1))
         point = index % n_control
         obstacle = index // n_control
-        slot_gap = torch.stack(
-            (gap_x.flatten(1).gather(1, index), gap_y.flatten(1).gather(1, index)), dim=-1
-        )
+        slot_gap = torch.stack((gap_x.flatten(1).gather(1, index), gap_y.flatten(1).gather(1, index)), dim=-1)
         up = torch.zeros_like(slot_gap)
         up[..., 1] = 1.0
         fallback = _unit_or(slot_gap, up)

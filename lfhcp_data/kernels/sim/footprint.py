@@ -22,14 +22,23 @@ JACKAL_WIDTH = 0.430
 def box_corners(pose: np.ndarray, half_length: float, half_width: float) -> np.ndarray:
     """The four corners (..., 4, 2) of footprints at poses (..., 3), counter-clockwise from front-left."""
     pose = np.asarray(pose, dtype=np.float64)
-    local = np.array([[half_length, half_width], [-half_length, half_width], [-half_length, -half_width], [half_length, -half_width]])
+    local = np.array(
+        [
+            [half_length, half_width],
+            [-half_length, half_width],
+            [-half_length, -half_width],
+            [half_length, -half_width],
+        ]
+    )
     c, s = np.cos(pose[..., 2])[..., None], np.sin(pose[..., 2])[..., None]
     x = pose[..., 0:1] + c * local[:, 0] - s * local[:, 1]
     y = pose[..., 1:2] + s * local[:, 0] + c * local[:, 1]
     return np.stack([x, y], axis=-1)
 
 
-def point_box_distance(points: np.ndarray, pose: np.ndarray, half_length: float, half_width: float) -> np.ndarray:
+def point_box_distance(
+    points: np.ndarray, pose: np.ndarray, half_length: float, half_width: float
+) -> np.ndarray:
     """Distances (...) from points (..., 2) to footprints at poses (..., 3) broadcast with them; 0 inside."""
     pose = np.asarray(pose, dtype=np.float64)
     dx = points[..., 0] - pose[..., 0]
@@ -48,7 +57,9 @@ def box_circle_gaps(
     The distance from the centre to the box less the radius, floored at 0; ``inf`` for a NaN centre.
     """
     pose = np.asarray(pose, dtype=np.float64)
-    distance = point_box_distance(np.asarray(centres, dtype=np.float64), pose[:, None, :], half_length, half_width)
+    distance = point_box_distance(
+        np.asarray(centres, dtype=np.float64), pose[:, None, :], half_length, half_width
+    )
     gaps = np.maximum(distance - np.asarray(radii, dtype=np.float64), 0.0)
     return np.where(np.isnan(gaps), np.inf, gaps)
 
@@ -68,19 +79,32 @@ def box_wall_gaps(pose: np.ndarray, half_length: float, half_width: float, walls
     c, s = np.cos(pose[:, 2])[:, None], np.sin(pose[:, 2])[:, None]  # (B, 1)
     offset = wall_centre - pose[:, None, :2]
     # World axes: the footprint's half extent along x and y against the wall's.
-    extent = np.stack([np.abs(c) * half_length + np.abs(s) * half_width, np.abs(s) * half_length + np.abs(c) * half_width], axis=-1)
+    extent = np.stack(
+        [np.abs(c) * half_length + np.abs(s) * half_width, np.abs(s) * half_length + np.abs(c) * half_width],
+        axis=-1,
+    )
     overlap = (np.abs(offset) <= extent + wall_half).all(axis=-1)  # extent (B, 1, 2)
     # Footprint axes: the wall's half extent projected on the heading and on its normal.
-    along = np.abs(c * offset[..., 0] + s * offset[..., 1]) <= half_length + np.abs(c) * wall_half[..., 0] + np.abs(s) * wall_half[..., 1]
-    across = np.abs(c * offset[..., 1] - s * offset[..., 0]) <= half_width + np.abs(s) * wall_half[..., 0] + np.abs(c) * wall_half[..., 1]
+    along = (
+        np.abs(c * offset[..., 0] + s * offset[..., 1])
+        <= half_length + np.abs(c) * wall_half[..., 0] + np.abs(s) * wall_half[..., 1]
+    )
+    across = (
+        np.abs(c * offset[..., 1] - s * offset[..., 0])
+        <= half_width + np.abs(s) * wall_half[..., 0] + np.abs(c) * wall_half[..., 1]
+    )
     overlap &= along & across
 
     corners = box_corners(pose, half_length, half_width)[:, None, :, :]  # (B, 1, 4, 2)
     outside = np.maximum(np.maximum(lo[:, :, None, :] - corners, corners - hi[:, :, None, :]), 0.0)
     to_wall = np.hypot(outside[..., 0], outside[..., 1]).min(axis=-1)  # (B, W)
     wall_corners = np.stack(
-        [np.stack([lo[..., 0], lo[..., 1]], -1), np.stack([hi[..., 0], lo[..., 1]], -1),
-         np.stack([hi[..., 0], hi[..., 1]], -1), np.stack([lo[..., 0], hi[..., 1]], -1)],
+        [
+            np.stack([lo[..., 0], lo[..., 1]], -1),
+            np.stack([hi[..., 0], lo[..., 1]], -1),
+            np.stack([hi[..., 0], hi[..., 1]], -1),
+            np.stack([lo[..., 0], hi[..., 1]], -1),
+        ],
         axis=-2,
     )  # (B, W, 4, 2)
     to_box = point_box_distance(wall_corners, pose[:, None, None, :], half_length, half_width).min(axis=-1)

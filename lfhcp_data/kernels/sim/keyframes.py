@@ -66,5 +66,5 @@ def make_tracks(keyframes: Sequence[np.ndarray], loops: Sequence[float]) -> Trac
     for k, frames in enumerate(closed):
         times[k, : len(frames)] = frames[:, 0]
         points[k, : len(frames)] = frames[:, 1:]
-        points[k, len(frames):] = frames[-1, 1:]
+        points[k, len(frames) :] = frames[-1, 1:]
     return Tracks(times, points, loop_s)

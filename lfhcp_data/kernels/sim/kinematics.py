@@ -52,7 +52,11 @@ def advance_pose(pose: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarra
     chord = velocity[..., 0] * dt * np.sinc(turn / (2 * np.pi))  # np.sinc(x) = sin(pi x) / (pi x)
     heading = pose[..., 2] + turn / 2
     return np.stack(
-        [pose[..., 0] + chord * np.cos(heading), pose[..., 1] + chord * np.sin(heading), wrap_angle(pose[..., 2] + turn)],
+        [
+            pose[..., 0] + chord * np.cos(heading),
+            pose[..., 1] + chord * np.sin(heading),
+            wrap_angle(pose[..., 2] + turn),
+        ],
         axis=-1,
     )
 
@@ -67,7 +71,9 @@ def clip_command(command: np.ndarray, limits: DriveLimits = JACKAL) -> np.ndarra
     return np.clip(command, -bound, bound)
 
 
-def ramp_velocity(velocity: np.ndarray, command: np.ndarray, dt: float, limits: DriveLimits = JACKAL) -> np.ndarray:
+def ramp_velocity(
+    velocity: np.ndarray, command: np.ndarray, dt: float, limits: DriveLimits = JACKAL
+) -> np.ndarray:
     """Velocities (..., 2) one controller update of ``dt`` s later: each component moves towards the
     (already clipped) command (..., 2) by at most its acceleration limit times ``dt``."""
     step = np.array([limits.max_accel, limits.max_yaw_accel]) * dt

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..raycast import FOV_DEG, MAX_RANGE, N_BEAMS, beam_angles, quantise_mm, render_scans_mm
+from lfhcp_data.kernels.raycast import FOV_DEG, MAX_RANGE, N_BEAMS, beam_angles, quantise_mm, render_scans_mm
 
 MM_PER_M = np.float32(1000.0)
 
@@ -48,7 +48,12 @@ def render_scene_mm(
 
 
 def wall_ranges(
-    poses: np.ndarray, walls: np.ndarray, *, n_beams: int = N_BEAMS, fov_deg: float = FOV_DEG, max_range: float = MAX_RANGE
+    poses: np.ndarray,
+    walls: np.ndarray,
+    *,
+    n_beams: int = N_BEAMS,
+    fov_deg: float = FOV_DEG,
+    max_range: float = MAX_RANGE,
 ) -> np.ndarray:
     """Ranges (S, n_beams) float64 m from sensor poses (S, 3) to walls (W, 4) or (S, W, 4); ``max_range``
     where a beam meets no wall within it, 0 on every beam of a sensor inside (or on) a wall.
@@ -59,7 +64,9 @@ def wall_ranges(
     """
     poses = np.asarray(poses, dtype=np.float64)
     walls = np.broadcast_to(np.asarray(walls, dtype=np.float64), (len(poses), *np.shape(walls)[-2:]))
-    outside = np.maximum(np.maximum(walls[..., :2] - poses[:, None, :2], poses[:, None, :2] - walls[..., 2:]), 0.0)
+    outside = np.maximum(
+        np.maximum(walls[..., :2] - poses[:, None, :2], poses[:, None, :2] - walls[..., 2:]), 0.0
+    )
     if not (np.hypot(outside[..., 0], outside[..., 1]) < max_range).any():  # NaN (empty) compares False
         return np.full((len(poses), n_beams), float(max_range))
     angles = poses[:, 2:3] + beam_angles(n_beams, fov_deg)  # (S, n_beams)
@@ -80,6 +87,10 @@ def wall_ranges(
     hit = (enter <= leave) & (leave >= 0) & ~empty
     t = np.where(hit, np.maximum(enter, 0.0), np.inf)
     ranges = np.minimum(t.min(axis=-1), max_range)
-    inside = ((poses[:, None, :2] >= walls[..., :2]) & (poses[:, None, :2] <= walls[..., 2:])).all(axis=-1).any(axis=-1)
+    inside = (
+        ((poses[:, None, :2] >= walls[..., :2]) & (poses[:, None, :2] <= walls[..., 2:]))
+        .all(axis=-1)
+        .any(axis=-1)
+    )
     ranges[inside] = 0.0
     return ranges

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..raycast import FOV_DEG
+from lfhcp_data.kernels.raycast import FOV_DEG
 
 SAFETY_BOX_LENGTH = 0.42
 SAFETY_BOX_WIDTH = 0.33
@@ -28,17 +28,21 @@ ROLLOUT_DT = 0.01
 POINTS_PER_SIDE = 10
 
 
-def box_boundary(length: float = SAFETY_BOX_LENGTH, width: float = SAFETY_BOX_WIDTH, per_side: int = POINTS_PER_SIDE) -> np.ndarray:
+def box_boundary(
+    length: float = SAFETY_BOX_LENGTH, width: float = SAFETY_BOX_WIDTH, per_side: int = POINTS_PER_SIDE
+) -> np.ndarray:
     """Points (4 per_side, 2) m on the box's sides in the robot frame: top, bottom, left, right,
     each ``per_side`` evenly spaced corner to corner (``run_policy.py`` lines 79-91)."""
     hl, hw = length / 2, width / 2
     xx, yy = np.linspace(-hl, hl, per_side), np.linspace(-hw, hw, per_side)
-    return np.concatenate([
-        np.column_stack([xx, np.full(per_side, hw)]),
-        np.column_stack([xx, np.full(per_side, -hw)]),
-        np.column_stack([np.full(per_side, -hl), yy]),
-        np.column_stack([np.full(per_side, hl), yy]),
-    ])
+    return np.concatenate(
+        [
+            np.column_stack([xx, np.full(per_side, hw)]),
+            np.column_stack([xx, np.full(per_side, -hw)]),
+            np.column_stack([np.full(per_side, -hl), yy]),
+            np.column_stack([np.full(per_side, hl), yy]),
+        ]
+    )
 
 
 def rollout_pose(command: np.ndarray, steps: int = ROLLOUT_STEPS, dt: float = ROLLOUT_DT) -> np.ndarray:

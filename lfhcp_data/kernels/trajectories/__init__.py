@@ -12,7 +12,7 @@ Pure numpy, no I/O. Every array is in the window frame (robot frame of the base 
 
 from __future__ import annotations
 
-from .critical import (
+from lfhcp_data.kernels.trajectories.critical import (
     CRITICAL_NO_VALID_TRAJECTORY,
     CRITICAL_TOO_FEW_IN_BATCH,
     CriticalFailure,
@@ -20,10 +20,21 @@ from .critical import (
     sample_critical_batches,
     sample_critical_obstacles,
 )
-from .motion import check_indices, evaluate_motion, motion_positions, odometry_times, reference_clock_times
-from .open_space import aligned_fraction, command_directions, goal_directions, is_open_space
-from .params import TrajectoryParams, sample_rng, window_rng
-from .random_obstacles import RandomSample, sample_random_obstacles
+from lfhcp_data.kernels.trajectories.motion import (
+    check_indices,
+    evaluate_motion,
+    motion_positions,
+    odometry_times,
+    reference_clock_times,
+)
+from lfhcp_data.kernels.trajectories.open_space import (
+    aligned_fraction,
+    command_directions,
+    goal_directions,
+    is_open_space,
+)
+from lfhcp_data.kernels.trajectories.params import TrajectoryParams, sample_rng, window_rng
+from lfhcp_data.kernels.trajectories.random_obstacles import RandomSample, sample_random_obstacles
 
 __all__ = [
     "CRITICAL_NO_VALID_TRAJECTORY",

@@ -27,8 +27,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .motion import check_indices, check_plan, clearance_and_view, evaluate_motion, motion_positions, view_axes
-from .params import TrajectoryParams
+from lfhcp_data.kernels.trajectories.motion import (
+    check_indices,
+    check_plan,
+    clearance_and_view,
+    evaluate_motion,
+    motion_positions,
+    view_axes,
+)
+from lfhcp_data.kernels.trajectories.params import TrajectoryParams
 
 CRITICAL_NO_VALID_TRAJECTORY = "critical_no_valid_trajectory"
 CRITICAL_TOO_FEW_IN_BATCH = "critical_too_few_valid_in_batch"
@@ -122,8 +129,16 @@ def _checked_points(critical_xy: np.ndarray, t_crit_s: np.ndarray) -> tuple[np.n
 class _Tester:
     """The validity test of candidates against one plan, at the tested steps (``check_steps``)."""
 
-    def __init__(self, critical_xy: np.ndarray, t_crit_s: np.ndarray, plan_xy: np.ndarray, plan_yaw: np.ndarray,
-                 times: np.ndarray, params: TrajectoryParams, plan_vel: np.ndarray | None):
+    def __init__(
+        self,
+        critical_xy: np.ndarray,
+        t_crit_s: np.ndarray,
+        plan_xy: np.ndarray,
+        plan_yaw: np.ndarray,
+        times: np.ndarray,
+        params: TrajectoryParams,
+        plan_vel: np.ndarray | None,
+    ):
         steps = check_indices(len(times), params.check_steps)
         self.critical_xy, self.t_crit_s = critical_xy, t_crit_s
         self.times, self.plan_xy = times[steps], plan_xy[steps]
@@ -134,23 +149,39 @@ class _Tester:
     def __call__(self, obstacles: np.ndarray, draws: _Draws, block: tuple) -> tuple[np.ndarray, np.ndarray]:
         """(clear, visible) bool (k, r) of candidates ``draws[block]`` of ``obstacles`` (k,)."""
         positions = motion_positions(
-            self.critical_xy[obstacles, None], self.t_crit_s[obstacles, None], draws.velocity[block], self.times,
+            self.critical_xy[obstacles, None],
+            self.t_crit_s[obstacles, None],
+            draws.velocity[block],
+            self.times,
             None if draws.acceleration is None else draws.acceleration[block],
             None if draws.jerk is None else draws.jerk[block],
         )
         return clearance_and_view(positions, self.plan_xy, self.axes, self.min_distance, self.fov_deg)
 
 
-def _sample(critical_xy: np.ndarray, t_crit_s: np.ndarray, draws: _Draws, pick: tuple[np.ndarray, np.ndarray],
-            times: np.ndarray, tries: np.ndarray) -> CriticalSample:
+def _sample(
+    critical_xy: np.ndarray,
+    t_crit_s: np.ndarray,
+    draws: _Draws,
+    pick: tuple[np.ndarray, np.ndarray],
+    times: np.ndarray,
+    tries: np.ndarray,
+) -> CriticalSample:
     """The sample made of candidates ``pick`` (obstacle indices (M,), candidate indices (M,)) of ``draws``."""
     acceleration = None if draws.acceleration is None else draws.acceleration[pick]
     jerk = None if draws.jerk is None else draws.jerk[pick]
-    positions, velocities = evaluate_motion(critical_xy, t_crit_s, draws.velocity[pick], times, acceleration, jerk)
+    positions, velocities = evaluate_motion(
+        critical_xy, t_crit_s, draws.velocity[pick], times, acceleration, jerk
+    )
     zeros = np.zeros((len(critical_xy), 2))
     return CriticalSample(
-        positions=positions, velocities=velocities, speed=draws.speed[pick], heading=draws.heading[pick],
-        acceleration=zeros if acceleration is None else acceleration, jerk=zeros if jerk is None else jerk, tries=tries,
+        positions=positions,
+        velocities=velocities,
+        speed=draws.speed[pick],
+        heading=draws.heading[pick],
+        acceleration=zeros if acceleration is None else acceleration,
+        jerk=zeros if jerk is None else jerk,
+        tries=tries,
     )
 
 
@@ -239,8 +270,17 @@ def sample_critical_batches(
         if (counts >= n_samples).all():
             # column k of `ranked` is each obstacle's k-th valid candidate (stable: in draw order)
             ranked = np.argsort(~valid, axis=1, kind="stable")[:, :n_samples]
-            return tuple(_sample(critical_xy, t_crit_s, draws, (every, ranked[:, k]), times, batch * size + ranked[:, k] + 1)
-                         for k in range(n_samples))
+            return tuple(
+                _sample(
+                    critical_xy,
+                    t_crit_s,
+                    draws,
+                    (every, ranked[:, k]),
+                    times,
+                    batch * size + ranked[:, k] + 1,
+                )
+                for k in range(n_samples)
+            )
     short = np.flatnonzero(counts < n_samples)
     return CriticalFailure(
         reason=CRITICAL_TOO_FEW_IN_BATCH,

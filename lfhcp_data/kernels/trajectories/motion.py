@@ -11,8 +11,7 @@ import math
 import numpy as np
 
 from lfhcp_data.kernels.bspline import ODOM_HZ, PLAN_STEPS, reference_offsets, reference_times
-
-from .params import CheckSteps, FovAxis
+from lfhcp_data.kernels.trajectories.params import CheckSteps, FovAxis
 
 
 def odometry_times(plan_steps: int = PLAN_STEPS, odom_hz: int = ODOM_HZ) -> np.ndarray:
@@ -94,9 +93,7 @@ def evaluate_motion(
     return positions, velocities
 
 
-def check_plan(
-    plan_xy: np.ndarray, plan_yaw: np.ndarray, times: np.ndarray
-) -> tuple[np.ndarray, ...]:
+def check_plan(plan_xy: np.ndarray, plan_yaw: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, ...]:
     """Validate a plan: positions (T, 2) m, yaw (T,) rad, strictly increasing times (T,) s, T >= 2.
 
     Returns the three as float64 arrays; raises ValueError on a bad shape or a non-finite value.
@@ -120,7 +117,11 @@ def check_plan(
 
 
 def view_axes(
-    plan_xy: np.ndarray, plan_yaw: np.ndarray, times: np.ndarray, fov_axis: FovAxis, plan_vel: np.ndarray | None = None
+    plan_xy: np.ndarray,
+    plan_yaw: np.ndarray,
+    times: np.ndarray,
+    fov_axis: FovAxis,
+    plan_vel: np.ndarray | None = None,
 ) -> np.ndarray:
     """Unit vectors (T, 2) the field of view is centred on at each plan step.
 
@@ -134,7 +135,11 @@ def view_axes(
     if fov_axis == "heading":
         angle = plan_yaw
     else:
-        vel = np.gradient(plan_xy, times, axis=0) if plan_vel is None else np.asarray(plan_vel, dtype=np.float64)
+        vel = (
+            np.gradient(plan_xy, times, axis=0)
+            if plan_vel is None
+            else np.asarray(plan_vel, dtype=np.float64)
+        )
         if vel.shape != plan_xy.shape:
             raise ValueError(f"plan_vel must have shape {plan_xy.shape}, got {vel.shape}")
         angle = np.arctan2(vel[:, 1], vel[:, 0])

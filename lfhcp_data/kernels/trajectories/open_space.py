@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene import goal_vectors
-from .params import TrajectoryParams
+from lfhcp_data.kernels.scene import goal_vectors
+from lfhcp_data.kernels.trajectories.params import TrajectoryParams
 
 
 def goal_directions(plan_xy: np.ndarray, plan_yaw: np.ndarray) -> np.ndarray:
@@ -77,6 +77,4 @@ def is_open_space(
     if not np.isfinite(mean_speed):
         raise ValueError(f"mean_speed must be finite, got {mean_speed!r}")
     fraction = aligned_fraction(cmd, goal, params)
-    return bool(
-        mean_speed > params.open_space_min_speed and fraction >= params.open_space_min_fraction
-    )
+    return bool(mean_speed > params.open_space_min_speed and fraction >= params.open_space_min_fraction)

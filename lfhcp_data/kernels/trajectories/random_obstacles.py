@@ -16,8 +16,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .motion import check_plan, clearance_and_view, evaluate_motion, motion_positions, view_axes
-from .params import TrajectoryParams
+from lfhcp_data.kernels.trajectories.motion import (
+    check_plan,
+    clearance_and_view,
+    evaluate_motion,
+    motion_positions,
+    view_axes,
+)
+from lfhcp_data.kernels.trajectories.params import TrajectoryParams
 
 _MIN_BLOCK = 32  # candidates tested per pass (at least 2 n); the draws are all made up front
 
@@ -70,9 +76,7 @@ def sample_random_obstacles(
     """
     plan_xy, plan_yaw, times = check_plan(plan_xy, plan_yaw, times)
     steps = plan_xy.shape[0]
-    existing = (
-        np.zeros((0, steps, 2)) if existing is None else np.asarray(existing, dtype=np.float64)
-    )
+    existing = np.zeros((0, steps, 2)) if existing is None else np.asarray(existing, dtype=np.float64)
     if existing.ndim != 3 or existing.shape[1:] != (steps, 2):
         raise ValueError(f"existing must have shape (K, {steps}, 2), got {existing.shape}")
     if not np.isfinite(existing).all():
@@ -108,9 +112,9 @@ def sample_random_obstacles(
         if not params.random_avoid_obstacles:
             kept.extend((begin + candidates[: n - len(kept)]).tolist())
             continue
-        free = ~_overlaps(
-            positions[candidates], np.concatenate(kept_positions), 2 * params.radius
-        ).any(axis=1)
+        free = ~_overlaps(positions[candidates], np.concatenate(kept_positions), 2 * params.radius).any(
+            axis=1
+        )
         candidates = candidates[free]
         fresh = positions[candidates]
         hits = _overlaps(fresh, fresh, 2 * params.radius)

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kernels.frames import yaw_from_quat
-from ...layout import FILTER_DRAWS, WINDOW_ARRAYS
-from ...store.arrays import open_group, read
-from ...store.location import StorePath
-from ...store.tables import read_parquet
+from lfhcp_data.kernels.frames import yaw_from_quat
+from lfhcp_data.layout import FILTER_DRAWS, WINDOW_ARRAYS
+from lfhcp_data.store.arrays import open_group, read
+from lfhcp_data.store.location import StorePath
+from lfhcp_data.store.tables import read_parquet
 
 WINDOW_EVERY = 4  # every 4th accepted window (render_demo_2D_mpi.py:32, 899)
 SAMPLES = 50  # sample ids below the paper's S2
@@ -40,7 +40,9 @@ def window_yaw_deg(window_dir: StorePath, filter_dir: StorePath) -> np.ndarray:
     group = open_group(window_dir / WINDOW_ARRAYS)
     base = read(group, "odom_ori", (slice(None), 0)).astype(np.float64)  # (W, 4) x y z w
     draws = read_parquet(filter_dir / FILTER_DRAWS, ["window_id", "accepted"])
-    accepted = np.unique(draws.column("window_id").to_numpy()[draws.column("accepted").to_numpy(zero_copy_only=False)])
+    accepted = np.unique(
+        draws.column("window_id").to_numpy()[draws.column("accepted").to_numpy(zero_copy_only=False)]
+    )
     yaw = np.full(len(base), np.nan)
     kept = accepted[::WINDOW_EVERY]
     yaw[kept] = np.degrees(yaw_from_quat(base[kept]))

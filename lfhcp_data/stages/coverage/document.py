@@ -9,19 +9,36 @@ from typing import Any
 import pyarrow as pa
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from ...errors import InputError
-from ...kernels.coverage import COMPONENTS, PAPER_SUBSETS
-from ...store.location import StorePath
+from lfhcp_data.errors import InputError
+from lfhcp_data.kernels.coverage import COMPONENTS, PAPER_SUBSETS
+from lfhcp_data.store.location import StorePath
 
 COVERAGE_FORMAT = "lfhcp-coverage/1"
 
 #: The paper's Table II, (LfH-CP, Dyna-LfLH) percent per subset, in PAPER_SUBSETS order. Both were most likely
 #: computed in the authors' frame (``authors.py``); the Dyna-LfLH column with speed bounds [0, 1] m/s.
-PAPER_TABLE_II: dict[tuple[str, ...], tuple[float, float]] = dict(zip(PAPER_SUBSETS, [
-    (62.21, 11.05), (100.0, 74.61), (99.18, 49.30), (100.0, 69.6), (93.20, 40.49),
-    (100.0, 99.13), (100.0, 89.47), (100.0, 89.40), (100.0, 86.52), (100.0, 89.06), (100.0, 91.41),
-    (100.0, 89.47), (100.0, 100.0), (100.0, 100.0), (100.0, 100.0),
-]))
+PAPER_TABLE_II: dict[tuple[str, ...], tuple[float, float]] = dict(
+    zip(
+        PAPER_SUBSETS,
+        [
+            (62.21, 11.05),
+            (100.0, 74.61),
+            (99.18, 49.30),
+            (100.0, 69.6),
+            (93.20, 40.49),
+            (100.0, 99.13),
+            (100.0, 89.47),
+            (100.0, 89.40),
+            (100.0, 86.52),
+            (100.0, 89.06),
+            (100.0, 91.41),
+            (100.0, 89.47),
+            (100.0, 100.0),
+            (100.0, 100.0),
+            (100.0, 100.0),
+        ],
+    )
+)
 #: The authors' samples-vs-coverage curve: the polyline of ``visualization/media/dcs.pdf`` mapped through its
 #: axis ticks (docs/method.md section 8 rounds it to 24, 39, 62, 70). Each point is a render of its own S2.
 PAPER_CURVE: tuple[tuple[int, float], ...] = ((10, 23.81), (20, 39.34), (50, 62.21), (100, 70.23))
@@ -156,7 +173,9 @@ class Coverage(_Doc):
             columns.append(("authors' frame, diagnostic", [r.dcs for r in frame.subsets]))
             if frame.comparable:
                 columns.append(("paper LfH-CP", [r.paper for r in frame.subsets]))
-                columns.append(("paper Dyna-LfLH, speed [0, 1] m/s", [r.paper_dyna_lflh for r in frame.subsets]))
+                columns.append(
+                    ("paper Dyna-LfLH, speed [0, 1] m/s", [r.paper_dyna_lflh for r in frame.subsets])
+                )
         return columns
 
 
@@ -165,24 +184,84 @@ def load_coverage(path: StorePath) -> Coverage:
     try:
         return Coverage.model_validate_json(path.read_bytes())
     except FileNotFoundError:
-        raise InputError(str(path), "file", "missing", "run the coverage stage (lfhcp-data coverage --run RUN)") from None
+        raise InputError(
+            str(path), "file", "missing", "run the coverage stage (lfhcp-data coverage --run RUN)"
+        ) from None
     except ValidationError as exc:
         err = exc.errors()[0]
-        raise InputError(str(path), ".".join(str(p) for p in err["loc"]) or "json", err["msg"], "re-run the coverage stage") from None
+        raise InputError(
+            str(path), ".".join(str(p) for p in err["loc"]) or "json", err["msg"], "re-run the coverage stage"
+        ) from None
 
 
-COVERAGE_SCHEMA = pa.schema([
-    pa.field("components", pa.string(), nullable=False, metadata={"description": "comma-separated subset, Table II order"}),
-    pa.field("n_components", pa.int8(), nullable=False),
-    pa.field("joint_bins", pa.int64(), nullable=False, metadata={"description": "bins of the subset's joint grid"}),
-    pa.field("occupied_bins", pa.int64(), nullable=False, metadata={"description": "bins holding a critical obstacle-step"}),
-    pa.field("dcs", pa.float64(), nullable=False, metadata={"unit": "%", "description": "critical obstacles (the headline)"}),
-    pa.field("random_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "random obstacles alone"}),
-    pa.field("authors_grid_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "critical obstacles on the authors' grid, robot frame"}),
-    pa.field("authors_frame_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "the authors'-frame diagnostic (coverage.json authors_frame.label)"}),
-    pa.field("paper_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, LfH-CP, beside authors_frame_dcs when computed the paper's way"}),
-    pa.field("paper_dyna_lflh_dcs", pa.float64(), nullable=True, metadata={"unit": "%", "description": "paper Table II, Dyna-LfLH (speed bounds [0, 1] m/s, not Table I's)"}),
-])
+COVERAGE_SCHEMA = pa.schema(
+    [
+        pa.field(
+            "components",
+            pa.string(),
+            nullable=False,
+            metadata={"description": "comma-separated subset, Table II order"},
+        ),
+        pa.field("n_components", pa.int8(), nullable=False),
+        pa.field(
+            "joint_bins",
+            pa.int64(),
+            nullable=False,
+            metadata={"description": "bins of the subset's joint grid"},
+        ),
+        pa.field(
+            "occupied_bins",
+            pa.int64(),
+            nullable=False,
+            metadata={"description": "bins holding a critical obstacle-step"},
+        ),
+        pa.field(
+            "dcs",
+            pa.float64(),
+            nullable=False,
+            metadata={"unit": "%", "description": "critical obstacles (the headline)"},
+        ),
+        pa.field(
+            "random_dcs",
+            pa.float64(),
+            nullable=True,
+            metadata={"unit": "%", "description": "random obstacles alone"},
+        ),
+        pa.field(
+            "authors_grid_dcs",
+            pa.float64(),
+            nullable=True,
+            metadata={"unit": "%", "description": "critical obstacles on the authors' grid, robot frame"},
+        ),
+        pa.field(
+            "authors_frame_dcs",
+            pa.float64(),
+            nullable=True,
+            metadata={
+                "unit": "%",
+                "description": "the authors'-frame diagnostic (coverage.json authors_frame.label)",
+            },
+        ),
+        pa.field(
+            "paper_dcs",
+            pa.float64(),
+            nullable=True,
+            metadata={
+                "unit": "%",
+                "description": "paper Table II, LfH-CP, beside authors_frame_dcs when computed the paper's way",
+            },
+        ),
+        pa.field(
+            "paper_dyna_lflh_dcs",
+            pa.float64(),
+            nullable=True,
+            metadata={
+                "unit": "%",
+                "description": "paper Table II, Dyna-LfLH (speed bounds [0, 1] m/s, not Table I's)",
+            },
+        ),
+    ]
+)
 
 
 def coverage_table(doc: Coverage) -> pa.Table:
@@ -197,7 +276,9 @@ def coverage_table(doc: Coverage) -> pa.Table:
         "occupied_bins": [round(s.dcs * j / 100) for s, j in zip(doc.subsets, joint)],
         "dcs": [s.dcs for s in doc.subsets],
         "random_dcs": [s.dcs for s in doc.random.subsets] if doc.random else [None] * len(joint),
-        "authors_grid_dcs": [r.dcs for r in doc.authors_grid.subsets] if doc.authors_grid else [None] * len(joint),
+        "authors_grid_dcs": [r.dcs for r in doc.authors_grid.subsets]
+        if doc.authors_grid
+        else [None] * len(joint),
         "authors_frame_dcs": [r.dcs for r in frame.subsets] if frame else [None] * len(joint),
         "paper_dcs": [r.paper for r in frame.subsets] if frame else [None] * len(joint),
         "paper_dyna_lflh_dcs": [r.paper_dyna_lflh for r in frame.subsets] if frame else [None] * len(joint),
@@ -209,10 +290,16 @@ def headline(doc: Coverage) -> str:
     """One line of the DCS for a console: the robot-frame headline, what it is not, and the diagnostic
     beside the paper's 62.21 % only where it is computed the paper's way."""
     paper = PAPER_TABLE_II[tuple(doc.subsets[0].components)][0]
-    line = (f"DCS {doc.dcs():.2f} % over r, theta, s, psi (robot frame, Table I grid, S2 = {doc.samples_per_window}; "
-            f"the paper's {paper:.2f} % is in the authors' frame at S2 = 50)")
+    line = (
+        f"DCS {doc.dcs():.2f} % over r, theta, s, psi (robot frame, Table I grid, S2 = {doc.samples_per_window}; "
+        f"the paper's {paper:.2f} % is in the authors' frame at S2 = 50)"
+    )
     frame = doc.authors_frame
     if frame is not None:
         line += f"; authors' frame (diagnostic) {frame.subsets[0].dcs:.2f} %"
-        line += f" (paper {frame.subsets[0].paper:.2f} %)" if frame.comparable else f" ({frame.differs}: not comparable with the paper)"
+        line += (
+            f" (paper {frame.subsets[0].paper:.2f} %)"
+            if frame.comparable
+            else f" ({frame.differs}: not comparable with the paper)"
+        )
     return line

@@ -12,12 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from ...config.coverage import CoverageConfig
-from ...dataset.folder import DatasetFolder
-from ...dataset.format import CRITICAL, EMPTY, RANDOM, Layout
-from ...dataset.reader import CheckedArrays
-from ...errors import InputError
-from ...kernels.coverage import (
+from lfhcp_data.config.coverage import CoverageConfig
+from lfhcp_data.dataset.folder import DatasetFolder
+from lfhcp_data.dataset.format import CRITICAL, EMPTY, RANDOM, Layout
+from lfhcp_data.dataset.reader import CheckedArrays
+from lfhcp_data.errors import InputError
+from lfhcp_data.kernels.coverage import (
     COMPONENTS,
     BinSpec,
     CoverageAccumulator,
@@ -28,7 +28,13 @@ from ...kernels.coverage import (
     shift_bearings,
 )
 
-OBSTACLE_ARRAYS = ("obstacle_kind", "pose", "obstacles", "obstacle_velocity", "obstacle_radius")  # all a pass reads
+OBSTACLE_ARRAYS = (
+    "obstacle_kind",
+    "pose",
+    "obstacles",
+    "obstacle_velocity",
+    "obstacle_radius",
+)  # all a pass reads
 BLOCK_SEQUENCES = 512  # sequences turned into components at once inside a task (bounds its memory)
 
 
@@ -48,7 +54,13 @@ class GridSpec:
         """The grids a configuration asks for (its bounds and resolutions under the rule of docs/method.md section 8);
         ``authors_frame``: whether the pass can fill the authors'-frame grid too."""
         bins = tuple(BinSpec(name, *_bounds(config, name)) for name in COMPONENTS)
-        return cls(bins, config.random_obstacles, config.authors_grid, config.pairs, config.authors_frame and authors_frame)
+        return cls(
+            bins,
+            config.random_obstacles,
+            config.authors_grid,
+            config.pairs,
+            config.authors_frame and authors_frame,
+        )
 
     @property
     def authors_bins(self) -> list[BinSpec]:
@@ -66,7 +78,9 @@ class GridSpec:
                 CoverageAccumulator(self.authors_bins) if self.authors_frame else None,
             )
         except ValueError as exc:
-            raise InputError("coverage", "bins", str(exc), "use coarser resolutions or narrower bounds") from None
+            raise InputError(
+                "coverage", "bins", str(exc), "use coarser resolutions or narrower bounds"
+            ) from None
 
 
 def _bounds(config: CoverageConfig, name: str) -> tuple[float, float, float]:
@@ -102,7 +116,9 @@ class Grids:
 
     def to_arrays(self) -> dict[str, Any]:
         """Plain arrays (picklable without views), one ``to_arrays`` dict per grid, plus ``slots``."""
-        out: dict[str, Any] = {name: grid.to_arrays() for name in GRID_NAMES if (grid := getattr(self, name)) is not None}
+        out: dict[str, Any] = {
+            name: grid.to_arrays() for name in GRID_NAMES if (grid := getattr(self, name)) is not None
+        }
         return {**out, "slots": self.slots.copy()}
 
     @classmethod
@@ -112,8 +128,14 @@ class Grids:
         def grid(name: str, kind: Any) -> Any:
             return kind.from_arrays(arrays[name]) if name in arrays else None
 
-        return cls(grid("critical", CoverageAccumulator), grid("random", CoverageAccumulator), grid("authors", CoverageAccumulator),
-                   grid("pairs", PairCoverageAccumulator), grid("authors_frame", CoverageAccumulator), np.asarray(arrays["slots"], np.int64))
+        return cls(
+            grid("critical", CoverageAccumulator),
+            grid("random", CoverageAccumulator),
+            grid("authors", CoverageAccumulator),
+            grid("pairs", PairCoverageAccumulator),
+            grid("authors_frame", CoverageAccumulator),
+            np.asarray(arrays["slots"], np.int64),
+        )
 
 
 @dataclass(frozen=True)
@@ -140,11 +162,18 @@ def task_grids(task: CoverageTask) -> dict[str, Any]:
     for a in range(task.start, task.stop, BLOCK_SEQUENCES):
         b = min(a + BLOCK_SEQUENCES, task.stop)
         rows = slice(a - task.start, b - task.start)
-        add_block(grids, arrays.rows(OBSTACLE_ARRAYS, a, b), task.sample_id[rows], None if task.yaw_deg is None else task.yaw_deg[rows])
+        add_block(
+            grids,
+            arrays.rows(OBSTACLE_ARRAYS, a, b),
+            task.sample_id[rows],
+            None if task.yaw_deg is None else task.yaw_deg[rows],
+        )
     return grids.to_arrays()
 
 
-def add_block(grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray, yaw_deg: np.ndarray | None = None) -> None:
+def add_block(
+    grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray, yaw_deg: np.ndarray | None = None
+) -> None:
     """Fold one block of m sequences into ``grids``.
 
     arrays: the block of every array of OBSTACLE_ARRAYS: obstacle_kind (m, K) int8, pose (m, 47, 3),
@@ -154,17 +183,27 @@ def add_block(grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray
     """
     kind = arrays["obstacle_kind"]
     critical, random = kind == CRITICAL, kind == RANDOM
-    grids.slots += (int(critical.sum()), int(random.sum()), int(((kind != EMPTY) & ~critical & ~random).sum()))
+    grids.slots += (
+        int(critical.sum()),
+        int(random.sum()),
+        int(((kind != EMPTY) & ~critical & ~random).sum()),
+    )
     wanted = critical | random if grids.random is not None else critical
     seq, slot = np.nonzero(wanted)
     if len(seq) == 0:
         return
-    pose, pos, vel, radius = (arrays[name] for name in ("pose", "obstacles", "obstacle_velocity", "obstacle_radius"))
+    pose, pos, vel, radius = (
+        arrays[name] for name in ("pose", "obstacles", "obstacle_velocity", "obstacle_radius")
+    )
     parts = obstacle_components(pose[seq], pos[seq, slot], vel[seq, slot], radius[seq, slot][:, None])
     comps = np.stack(parts, axis=-1)  # (U, 47, 4)
     steps = comps.shape[1]
     is_critical = kind[seq, slot] == CRITICAL
-    for grid, rows in ((grids.critical, is_critical), (grids.authors, is_critical), (grids.random, ~is_critical)):
+    for grid, rows in (
+        (grids.critical, is_critical),
+        (grids.authors, is_critical),
+        (grids.random, ~is_critical),
+    ):
         if grid is not None and rows.any():
             grid.update(comps[rows].reshape(-1, 4), np.repeat(sample_id[seq[rows]], steps))
     if grids.pairs is not None:
@@ -176,7 +215,9 @@ def add_block(grids: Grids, arrays: dict[str, np.ndarray], sample_id: np.ndarray
             grids.authors_frame.update(turned.reshape(-1, 4), np.repeat(sample_id[seq[rows]], steps))
 
 
-def _add_pairs(pairs: PairCoverageAccumulator, comps: np.ndarray, seq: np.ndarray, sample_id: np.ndarray) -> None:
+def _add_pairs(
+    pairs: PairCoverageAccumulator, comps: np.ndarray, seq: np.ndarray, sample_id: np.ndarray
+) -> None:
     """Fold the two nearest critical obstacles of every step of sequences with two or more of them.
 
     comps (U, T, 4) components of critical slots; seq (U,) their sequences (sorted, as np.nonzero gives).

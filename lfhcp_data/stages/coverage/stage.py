@@ -3,14 +3,14 @@
 
 from __future__ import annotations
 
-from ...config.coverage import CoverageConfig
-from ...layout import COVERAGE, COVERAGE_DOCUMENT, COVERAGE_TABLE, FILTER, RENDER, WINDOW
-from ...store import atomic
-from ...store.tables import write_parquet
-from ..base import Stage, StageContext, StageResult
-from .authors import window_yaw_deg
-from .document import coverage_table, headline
-from .stream import dataset_coverage
+from lfhcp_data.config.coverage import CoverageConfig
+from lfhcp_data.layout import COVERAGE, COVERAGE_DOCUMENT, COVERAGE_TABLE, FILTER, RENDER, WINDOW
+from lfhcp_data.stages.base import Stage, StageContext, StageResult
+from lfhcp_data.stages.coverage.authors import window_yaw_deg
+from lfhcp_data.stages.coverage.document import coverage_table, headline
+from lfhcp_data.stages.coverage.stream import dataset_coverage
+from lfhcp_data.store import atomic
+from lfhcp_data.store.tables import write_parquet
 
 
 class CoverageStage(Stage[CoverageConfig]):
@@ -23,15 +23,25 @@ class CoverageStage(Stage[CoverageConfig]):
 
     def run(self, ctx: StageContext[CoverageConfig]) -> StageResult:
         config = ctx.config
-        yaw = window_yaw_deg(ctx.upstream_dir(WINDOW), ctx.upstream_dir(FILTER)) if config.authors_frame else None
+        yaw = (
+            window_yaw_deg(ctx.upstream_dir(WINDOW), ctx.upstream_dir(FILTER))
+            if config.authors_frame
+            else None
+        )
         with ctx.options.open_executor() as executor:
             render = ctx.upstream_dir(RENDER)
-            doc = dataset_coverage(str(render), config, console=ctx.options.console, executor=executor, window_yaw_deg=yaw)
+            doc = dataset_coverage(
+                str(render), config, console=ctx.options.console, executor=executor, window_yaw_deg=yaw
+            )
         atomic.write_text(ctx.out / COVERAGE_DOCUMENT, doc.model_dump_json(indent=2) + "\n")
         write_parquet(coverage_table(doc), ctx.out / COVERAGE_TABLE)
         four = doc.dcs()
         line = f"coverage: {headline(doc)}, {doc.points['kept']:,} critical obstacle-steps in bounds"
-        counts: dict[str, float] = {"dcs": four, "obstacle_steps": float(doc.points["seen"]), "obstacle_steps_kept": float(doc.points["kept"])}
+        counts: dict[str, float] = {
+            "dcs": four,
+            "obstacle_steps": float(doc.points["seen"]),
+            "obstacle_steps_kept": float(doc.points["kept"]),
+        }
         if doc.authors_grid is not None:
             counts["dcs_authors_grid"] = doc.authors_grid.subsets[0].dcs
             line += f"; authors' grid, robot frame {doc.authors_grid.subsets[0].dcs:.2f} %"
@@ -43,5 +53,8 @@ class CoverageStage(Stage[CoverageConfig]):
         if doc.random is not None:
             counts["dcs_random"] = doc.random.subsets[0].dcs
         ctx.options.console.print(line, highlight=False, soft_wrap=True)
-        return StageResult(rows={"subsets": len(doc.subsets), "curve_points": len(doc.curve)}, counts=counts,
-                           extra={"samples_per_window": doc.samples_per_window})
+        return StageResult(
+            rows={"subsets": len(doc.subsets), "curve_points": len(doc.curve)},
+            counts=counts,
+            extra={"samples_per_window": doc.samples_per_window},
+        )

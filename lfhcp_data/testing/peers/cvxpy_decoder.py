@@ -106,7 +106,9 @@ def public_code_terms(
     projection = (torch.sum(centres * direction, dim=-1) + radius_along) * presence
 
     fraction = torch.linspace(0.0, 1.0, n_control, dtype=reference_pts.dtype, device=reference_pts.device)
-    straight = reference_pts[:, None, 0] + fraction[None, :, None] * (reference_pts[:, None, -1] - reference_pts[:, None, 0])
+    straight = reference_pts[:, None, 0] + fraction[None, :, None] * (
+        reference_pts[:, None, -1] - reference_pts[:, None, 0]
+    )
     dist = straight[:, None] - centres
     dist_len = torch.linalg.norm(dist, dim=-1)
     dist_dir = dist / torch.clamp(dist_len[..., None], min=EPS)
@@ -191,9 +193,8 @@ class CvxpyDecoder:
             collision += cp.sum(cp.maximum(0, clr - dist) ** 2)
         speed = cp.abs(vel / cfg.knot_dt)
         accel = cp.abs(acc / cfg.knot_dt**2)
-        feasibility = (
-            cp.sum(cp.maximum(0, speed - cfg.max_velocity) ** 2) / cfg.knot_dt**2
-            + cp.sum(cp.maximum(0, accel - cfg.max_acceleration) ** 2)
+        feasibility = cp.sum(cp.maximum(0, speed - cfg.max_velocity) ** 2) / cfg.knot_dt**2 + cp.sum(
+            cp.maximum(0, accel - cfg.max_acceleration) ** 2
         )
         objective = (
             cfg.smoothness_weight * smoothness

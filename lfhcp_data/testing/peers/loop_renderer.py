@@ -54,9 +54,13 @@ def render_scans_loop(
         # Each obstacle as the sensor's position in the ellipse's own axes and the turn from those
         # axes to the sensor's heading.
         obstacles = [
-            (np.cos(phi) * (px - cx) + np.sin(phi) * (py - cy),
-             -np.sin(phi) * (px - cx) + np.cos(phi) * (py - cy),
-             yaw - phi, a, b)
+            (
+                np.cos(phi) * (px - cx) + np.sin(phi) * (py - cy),
+                -np.sin(phi) * (px - cx) + np.cos(phi) * (py - cy),
+                yaw - phi,
+                a,
+                b,
+            )
             for (cx, cy), (a, b), phi in zip(centres[i], axes[i], yaws[i])
             if not (np.isnan(cx) or np.isnan(cy))
         ]
