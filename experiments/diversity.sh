@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Does diversity, as DCS measures it, buy closed-loop success? (issue 17, README "Does diversity buy
+# Does diversity, as DCS measures it, buy closed-loop success? (issue 17, docs/evaluation.md "Does diversity buy
 # closed-loop success?")
 #
 # From one recording: the paper pipeline's dataset, the same run with S2 = 1 (low diversity) and the
@@ -10,7 +10,7 @@
 #
 #   usage: experiments/diversity.sh RECORDING OUT [--set stage.key=value ...]
 #
-# Extra arguments go to every `generate` (e.g. a shorter h_psi schedule: the README gives the one
+# Extra arguments go to every `generate` (e.g. a shorter h_psi schedule: docs/evaluation.md gives the one
 # its table used). Every step is a resumable, fingerprinted command: re-running the script after an
 # interruption redoes only what did not finish.
 set -euo pipefail

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's fidelity table (issue 15): the paper, public and diverse pipelines on one recording,
+# The fidelity table of docs/fidelity.md (issue 15): the paper, public and diverse pipelines on one recording,
 # each over several h_psi training seeds, then the table (mean ± sd over seeds, each seed's value).
 #
 #   usage: experiments/fidelity.sh RECORDING OUT [--set stage.key=value ...]
@@ -7,7 +7,7 @@
 # SEEDS (default "0 1 2") picks the seeds, PIPELINES (default "paper public diverse") the rows.
 # `diverse` differs from `paper` only from sample on, so its runs start from copies of the paper
 # runs' stages up to filter (the same h_psi and verdicts; the gain is the selection's alone).
-# Extra arguments go to every `generate` (e.g. the README's shortened h_psi schedule). Training
+# Extra arguments go to every `generate` (e.g. the shortened h_psi schedule of docs/fidelity.md). Training
 # runs on one thread (OMP_NUM_THREADS=1), the only setting under which a seed's model is the same
 # bytes every time on one machine. Every step is a resumable, fingerprinted command: re-running
 # the script after an interruption redoes only what did not finish.

@@ -1,4 +1,4 @@
-"""Print the README's fidelity table from finished runs: one row per pipeline, mean ± sd over seeds.
+"""Print the fidelity table of docs/fidelity.md from finished runs: one row per pipeline, mean ± sd over seeds.
 
     usage: python experiments/fidelity_table.py RUNS [--json]
 

@@ -7,7 +7,7 @@ window kept only by the low-loss rule (ratio above 0.1, loss below 5) whose loss
 of the plan's chord; ``LfH/eval.py:135-138`` has the same rule commented out. This counts those
 windows in finished filter stages (``filter/windows.parquet``'s ``final_loss`` and ``loss_ratio``,
 the plans of ``window/windows.zarr``), to size the rule against the public code's 3,741 accepted
-windows (README, Fidelity). The run's filter must use ``loss_ratio = "public"`` with
+windows (docs/fidelity.md). The run's filter must use ``loss_ratio = "public"`` with
 ``max_loss_ratio`` 0.1 and ``absolute_loss_keep`` 5.0, as ``pipelines/public.toml`` sets them.
 """
 

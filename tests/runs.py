@@ -31,6 +31,14 @@ TINY = SMALL + [
 STAGES = ["ingest", "window", "hallucinate", "filter", "sample", "render", "coverage", "report"]
 
 
+def one_worker(stage: str) -> list[str]:
+    """``--workers 1`` for a stage command that takes it (the stage runs parallel tasks), else nothing."""
+    from lfhcp_data.stages.registry import PIPELINE
+
+    uses = {s.name: s.uses for s in PIPELINE}
+    return ["--workers", "1"] if "workers" in uses[stage] else []
+
+
 def invoke(*args: str, columns: int = 200):
     """Run the CLI in this process on a terminal ``columns`` wide; returns Typer's result (exceptions are not caught)."""
     from lfhcp_data.cli import app

@@ -1,6 +1,6 @@
 """Parameters of ``train-planner``: the paper's transformer planner, its data, schedule and checkpoints.
 
-Defaults are the paper's (section V: M_l = 5 scans, M_a = 5 actions) and, where the paper is silent,
+Defaults are the paper's (section IV-C: M_l = 5 scans, M_a = 5 actions) and, where the paper is silent,
 the public code's (``LfD_2D/params.json``, ``LfD_2D/models.py``, ``LfD_2D/LfD_main.py`` and
 ``LfD_2D/dataloader.py`` of ``Saadmaghani/LfH-CP``; docs/method.md section 10). One step is one optimiser
 step on one batch; the public code's 30,000 "epochs" of 10 batches are 300,000 steps.

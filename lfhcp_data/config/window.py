@@ -11,7 +11,10 @@ class WindowConfig(StrictModel):
     """How plans are cut from the odometry: one window per ``stride`` steps of 50 Hz odometry."""
 
     stride: int = Field(
-        4, ge=1, le=10_000, description="Odometry steps between window base poses (steps; paper 4)."
+        4,
+        ge=1,
+        le=10_000,
+        description="Odometry steps between window base poses (steps; the paper states none; the public code evaluates every 4th window, LfH/eval.py:334).",
     )
     chunk_windows: int = Field(
         1024, ge=1, le=1_000_000, description="Windows per Zarr chunk along the window axis (windows)."

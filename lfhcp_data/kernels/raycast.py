@@ -14,7 +14,7 @@ of the field of view. Obstacles beyond ``max_range + R`` are dropped. Only the t
 (scan, obstacle, beam) pairs are intersected, as flat arrays built with ``np.repeat`` and reduced
 per beam with ``np.fmin.at`` (misses are NaN, which ``fmin`` skips), in blocks of scans whose
 arrays stay in the CPU cache. ``benchmarks/render.py`` times this kernel against the public code's
-per-beam loop (``lfhcp_data.testing.peers.loop_renderer``) on 27 circles per scan, one core; the README
+per-beam loop (``lfhcp_data.testing.peers.loop_renderer``) on 27 circles per scan, one core; docs/benchmarks.md
 lists its result (about 39,000 against about 22 scans/s per core, some 1,700 times faster).
 Ellipses cost more per intersected pair than circles. A torch version of the same algorithm and
 the unculled dense form in numpy were both slower in development; no benchmark of them is kept.

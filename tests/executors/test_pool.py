@@ -132,6 +132,7 @@ def test_a_run_opens_the_executor_once_for_its_parallel_stages_and_a_skipped_run
     assert (opens.opened, opens.closed) == (1, 1)
 
 
+@pytest.mark.integration  # runs stages through the CLI
 def test_generate_opens_one_executor_for_sample_render_and_coverage(monkeypatch, tmp_path):
     real, opened = factory.open_executor, []
 

@@ -17,6 +17,7 @@ import pytest
 
 from tests.dataset.conftest import build_run
 from tests.faults.support import STAGES, TINY, invoke
+from tests.runs import one_worker
 
 
 @pytest.fixture(scope="session")
@@ -55,8 +56,7 @@ def tiny_run(_tiny_runs: dict[str, Path], tmp_path_factory: pytest.TempPathFacto
         if last not in _tiny_runs:
             run = tmp_path_factory.mktemp(f"tiny-{last}") / "run"
             for stage in STAGES[: STAGES.index(last) + 1]:
-                extra = ["--workers", "1"] if stage not in ("ingest",) else []
-                outcome = invoke(stage, "--run", str(run), *TINY, *extra)
+                outcome = invoke(stage, "--run", str(run), *TINY, *one_worker(stage))
                 assert outcome.code == 0 and outcome.exception is None, (
                     f"building the tiny run failed at {stage}:\n{outcome.output[-3000:]}"
                 )

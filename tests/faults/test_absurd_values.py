@@ -65,6 +65,7 @@ def test_read_source_refuses_an_absurd_value_naming_the_field_and_row(tmp_path, 
     assert_error_names(raised.value, file="rec.p", field=field, row=row)
 
 
+@pytest.mark.integration  # runs stages through the CLI
 @pytest.mark.parametrize(("key", "where", "field", "row"), CASES, ids=IDS)
 def test_ingest_refuses_an_absurd_value_and_writes_nothing(tmp_path, key, where, field, row):
     source, run = absurd_recording(tmp_path / "rec.p", key, where), tmp_path / "run"
@@ -85,6 +86,7 @@ def test_csv_with_an_absurd_position_is_refused_naming_its_column_and_row(tmp_pa
     assert_error_names(raised.value, file="rec.csv", field="y", row=42)
 
 
+@pytest.mark.integration  # runs stages through the CLI
 def test_a_refused_ingest_leaves_no_ingest_folder(tmp_path):
     """NaN is refused today, but ``ingest/_BUILDING`` stays (status: partial) and the run folder too."""
     data = recording(STEPS)

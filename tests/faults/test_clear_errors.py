@@ -57,7 +57,12 @@ def test_a_single_nested_override_is_applied():
 def test_a_single_nested_override_changes_the_coverage_fingerprint_only(tmp_path):
     """Through the CLI: ``status`` accepts the override, and it changes only what depends on coverage."""
 
-    assert invoke("ingest", "--run", str(tmp_path / "run"), *SMALL).code == 0  # status needs a run
+    from lfhcp_data.config.pipeline import load_pipeline
+    from lfhcp_data.config.run_pipeline import RunPipeline
+    from lfhcp_data.store.run import RunDir
+
+    (tmp_path / "run").mkdir()  # status needs a run: one that has recorded its pipeline and run nothing yet
+    RunDir(tmp_path / "run").record_pipeline(RunPipeline.of(load_pipeline("quick", SMALL[1::2])))
 
     def fingerprints(*extra: str) -> dict[str, str]:
         outcome = invoke("status", "--run", str(tmp_path / "run"), "--json", *SMALL, *extra)
@@ -212,6 +217,7 @@ def count_fsyncs(monkeypatch, command: list[str]) -> int:
     return len(calls)
 
 
+@pytest.mark.integration  # runs stages through the CLI
 @pytest.mark.parametrize("stage", ["ingest", "window"])
 @pytest.mark.parametrize("at", ["first", "last"])
 def test_a_full_disk_is_one_error_line_and_the_same_command_then_resumes(tmp_path, monkeypatch, stage, at):
@@ -256,6 +262,7 @@ def _writable(root: Path) -> None:
         path.chmod(path.stat().st_mode | stat.S_IWUSR)
 
 
+@pytest.mark.integration  # runs stages through the CLI
 def test_a_read_only_run_folder_is_one_error_line_and_resumes_once_writable(tmp_path):
     """Today a raw PermissionError traceback."""
     probe_dir = tmp_path / "probe"
@@ -365,7 +372,7 @@ def test_non_finite_windows_are_refused_before_training_naming_the_file_and_row(
     array[FIRST_BAD_WINDOW:] = windows
     rehash_stage_manifest(run / "window")
     match = assert_refused(
-        invoke("hallucinate", "--run", str(run), *TINY, "--workers", "1"),
+        invoke("hallucinate", "--run", str(run), *TINY),
         file="windows.zarr",
         row=FIRST_BAD_WINDOW,
     )

@@ -17,6 +17,8 @@ import pytest
 from tests.factories import recording, write_pickle
 from tests.faults.support import invoke, write_csv
 
+pytestmark = pytest.mark.integration  # every test runs ingest (and window) through the CLI
+
 STEPS = 400  # 8 s at 50 Hz, more than one window
 SHIFT_M = 3.0
 WRITERS = {"pickle": (write_pickle, "rec.p"), "csv": (write_csv, "rec.csv")}

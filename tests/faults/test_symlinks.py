@@ -209,6 +209,7 @@ def test_coverage_command_refuses_a_linked_samples_table_in_one_error_line(datas
 # --- the run store ----------------------------------------------------------------------------------
 
 
+@pytest.mark.integration  # runs stages through the CLI
 def test_a_stage_refuses_an_upstream_file_linked_outside_the_run(tmp_path):
     """``window`` reads ``ingest/odometry.parquet`` through a link to a copy outside the run today."""
     run = tmp_path / "run"

@@ -11,7 +11,7 @@ import pytest
 
 from lfhcp_data.layout import BUILDING, COMPLETE, SAMPLE_OBSTACLES, SAMPLE_OUTCOMES, SAMPLE_SEQUENCES, SCRATCH
 from lfhcp_data.stages import sample
-from tests.runs import TINY, invoke
+from tests.runs import TINY, invoke, one_worker
 
 pytestmark = pytest.mark.integration  # whole pipeline runs
 
@@ -22,8 +22,9 @@ SMALL_GROUPS = 64
 
 
 def run_stage(run: Path, name: str, *extra: str) -> None:
-    workers = [] if name == "ingest" else ["--workers", "1"]  # inline: no process pool to start
-    result = invoke(name, "--run", str(run), *ARGS, *workers, *extra)
+    result = invoke(
+        name, "--run", str(run), *ARGS, *one_worker(name), *extra
+    )  # inline: no process pool to start
     assert result.exit_code == 0, f"{name} failed:\n{result.output}"
 
 

@@ -5,7 +5,7 @@ transforms the obstacles into the robot frame once per scan, then for every beam
 obstacle in turn computes the beam direction's cos and sin and solves the quadratic
 ``A l^2 + B l + C = 0`` of the ray meeting an axis-aligned ellipse, all with numpy scalars. This
 module keeps that structure, written afresh, so that it costs what the public code costs (about
-22 scans/s per core with 27 obstacles, ``benchmarks/render.py`` in the README) and shares no code
+22 scans/s per core with 27 obstacles, ``benchmarks/render.py`` in docs/benchmarks.md) and shares no code
 with ``lfhcp_data.kernels.raycast``: it is the benchmark's baseline and the kernel's independent
 oracle in the tests. It follows this
 project's conventions where the public code differs: ellipses may be rotated, NaN centre rows are
