@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from lfhcp_data.executors.lifetime import die_with_parent
+from lfhcp_data.lifetime import die_with_parent
 
 
 def dask_setup(worker: Any) -> None:

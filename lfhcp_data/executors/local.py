@@ -10,7 +10,7 @@ from itertools import chain, islice
 from typing import Any, TypeVar
 
 from lfhcp_data.executors.base import ExecutorError
-from lfhcp_data.executors.lifetime import die_with_parent
+from lfhcp_data.lifetime import die_with_parent
 
 T = TypeVar("T")
 R = TypeVar("R")

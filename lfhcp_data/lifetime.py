@@ -7,6 +7,11 @@ initializer, a Dask LocalCluster worker's preload): on Linux it asks the kernel 
 worker when its parent dies (``prctl(PR_SET_PDEATHSIG)``); everywhere, a daemon thread checks the
 parent once a second and ends the process when it has changed, and a worker whose parent is
 already gone exits before doing anything.
+
+It is a module of its own at the top of the package, importing nothing of it: a spawned worker
+unpickles its initializer before anything else of ours, so the tie to the parent is made before the
+worker imports the heavy modules its tasks need (numpy, zarr, torch), and a driver killed while its
+workers start leaves none behind.
 """
 
 from __future__ import annotations
