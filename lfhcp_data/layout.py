@@ -13,11 +13,12 @@ from __future__ import annotations
 MANIFEST = "manifest.json"  # the folder's StageManifest, written just before the completion marker
 COMPLETE = "_COMPLETE"  # completion marker, holding the fingerprint; written last
 BUILDING = "_BUILDING"  # the fingerprint the folder is being built for (partial work may be resumed)
+KIND = "_KIND"  # what made the folder: the stage or the command (evaluate, train-planner); another command never takes it
 SCRATCH = (
     "_scratch"  # resumable work in progress: kept for its fingerprint, never an output, dropped at commit
 )
 TMP_PREFIX = ".tmp-"  # prefix of files and folders not yet renamed into place
-MARKERS = frozenset({MANIFEST, COMPLETE, BUILDING})
+MARKERS = frozenset({MANIFEST, COMPLETE, BUILDING, KIND})
 
 # The run store's own files, beside the stage folders.
 LOCK = ".lock"  # run-wide lock: the PID (or, on a URL, the lease) of the process that owns the run

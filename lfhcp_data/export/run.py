@@ -12,7 +12,7 @@ from lfhcp_data.dataset.reader import open_dataset
 from lfhcp_data.errors import InputError
 from lfhcp_data.export.format import EXPORTERS, ExportFormat
 from lfhcp_data.export.summary import ExportSummary
-from lfhcp_data.store.location import StorePath, store_path
+from lfhcp_data.store.location import is_remote, refuse_inside_published, store_path
 
 
 def export_dataset(
@@ -50,7 +50,14 @@ def export_dataset(
         )
     console = console or Console(stderr=True, quiet=True)
     target = store_path(dest, dest_options)
-    _refuse_inside(store_path(dataset.url), target, dest)
+    if not is_remote(target) and target.is_symlink():
+        raise InputError(
+            dest,
+            "--to",
+            "is a symbolic link",
+            "give the folder itself: an export never writes through a link",
+        )
+    refuse_inside_published(target, "--to")
     return export_format.write(dataset, target, chosen, console)
 
 
@@ -87,18 +94,3 @@ def format_options(
             f"{err['msg']} (got {err.get('input')!r})",
             f"give options of the {fmt} format: {known}",
         ) from None
-
-
-def _refuse_inside(source: StorePath, dest: StorePath, label: str) -> None:
-    """Refuse a destination inside the source version (a published version is immutable)."""
-    if type(source) is type(dest) and str(getattr(dest, "protocol", "")) == str(
-        getattr(source, "protocol", "")
-    ):
-        inner, outer = str(dest).rstrip("/"), str(source).rstrip("/")
-        if inner == outer or inner.startswith(outer + "/"):
-            raise InputError(
-                label,
-                "--to",
-                f"is inside the dataset being exported ({source})",
-                "export to a folder outside the published version",
-            )

@@ -4,6 +4,7 @@ Every stage folder of a run is one, and so is every standalone artefact a comman
 planner, an evaluation). Layout::
 
     <folder>/_BUILDING      fingerprint the folder is being built for (resumable partial work)
+    <folder>/_KIND          what made it: a stage's name, or a command's (evaluate, train-planner)
     <folder>/_scratch/      work in progress a build may resume (never an output; dropped at commit)
     <folder>/...            the outputs, each written to a temporary name and renamed
     <folder>/manifest.json  the StageManifest
@@ -15,6 +16,7 @@ resume a partial one of the same fingerprint, build, commit.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -25,11 +27,11 @@ from typing import Any
 from pydantic import ValidationError
 
 from lfhcp_data.errors import InputError
-from lfhcp_data.layout import BUILDING, COMPLETE, MANIFEST, MARKERS, SCRATCH, TMP_PREFIX
+from lfhcp_data.layout import BUILDING, COMPLETE, KIND, MANIFEST, MARKERS, SCRATCH, TMP_PREFIX
 from lfhcp_data.store import atomic
 from lfhcp_data.store.code_identity import code_identity
 from lfhcp_data.store.hashing import Hashed, fingerprint, hash_files
-from lfhcp_data.store.location import StorePath, list_files, make_dirs, store_path
+from lfhcp_data.store.location import StorePath, list_files, make_dirs, refuse_inside_published, store_path
 from lfhcp_data.store.manifest import CodeRecord, OutputFile, StageManifest
 from lfhcp_data.version import __version__
 
@@ -76,28 +78,37 @@ class ArtefactFolder:
             return StageState.STALE
         return StageState.PARTIAL if folder.exists() else StageState.MISSING
 
-    def begin(self, fingerprint: str, owned_only: bool = False) -> StorePath:
-        """Prepare the stage folder for building ``fingerprint`` and return it.
+    def begin(self, fingerprint: str, kind: str, owned_only: bool = False) -> StorePath:
+        """Prepare the folder for building ``fingerprint`` of artefact ``kind`` and return it.
 
-        Partial work for the same fingerprint is kept (the stage may resume it); anything else in the
-        folder (another fingerprint's outputs, a completed stale run) is removed first. The old
+        Partial work for the same fingerprint is kept (the build may resume it); anything else in the
+        folder (another fingerprint's outputs, a completed stale build) is removed first. The old
         completion marker goes first, so a crash here never leaves a folder that looks complete.
+        With ``owned_only`` (a command's ``--out``), a folder that holds anything but an earlier
+        build of the same ``kind`` is refused and nothing in it is touched: files lfhcp-data did
+        not write, or another command's or stage's folder. No folder is ever built inside a
+        published dataset version, which only ``publish`` writes.
         """
         folder = self.path
+        refuse_inside_published(folder)
         building = folder / BUILDING
         same = building.is_file() and building.read_text().strip() == fingerprint
-        if (
-            owned_only
-            and not same
-            and list_files(folder)
-            and not (building.is_file() or (folder / COMPLETE).is_file())
-        ):
-            raise InputError(
-                str(folder),
-                "folder",
-                "exists and holds files lfhcp-data did not write",
-                "give an empty or new folder, or one an earlier run of this command wrote",
-            )
+        if owned_only and not same and list_files(folder):
+            owner = self.kind()
+            if owner is None:
+                raise InputError(
+                    str(folder),
+                    "folder",
+                    "exists and holds files lfhcp-data did not write",
+                    "give an empty or new folder, or one an earlier run of this command wrote",
+                )
+            if owner != kind:
+                raise InputError(
+                    str(folder),
+                    "folder",
+                    f"holds the output of lfhcp-data {owner}, which lfhcp-data {kind} never replaces",
+                    "give another folder: an empty or new one, or one an earlier run of this command wrote",
+                )
         if not same and folder.exists():
             atomic.remove(folder / COMPLETE)
             atomic.remove(folder)
@@ -105,8 +116,23 @@ class ArtefactFolder:
         atomic.remove(folder / COMPLETE)
         atomic.clean_temporaries(folder)
         if not same:
+            atomic.write_text(folder / KIND, kind)
             atomic.write_text(building, fingerprint)
         return folder
+
+    def kind(self) -> str | None:
+        """What made this folder: its kind marker, else its manifest's artefact (a folder an older
+        release made), None when lfhcp-data made nothing here."""
+        marker, manifest = self.path / KIND, self.path / MANIFEST
+        try:
+            if marker.is_file():
+                return marker.read_text().strip() or None
+            if manifest.is_file():
+                stage = json.loads(manifest.read_text()).get("stage")
+                return stage if isinstance(stage, str) else None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
+            return None
+        return None
 
     def discard_if_empty(self, keep_folder: bool = False) -> None:
         """Remove a folder that holds nothing but its building marker (a build refused before it wrote
@@ -175,7 +201,7 @@ def build_artefact(
         return done, False
     start = time.perf_counter()
     existed = folder.path.exists()
-    out = folder.begin(expected, owned_only=True)
+    out = folder.begin(expected, name, owned_only=True)
     try:
         built = build(out)
     except BaseException:

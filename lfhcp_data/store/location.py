@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import posixpath
 import stat
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,6 +24,7 @@ from typing_extensions import TypeIs
 from upath import UPath
 
 from lfhcp_data.errors import InputError
+from lfhcp_data.layout import DATASET_JSON
 
 StorePath: TypeAlias = Path | UPath
 #: Filesystems on which a single write of a whole object is atomic (readers see all of it or none).
@@ -83,6 +85,40 @@ def configure_storage(url: str, storage_options: Mapping[str, Any]) -> None:
 def is_remote(path: StorePath) -> TypeIs[UPath]:
     """Whether ``path`` is on an fsspec filesystem other than the local disk."""
     return not isinstance(path, Path)
+
+
+def resolved(path: StorePath) -> StorePath:
+    """``path`` as the place it names: on disk with links followed and ``..`` removed (``os.path.realpath``,
+    also for a path that does not exist yet), at a URL with ``.`` and ``..`` segments folded; two
+    spellings of one place compare equal."""
+    if not is_remote(path):
+        return Path(os.path.realpath(path))
+    folded = posixpath.normpath("/" + path.path.lstrip("/"))
+    return UPath(f"{path.protocol}://{folded.lstrip('/')}")
+
+
+def parents_of(path: StorePath) -> list[StorePath]:
+    """The folders that hold ``path``, innermost first, after :func:`resolved` (the root excluded)."""
+    place = resolved(path)
+    return [
+        parent
+        for parent in place.parents
+        if str(parent).rstrip("/") not in ("", ".") and not str(parent).rstrip("/").endswith(":")
+    ]
+
+
+def refuse_inside_published(path: StorePath, field: str = "folder") -> None:
+    """Refuse ``path`` (named ``field`` in the error) when it lies in a published dataset version (a
+    folder holding ``dataset.json``), itself included, however it is spelled (links, ``..``): a
+    published version is immutable, and only ``publish`` writes one."""
+    for folder in (resolved(path), *parents_of(path)):
+        if (folder / DATASET_JSON).is_file():
+            raise InputError(
+                str(path),
+                field,
+                f"lies inside the published dataset version {folder}",
+                "write outside it: a published version is never changed, only published anew",
+            )
 
 
 def make_dirs(path: StorePath) -> None:

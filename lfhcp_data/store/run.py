@@ -96,7 +96,7 @@ class RunDir:
 
     def begin(self, stage: str, fingerprint: str) -> StorePath:
         """Prepare the stage folder for building ``fingerprint`` and return it (see ArtefactFolder.begin)."""
-        return self.folder(stage).begin(fingerprint)
+        return self.folder(stage).begin(fingerprint, stage)
 
     def check_plain(self, stage: str) -> None:
         """Refuse a stage folder holding a symbolic link or a special file (InputError naming it)."""

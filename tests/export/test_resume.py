@@ -126,7 +126,7 @@ def test_refusals(split_dataset: str, tmp_path: Path):
         export_dataset(split_dataset, "lerobot", str(tmp_path / "other"))
     with pytest.raises(InputError, match="holds another export.*options"):
         export_dataset(split_dataset, "hf", str(tmp_path / "other"), options=HfOptions(row_group_mb=2))
-    with pytest.raises(InputError, match="inside the dataset being exported"):
+    with pytest.raises(InputError, match="lies inside the published dataset version"):
         export_dataset(split_dataset, "hf", f"{split_dataset}/hf")
     with pytest.raises(InputError, match="csv: export format: no export format of that name"):
         export_dataset(split_dataset, "csv", str(tmp_path / "x"))

@@ -21,7 +21,7 @@ import pytest
 from upath import UPath
 
 from lfhcp_data.errors import StageError
-from lfhcp_data.layout import BUILDING, COMPLETE, LOCK, MANIFEST, TMP_PREFIX
+from lfhcp_data.layout import BUILDING, COMPLETE, KIND, LOCK, MANIFEST, TMP_PREFIX
 from lfhcp_data.store import arrays, atomic, hashing
 from lfhcp_data.store.artefact import StageState
 from lfhcp_data.store.location import (
@@ -303,6 +303,7 @@ def test_run_dir_lifecycle_on_memory(mem):
         f"{TMP_PREFIX}h-1-half.bin",
         MANIFEST,
         COMPLETE,
+        KIND,
     }
     assert (out / COMPLETE).read_text().strip() == FP_A
 
@@ -311,7 +312,7 @@ def test_run_dir_lifecycle_on_memory(mem):
 
     run.begin("s", FP_B)  # another fingerprint: the old outputs and marker go
     assert run.state("s", FP_B) is StageState.PARTIAL
-    assert set(list_files(out)) == {BUILDING}
+    assert set(list_files(out)) == {BUILDING, KIND} and (out / KIND).read_text() == "s"
 
 
 def test_begin_on_memory_resumes_the_same_fingerprint_and_drops_temporaries(mem):
@@ -320,7 +321,7 @@ def test_begin_on_memory_resumes_the_same_fingerprint_and_drops_temporaries(mem)
     atomic.write_bytes(out / "shard-0", b"done")
     atomic.write_bytes(out / f"{TMP_PREFIX}h-9-shard-1", b"half")
     run.begin("s", FP_A)
-    assert set(list_files(out)) == {BUILDING, "shard-0"}
+    assert set(list_files(out)) == {BUILDING, KIND, "shard-0"}
 
 
 def test_list_outputs_trusts_a_known_sha256_only_when_the_size_matches(mem, monkeypatch):
