@@ -1,13 +1,21 @@
-"""Headless Chromium driven over its DevTools protocol (a websocket, through aiohttp), for the viewer's page tests."""
+"""Headless Chromium driven over its DevTools protocol (a websocket, through aiohttp), for the viewer's page tests.
+
+Chromium runs as a dozen processes (zygotes, renderers, GPU, network, crash handlers). It starts in a
+process group of its own, which ``close`` ends as a whole, and dies with the process that started
+it (``PR_SET_PDEATHSIG``), so neither a closed browser nor a killed test leaves any of them running.
+"""
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import itertools
 import json
 import os
 import shutil
+import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -26,6 +34,18 @@ FLAGS = (
     "--window-size=1500,900",
     "--remote-debugging-port=0",
 )
+#: Seconds the group gets to end after SIGTERM before the rest of it is killed.
+GRACE_S = 10
+#: Runs in a fresh interpreter between the test process and Chromium, then becomes Chromium: asks for
+#: SIGKILL when the test process ends (PR_SET_PDEATHSIG, kept across exec), unless it already has.
+#: A preexec_fn would do this inside the forked test process, which is unsafe while the viewer's
+#: threads run.
+DIE_WITH_PARENT = (
+    "import ctypes, os, signal, sys; "
+    "ctypes.CDLL(None).prctl(1, signal.SIGKILL, 0, 0, 0) == 0 or sys.exit('prctl(PR_SET_PDEATHSIG) failed'); "
+    "os.getppid() == int(sys.argv[1]) or sys.exit('the test process is gone'); "
+    "os.execv(sys.argv[2], sys.argv[2:])"
+)
 
 
 def chromium() -> str:
@@ -42,13 +62,26 @@ def chromium() -> str:
 
 
 class Browser:
-    """One Chromium process with a fresh profile, and its first page over CDP."""
+    """One Chromium (its own process group) with a fresh profile, and its first page over CDP.
+
+    Start it from a thread that outlives the browser: it dies when that thread ends.
+    """
 
     def __init__(self, binary: str, profile: Path):
         self.process = subprocess.Popen(
-            [binary, *FLAGS, f"--user-data-dir={profile}", "about:blank"],
+            [
+                sys.executable,
+                "-c",
+                DIE_WITH_PARENT,
+                str(os.getpid()),
+                binary,
+                *FLAGS,
+                f"--user-data-dir={profile}",
+                "about:blank",
+            ],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
+            start_new_session=True,
         )
         active = profile / "DevToolsActivePort"
         deadline = time.monotonic() + 30
@@ -105,10 +138,30 @@ class Browser:
         raise TimeoutError(f"never true: {expression}")
 
     def close(self) -> None:
-        """End the Chromium process this object started."""
-        self.process.terminate()
+        """End every process of the browser's group: SIGTERM, then SIGKILL for what is left after GRACE_S."""
+        group = self.process.pid  # a new session: its group id is the leader's pid
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(group, signal.SIGTERM)
+        deadline = time.monotonic() + GRACE_S
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.process.wait(GRACE_S)
+        while _group_alive(group) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(group, signal.SIGKILL)
+        self.process.wait(GRACE_S)
+
+
+def _group_alive(group: int) -> bool:
+    """Whether any process of group ``group`` is still running (zombies, about to be reaped, do not count)."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
         try:
-            self.process.wait(10)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait(10)
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        if fields[0] != "Z" and int(fields[2]) == group:
+            return True
+    return False
