@@ -7,6 +7,7 @@ stepping through neighbouring sequences decodes it once). Nothing here loads the
 
 from __future__ import annotations
 
+import re
 import threading
 from typing import Any
 
@@ -27,6 +28,8 @@ FOOTPRINT_M = (
 FIELD_OF_VIEW_DEG = (-135.0, 135.0)
 SCAN_DT_S = 0.1
 LIST_COLUMNS = ("sequence_id", "window_id", "sample_id", "kind", "n_critical", "n_random")
+COUNT_DIGITS = 12  # a sequence id, window id, offset or limit in a request: far above any dataset
+COUNT = re.compile(f"[0-9]{{1,{COUNT_DIGITS}}}")
 
 
 class ViewerData:
@@ -80,7 +83,7 @@ class ViewerData:
                 raise InputError(
                     "/api/sequences",
                     "kind",
-                    f"{query['kind']!r} is not a sequence kind",
+                    f"{shown(query['kind'])} is not a sequence kind",
                     f"use one of {', '.join(SEQUENCE_KINDS)}",
                 )
             mask &= self.samples["kind"] == query["kind"]
@@ -89,11 +92,11 @@ class ViewerData:
                 raise InputError(
                     "/api/sequences",
                     "split",
-                    f"{query['split']!r} is not a split",
+                    f"{shown(query['split'])} is not a split",
                     f"use one of {', '.join(EXPORT_SPLITS)}",
                 )
             mask &= self.split == EXPORT_SPLITS.index(query["split"])
-        offset = max(0, _integer(query, "offset", 0))
+        offset = _integer(query, "offset", 0)
         limit = min(PAGE_LIMIT, max(1, _integer(query, "limit", 50)))
         matches = np.flatnonzero(mask)
         page = matches[offset : offset + limit]
@@ -143,14 +146,32 @@ class ViewerData:
 
 
 def _integer(query: dict[str, str], key: str, default: int | None = None) -> int:
-    """An integer query parameter, or an InputError naming it."""
+    """An integer query parameter (``default`` when absent or empty), or an InputError naming it."""
     text = query.get(key)
     if text in (None, "") and default is not None:
         return default
-    try:
-        return int(str(text))
-    except ValueError:
-        raise InputError("/api/sequences", key, f"{text!r} is not an integer", f"give {key}=N") from None
+    return parse_count(str(text), "/api/sequences", key)
+
+
+def parse_count(text: str, file: str, field: str) -> int:
+    """``text`` as a count: 1 to ``COUNT_DIGITS`` ASCII digits, nothing else.
+
+    Strict because ``str.isdigit()`` also takes ``'²'`` (which ``int()`` refuses), ``int()`` takes
+    other scripts' digits, signs, spaces and underscores, and refuses more than 4,300 digits.
+    """
+    if COUNT.fullmatch(text) is None:
+        raise InputError(
+            file,
+            field,
+            f"{shown(text)} is not a whole number of 1 to {COUNT_DIGITS} digits 0-9",
+            f"give {field} as plain digits",
+        )
+    return int(text)
+
+
+def shown(text: str, limit: int = 40) -> str:
+    """``text`` quoted for a message, cut after ``limit`` characters (what a client sends can be long)."""
+    return repr(text) if len(text) <= limit else f"{text[:limit]!r}... ({len(text):,} characters)"
 
 
 def _plain(value: Any) -> Any:
