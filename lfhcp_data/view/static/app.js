@@ -8,10 +8,27 @@ const state = { info: null, seq: null, step: 0, timer: null, offset: 0, limit: 2
 const $ = (id) => document.getElementById(id);
 
 async function api(path) {
-  const response = await fetch(path);
-  const body = await response.json();
-  if (!response.ok) throw new Error(body.error || response.statusText);
+  const response = await fetch(path), text = await response.text();
+  let body;
+  try { body = JSON.parse(text); } catch { throw new Error(`${path}: ${response.status} ${response.statusText}, not JSON`); }
+  if (!response.ok) throw new Error(body.error || `${path}: ${response.status} ${response.statusText}`);
   return body;
+}
+
+// Every action runs through act(): what goes wrong (the API's error message, a lost connection) is
+// shown in #error until the next action, never left in the console alone.
+function act(action) {
+  return (...args) => {
+    $("error").hidden = true;
+    delete document.body.dataset.error;
+    return action(...args).catch(report);
+  };
+}
+
+function report(error) {
+  $("error").textContent = error.message;
+  $("error").hidden = false;
+  document.body.dataset.error = error.message;
 }
 
 async function start() {
@@ -23,9 +40,9 @@ async function start() {
     for (const v of values) select.add(new Option(v, v));
   }
   $("step").max = state.info.steps - 1;
-  $("search").addEventListener("submit", (e) => { e.preventDefault(); state.offset = 0; state.query = Object.fromEntries(new FormData(e.target)); list(); });
-  $("prev").addEventListener("click", () => { state.offset = Math.max(0, state.offset - state.limit); list(); });
-  $("next").addEventListener("click", () => { state.offset += state.limit; list(); });
+  $("search").addEventListener("submit", act(async (e) => { e.preventDefault(); state.offset = 0; state.query = Object.fromEntries(new FormData(e.target)); await list(); }));
+  $("prev").addEventListener("click", act(async () => { state.offset = Math.max(0, state.offset - state.limit); await list(); }));
+  $("next").addEventListener("click", act(async () => { state.offset += state.limit; await list(); }));
   $("step").addEventListener("input", (e) => { stop(); show(Number(e.target.value)); });
   $("play").addEventListener("click", () => (state.timer ? stop() : play()));
   const params = new URLSearchParams(location.search);
@@ -44,7 +61,7 @@ async function list() {
     const tr = document.createElement("tr");
     tr.dataset.id = r.sequence_id;
     for (const v of [r.sequence_id, r.window_id, r.sample_id, r.kind, r.split, r.n_critical, r.n_random]) tr.insertCell().textContent = v;
-    tr.addEventListener("click", () => open(r.sequence_id, 0));
+    tr.addEventListener("click", act(() => open(r.sequence_id, 0)));
     if (state.seq && state.seq.sequence_id === r.sequence_id) tr.classList.add("selected");
     return tr;
   }));
@@ -53,8 +70,16 @@ async function list() {
 
 async function open(id, step) {
   stop();
-  state.seq = await api(`/api/sequence/${id}`);
   for (const tr of document.querySelectorAll("#list tbody tr")) tr.classList.toggle("selected", Number(tr.dataset.id) === id);
+  try {
+    state.seq = await api(`/api/sequence/${id}`);
+  } catch (error) {  // what is drawn is another sequence now: say so, and grey it out
+    $("title").textContent = `sequence ${id} could not be read`;
+    $("facts").replaceChildren();
+    $("stage").classList.add("stale");
+    throw error;
+  }
+  $("stage").classList.remove("stale");
   const s = state.seq;
   $("title").textContent = `sequence ${s.sequence_id}`;
   const facts = { window: s.window_id, sample: s.sample_id, kind: s.kind, split: s.split, "critical / random": `${s.n_critical} / ${s.n_random}`,
@@ -195,4 +220,4 @@ function arrow(ctx, x0, y0, x1, y1) {
   line(ctx, [[x1 - h * Math.cos(a - 0.5), y1 - h * Math.sin(a - 0.5)], [x1, y1], [x1 - h * Math.cos(a + 0.5), y1 - h * Math.sin(a + 0.5)]]);
 }
 
-start().catch((e) => { document.body.dataset.error = e.message; $("title").textContent = `error: ${e.message}`; });
+act(start)();
