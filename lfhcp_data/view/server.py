@@ -70,7 +70,7 @@ class Viewer:
         self._thread.start()
 
     def close(self) -> None:
-        """Stop serving (requests being answered finish) and release the port."""
+        """Stop serving (cutting the connections still open) and release the port."""
         self.server.stop()
         self._thread.join()
         self.server.close_all()
@@ -177,7 +177,11 @@ class _Server(HTTPServer):
         self._waker.send(b"x")
 
     def close_all(self) -> None:
-        """After ``run`` returned: let the pool finish the requests it holds, then release every socket."""
+        """After ``run`` returned: cut the connections still open, wait for the pool, release every socket."""
+        with self._lock:
+            for conn in self.answering:
+                with contextlib.suppress(OSError):
+                    conn.shutdown(socket.SHUT_RDWR)
         self.pool.shutdown(wait=True)
         self.server_close()
         self._wake.close()
