@@ -46,3 +46,22 @@ def test_static_obstacles_and_one_time_per_track():
 def test_no_obstacles():
     tracks = make_tracks([], [])
     assert len(tracks) == 0 and tracks.positions(1.0).shape == (0, 2)
+
+
+def test_tracks_take_memory_for_their_keyframes_only_and_agree_with_each_track_alone():
+    """1,000 static tracks and one of 10,000 keyframes: 11,001 rows, not 1,001 x 10,001 padded slots,
+    and every track moves as it would alone."""
+    rng = np.random.default_rng(0)
+    long = np.column_stack([np.arange(10_000.0), rng.normal(size=(10_000, 2))])
+    frames = [np.array([[0.0, i, -i]]) for i in range(1_000)] + [long]
+    loops = [1.0] * 1_000 + [10_000.0]
+    tracks = make_tracks(frames, loops)
+    assert tracks.times.shape == (11_001,) and tracks.points.shape == (11_001, 2)  # + the closing keyframe
+    times = rng.uniform(0, 20_000, len(frames))
+    together = tracks.positions(times)
+    for k in (0, 999, 1_000):
+        alone = make_tracks([frames[k]], [loops[k]]).positions(times[k : k + 1])
+        np.testing.assert_array_equal(together[k : k + 1], alone)
+    i = int(times[-1] % 10_000)
+    frac = times[-1] % 10_000 - i
+    np.testing.assert_allclose(together[-1], long[i, 1:] + frac * (long[(i + 1) % 10_000, 1:] - long[i, 1:]))

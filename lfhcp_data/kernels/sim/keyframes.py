@@ -20,15 +20,17 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Tracks:
-    """N looping keyframe tracks as padded arrays.
+    """N looping keyframe tracks, concatenated without padding (memory follows the keyframes, not
+    N times the longest track).
 
-    times (N, M) s: the keyframe times, then the closing keyframe at ``loop`` where the track
-    returns to its start, then ``inf`` padding; points (N, M, 2) m: the keyframe positions,
-    padding repeats the last one; loop (N,) s.
+    times (F,) s and points (F, 2) m: track after track, its keyframes, then (for a moving track
+    whose last keyframe is before ``loop``) the closing keyframe at ``loop`` where it is back at its
+    start; start (N + 1,) int: track k's rows are ``start[k]`` .. ``start[k + 1] - 1``; loop (N,) s.
     """
 
     times: np.ndarray
     points: np.ndarray
+    start: np.ndarray
     loop: np.ndarray
 
     def __len__(self) -> int:
@@ -37,13 +39,18 @@ class Tracks:
     def positions(self, t: np.ndarray | float) -> np.ndarray:
         """Positions (N, 2) m at time t, a scalar or one time (N,) s per track."""
         phase = np.mod(np.broadcast_to(np.asarray(t, dtype=np.float64), self.loop.shape), self.loop)
-        rows = np.arange(len(self.loop))
-        i = (self.times <= phase[:, None]).sum(axis=1) - 1
-        j = np.minimum(i + 1, self.times.shape[1] - 1)
-        t0, t1 = self.times[rows, i], self.times[rows, j]
+        # Bisection in every track at once for its last keyframe at or before the phase: the first
+        # keyframe is at t = 0 <= phase, so the answer is in [lo, hi) throughout.
+        lo, hi = self.start[:-1], self.start[1:]
+        while (unsettled := hi - lo > 1).any():
+            mid = (lo + hi) // 2  # inside [lo, hi) for every track
+            later = self.times[mid] > phase
+            lo, hi = np.where(unsettled & ~later, mid, lo), np.where(unsettled & later, mid, hi)
+        i, j = lo, np.minimum(lo + 1, self.start[1:] - 1)
+        t0, t1 = self.times[i], self.times[j]
         with np.errstate(invalid="ignore", divide="ignore"):
-            frac = np.where(np.isfinite(t1) & (t1 > t0), (phase - t0) / (t1 - t0), 0.0)
-        p0, p1 = self.points[rows, i], self.points[rows, j]
+            frac = np.where(t1 > t0, (phase - t0) / (t1 - t0), 0.0)
+        p0, p1 = self.points[i], self.points[j]
         return p0 + frac[:, None] * (p1 - p0)
 
 
@@ -60,11 +67,6 @@ def make_tracks(keyframes: Sequence[np.ndarray], loops: Sequence[float]) -> Trac
         if len(frames) > 1 and frames[-1, 0] < loop:
             frames = np.vstack([frames, [loop, frames[0, 1], frames[0, 2]]])
         closed.append(frames)
-    width = max((len(f) for f in closed), default=1)
-    times = np.full((len(closed), width), np.inf)
-    points = np.zeros((len(closed), width, 2))
-    for k, frames in enumerate(closed):
-        times[k, : len(frames)] = frames[:, 0]
-        points[k, : len(frames)] = frames[:, 1:]
-        points[k, len(frames) :] = frames[-1, 1:]
-    return Tracks(times, points, loop_s)
+    rows = np.concatenate(closed) if closed else np.zeros((0, 3))
+    start = np.concatenate([[0], np.cumsum([len(f) for f in closed], dtype=np.int64)]).astype(np.int64)
+    return Tracks(rows[:, 0].copy(), rows[:, 1:].copy(), start, loop_s)
