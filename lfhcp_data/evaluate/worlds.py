@@ -10,12 +10,21 @@ DynaBARN's protocol (docs/method.md section 11; ``Daffan/the-barn-challenge`` ``
 has moved 0.1 m). Any file in this format can be evaluated, and every evaluation writes the worlds
 it ran beside its results, so a result can be replayed. The JSON Schema is
 ``WorldsFile.model_json_schema()``.
+
+Every size is bounded, generously (DynaBARN's 60 worlds take 0.2 MB, 20 obstacles and 14
+keyframes at most), so that no file can make an evaluation take unbounded memory or time: the file
+(MAX_WORLDS_BYTES, checked before it is read), worlds per file, obstacles and walls per world,
+keyframes per obstacle, the lengths of names, and every coordinate (MAX_COORDINATE_M). The file is
+read only when it is a regular file, never through a symbolic link, a device or a pipe.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
+import stat
 from itertools import pairwise
 from pathlib import Path
 from typing import Annotated, Literal
@@ -29,32 +38,55 @@ from lfhcp_data.kernels.sim.keyframes import Tracks, make_tracks
 
 WORLDS_FORMAT: Literal["lfhcp-worlds/1"] = "lfhcp-worlds/1"
 
-Keyframe = Annotated[tuple[float, float, float], Field(strict=False)]
+MAX_WORLDS_BYTES = (
+    16 * 2**20
+)  # 80 times DynaBARN's 60 worlds; parsing one of dense keyframes peaks near 0.5 GB
+MAX_WORLDS = 10_000
+MAX_OBSTACLES = 1_000  # per world; DynaBARN: 20
+MAX_WALLS = 1_000  # per world; DynaBARN: 3
+MAX_KEYFRAMES = 10_000  # per obstacle; DynaBARN: 14
+MAX_COORDINATE_M = 10_000.0  # m from the origin along x or y; DynaBARN's arena: 10
+MAX_YAW = 10.0  # rad either way: any wrapping of a heading, but not degrees
+MAX_LOOP_S = 1e6
+MAX_NAME = 200  # characters of a world's name or tier
+MAX_SOURCE = 1_000  # characters of a file's source
+
+Coordinate = Annotated[
+    float,
+    Field(ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M, description=f"m, within +-{MAX_COORDINATE_M:g}."),
+]
+KeyframeTime = Annotated[float, Field(ge=0, le=MAX_LOOP_S)]
+Keyframe = Annotated[tuple[KeyframeTime, Coordinate, Coordinate], Field(strict=False)]
 """[t (s), x (m), y (m)]; not strict, so a JSON array fills it."""
 
 
 class Pose(StrictModel):
     """A robot pose in the world frame."""
 
-    x: float = Field(description="x (m).")
-    y: float = Field(description="y (m).")
-    yaw: float = Field(0.0, description="Heading, counter-clockwise from +x (rad).")
+    x: Coordinate = Field(description="x (m).")
+    y: Coordinate = Field(description="y (m).")
+    yaw: float = Field(
+        0.0,
+        ge=-MAX_YAW,
+        le=MAX_YAW,
+        description=f"Heading, counter-clockwise from +x (rad, within +-{MAX_YAW:g}).",
+    )
 
 
 class Point(StrictModel):
     """A point in the world frame."""
 
-    x: float = Field(description="x (m).")
-    y: float = Field(description="y (m).")
+    x: Coordinate = Field(description="x (m).")
+    y: Coordinate = Field(description="y (m).")
 
 
 class Wall(StrictModel):
     """An axis-aligned solid box (DynaBARN's walls are 0.5 m thick boxes; base_boilerplate.world)."""
 
-    x_min: float = Field(description="Left edge (m).")
-    y_min: float = Field(description="Bottom edge (m).")
-    x_max: float = Field(description="Right edge (m).")
-    y_max: float = Field(description="Top edge (m).")
+    x_min: Coordinate = Field(description="Left edge (m).")
+    y_min: Coordinate = Field(description="Bottom edge (m).")
+    x_max: Coordinate = Field(description="Right edge (m).")
+    y_max: Coordinate = Field(description="Top edge (m).")
 
     @model_validator(mode="after")
     def _positive_size(self) -> Wall:
@@ -71,12 +103,13 @@ class Obstacle(StrictModel):
     )
     loop_s: float = Field(
         gt=0,
-        le=1e6,
+        le=MAX_LOOP_S,
         description="Loop duration (s), at least the last keyframe time; equal to it, the obstacle jumps back to its first keyframe (a looping Gazebo animation), longer, it returns there linearly.",
     )
     keyframes: list[Keyframe] = Field(
         min_length=1,
-        description="Keyframes [t (s), x (m), y (m)], the first at t = 0, times strictly increasing. One keyframe: a static obstacle.",
+        max_length=MAX_KEYFRAMES,
+        description=f"Keyframes [t (s), x (m), y (m)], the first at t = 0, times strictly increasing, x and y within +-{MAX_COORDINATE_M:g} m; at most {MAX_KEYFRAMES:,}. One keyframe: a static obstacle.",
     )
 
     @field_validator("keyframes")
@@ -101,15 +134,21 @@ class Obstacle(StrictModel):
 class World(StrictModel):
     """One world: robot start and goal, the protocol's numbers, walls and moving obstacles."""
 
-    name: str = Field(min_length=1, description="A name unique in its file (e.g. world_0).")
+    name: str = Field(
+        min_length=1, max_length=MAX_NAME, description="A name unique in its file (e.g. world_0)."
+    )
     tier: str = Field(
         "default",
         min_length=1,
+        max_length=MAX_NAME,
         description="Difficulty label results are grouped by (paper Table III: easy, medium, hard).",
     )
     start: Pose = Field(
         Pose(x=11.0, y=0.0, yaw=math.pi),
-        description="Robot start pose; DynaBARN: (11, 0) facing -x (the-barn-challenge run.py INIT_POSITION [11, 0, 3.14]).",
+        description="Robot start pose; DynaBARN: (11, 0) facing -x (the-barn-challenge run.py INIT_POSITION [11, 0, 3.14]). "
+        "The robot's footprint there must not touch a wall, nor an obstacle at every instant of its loop (that is, at "
+        "every keyframe): such a world is refused, since any planner would collide at once. An obstacle that only "
+        "passes through the start is kept clear of it by the trials' start times.",
     )
     goal: Point = Field(
         Point(x=-9.0, y=0.0),
@@ -136,8 +175,16 @@ class World(StrictModel):
         le=1e6,
         description="Optimal path length of the BARN score, T_opt = path length / 2 m/s (m); default the straight start-goal distance (20 m in DynaBARN).",
     )
-    walls: list[Wall] = Field(default_factory=list, description="Solid axis-aligned boxes.")
-    obstacles: list[Obstacle] = Field(default_factory=list, description="Moving (or static) cylinders.")
+    walls: list[Wall] = Field(
+        default_factory=list,
+        max_length=MAX_WALLS,
+        description=f"Solid axis-aligned boxes; at most {MAX_WALLS:,}.",
+    )
+    obstacles: list[Obstacle] = Field(
+        default_factory=list,
+        max_length=MAX_OBSTACLES,
+        description=f"Moving (or static) cylinders; at most {MAX_OBSTACLES:,}.",
+    )
 
     def optimal_path_m(self) -> float:
         """The path length of the BARN score's optimal time (m)."""
@@ -163,11 +210,20 @@ class World(StrictModel):
 
 
 class WorldsFile(StrictModel):
-    """A set of worlds to evaluate in (the format an evaluation reads and writes beside its results)."""
+    """A set of worlds to evaluate in (the format an evaluation reads and writes beside its results);
+    as a file, at most MAX_WORLDS_BYTES (16 MiB)."""
 
     format: Literal["lfhcp-worlds/1"] = Field(WORLDS_FORMAT, description="Format name and major version.")
-    source: str = Field("", description="Where the worlds come from (generator and seed, or a conversion).")
-    worlds: list[World] = Field(min_length=1, description="The worlds, in evaluation order.")
+    source: str = Field(
+        "",
+        max_length=MAX_SOURCE,
+        description="Where the worlds come from (generator and seed, or a conversion).",
+    )
+    worlds: list[World] = Field(
+        min_length=1,
+        max_length=MAX_WORLDS,
+        description=f"The worlds, in evaluation order; at most {MAX_WORLDS:,}.",
+    )
 
     @field_validator("worlds")
     @classmethod
@@ -199,6 +255,14 @@ def parse_worlds(text: str, file: str) -> WorldsFile:
             f"not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})",
             "write the worlds as a JSON document in the lfhcp-worlds/1 format",
         ) from None
+    except (RecursionError, ValueError) as exc:  # nesting too deep; an integer of thousands of digits
+        problem = "nested too deeply" if isinstance(exc, RecursionError) else str(exc).split(";")[0]
+        raise InputError(
+            file,
+            "file",
+            f"JSON this reader cannot take ({problem})",
+            "write the worlds as a JSON document in the lfhcp-worlds/1 format",
+        ) from None
     if not isinstance(data, dict):
         raise InputError(
             file,
@@ -207,16 +271,17 @@ def parse_worlds(text: str, file: str) -> WorldsFile:
             'write {"format": "lfhcp-worlds/1", "worlds": [...]}',
         )
     if data.get("format") != WORLDS_FORMAT:
+        found = repr(data.get("format"))
         raise InputError(
             file,
             "format",
-            f"unknown worlds format {data.get('format')!r}",
+            f"unknown worlds format {found[:80]}{'...' if len(found) > 80 else ''}",
             f'set "format": "{WORLDS_FORMAT}"',
         )
     try:
         return WorldsFile.model_validate(data)
     except ValidationError as exc:
-        error = exc.errors()[0]
+        error = exc.errors(include_url=False, include_input=False)[0]
         raise InputError(
             file,
             field_path(tuple(error["loc"])),
@@ -226,19 +291,36 @@ def parse_worlds(text: str, file: str) -> WorldsFile:
 
 
 def read_worlds(path: Path) -> WorldsFile:
-    """The worlds file at ``path`` (see :func:`parse_worlds`)."""
+    """The worlds file at ``path`` (see :func:`parse_worlds`): a regular file of at most
+    MAX_WORLDS_BYTES, opened without following a symbolic link or waiting on a pipe, its size
+    checked before anything is read."""
+    label = str(path)
+    fix = "give the path of a plain worlds JSON file (not a link, a device or a pipe)"
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError as exc:
+        problem = "is a symbolic link" if exc.errno == errno.ELOOP else f"cannot be read ({exc.strerror})"
+        raise InputError(label, "file", problem, fix) from None
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(label, "file", "is not a regular file (a folder, device, pipe or socket)", fix)
+        data = f.read(MAX_WORLDS_BYTES + 1) if info.st_size <= MAX_WORLDS_BYTES else b""
+    if info.st_size > MAX_WORLDS_BYTES or len(data) > MAX_WORLDS_BYTES:
         raise InputError(
-            str(path),
+            label,
             "file",
-            f"cannot be read ({exc.__class__.__name__}: {exc})",
-            "give the path of a readable worlds JSON file",
-        ) from None
-    return parse_worlds(text, str(path))
+            f"{max(info.st_size, len(data)):,} bytes, more than the {MAX_WORLDS_BYTES:,} a worlds file may hold",
+            "split the worlds over several files, or give the obstacles fewer keyframes",
+        )
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(label, "file", f"not UTF-8 text ({exc.reason} at byte {exc.start})", fix) from None
+    return parse_worlds(text, label)
 
 
 def worlds_json(worlds: WorldsFile) -> str:
-    """The worlds as the JSON text an evaluation writes (stable: the same worlds give the same bytes)."""
-    return json.dumps(worlds.model_dump(mode="json")) + "\n"
+    """The worlds as the JSON text an evaluation writes (stable: the same worlds give the same bytes;
+    serialised without a copy of the worlds as Python objects)."""
+    return worlds.model_dump_json() + "\n"
