@@ -1,14 +1,15 @@
 """The trained-model file and the resumable training checkpoint, both plain tensors and numbers.
 
 Both are ``torch.save`` dictionaries of tensors, numbers, strings, lists and dicts only, read back
-with ``torch.load(..., weights_only=True)`` (never a full pickle), and written atomically, so a
-kill leaves the previous file or the new one.
+with ``torch.load(..., weights_only=True)`` (never a full pickle, :func:`load_tensors`), and written
+atomically, so a kill leaves the previous file or the new one.
 """
 
 from __future__ import annotations
 
 import io
 import pickle
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -57,11 +58,35 @@ def _save(path: StorePath, payload: dict[str, Any]) -> None:
     write_bytes(path, buffer.getvalue())
 
 
-def _load(path: StorePath, kind: str, expected_format: str) -> dict[str, Any]:
+def load_tensors(data: bytes, label: str, field: str, fix: str, map_location: Any = "cpu") -> Any:
+    """What ``torch.save`` wrote into ``data`` (the bytes of file ``label``), read with
+    ``torch.load(..., weights_only=True)``; an InputError in one line for anything else.
+
+    torch's own message for a refused pickle advises loading it with ``weights_only=False``, which
+    would run whatever code the file holds: it is never shown. Its warnings (an unusual pickle
+    protocol) are not either: the refusal is the one line.
+    """
     try:
-        payload = torch.load(io.BytesIO(path.read_bytes()), map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise InputError(str(path), kind, f"unreadable ({exc})", "delete it and re-run the stage") from None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return torch.load(io.BytesIO(data), map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError:
+        problem = (
+            "not a plain state dict: it holds objects other than tensors, numbers, strings, lists and "
+            "dicts (or is no torch.save file at all), and is never unpickled"
+        )
+    except (RuntimeError, EOFError, OSError, ValueError):
+        problem = "not a torch.save file (empty, truncated or corrupted)"
+    raise InputError(label, field, problem, fix)
+
+
+def _load(path: StorePath, kind: str, expected_format: str) -> dict[str, Any]:
+    fix = "delete it and re-run the stage"
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(str(path), kind, f"unreadable ({exc.strerror or exc})", fix) from None
+    payload = load_tensors(data, str(path), kind, fix)
     if not isinstance(payload, dict) or payload.get("format") != expected_format:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
         raise InputError(
