@@ -4,21 +4,46 @@ Defaults are the paper's (section IV-C: M_l = 5 scans, M_a = 5 actions) and, whe
 the public code's (``LfD_2D/params.json``, ``LfD_2D/models.py``, ``LfD_2D/LfD_main.py`` and
 ``LfD_2D/dataloader.py`` of ``Saadmaghani/LfH-CP``; docs/method.md section 10). One step is one optimiser
 step on one batch; the public code's 30,000 "epochs" of 10 batches are 300,000 steps.
+
+Each size has its own range, and together they are bounded too (checked before anything is built):
+at most MAX_PARAMETERS parameters, and at most MAX_TRAINING_BYTES for one training step by
+:meth:`PlannerConfig.training_bytes`' estimate, so that sizes no machine trains are refused with the
+key to lower instead of failing in torch's allocator.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from itertools import pairwise
+from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationError, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from lfhcp_data.config.base import MAX_SEED, StrictModel
 
 SequenceKind = Literal["critical", "open_space"]
+MAX_PARAMETERS = 100_000_000  # 115x the paper's network: 0.4 GB of weights, 1.6 GB with gradients and Adam
+MAX_TRAINING_BYTES = 32 << 30  # one training step; the paper's sizes and batch of 512 take about 1 GB
+BEAMS = 720  # beams of a scan (dataset format v1)
+#: The keys the parameter count and the training memory depend on, one of which an error names.
+SIZE_KEYS = (
+    "embed_dim",
+    "heads",
+    "layers",
+    "feedforward",
+    "cnn_channels",
+    "cnn_kernel",
+    "history",
+    "horizon",
+)
 
 
 class PlannerConfig(StrictModel):
-    """The planner's architecture, its training data and augmentation, the optimiser and the schedule."""
+    """The planner's architecture, its training data and augmentation, the optimiser and the schedule.
+
+    Besides each key's range, the sizes together are bounded: at most 100,000,000 parameters and an
+    estimated 32 GiB for one training step (the methods parameters and training_bytes count them).
+    """
 
     # The windows (docs/method.md section 10).
     history: int = Field(
@@ -35,12 +60,12 @@ class PlannerConfig(StrictModel):
     )
 
     # The network (LfD_2D/models.py:23-93, sizes from params.json:57-70).
-    cnn_channels: tuple[int, ...] = Field(
+    cnn_channels: tuple[Annotated[int, Field(ge=1, le=1024)], ...] = Field(
         (16, 32),
         strict=False,
         min_length=1,
         max_length=8,
-        description="Output channels of the per-scan Conv1d layers, each kernel cnn_kernel, padding cnn_kernel // 2, then ReLU (channels; params.json:67, models.py:54-57; paper: a 2-layer 1D CNN).",
+        description="Output channels of the per-scan Conv1d layers, each kernel cnn_kernel, padding cnn_kernel // 2, then ReLU: 1 to 1024 each (channels; params.json:67, models.py:54-57; paper: a 2-layer 1D CNN).",
     )
     cnn_kernel: int = Field(
         5,
@@ -134,7 +159,10 @@ class PlannerConfig(StrictModel):
 
     # Optimisation (LfD_main.py:131, 169, 188).
     batch_size: int = Field(
-        512, ge=1, le=65_536, description="Items per optimiser step (items; params.json:11)."
+        512,
+        ge=1,
+        le=65_536,
+        description="Items per optimiser step; with the network's sizes, at most 32 GiB of estimated training memory (items; params.json:11).",
     )
     learning_rate: float = Field(
         3e-4,
@@ -228,4 +256,74 @@ class PlannerConfig(StrictModel):
             raise ValueError(f"kind_weights has {len(self.kind_weights)} weights for {len(self.kinds)} kinds")
         if any(w <= 0 for w in (*self.kind_weights, *self.dataset_weights)):
             raise ValueError("kind_weights and dataset_weights must be positive")
+        if self.parameters() > MAX_PARAMETERS:
+            self._too_large(
+                "parameters",
+                f"the network of {self._sizes()} has {self.parameters():,} parameters, more than the "
+                f"{MAX_PARAMETERS:,} a planner may have",
+                SIZE_KEYS,
+            )
+        if self.training_bytes() > MAX_TRAINING_BYTES:
+            self._too_large(
+                "training_bytes",
+                f"a training step of batch_size {self.batch_size} with the network of {self._sizes()} takes about "
+                f"{self.training_bytes() / 2**30:,.1f} GiB, more than the {MAX_TRAINING_BYTES / 2**30:.0f} GiB "
+                "a planner may take",
+                (*SIZE_KEYS, "batch_size"),
+            )
         return self
+
+    def _sizes(self) -> str:
+        """The size keys and their values, for an error: 'embed_dim 256, heads 2, ...'."""
+        values = {key: getattr(self, key) for key in SIZE_KEYS}
+        return ", ".join(f"{k} {list(v) if isinstance(v, tuple) else v}" for k, v in values.items())
+
+    def _too_large(self, measure: str, problem: str, keys: tuple[str, ...]) -> None:
+        """Raise a validation error at the key of ``keys`` whose default lowers ``measure`` the most
+        (the one to change), so the error names the --set or file line that set it."""
+        fields = type(self).model_fields
+        key = min(keys, key=lambda k: getattr(self.model_copy(update={k: fields[k].default}), measure)())
+        raise ValidationError.from_exception_data(
+            type(self).__name__,
+            [
+                InitErrorDetails(
+                    type=PydanticCustomError("planner_too_large", "{problem}", {"problem": problem}),
+                    loc=(key,),
+                    input=getattr(self, key),
+                )
+            ],
+        )
+
+    def parameters(self) -> int:
+        """Trainable parameters of the network these sizes build (``lfhcp_data.planner.model``), counted
+        without building it: the CNN, the scan and action embeddings, the encoder layers, the goal MLP
+        and the head."""
+        d, ff, outputs = self.embed_dim, self.feedforward, 2 * self.horizon
+        goal, hidden, last = d // 4, ff // 2, d // 2
+        channels = (1, *self.cnn_channels)
+        cnn = sum((a * self.cnn_kernel + 1) * b for a, b in pairwise(channels))
+        embeddings = (channels[-1] + 1) * d + 2 * d + 3 * d  # lidar_proj, lidar_norm, cmd_projection
+        layer = 4 * d * d + 2 * d * ff + 9 * d + ff  # attention in and out, feed-forward, two norms
+        head = (d + goal + 1) * hidden + (hidden + 1) * last + (last + 1) * outputs
+        return cnn + embeddings + self.layers * layer + goal * goal + 4 * goal + head
+
+    def training_bytes(self) -> int:
+        """Estimated bytes of one training step: weights, gradients and Adam's two moments (4 floats a
+        parameter), and for each of the batch_size x history transformer positions the activations
+        autograd keeps (counted twice: backward holds their gradients too), the scan's copies and the
+        CNN's gradient-free pass over every beam (unchunked on a GPU).
+
+        Per position, in floats: the max-pooled features' receptive fields (2 Cn (R0 + sum C_i R_i),
+        R_i the beams layer i's output spans), 12 embed_dim + 3 feedforward + 3 heads history per
+        encoder layer, 5 embed_dim + 2 feedforward for the embeddings and head: within 6 % of the bytes torch's saved-tensor hooks count for the paper's and larger sizes.
+        """
+        d, ff, n = self.embed_dim, self.feedforward, len(self.cnn_channels)
+        pad = self.cnn_kernel // 2
+        spans = [1 + 2 * pad * (n - i) for i in range(n)]  # beams around the maximum, before layer i + 1
+        receptive = (
+            2 * self.cnn_channels[-1] * (spans[0] + sum(c * r for c, r in zip(self.cnn_channels, spans[1:])))
+        )
+        layer = 12 * d + 3 * ff + 3 * self.heads * self.history
+        kept = receptive + self.layers * layer + 5 * d + 2 * ff
+        per_position = 2 * kept + BEAMS * (4 + 3 * max(self.cnn_channels))
+        return 4 * (4 * self.parameters() + self.batch_size * self.history * per_position)

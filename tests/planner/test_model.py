@@ -136,3 +136,59 @@ def test_even_kernels_and_indivisible_heads_are_refused():
         PlannerConfig(embed_dim=30, heads=4)
     with pytest.raises(ValueError, match="47 scans"):
         PlannerConfig(history=40, horizon=10)
+
+
+@pytest.mark.parametrize(
+    "sizes",
+    [
+        {},
+        dict(embed_dim=32, feedforward=64, cnn_channels=(8, 16)),
+        dict(
+            cnn_channels=(3, 5, 7),
+            cnn_kernel=9,
+            embed_dim=60,
+            heads=3,
+            feedforward=30,
+            layers=3,
+            history=7,
+            horizon=3,
+        ),
+        dict(embed_dim=6, heads=2, feedforward=3, layers=1, cnn_channels=(1,)),
+    ],
+)
+def test_the_configured_parameter_count_is_the_built_networks(sizes):
+    config = PlannerConfig(**sizes)
+    assert config.parameters() == parameter_count(MotionPlannerTransformer(config))
+
+
+def test_the_training_memory_estimate_bounds_what_autograd_keeps():
+    """training_bytes is above what autograd keeps in a forward pass (torch's saved-tensor hooks, weights
+    included) plus gradients and Adam's moments, and within 8 times it (it also counts backward's gradients
+    and the CNN's pass over every beam)."""
+    config = PlannerConfig(batch_size=16, cnn_channels=(8, 16, 32), layers=3, history=6, horizon=4)
+    model = MotionPlannerTransformer(config)
+    storages: dict[int, int] = {}
+
+    def keep(tensor: torch.Tensor) -> torch.Tensor:
+        storage = tensor.untyped_storage()
+        storages[storage.data_ptr()] = storage.nbytes()
+        return tensor
+
+    b, length = config.batch_size, config.history
+    with torch.autograd.graph.saved_tensors_hooks(keep, lambda tensor: tensor):
+        model(torch.rand(b, length, 720) * 5, torch.randn(b, length, 2), torch.randn(b, 2))
+    saved = sum(storages.values()) + 3 * 4 * config.parameters()
+    assert saved < config.training_bytes() < 8 * saved
+
+
+def test_sizes_no_machine_trains_are_refused_at_the_key_to_lower():
+    with pytest.raises(ValueError, match="parameters") as caught:
+        PlannerConfig(embed_dim=4096)
+    assert caught.value.errors()[0]["loc"] == ("embed_dim",)
+    with pytest.raises(ValueError, match="GiB") as caught:
+        PlannerConfig(batch_size=65_536)
+    assert caught.value.errors()[0]["loc"] == ("batch_size",)
+    for channels in ((-1,), (0, 16), (1_000_000_000,)):
+        with pytest.raises(ValueError, match="cnn_channels"):
+            PlannerConfig(cnn_channels=channels)
+    assert PlannerConfig(layers=64).parameters() < 100_000_000  # each key's maximum alone still fits
