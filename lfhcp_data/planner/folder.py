@@ -9,28 +9,33 @@
     manifest.parquet       path, bytes, sha256 of every other file (as for datasets)
     checkpoint.pt          while training only: the resumable state, removed once the manifest is written
 
-Every file is written atomically. ``load_planner`` refuses a folder without ``config.json`` or of
-another major format.
+Every file is written atomically. ``load_planner`` reads a folder without trusting it: plain files
+only, bounded in size, checked against the manifest, the weights never fully unpickled.
 """
 
 from __future__ import annotations
 
+import errno
+import hashlib
 import io
 import json
-import pickle
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
+import pyarrow.parquet as pq
 import torch
 from pydantic import ValidationError
 
 from lfhcp_data.config.planner import PlannerConfig
-from lfhcp_data.dataset.files import folder_rows, manifest_table
+from lfhcp_data.dataset.files import FileRow, folder_rows, manifest_table, parse_manifest
 from lfhcp_data.dataset.reader import Dataset
 from lfhcp_data.errors import InputError
 from lfhcp_data.layout import MANIFEST_FILE
+from lfhcp_data.models.checkpoint import load_tensors
 from lfhcp_data.planner.model import MotionPlannerTransformer, parameter_count
 from lfhcp_data.store.atomic import remove, write_bytes, write_text
 from lfhcp_data.store.tables import described_field, write_parquet
@@ -46,6 +51,9 @@ METRICS_FILE = "metrics.json"
 CARD_FILE = "README.md"
 CHECKPOINT_FILE = "checkpoint.pt"
 LOSS_UNIT = "(m/s)^2 + (rad/s)^2"
+MAX_CONFIG_BYTES = 1 << 20  # config.json: a few kB
+MAX_MANIFEST_BYTES = 1 << 20  # manifest.parquet: one short row per file of the folder
+WEIGHTS_OVERHEAD = 4 << 20  # torch.save's archive: a record and its alignment per tensor, the pickle
 
 LOG_SCHEMA = pa.schema(
     [
@@ -159,20 +167,91 @@ def write_manifest(folder: Path) -> None:
     remove(folder / CHECKPOINT_FILE)
 
 
-def _config_document(folder: Path) -> dict[str, Any]:
-    path = folder / CONFIG_FILE
-    if not path.is_file():
-        problem = "no such folder" if not folder.is_dir() else "missing: not a planner folder"
-        raise InputError(str(path), "file", problem, "give the --out folder of lfhcp-data train-planner")
+def read_plain(path: Path, limit: int, fix: str) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them, opened without following a link
+    and without blocking on a pipe; an InputError naming it for a link, a special file, or more bytes."""
+    label = str(path)
     try:
-        document = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(str(path), "json", f"not valid JSON ({exc})", "train the planner again") from None
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except FileNotFoundError:
+        raise InputError(label, "file", "missing", fix) from None
+    except OSError as exc:
+        problem = (
+            "is a symbolic link; a planner folder holds plain files only"
+            if exc.errno == errno.ELOOP
+            else f"cannot be read ({exc.strerror})"
+        )
+        raise InputError(label, "file", problem, fix) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(
+                label, "file", "is a special file (device, pipe or socket), not a plain file", fix
+            )
+        if info.st_size > limit:
+            raise InputError(
+                label, "file", f"{info.st_size:,} bytes, more than the {limit:,} it may hold", fix
+            )
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            data = f.read(limit + 1)
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise InputError(label, "file", f"more than the {limit:,} bytes it may hold", fix)
+    return data
+
+
+def weights_limit(config: PlannerConfig) -> int:
+    """The most bytes ``model.pt`` of ``config`` takes: float32 parameters and positional encoding, and
+    torch.save's archive around them."""
+    encoding = (config.history + config.horizon + 5) * config.embed_dim
+    return 4 * (config.parameters() + encoding) + WEIGHTS_OVERHEAD
+
+
+def _manifest(folder: Path) -> dict[str, FileRow]:
+    """The rows of the folder's ``manifest.parquet`` by path."""
+    path = folder / MANIFEST_FILE
+    data = read_plain(path, MAX_MANIFEST_BYTES, "train the planner again (train-planner writes it last)")
+    try:
+        rows = parse_manifest(pq.read_table(pa.BufferReader(data)), str(path))
+    except InputError as exc:
+        raise InputError(exc.file, exc.field, exc.problem, "train the planner again") from None
+    except (pa.ArrowInvalid, OSError) as exc:
+        raise InputError(
+            str(path), "file", f"unreadable Parquet ({exc})", "train the planner again"
+        ) from None
+    return {row.path: row for row in rows}
+
+
+def _listed_bytes(folder: Path, rel: str, rows: dict[str, FileRow], limit: int) -> bytes:
+    """The bytes of file ``rel`` of the folder, refused unless they are the size and sha256 its manifest lists."""
+    path = folder / rel
+    fix = "train the planner again, or restore the folder's file"
+    row = rows.get(rel)
+    if row is None:
+        raise InputError(str(path), "manifest", f"not listed in {MANIFEST_FILE}", fix)
+    data = read_plain(path, limit, fix)
+    if len(data) != row.bytes:
+        differs = f"{len(data):,} bytes, the folder's {MANIFEST_FILE} lists {row.bytes:,}"
+    elif hashlib.sha256(data).hexdigest() != row.sha256:
+        differs = f"its sha256 differs from the one the folder's {MANIFEST_FILE} lists"
+    else:
+        return data
+    raise InputError(
+        str(path), "manifest", f"{differs}: the file was replaced or changed after training", fix
+    )
+
+
+def _config_document(data: bytes, label: str) -> dict[str, Any]:
+    try:
+        document = json.loads(data)
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(label, "json", f"not valid JSON ({exc})", "train the planner again") from None
     found = document.get("format") if isinstance(document, dict) else None
     name, _, major = str(found).partition("/")
     if name != FORMAT_NAME or not major.isdigit():
         raise InputError(
-            str(path),
+            label,
             "format",
             f"{found!r} is not a planner format",
             f"give a folder written by lfhcp-data train-planner ({FORMAT_VERSION})",
@@ -180,7 +259,7 @@ def _config_document(folder: Path) -> dict[str, Any]:
     if int(major) != FORMAT_MAJOR:
         newer = int(major) > FORMAT_MAJOR
         raise InputError(
-            str(path),
+            label,
             "format",
             f"{found} is {'newer' if newer else 'older'} than this package reads ({FORMAT_VERSION})",
             "upgrade lfhcp-data" if newer else "train the planner again with this version",
@@ -189,27 +268,46 @@ def _config_document(folder: Path) -> dict[str, Any]:
 
 
 def load_planner(folder: str | Path, device: torch.device | str = "cpu") -> LoadedPlanner:
-    """The planner in ``folder`` on ``device``, in eval mode; refuses a folder of unknown format."""
+    """The planner in ``folder`` on ``device``, in eval mode.
+
+    Trusts nothing in the folder: ``config.json`` and ``model.pt`` must be plain files (no link, no
+    device or pipe), of bounded size, with the size and sha256 the folder's ``manifest.parquet``
+    lists (so weights put in place of the trained ones are refused, not run); the configuration is
+    validated (its sizes bounded) before the network is built, and the weights are read as a plain
+    state dict, never a full pickle. Refuses a folder of unknown format.
+    """
     folder = Path(folder)
-    document = _config_document(folder)
     label = str(folder / CONFIG_FILE)
+    if not os.path.lexists(label):
+        problem = "no such folder" if not folder.is_dir() else "missing: not a planner folder"
+        raise InputError(label, "file", problem, "give the --out folder of lfhcp-data train-planner")
+    rows = _manifest(folder)
+    document = _config_document(_listed_bytes(folder, CONFIG_FILE, rows, MAX_CONFIG_BYTES), label)
     try:
         config = PlannerConfig.model_validate(document.get("planner"))
-        datasets = tuple(DatasetRef(**ref) for ref in document.get("datasets", []))
-    except (ValidationError, TypeError) as exc:
-        raise InputError(label, "planner", str(exc).splitlines()[0], "train the planner again") from None
-    weights = folder / WEIGHTS_FILE
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        key = ".".join(["planner", *(str(part) for part in error["loc"])])
+        raise InputError(label, key, error["msg"], "train the planner again") from None
     try:
-        state = torch.load(io.BytesIO(weights.read_bytes()), map_location="cpu", weights_only=True)
-        model = MotionPlannerTransformer(config)
+        datasets = tuple(DatasetRef(**ref) for ref in document.get("datasets", []))
+    except TypeError as exc:
+        raise InputError(label, "datasets", str(exc), "train the planner again") from None
+    weights = folder / WEIGHTS_FILE
+    state = load_tensors(
+        _listed_bytes(folder, WEIGHTS_FILE, rows, weights_limit(config)),
+        str(weights),
+        "weights",
+        "train the planner again",
+    )
+    model = MotionPlannerTransformer(config)
+    try:
         model.load_state_dict(state)
-    except FileNotFoundError:
-        raise InputError(str(weights), "file", "missing", "train the planner again") from None
-    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError, AttributeError) as exc:
+    except (RuntimeError, TypeError, AttributeError) as exc:
         raise InputError(
             str(weights),
             "weights",
-            f"unreadable or not this configuration's ({str(exc).splitlines()[0]})",
+            f"not this configuration's ({str(exc).splitlines()[0]})",
             "train the planner again",
         ) from None
     return LoadedPlanner(model.to(device).eval(), config, datasets, folder)

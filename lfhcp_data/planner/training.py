@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import io
-import pickle
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -31,9 +31,11 @@ import torch
 
 from lfhcp_data.config.planner import PlannerConfig
 from lfhcp_data.errors import InputError
+from lfhcp_data.models.checkpoint import load_tensors
 from lfhcp_data.models.determinism import deterministic_algorithms
 from lfhcp_data.planner.batches import PlannerBatch, augmented, clipped
 from lfhcp_data.planner.evaluation import planner_loss
+from lfhcp_data.planner.folder import read_plain, weights_limit
 from lfhcp_data.planner.mixing import start_cursors, training_loader
 from lfhcp_data.planner.model import MotionPlannerTransformer
 from lfhcp_data.planner.sources import SplitSources, batch_counts, derived_seed
@@ -134,21 +136,28 @@ class _Run:
     log: dict[str, list[float]] = field(default_factory=lambda: {c: [] for c in LOG_COLUMNS})
 
 
-def _load_checkpoint(path: Path, identity: str, device: torch.device) -> dict[str, Any] | None:
-    """The checkpoint at ``path`` for ``identity``, None when there is none; refuses another identity."""
-    if not path.is_file():
+def checkpoint_limit(config: PlannerConfig) -> int:
+    """The most bytes ``checkpoint.pt`` of ``config`` takes: the weights and Adam's two moments, and the
+    log's rows (eight numbers each) up to the last step."""
+    rows = config.steps // config.log_every + 1
+    return 3 * weights_limit(config) + 128 * rows
+
+
+def _load_checkpoint(
+    path: Path, identity: str, device: torch.device, config: PlannerConfig
+) -> dict[str, Any] | None:
+    """The checkpoint at ``path`` for ``identity``, None when there is none; refuses another identity,
+    and a link, a special file or more bytes than ``config``'s checkpoint takes (read before parsing)."""
+    if not os.path.lexists(path):
         return None
-    try:
-        payload = torch.load(io.BytesIO(path.read_bytes()), map_location=device, weights_only=True)
-    except (OSError, RuntimeError, EOFError, pickle.UnpicklingError) as exc:
-        raise InputError(
-            str(path), "checkpoint", f"unreadable ({exc})", "delete it to train from the start"
-        ) from None
+    fix = "delete it to train from the start"
+    data = read_plain(path, checkpoint_limit(config), fix)
+    payload = load_tensors(data, str(path), "checkpoint", fix, map_location=device)
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise InputError(
             str(path), "format", f"expected {CHECKPOINT_FORMAT}", "delete it to train from the start"
         )
-    if payload["identity"] != identity:
+    if payload.get("identity") != identity:
         raise InputError(
             str(path),
             "identity",
@@ -181,7 +190,7 @@ def train(
         optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
         augment = torch.Generator(device=device).manual_seed(derived_seed(config.seed, AUGMENT_PURPOSE))
         run = _Run(0, start_cursors(len(sources.datasets)))
-        saved = _load_checkpoint(checkpoint, identity, device)
+        saved = _load_checkpoint(checkpoint, identity, device, config)
         if saved is not None:
             model.load_state_dict(saved["model"])
             optimizer.load_state_dict(saved["optimizer"])

@@ -14,7 +14,15 @@ import torch
 from lfhcp_data.errors import InputError
 from lfhcp_data.layout import MANIFEST_FILE
 from lfhcp_data.planner import MotionPlannerTransformer, load_planner
-from lfhcp_data.planner.folder import CARD_FILE, CONFIG_FILE, LOG_FILE, LOG_SCHEMA, METRICS_FILE, WEIGHTS_FILE
+from lfhcp_data.planner.folder import (
+    CARD_FILE,
+    CONFIG_FILE,
+    LOG_FILE,
+    LOG_SCHEMA,
+    METRICS_FILE,
+    WEIGHTS_FILE,
+    write_manifest,
+)
 
 FILES = {CARD_FILE, CONFIG_FILE, LOG_FILE, METRICS_FILE, WEIGHTS_FILE}
 
@@ -59,6 +67,12 @@ def copy_of(trained, tmp_path: Path) -> Path:
     return Path(shutil.copytree(trained[0], tmp_path / "copy"))
 
 
+def write_config(folder: Path, text: str) -> None:
+    """Replace config.json and rehash the manifest over it, so that the checks after the manifest's run."""
+    (folder / CONFIG_FILE).write_text(text)
+    write_manifest(folder)
+
+
 def test_a_folder_without_config_is_refused(tmp_path: Path):
     with pytest.raises(InputError, match="no such folder"):
         load_planner(tmp_path / "absent")
@@ -79,7 +93,7 @@ def test_an_unknown_format_is_refused(trained, tmp_path: Path, fmt, message: str
     folder = copy_of(trained, tmp_path)
     config = json.loads((folder / CONFIG_FILE).read_text())
     config["format"] = fmt
-    (folder / CONFIG_FILE).write_text(json.dumps(config))
+    write_config(folder, json.dumps(config))
     with pytest.raises(InputError, match=message):
         load_planner(folder)
 
@@ -88,20 +102,37 @@ def test_bad_weights_and_configurations_are_refused(trained, tmp_path: Path):
     folder = copy_of(trained, tmp_path)
     config = json.loads((folder / CONFIG_FILE).read_text())
     config["planner"]["embed_dim"] = 64
-    (folder / CONFIG_FILE).write_text(json.dumps(config))
-    with pytest.raises(InputError, match="model.pt: weights"):
+    write_config(folder, json.dumps(config))
+    with pytest.raises(InputError, match="model.pt: weights: not this configuration's"):
         load_planner(folder)
     config["planner"]["unknown_key"] = 1
-    (folder / CONFIG_FILE).write_text(json.dumps(config))
-    with pytest.raises(InputError, match="config.json: planner"):
+    write_config(folder, json.dumps(config))
+    with pytest.raises(InputError, match="config.json: planner.unknown_key"):
         load_planner(folder)
-    (folder / CONFIG_FILE).write_text("{")
+    write_config(folder, "{")
     with pytest.raises(InputError, match="not valid JSON"):
         load_planner(folder)
     shutil.copy(trained[0] / CONFIG_FILE, folder / CONFIG_FILE)
     (folder / WEIGHTS_FILE).write_bytes(b"not a torch file")
-    with pytest.raises(InputError, match="model.pt: weights"):
+    write_manifest(folder)
+    with pytest.raises(InputError, match="model.pt: weights: not a plain state dict"):
         load_planner(folder)
     (folder / WEIGHTS_FILE).unlink()
     with pytest.raises(InputError, match="model.pt: file: missing"):
+        load_planner(folder)
+
+
+def test_weights_and_configuration_are_checked_against_the_manifest(trained, tmp_path: Path):
+    folder = copy_of(trained, tmp_path)
+    (folder / WEIGHTS_FILE).write_bytes((folder / WEIGHTS_FILE).read_bytes() + b"\0")
+    with pytest.raises(InputError, match="model.pt: manifest: .* bytes, the folder's manifest.parquet lists"):
+        load_planner(folder)
+    shutil.copy(trained[0] / WEIGHTS_FILE, folder / WEIGHTS_FILE)
+    config = json.loads((folder / CONFIG_FILE).read_text())
+    config["planner"]["dropout"] = 0.2
+    (folder / CONFIG_FILE).write_text(json.dumps(config, indent=2) + "\n")  # the same size, other bytes
+    with pytest.raises(InputError, match="config.json: manifest: its sha256 differs"):
+        load_planner(folder)
+    (folder / "manifest.parquet").unlink()
+    with pytest.raises(InputError, match="manifest.parquet: file: missing"):
         load_planner(folder)
