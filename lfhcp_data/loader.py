@@ -19,28 +19,86 @@ items shuffled within groups of ``mix_chunks`` chunks); ``ChunkBatchSampler`` cu
 each DataLoader worker decodes only its own chunks; ``batch`` gathers a whole batch with numpy into
 one buffer. ``dataloader()`` puts these together. Stores are opened lazily in the process that
 reads, so the dataset pickles into ``DataLoader(num_workers > 0)`` workers.
+
+Errors: a bad chunk is an InputError naming the array and the file, in the main process and in a
+worker alike. torch re-raises a worker's exception as a RuntimeError quoting the worker's traceback,
+so ``dataloader()`` is a :class:`ForwardingLoader`, whose workers hand an LfhcpError back whole.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 from collections import OrderedDict
-from collections.abc import Iterator, Sequence
-from typing import Any
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, TypeVar, cast
 
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset, Sampler
+from torch.utils.data import DataLoader, Dataset, Sampler, get_worker_info
 
 from lfhcp_data.dataset.format import BEAMS, MM_PER_M, SEQUENCE_KINDS, STEPS
 from lfhcp_data.dataset.info import SPLITS, SplitDefaults
 from lfhcp_data.dataset.reader import CheckedArrays, as_dataset
 from lfhcp_data.dataset.reader import Dataset as OpenedDataset
 from lfhcp_data.dataset.splits import split_windows, windows_of
-from lfhcp_data.errors import InputError
+from lfhcp_data.errors import InputError, LfhcpError
 from lfhcp_data.layout import SAMPLES_FILE
 
 READ_ARRAYS = ("scans", "cmd", "goal")
+FORWARDING = "_forwards_errors"  # set on a ForwardingLoader worker's copy of the dataset
+GetItem = TypeVar("GetItem", bound=Callable[..., Any])
+
+
+class WorkerFailure:
+    """An LfhcpError a ForwardingLoader's worker raised, sent to the main process as that batch."""
+
+    def __init__(self, error: LfhcpError):
+        self.error = error
+
+
+def forwards_errors(getitem: GetItem) -> GetItem:
+    """Decorate a Dataset's ``__getitem__`` so that in a ForwardingLoader's worker an LfhcpError it raises
+    becomes the batch (a WorkerFailure, which the loader raises as itself); anywhere else it is raised."""
+
+    @functools.wraps(getitem)
+    def wrapper(self: Any, index: Any) -> Any:
+        if not getattr(self, FORWARDING, False):
+            return getitem(self, index)
+        try:
+            return getitem(self, index)
+        except LfhcpError as exc:
+            return WorkerFailure(exc)
+
+    return cast(GetItem, wrapper)
+
+
+def _forward_in_worker(init: Callable[[int], None] | None, worker_id: int) -> None:
+    """A ForwardingLoader's ``worker_init_fn``: mark this worker's dataset, then run the caller's own."""
+    info = get_worker_info()
+    if info is not None:
+        setattr(info.dataset, FORWARDING, True)
+    if init is not None:
+        init(worker_id)
+
+
+class ForwardingLoader(DataLoader):
+    """A DataLoader whose workers hand an LfhcpError (a missing or corrupt chunk) back whole: iterating
+    raises it as itself, the one line a user sees, never torch's RuntimeError quoting the worker's
+    traceback. The dataset's ``__getitem__`` is decorated with :func:`forwards_errors`."""
+
+    def __init__(
+        self, dataset: Dataset, *, worker_init_fn: Callable[[int], None] | None = None, **kwargs: Any
+    ):
+        """``kwargs`` go to DataLoader; ``worker_init_fn`` still runs in every worker."""
+        init = functools.partial(_forward_in_worker, worker_init_fn)
+        super().__init__(dataset, worker_init_fn=init, **kwargs)
+
+    def __iter__(self) -> Iterator[Any]:  # type: ignore[override]
+        for batch in super().__iter__():
+            if isinstance(batch, WorkerFailure):
+                raise batch.error
+            yield batch
 
 
 class LfHCPDataset(Dataset):
@@ -151,6 +209,7 @@ class LfHCPDataset(Dataset):
         """(len(self),) chunk index of every item (chunk = sequence // rows_per_chunk), non-decreasing."""
         return np.repeat(self.sequences // self.rows_per_chunk, len(self.steps))
 
+    @forwards_errors
     def __getitem__(self, index: int | Sequence[int] | np.ndarray) -> dict[str, torch.Tensor]:
         """One item, or with a sequence of indices a whole batch (each value gains a leading batch axis)."""
         if torch.is_tensor(index):
@@ -238,8 +297,9 @@ class LfHCPDataset(Dataset):
         seed: int = 0,
         drop_last: bool = False,
         **kwargs: Any,
-    ) -> DataLoader:
-        """A DataLoader of batches (dicts as in ``batch``) in ChunkShuffleSampler order.
+    ) -> ForwardingLoader:
+        """A DataLoader of batches (dicts as in ``batch``) in ChunkShuffleSampler order; an error a worker
+        meets is raised as itself (a ForwardingLoader).
 
         Batches come from a ChunkBatchSampler dealt to the ``num_workers`` workers so each decodes
         only its own chunks, and each worker gathers a batch with one ``batch`` call (the DataLoader
@@ -249,7 +309,7 @@ class LfHCPDataset(Dataset):
         batches = ChunkBatchSampler(
             self.sampler(shuffle, seed), batch_size, workers=max(1, num_workers), drop_last=drop_last
         )
-        return DataLoader(self, batch_size=None, sampler=batches, num_workers=num_workers, **kwargs)
+        return ForwardingLoader(self, batch_size=None, sampler=batches, num_workers=num_workers, **kwargs)
 
 
 class ChunkShuffleSampler(Sampler[int]):

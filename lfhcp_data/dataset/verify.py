@@ -22,7 +22,7 @@ file present with its size and sha256, nothing unlisted.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,6 +54,8 @@ from lfhcp_data.progress import progress_bar
 from lfhcp_data.store.hashing import HASH_THREADS, files_digest, sha256_stream
 from lfhcp_data.store.location import configure_storage
 
+ARRAY_NAMES = frozenset(spec.name for spec in ARRAYS)
+MISSING_SHARD = "missing shard: the array's shape includes it (readers refuse it, never read fill values)"
 PROGRESS_MIN_BYTES = 64 << 20  # show a progress bar when hashing at least this much
 MAX_MANIFEST_BYTES = 256 << 20  # manifest.parquet: one short row per file (a million files fit)
 
@@ -254,35 +256,43 @@ def _check_arrays(
             for key in folder.files
             if key.startswith(f"{DATASET_ZARR}/") and key.count("/") >= 2
         }
-        - {s.name for s in ARRAYS}
+        - ARRAY_NAMES
     ):
         report.add(f"{DATASET_ZARR}/{name}", "array not in format v1")
     reported = {p.file for p in report.problems}
-    for key in expected_shard_files(group, layout):
-        rel = f"{DATASET_ZARR}/{key}"
-        if rel not in folder.files:
-            if rel not in reported:
-                report.add(
-                    rel,
-                    "missing shard: the array's shape includes it (readers refuse it, never read fill values)",
-                )
-            continue
-        shard = shard_of(key)
-        if shard is None:
-            continue
-        try:
-            gaps = empty_chunks(folder.read_tail(rel, index_bytes(layout)), layout, shard)
-        except InputError as exc:
-            report.add(rel, exc.problem)
-            continue
-        for chunk in gaps:
-            report.add(rel, missing_chunk_error(rel, layout, shard, int(chunk)).problem)
+    for problem in shard_problems(folder, group, layout, range(layout.n_shards)):
+        if not (problem.problem == MISSING_SHARD and problem.file in reported):  # listed missing already
+            report.problems.append(problem)
     return group
 
 
-def expected_shard_files(group: Any, layout: Layout) -> list[str]:
-    """Every shard file (key relative to the group) of every array of format v1 for ``layout``."""
-    return [key for keys in shard_keys(group, list(range(layout.n_shards))) for key in keys.values()]
+def shard_problems(
+    folder: DatasetFolder,
+    group: Any,
+    layout: Layout,
+    shards: Iterable[int],
+    names: Collection[str] = ARRAY_NAMES,
+) -> list[Problem]:
+    """What the shard indexes say of shards ``shards`` of the arrays ``names``: each shard file missing,
+    and each chunk inside the array's shape that its shard's index marks as never written (both would
+    read as fill values). Reads each shard's index only (what ``verify --quick`` checks of the data)."""
+    problems = []
+    for keys in shard_keys(group, list(shards)):
+        for name, key in keys.items():
+            rel = f"{DATASET_ZARR}/{key}"
+            shard = shard_of(key)
+            if name not in names or shard is None:
+                continue
+            if rel not in folder.files:
+                problems.append(Problem(rel, MISSING_SHARD))
+                continue
+            try:
+                gaps = empty_chunks(folder.read_tail(rel, index_bytes(layout)), layout, shard)
+            except InputError as exc:
+                problems.append(Problem(rel, exc.problem))
+                continue
+            problems += [Problem(rel, missing_chunk_error(rel, layout, shard, int(c)).problem) for c in gaps]
+    return problems
 
 
 def _check_slots(report: VerifyReport, read_kind: Callable[[], np.ndarray], samples: Any) -> None:

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset, Sampler
+from torch.utils.data import Dataset, Sampler
 
-from lfhcp_data.loader import LfHCPDataset
+from lfhcp_data.loader import ForwardingLoader, LfHCPDataset, forwards_errors
 from lfhcp_data.planner.sources import SplitSources, derived_seed
 
 STREAM_PURPOSE = 100  # derived_seed(seed, STREAM_PURPOSE, i) orders source i
@@ -115,6 +115,7 @@ class MixedDataset(Dataset):
     def __len__(self) -> int:
         return sum(len(d) for d in self.datasets)
 
+    @forwards_errors
     def __getitem__(self, plan: BatchPlan) -> dict[str, torch.Tensor]:
         parts = [d.batch(idx) for d, idx in zip(self.datasets, plan.parts) if len(idx)]
         batch = parts[0] if len(parts) == 1 else {k: torch.cat([p[k] for p in parts]) for k in parts[0]}
@@ -135,16 +136,17 @@ def training_loader(
     first: int,
     last: int,
     workers: int,
-) -> DataLoader:
+) -> ForwardingLoader:
     """A DataLoader of batches ``first .. last - 1`` (dicts as MixedDataset gives), resuming at ``cursors``;
-    the sources' datasets should cache ``window + CACHE_MARGIN`` chunks."""
+    the sources' datasets should cache ``window + CACHE_MARGIN`` chunks. A worker's LfhcpError is raised
+    as itself."""
     streams = [
         SourceStream(d, derived_seed(seed, STREAM_PURPOSE, i), window) for i, d in enumerate(sources.datasets)
     ]
     sampler = MixedBatchSampler(streams, counts, cursors, first, last)
     # Its own generator: iterating a DataLoader otherwise draws its workers' base seed from torch's
     # default generator, which dropout uses, so a resumed run would be one draw off.
-    return DataLoader(
+    return ForwardingLoader(
         MixedDataset(sources.datasets),
         batch_size=None,
         sampler=sampler,

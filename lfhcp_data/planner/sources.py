@@ -22,6 +22,7 @@ import torch
 from lfhcp_data.config.planner import PlannerConfig
 from lfhcp_data.dataset.format import ARRAY_SPECS, BEAMS, STEPS
 from lfhcp_data.dataset.reader import Dataset, as_dataset
+from lfhcp_data.dataset.verify import shard_problems
 from lfhcp_data.errors import InputError
 from lfhcp_data.loader import LfHCPDataset
 from lfhcp_data.planner.batches import PlannerBatch
@@ -53,6 +54,23 @@ def check_planner_fields(dataset: Dataset) -> None:
                 f"{info.dtype} {info.shape}, expected {spec.dtype} {expected} ({STEPS} scans of {BEAMS} beams)",
                 "train on a dataset of format lfhcp-dataset/1",
             )
+
+
+def check_shards(data: LfHCPDataset) -> None:
+    """Refuse a shard file missing, or a chunk absent from its shard's index, among the shards holding
+    ``data``'s sequences (of scans, cmd and goal): what ``verify --quick`` finds at once, reading only
+    the shards' indexes, checked before the first step rather than when a worker reaches the chunk."""
+    dataset, layout = data.dataset, data.dataset.layout
+    shards = np.unique(data.sequences // layout.rows_per_shard).tolist()
+    problems = shard_problems(dataset.folder, dataset.group(), layout, shards, PLANNER_ARRAYS)
+    if problems:
+        raise InputError(
+            f"{dataset.folder.label}/{problems[0].file}",
+            "chunk",
+            problems[0].problem,
+            f"restore the file, or re-publish the dataset; lfhcp-data verify --quick {dataset.url} lists "
+            f"every one ({len(problems)} here)",
+        )
 
 
 def apportion(total: int, weights: Sequence[float]) -> list[int]:
@@ -91,7 +109,8 @@ def open_sources(
     caching ``cache_chunks`` decoded chunks per process.
 
     Refuses a dataset without planner fields, ``dataset_weights`` of another length than ``sources``,
-    and a source with no item in the split (too few windows, or none of a kind).
+    a source with no item in the split (too few windows, or none of a kind), and a shard of a source
+    missing or with chunks absent from its index (:func:`check_shards`).
     """
     if config.dataset_weights and len(config.dataset_weights) != len(sources):
         raise InputError(
@@ -129,6 +148,7 @@ def open_sources(
                     f"no {split} items of kind {' or '.join(selected)} ({len(data.windows)} windows)",
                     "use a dataset with more windows, smaller split blocks (planner.split_block_steps), or other planner.kinds",
                 )
+            check_shards(data)
             group.append((data, weight, label))
         groups.append(group)
     items = [sum(len(d) for d, _, _ in group) for group in groups]
