@@ -38,7 +38,7 @@ def untrained_folder(root: Path) -> Path:
     import torch
 
     from lfhcp_data.config.planner import PlannerConfig
-    from lfhcp_data.planner.folder import write_config, write_weights
+    from lfhcp_data.planner.folder import write_config, write_manifest, write_weights
     from lfhcp_data.planner.model import MotionPlannerTransformer
 
     torch.manual_seed(0)
@@ -47,6 +47,7 @@ def untrained_folder(root: Path) -> Path:
     folder = root / "untrained-planner"
     write_weights(folder, model)
     write_config(folder, config, [], model)
+    write_manifest(folder)  # load_planner checks the weights against it
     return folder
 
 

@@ -135,12 +135,15 @@ class ArtefactFolder:
         return None
 
     def discard_if_empty(self, keep_folder: bool = False) -> None:
-        """Remove a folder that holds nothing but its building marker (a build refused before it wrote
+        """Remove a folder that holds nothing but its markers (a build refused before it wrote
         anything), so a refused command leaves no partial artefact behind; with ``keep_folder`` (the
-        user made the folder) only the marker goes."""
+        user made the folder) only the markers go."""
         folder = self.path
-        if set(list_files(folder)) <= {BUILDING}:
-            atomic.remove(folder / BUILDING if keep_folder else folder)
+        if set(list_files(folder)) <= {BUILDING, KIND}:
+            for marker in (BUILDING, KIND) if keep_folder else ():
+                atomic.remove(folder / marker)
+            if not keep_folder:
+                atomic.remove(folder)
 
     def list_outputs(self, known: Mapping[str, Hashed] | None = None) -> list[OutputFile]:
         """Every file in the stage folder except markers and temporaries, sorted, with size and sha256.
