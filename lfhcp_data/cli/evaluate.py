@@ -14,7 +14,7 @@ from rich.table import Table
 from lfhcp_data.cli.options import Workers, command, console
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate.artefact import evaluate_folder
-from lfhcp_data.evaluate.run import DYNABARN_LIKE
+from lfhcp_data.evaluate.run import DYNABARN_LIKE, MAX_TRIALS
 from lfhcp_data.evaluate.summary import EvaluationSummary
 
 app = typer.Typer()
@@ -55,7 +55,8 @@ def evaluate_command(
         ),
     ] = DYNABARN_LIKE,
     trials: Annotated[
-        int, typer.Option("--trials", min=1, help="Trials per world and planner (paper: 2).")
+        int,
+        typer.Option("--trials", help=f"Trials per world and planner, 1 to {MAX_TRIALS} (paper: 2)."),
     ] = 2,
     seed: Annotated[
         int,

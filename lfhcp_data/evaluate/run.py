@@ -2,15 +2,17 @@
 
 Episodes are cut into tasks of ``episodes_per_task`` lockstep episodes per planner (world-major,
 then trial) however many workers there are, and each task's numbers depend on its episodes only,
-so the files are the same on one core or many. Trial start times come from
-``SeedSequence([seed, world, trial])``: the obstacles stand at a random time of their loops when
-the robot starts, redrawn while one is within ``start_clearance_m`` of the footprint.
+so the files are the same on one core or many. The tasks (:mod:`.task`, which draws each trial's
+start time) are made as the executor takes them, under a progress bar shown first, and one pool
+runs every planner's. Worlds whose robot starts in contact are refused before anything runs (see
+:func:`check_starts`), and so are more than MAX_TRIALS trials per world.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from itertools import islice
 from pathlib import Path
 from typing import Any
 
@@ -19,75 +21,66 @@ from rich.console import Console
 
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate.dynabarn import DynabarnConfig, generate_worlds
-from lfhcp_data.evaluate.episode import EpisodeResult, EpisodeSpec, run_episodes
-from lfhcp_data.evaluate.planners import PlannerSpec, open_planner, planner_spec
+from lfhcp_data.evaluate.episode import EpisodeResult
+from lfhcp_data.evaluate.planners import PlannerSpec, planner_spec
 from lfhcp_data.evaluate.results import PlannerResults, summarise, write_results
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.evaluate.summary import EvaluationSummary
-from lfhcp_data.evaluate.worlds import World, WorldsFile, read_worlds
+from lfhcp_data.evaluate.task import EpisodeTask, run_task
+from lfhcp_data.evaluate.worlds import WorldsFile, read_worlds
 from lfhcp_data.executors import Executor, LocalExecutor
-from lfhcp_data.kernels.sim.footprint import box_circle_gaps
+from lfhcp_data.kernels.sim.footprint import box_circle_gaps, box_wall_gaps
 from lfhcp_data.progress import progress_bar
 from lfhcp_data.store.location import StorePath
 
 DYNABARN_LIKE = "dynabarn-like"
-OFFSET_TRIES = 100
+#: Trials per world and planner (the paper: 2). Every episode's trajectory is held in memory until
+#: the results are written, so the bound keeps an evaluation of many worlds within memory.
+MAX_TRIALS = 100
 
 
-@dataclass(frozen=True)
-class EpisodeTask:
-    """A parallel task: one planner over a fixed chunk of episodes (picklable)."""
-
-    planner_index: int
-    planner: PlannerSpec
-    episodes: tuple[EpisodeSpec, ...]
-    settings: EvaluationSettings
-
-
-def run_task(task: EpisodeTask) -> list[EpisodeResult]:
-    """Run one task's episodes in lockstep (module level, so worker processes can call it)."""
-    with open_planner(task.planner, task.settings) as planner:
-        return run_episodes(task.episodes, planner, task.settings)
+def load_worlds(worlds: str, seed: int, settings: EvaluationSettings) -> WorldsFile:
+    """``dynabarn-like`` (generated with ``seed``) or the worlds file at that path, its starts
+    checked (:func:`check_starts`)."""
+    resolved = (
+        generate_worlds(DynabarnConfig(seed=seed)) if worlds == DYNABARN_LIKE else read_worlds(Path(worlds))
+    )
+    check_starts(resolved, worlds, settings)
+    return resolved
 
 
-def load_worlds(worlds: str, seed: int) -> WorldsFile:
-    """``dynabarn-like`` (generated with ``seed``) or the worlds file at that path."""
-    if worlds == DYNABARN_LIKE:
-        return generate_worlds(DynabarnConfig(seed=seed))
-    return read_worlds(Path(worlds))
-
-
-def trial_offsets(
-    world: World, world_index: int, trials: int, seed: int, settings: EvaluationSettings
-) -> list[float]:
-    """Start times (s) of the obstacles for each trial of a world (see the module notes); when no
-    draw of ``OFFSET_TRIES`` is clear, the clearest one."""
-    pose = np.array([[world.start.x, world.start.y, world.start.yaw]])
-    tracks, radii = world.tracks(), world.radii()
-    offsets = []
-    for trial in range(trials):
-        rng = np.random.default_rng([seed, world_index, trial])
-        best, best_gap = 0.0, -np.inf
-        for _ in range(OFFSET_TRIES):
-            offset = (
-                float(rng.uniform(0.0, settings.trial_offset_max_s))
-                if settings.trial_offset_max_s > 0
-                else 0.0
+def check_starts(worlds: WorldsFile, file: str, settings: EvaluationSettings) -> None:
+    """Refuse (naming ``worlds[i].start`` of ``file``) a world whose robot starts in contact, which
+    any planner would score as a collision at once: its footprint touches a wall, or an obstacle at
+    every instant of the obstacle's loop. An obstacle stands on the segments between its keyframes,
+    and the centres that touch the footprint (the box grown by the radius) form a convex set, so it
+    touches the start throughout its loop exactly when it does at every keyframe. An obstacle that
+    only passes through the start is left to the trials' start times, which are drawn clear of it."""
+    half = (settings.footprint_length / 2, settings.footprint_width / 2)
+    for i, world in enumerate(worlds.worlds):
+        pose = np.array([[world.start.x, world.start.y, world.start.yaw]])
+        walls = world.wall_boxes()
+        touched = np.flatnonzero(box_wall_gaps(pose, *half, walls)[0] <= 0)
+        if len(touched):
+            raise InputError(
+                file,
+                f"worlds[{i}].start",
+                f"the robot's footprint there touches walls[{touched[0]}]",
+                "move the start, or the wall",
             )
-            gap = np.inf
-            if len(tracks):
-                centres = tracks.positions(offset)[None]
-                gap = float(
-                    box_circle_gaps(
-                        pose, settings.footprint_length / 2, settings.footprint_width / 2, centres, radii
-                    ).min()
-                )
-            if gap > best_gap:
-                best, best_gap = offset, gap
-            if gap >= settings.start_clearance_m:
-                break
-        offsets.append(best)
-    return offsets
+        tracks = world.tracks()
+        if not len(tracks):
+            continue
+        radius = np.repeat(world.radii(), np.diff(tracks.start))
+        gaps = box_circle_gaps(pose, *half, tracks.points[None], radius[None])[0]
+        always = np.flatnonzero(np.maximum.reduceat(gaps, tracks.start[:-1]) <= 0)
+        if len(always):
+            raise InputError(
+                file,
+                f"worlds[{i}].start",
+                f"the robot's footprint there touches obstacles[{always[0]}] throughout its loop",
+                "move the start, or that obstacle's keyframes",
+            )
 
 
 def evaluate(
@@ -118,7 +111,7 @@ def evaluate(
     specs = planner_specs(planners, safety, planner_options)
     return run_evaluation(
         specs,
-        load_worlds(worlds, seed),
+        load_worlds(worlds, seed, settings),
         out,
         trials=trials,
         seed=seed,
@@ -130,9 +123,11 @@ def evaluate(
 
 
 def check_trials(trials: int) -> None:
-    """Refuse fewer than one trial per world, before anything is loaded."""
-    if trials < 1:
-        raise InputError("evaluate", "trials", f"is {trials}", "give --trials 1 or more")
+    """Refuse fewer than one or more than MAX_TRIALS trials per world, before anything is loaded."""
+    if not 1 <= trials <= MAX_TRIALS:
+        raise InputError(
+            "evaluate", "trials", f"is {trials:,}", f"give --trials from 1 to {MAX_TRIALS} (the paper: 2)"
+        )
 
 
 def planner_specs(
@@ -173,24 +168,15 @@ def run_evaluation(
     settings: EvaluationSettings,
 ) -> EvaluationSummary:
     """:func:`evaluate` once its arguments are resolved: planner specs and the worlds themselves."""
-    episodes = [
-        EpisodeSpec(world, index, trial, offset)
-        for index, world in enumerate(worlds.worlds)
-        for trial, offset in enumerate(trial_offsets(world, index, trials, seed, settings))
-    ]
-    size = settings.episodes_per_task
-    tasks = [
-        EpisodeTask(p, spec, tuple(episodes[i : i + size]), settings)
-        for p, spec in enumerate(specs)
-        for i in range(0, len(episodes), size)
-    ]
-    if executor is None:
-        with LocalExecutor(workers) as pool:
-            done = _run_tasks(pool, tasks, console)
-    else:
-        done = _run_tasks(executor, tasks, console)
+    tasks = episode_tasks(specs, worlds, trials, seed, settings)
+    with _progress(console, len(specs) * len(worlds.worlds) * trials) as advance:
+        if executor is None:
+            with LocalExecutor(workers) as pool:
+                done = _run_tasks(pool, tasks, advance)
+        else:
+            done = _run_tasks(executor, tasks, advance)
     results = [
-        PlannerResults(spec, [done[(p, e.world_index, e.trial)] for e in episodes])
+        PlannerResults(spec, [done[(p, w, t)] for w in range(len(worlds.worlds)) for t in range(trials)])
         for p, spec in enumerate(specs)
     ]
     summary = summarise(results, worlds, trials, seed)
@@ -198,24 +184,37 @@ def run_evaluation(
     return summary
 
 
+def episode_tasks(
+    specs: Sequence[PlannerSpec], worlds: WorldsFile, trials: int, seed: int, settings: EvaluationSettings
+) -> Iterator[EpisodeTask]:
+    """Every planner's tasks, made one by one as they are taken: chunks of ``episodes_per_task``
+    episodes in world-major, then trial, order."""
+    for p, spec in enumerate(specs):
+        episodes = ((world, w, t) for w, world in enumerate(worlds.worlds) for t in range(trials))
+        while chunk := tuple(islice(episodes, settings.episodes_per_task)):
+            yield EpisodeTask(p, spec, chunk, seed, settings)
+
+
+@contextmanager
+def _progress(console: Console | None, total: int) -> Iterator[Callable[[int], object]]:
+    """A function that counts finished episodes on a progress bar on ``console`` (none without one)."""
+    if console is None:
+        yield lambda n: None
+        return
+    with progress_bar(console, "evaluate", total, unit="episodes") as bar:
+        yield bar.advance
+
+
 def _run_tasks(
-    pool: Executor, tasks: Sequence[EpisodeTask], console: Console | None
+    pool: Executor, tasks: Iterator[EpisodeTask], advance: Callable[[int], object]
 ) -> dict[tuple[int, int, int], EpisodeResult]:
-    """Every task's results by (planner index, world index, trial), with a progress bar on ``console``."""
+    """Every task's results by (planner index, world index, trial), counted by ``advance``."""
     done: dict[tuple[int, int, int], EpisodeResult] = {}
 
     def collect(task: EpisodeTask, results: list[EpisodeResult]) -> None:
         for result in results:
             done[(task.planner_index, result.world_index, result.trial)] = result
+        advance(len(results))
 
-    if console is None:
-        pool.run(run_task, tasks, collect)
-        return done
-    with progress_bar(console, "evaluate", sum(len(t.episodes) for t in tasks), unit="episodes") as bar:
-
-        def advance(task: EpisodeTask, results: list[EpisodeResult]) -> None:
-            collect(task, results)
-            bar.advance(len(results))
-
-        pool.run(run_task, tasks, advance)
+    pool.run(run_task, tasks, collect)
     return done

@@ -161,11 +161,11 @@ def test_barn_score_hand_cases(success, time_s, path_m, score):
 
 def test_the_simulator_and_the_baselines_never_import_torch():
     code = (
-        "import sys; from lfhcp_data.evaluate.run import run_task, EpisodeTask; "
+        "import sys; from lfhcp_data.evaluate.task import run_task, EpisodeTask; "
         "from lfhcp_data.evaluate.planners import planner_spec; from lfhcp_data.evaluate.settings import EvaluationSettings; "
-        "from lfhcp_data.evaluate.worlds import World; from lfhcp_data.evaluate.episode import EpisodeSpec; "
+        "from lfhcp_data.evaluate.worlds import World; "
         "w = World(name='w', start={'x': 2.0, 'y': 0.0, 'yaw': 3.14159}, goal={'x': 0.0, 'y': 0.0}, timeout_s=2.0); "
-        "[run_task(EpisodeTask(0, planner_spec(n, safety=True), (EpisodeSpec(w, 0, 0, 0.0),), EvaluationSettings())) for n in ('straight', 'dwa')]; "
+        "[run_task(EpisodeTask(0, planner_spec(n, safety=True), ((w, 0, 0),), 0, EvaluationSettings())) for n in ('straight', 'dwa')]; "
         "print('torch' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -5,15 +5,18 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate import evaluate
 from lfhcp_data.evaluate.planners import PlannerSpec, planner_spec
-from lfhcp_data.evaluate.run import run_evaluation, trial_offsets
+from lfhcp_data.evaluate.run import run_evaluation
 from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.evaluate.task import trial_offset
 from lfhcp_data.evaluate.worlds import WorldsFile, read_worlds, worlds_json
+from lfhcp_data.kernels.sim.footprint import box_circle_gaps
 from lfhcp_data.layout import (
     EVALUATION_EPISODES,
     EVALUATION_PAGE,
@@ -100,15 +103,30 @@ def test_the_files_agree_with_each_other(tmp_path):
     assert "<script" not in page and "://" not in page and page.count("<svg") >= 3  # nothing to fetch
 
 
+def trial_offsets(world, trials, seed, settings=SETTINGS):
+    return [trial_offset(world, 0, t, seed, settings, world.tracks()) for t in range(trials)]
+
+
 def test_trial_starts_are_seeded_per_world_and_trial_and_clear_of_the_robot():
     w = WORLDS.worlds[0]
-    offsets = trial_offsets(w, 0, 3, seed=3, settings=SETTINGS)
-    assert offsets == trial_offsets(w, 0, 3, seed=3, settings=SETTINGS)
-    assert offsets != trial_offsets(w, 0, 3, seed=4, settings=SETTINGS) and len(set(offsets)) == 3
+    offsets = trial_offsets(w, 3, seed=3)
+    assert offsets == trial_offsets(w, 3, seed=3)
+    assert offsets != trial_offsets(w, 3, seed=4) and len(set(offsets)) == 3
     assert all(0 <= o < SETTINGS.trial_offset_max_s for o in offsets)
-    assert trial_offsets(
-        w, 0, 2, seed=3, settings=SETTINGS.model_copy(update={"trial_offset_max_s": 0.0})
-    ) == [0.0, 0.0]
+    tracks, radii = w.tracks(), w.radii()
+    for offset in offsets:
+        gaps = box_circle_gaps(
+            np.array([[w.start.x, w.start.y, w.start.yaw]]),
+            SETTINGS.footprint_length / 2,
+            SETTINGS.footprint_width / 2,
+            tracks.positions(offset)[None],
+            radii,
+        )
+        assert gaps.min() >= SETTINGS.start_clearance_m
+    assert trial_offsets(w, 2, seed=3, settings=SETTINGS.model_copy(update={"trial_offset_max_s": 0.0})) == [
+        0.0,
+        0.0,
+    ]
 
 
 def test_evaluate_refuses_bad_arguments_naming_them(tmp_path):
@@ -137,6 +155,7 @@ def test_evaluate_a_planner_folder_from_train_planner(tmp_path):
     folder = tmp_path / "planner"
     folder_api.write_weights(folder, model)
     folder_api.write_config(folder, config, [], model)
+    folder_api.write_manifest(folder)
     worlds = tmp_path / "worlds.json"
     worlds.write_text(worlds_json(WorldsFile(worlds=[world("w", timeout=2.0)])))
     summary = evaluate(

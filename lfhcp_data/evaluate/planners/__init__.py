@@ -28,8 +28,6 @@ from lfhcp_data.evaluate.planners.base import Observation, Planner
 from lfhcp_data.evaluate.planners.safety import SafetyGuard
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.registry import Registry, load_object
-from lfhcp_data.store.code_identity import code_identity
-from lfhcp_data.store.hashing import fingerprint
 
 #: Planner factories by name: ``factory(**options) -> Planner``.
 PLANNERS: Registry[Callable[..., Planner]] = Registry("planner", "lfhcp_data.planners")
@@ -45,7 +43,6 @@ __all__ = [
     "Planner",
     "PlannerSpec",
     "open_planner",
-    "planner_fingerprint",
     "planner_spec",
 ]
 
@@ -127,18 +124,6 @@ def build_planner(spec: PlannerSpec) -> Planner:
         )
     built: Planner = planner
     return built
-
-
-def planner_fingerprint(spec: PlannerSpec, folder_fingerprint: Callable[[str], str]) -> str:
-    """What an evaluation's results depend on of a planner: a learned one's folder fingerprint
-    (``folder_fingerprint(label)``), else its factory's code (the factory module and every module
-    of this package it reaches) and options."""
-    if spec.factory is None:
-        return folder_fingerprint(spec.label)
-    module = spec.factory.partition(":")[0]
-    return fingerprint(
-        "planner", code_identity(module).sha256, {"factory": spec.factory, "options": dict(spec.options)}, {}
-    )
 
 
 @contextmanager
