@@ -6,6 +6,10 @@ circle and every planner's path in trial 0 (a cross where it collided). A film s
 episode at six instants, 10 m around the robot: the obstacles where they stood, the robot's
 footprint and its path so far.
 Strips are drawn for each planner's first success and first collision, in world order.
+
+The page draws what a reader can see, so its size stays bounded whatever the worlds hold: maps of
+the first MAX_MAPS worlds, at most PATH_POINTS keyframes of paths per map (evenly chosen along
+each obstacle's path; DynaBARN's paths are drawn whole), and in a frame only the obstacles in it.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ MAP_PX = 220
 FRAME_PX = 170
 FRAME_M = 10.0  # m: width of a film-strip frame, centred on the robot
 GRID = 'style="display:flex;flex-wrap:wrap;gap:10px"'
+MAX_MAPS = 100  # worlds drawn as maps
+PATH_POINTS = 5_000  # keyframes drawn per map, shared by its obstacles' paths
 
 
 def evaluation_page(results: Sequence[PlannerResults], worlds: WorldsFile, summary: EvaluationSummary) -> str:
@@ -145,12 +151,21 @@ def _cross(x: float, y: float, colour: str) -> str:
     return f'<path d="M{x - d:.2f},{y - d:.2f}L{x + d:.2f},{y + d:.2f}M{x - d:.2f},{y + d:.2f}L{x + d:.2f},{y - d:.2f}" stroke="{colour}" stroke-width="0.2"/>'
 
 
+def _path(keyframes: Sequence[tuple[float, float, float]], points: int) -> np.ndarray:
+    """At most ``points`` (>= 2) of an obstacle's keyframe positions (M, 2) m, evenly chosen, ends kept."""
+    xy = np.array(keyframes)[:, 1:]
+    if len(xy) <= points:
+        return xy
+    return xy[np.unique(np.linspace(0, len(xy) - 1, points).round().astype(int))]
+
+
 def _world_maps(results: Sequence[PlannerResults], worlds: WorldsFile) -> str:
     firsts = [{e.world_index: e for e in r.episodes if e.trial == 0} for r in results]
     maps = []
-    for index, world in enumerate(worlds.worlds):
+    for index, world in enumerate(worlds.worlds[:MAX_MAPS]):
+        points = max(2, PATH_POINTS // max(1, len(world.obstacles)))
         body = "".join(
-            _polyline(np.array(o.keyframes)[:, 1:], "#d62728", 0.06, 0.6)
+            _polyline(_path(o.keyframes, points), "#d62728", 0.06, 0.6)
             for o in world.obstacles
             if len(o.keyframes) > 1
         )
@@ -168,7 +183,9 @@ def _world_maps(results: Sequence[PlannerResults], worlds: WorldsFile) -> str:
                 body += _cross(float(episode.trajectory[-1, 1]), float(episode.trajectory[-1, 2]), colour)
         caption = f"{world.name} ({world.tier}, {len(world.obstacles)} obstacles)"
         maps.append(f"<figure>{_svg(world, MAP_PX, body)}<figcaption>{text(caption)}</figcaption></figure>")
-    return f"<div {GRID}>{''.join(maps)}</div>"
+    more = len(worlds.worlds) > MAX_MAPS
+    note = paragraph(f"The first {MAX_MAPS} of {len(worlds.worlds)} worlds; worlds.json holds them all.")
+    return f"<div {GRID}>{''.join(maps)}</div>" + (note if more else "")
 
 
 def _footprint(pose: np.ndarray, length: float = JACKAL_LENGTH, width: float = JACKAL_WIDTH) -> str:
@@ -193,13 +210,14 @@ def _film_strips(results: Sequence[PlannerResults], worlds: WorldsFile) -> str:
             for t in np.linspace(0.0, episode.sim_time_s, FRAMES):
                 k = int(np.searchsorted(episode.trajectory[:, 0], t, side="right")) - 1
                 body = _polyline(episode.trajectory[: k + 1 : 2, 1:3], colour, 0.12) if k > 0 else ""
+                pose = episode.trajectory[max(k, 0), 1:4]
                 if len(tracks):
                     centres = tracks.positions(t + episode.start_offset_s)
+                    seen = (np.abs(centres - pose[:2]) <= FRAME_M / 2 + radii[:, None]).all(axis=1)
                     body += "".join(
                         f'<circle cx="{c[0]:.2f}" cy="{c[1]:.2f}" r="{rad:.2f}" fill="#d62728"/>'
-                        for c, rad in zip(centres, radii)
+                        for c, rad in zip(centres[seen], radii[seen])
                     )
-                pose = episode.trajectory[max(k, 0), 1:4]
                 body += _footprint(pose)
                 view = (
                     pose[0] - FRAME_M / 2,
