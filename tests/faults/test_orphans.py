@@ -32,6 +32,7 @@ from tests.faults.support import (
     wait_until,
 )
 
+KIND = "_KIND"  # what made the folder (lfhcp_data/layout.py), a marker like COMPLETE
 SCRATCH = "_scratch"  # a stage's resumable work in progress (lfhcp_data/store/run.py's layout)
 DEATH_BOUND_S = 10.0  # how long the orphans may take to notice their parent is gone
 QUIET_S = 2.0  # how long the run is watched for new files after the release
@@ -179,6 +180,6 @@ def test_a_task_of_another_fingerprint_never_commits_into_the_stage_being_built(
         for p in (run / "sample").rglob("*")
         if p.is_file()
         and p.name
-        not in {"sequences.parquet", "obstacles.parquet", "windows.parquet", "manifest.json", COMPLETE}
+        not in {"sequences.parquet", "obstacles.parquet", "windows.parquet", "manifest.json", COMPLETE, KIND}
     )
     assert not leftovers, f"stale parts left in the completed stage folder: {leftovers}"
