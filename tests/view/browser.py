@@ -68,6 +68,7 @@ class Browser:
     """
 
     def __init__(self, binary: str, profile: Path):
+        self.profile = profile
         self.process = subprocess.Popen(
             [
                 sys.executable,
@@ -138,30 +139,42 @@ class Browser:
         raise TimeoutError(f"never true: {expression}")
 
     def close(self) -> None:
-        """End every process of the browser's group: SIGTERM, then SIGKILL for what is left after GRACE_S."""
+        """End every process of the browser: SIGTERM to its group, SIGKILL for what is left after
+        GRACE_S (its group, and any process of its profile that left the group), and wait until
+        none runs, so the caller finds nothing of it."""
         group = self.process.pid  # a new session: its group id is the leader's pid
         with contextlib.suppress(ProcessLookupError):
             os.killpg(group, signal.SIGTERM)
         deadline = time.monotonic() + GRACE_S
         with contextlib.suppress(subprocess.TimeoutExpired):
             self.process.wait(GRACE_S)
-        while _group_alive(group) and time.monotonic() < deadline:
+        while self._running(group) and time.monotonic() < deadline:
             time.sleep(0.05)
         with contextlib.suppress(ProcessLookupError):
             os.killpg(group, signal.SIGKILL)
+        for pid in self._running(group):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
         self.process.wait(GRACE_S)
+        deadline = time.monotonic() + GRACE_S
+        while (
+            self._running(group) and time.monotonic() < deadline
+        ):  # a SIGKILLed process takes a moment to go
+            time.sleep(0.05)
 
-
-def _group_alive(group: int) -> bool:
-    """Whether any process of group ``group`` is still running (zombies, about to be reaped, do not count)."""
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-        except OSError:
-            continue
-        fields = stat[stat.rindex(")") + 2 :].split()
-        if fields[0] != "Z" and int(fields[2]) == group:
-            return True
-    return False
+    def _running(self, group: int) -> list[int]:
+        """The live (not zombie) processes of ``group`` or of this browser's profile."""
+        profile = f"--user-data-dir={self.profile}".encode()
+        found = []
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                stat = (entry / "stat").read_text()
+                cmdline = (entry / "cmdline").read_bytes()
+            except OSError:
+                continue
+            fields = stat[stat.rindex(")") + 2 :].split()
+            if fields[0] != "Z" and (int(fields[2]) == group or profile in cmdline):
+                found.append(int(entry.name))
+        return found
