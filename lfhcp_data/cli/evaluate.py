@@ -11,10 +11,11 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from lfhcp_data.cli.options import Workers, command, console
+from lfhcp_data.cli.options import Workers, command, console, key_values
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate.artefact import evaluate_folder
 from lfhcp_data.evaluate.run import DYNABARN_LIKE, MAX_TRIALS
+from lfhcp_data.evaluate.settings import settings_from
 from lfhcp_data.evaluate.summary import EvaluationSummary
 
 app = typer.Typer()
@@ -72,6 +73,15 @@ def evaluate_command(
         ),
     ] = True,
     planner_option: PlannerOptionOpt = None,
+    sim: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--sim",
+            help="KEY=VALUE, a simulator or deployment setting (repeatable): substeps, contact_step_m, control_hz, "
+            "scan_every, footprint_length, footprint_width, max_speed, max_accel, trial_offset_max_s, ... "
+            "(lfhcp_data/evaluate/settings.py); recorded in summary.json and part of the fingerprint.",
+        ),
+    ] = None,
     workers: Workers,
 ) -> None:
     """Run every planner over every world in closed loop and write the results.
@@ -80,6 +90,7 @@ def evaluate_command(
     command twice is a no-op, any change (planner, worlds, settings) runs it again.
     """
     options = planner_options(planner_option or [], planners)
+    settings = settings_from(key_values(sim, "--sim"))
     done = evaluate_folder(
         planners,
         out,
@@ -89,6 +100,7 @@ def evaluate_command(
         safety=safety,
         workers=workers.n_workers,
         planner_options=options,
+        settings=settings,
         console=console,
     )
     console.print(

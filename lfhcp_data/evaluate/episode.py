@@ -85,7 +85,11 @@ class _Scene:
         self.owner = np.repeat(np.arange(len(worlds)), counts)
         self.slot = np.concatenate([np.arange(c) for c in counts]) if counts else np.zeros(0, int)
         frames = [np.array(o.keyframes) for w in worlds for o in w.obstacles]
-        self.tracks = make_tracks(frames, [o.loop_s for w in worlds for o in w.obstacles])
+        self.tracks = make_tracks(
+            frames,
+            [o.loop_s for w in worlds for o in w.obstacles],
+            [o.interpolation == "gazebo" for w in worlds for o in w.obstacles],
+        )
         self.k = max(counts, default=0)
         self.radii = np.full((len(worlds), self.k), np.nan)
         self.radii[self.owner, self.slot] = [o.radius for w in worlds for o in w.obstacles]

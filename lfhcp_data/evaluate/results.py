@@ -18,6 +18,7 @@ import pyarrow as pa
 from lfhcp_data.evaluate.episode import EpisodeResult
 from lfhcp_data.evaluate.page import evaluation_page
 from lfhcp_data.evaluate.planners import PlannerSpec
+from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.evaluate.summary import ALL, INTERVALS, EvaluationSummary, PlannerSummary, group_summary
 from lfhcp_data.evaluate.worlds import WorldsFile, worlds_json
 from lfhcp_data.layout import (
@@ -138,9 +139,14 @@ def trajectories_table(results: Sequence[PlannerResults]) -> pa.Table:
 
 
 def summarise(
-    results: Sequence[PlannerResults], worlds: WorldsFile, trials: int, seed: int
+    results: Sequence[PlannerResults],
+    worlds: WorldsFile,
+    trials: int,
+    seed: int,
+    settings: EvaluationSettings,
 ) -> EvaluationSummary:
-    """Rates and means of every planner per tier (in the order tiers first appear) and overall."""
+    """Rates and means of every planner per tier (in the order tiers first appear) and overall, and
+    the settings the episodes were simulated with."""
     tiers = list(dict.fromkeys(w.tier for w in worlds.worlds))
     planners = []
     for r in results:
@@ -161,6 +167,7 @@ def summarise(
         seed=seed,
         worlds_source=worlds.source,
         intervals=INTERVALS,
+        settings=settings.model_dump(mode="json"),
         planners=planners,
     )
 

@@ -30,10 +30,13 @@ from lfhcp_data.evaluate.task import EpisodeTask, run_task
 from lfhcp_data.evaluate.worlds import WorldsFile, read_worlds
 from lfhcp_data.executors import Executor, LocalExecutor
 from lfhcp_data.kernels.sim.footprint import box_circle_gaps, box_wall_gaps
+from lfhcp_data.kernels.sim.keyframes import peak_speeds
 from lfhcp_data.progress import progress_bar
 from lfhcp_data.store.location import StorePath
 
 DYNABARN_LIKE = "dynabarn-like"
+#: The most physics steps per control step a worlds file may need (simulated time grows with them).
+MAX_PHYSICS_SUBSTEPS = 1000
 #: Trials per world and planner (the paper: 2). Every episode's trajectory is held in memory until
 #: the results are written, so the bound keeps an evaluation of many worlds within memory.
 MAX_TRIALS = 100
@@ -168,6 +171,7 @@ def run_evaluation(
     settings: EvaluationSettings,
 ) -> EvaluationSummary:
     """:func:`evaluate` once its arguments are resolved: planner specs and the worlds themselves."""
+    settings = simulated(worlds, settings)
     tasks = episode_tasks(specs, worlds, trials, seed, settings)
     with _progress(console, len(specs) * len(worlds.worlds) * trials) as advance:
         if executor is None:
@@ -179,9 +183,28 @@ def run_evaluation(
         PlannerResults(spec, [done[(p, w, t)] for w in range(len(worlds.worlds)) for t in range(trials)])
         for p, spec in enumerate(specs)
     ]
-    summary = summarise(results, worlds, trials, seed)
+    summary = summarise(results, worlds, trials, seed, settings)
     write_results(out, results, worlds, summary)
     return summary
+
+
+def simulated(worlds: WorldsFile, settings: EvaluationSettings) -> EvaluationSettings:
+    """``settings`` with the physics steps per control step the worlds need (the same for every
+    episode, so a result never depends on which episodes share a task): enough that the robot and
+    the fastest obstacle of any world close at most ``contact_step_m`` between two contact checks.
+    Worlds whose obstacles would need more than MAX_PHYSICS_SUBSTEPS are refused."""
+    peaks = [(float(peak_speeds(w.tracks()).max(initial=0.0)), i) for i, w in enumerate(worlds.worlds)]
+    fastest, where = max(peaks, default=(0.0, 0))
+    substeps = settings.physics_substeps(fastest)
+    if substeps > MAX_PHYSICS_SUBSTEPS:
+        raise InputError(
+            worlds.source,
+            f"worlds[{where}].obstacles",
+            f"an obstacle peaks at {fastest:,.1f} m/s, which would take "
+            f"{substeps:,} contact checks per control step (at most {MAX_PHYSICS_SUBSTEPS:,})",
+            "slow the obstacle down (spread its keyframes in time), or raise --sim contact_step_m",
+        )
+    return settings.model_copy(update={"substeps": substeps})
 
 
 def episode_tasks(

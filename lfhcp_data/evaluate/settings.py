@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Literal
+import difflib
+import math
+from collections.abc import Mapping
+from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, ValidationError
 
 from lfhcp_data.config.base import StrictModel
+from lfhcp_data.errors import InputError
 from lfhcp_data.kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH
 from lfhcp_data.kernels.sim.kinematics import JACKAL, DriveLimits
 
@@ -30,7 +34,13 @@ class EvaluationSettings(StrictModel):
         5,
         ge=1,
         le=100,
-        description="Physics and contact checks per control step (steps; 5: every 0.01 s, under 4.5 cm of relative motion at 2 m/s each way).",
+        description="Fewest physics and contact checks per control step (steps; 5: every 0.01 s, under 4.5 cm of relative motion at 2 m/s each way); more where contact_step_m asks for them.",
+    )
+    contact_step_m: float = Field(
+        0.045,
+        gt=0,
+        le=1,
+        description="Most relative motion of the robot (at max_speed) and the evaluated worlds' fastest obstacle (its peak speed, a Gazebo spline's overshoot included) between two contact checks (m); sets the physics steps per control step, at least substeps.",
     )
     footprint_length: float = Field(
         JACKAL_LENGTH,
@@ -88,6 +98,40 @@ class EvaluationSettings(StrictModel):
         description="Safety check: speed of the back-up when even stopping fails the check (m/s; run_policy.py line 379).",
     )
 
+    def physics_substeps(self, obstacle_speed: float) -> int:
+        """Physics and contact steps per control step when the fastest obstacle peaks at ``obstacle_speed``
+        m/s: enough that the robot and it close at most ``contact_step_m`` between two checks, at
+        least ``substeps``."""
+        closing = (self.max_speed + obstacle_speed) / self.control_hz
+        return max(self.substeps, math.ceil(closing / self.contact_step_m - 1e-9))
+
     def limits(self) -> DriveLimits:
         """The drive limits as the kinematics kernel takes them."""
         return DriveLimits(self.max_speed, self.max_yaw_rate, self.max_accel, self.max_yaw_accel)
+
+
+def settings_from(values: Mapping[str, Any], origin: str = "--sim") -> EvaluationSettings:
+    """The settings with ``values`` (field -> value, e.g. from ``--sim key=value``) in place of the
+    defaults; an unknown key (with the nearest known one) or a bad value is an InputError naming it."""
+    for key in values:
+        if key not in EvaluationSettings.model_fields:
+            near = difflib.get_close_matches(key, list(EvaluationSettings.model_fields), n=1)
+            hint = (
+                f"did you mean {near[0]}?"
+                if near
+                else f"use one of {', '.join(EvaluationSettings.model_fields)}"
+            )
+            raise InputError(f"{origin} {key}", key, "not a setting of the simulator or the deployment", hint)
+    try:
+        return EvaluationSettings.model_validate(dict(values))
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        key = ".".join(str(part) for part in err["loc"]) or "settings"
+        field = EvaluationSettings.model_fields.get(key)
+        meaning = f"; {key}: {field.description.rstrip('.')}" if field is not None and field.description else ""
+        raise InputError(
+            f"{origin} {key}",
+            key,
+            f"{err['msg']} (got {err.get('input')!r}){meaning}",
+            "give a value in that range",
+        ) from None

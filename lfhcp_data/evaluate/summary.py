@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from statistics import NormalDist
+from typing import Any
 
 import numpy as np
 from pydantic import Field
@@ -75,6 +76,10 @@ class EvaluationSummary(StrictModel):
     seed: int = Field(ge=0, description="Seed of the trials' start times (and of generated worlds).")
     worlds_source: str = Field(description="Where the worlds came from (worlds.json holds them).")
     intervals: str = Field(description="How the 95 % intervals are computed.")
+    settings: dict[str, Any] = Field(
+        description="The simulator's and the deployment's settings the episodes ran with (EvaluationSettings), "
+        "substeps as simulated: at least the one asked for, more where the worlds' fastest obstacle needs them."
+    )
     planners: list[PlannerSummary]
 
 

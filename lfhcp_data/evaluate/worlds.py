@@ -96,7 +96,8 @@ class Wall(StrictModel):
 
 
 class Obstacle(StrictModel):
-    """A cylinder moving through keyframes, linearly in time, repeating every ``loop_s`` seconds."""
+    """A cylinder moving through keyframes, repeating every ``loop_s`` seconds: linearly in time, or
+    as Gazebo plays a looping PoseAnimation (``lfhcp_data.kernels.sim.keyframes``)."""
 
     radius: float = Field(
         0.5, gt=0, le=100, description="Radius (m); DynaBARN's cylinders: 0.5 (create_plugin_polynomial.py)."
@@ -105,6 +106,13 @@ class Obstacle(StrictModel):
         gt=0,
         le=MAX_LOOP_S,
         description="Loop duration (s), at least the last keyframe time; equal to it, the obstacle jumps back to its first keyframe (a looping Gazebo animation), longer, it returns there linearly.",
+    )
+    interpolation: Literal["linear", "gazebo"] = Field(
+        "linear",
+        description="How the obstacle moves between keyframes. linear: at the speed each segment's timing implies, "
+        "back to the first keyframe over what is left of the loop. gazebo: as a looping Gazebo 9 PoseAnimation "
+        "(DynaBARN's obstacles): a Catmull-Rom cubic Hermite spline in the keyframe index, which overshoots and "
+        "ignores the segments' timing, holding the last keyframe until the loop ends, then jumping to the first.",
     )
     keyframes: list[Keyframe] = Field(
         min_length=1,
@@ -195,7 +203,9 @@ class World(StrictModel):
     def tracks(self) -> Tracks:
         """The obstacles' keyframe tracks (K obstacles)."""
         return make_tracks(
-            [np.array(o.keyframes) for o in self.obstacles], [o.loop_s for o in self.obstacles]
+            [np.array(o.keyframes) for o in self.obstacles],
+            [o.loop_s for o in self.obstacles],
+            [o.interpolation == "gazebo" for o in self.obstacles],
         )
 
     def radii(self) -> np.ndarray:

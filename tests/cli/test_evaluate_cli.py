@@ -100,3 +100,35 @@ def test_evaluate_refuses_a_bad_worlds_file_and_a_foreign_folder(tmp_path):
         "evaluate", "teleport", "--out", str(tmp_path / "e2"), "--worlds", str(worlds_file(tmp_path))
     )
     assert unknown.exit_code == 1 and "teleport: planner" in unknown.output
+
+
+def test_simulator_settings_are_options_recorded_in_the_results_and_the_fingerprint(tmp_path):
+    worlds = worlds_file(tmp_path)
+
+    def evaluated(out: str, *sim: str) -> dict:
+        args = [
+            "evaluate",
+            "straight",
+            "--out",
+            str(tmp_path / out),
+            "--worlds",
+            str(worlds),
+            "--trials",
+            "1",
+        ]
+        result = invoke(*args, "--workers", "1", *sim)
+        assert result.exit_code == 0, result.output
+        return json.loads((tmp_path / out / MANIFEST).read_text())
+
+    default = evaluated("default")
+    finer = evaluated("finer", "--sim", "substeps=8", "--sim", "footprint_width=0.5")
+    settings = json.loads((tmp_path / "finer" / EVALUATION_SUMMARY).read_text())["settings"]
+    assert settings["substeps"] == 8 and settings["footprint_width"] == 0.5
+    assert json.loads((tmp_path / "default" / EVALUATION_SUMMARY).read_text())["settings"]["substeps"] == 5
+    assert default["fingerprint"] != finer["fingerprint"] and finer["config"]["settings"]["substeps"] == 8
+    refused = invoke(
+        "evaluate", "straight", "--out", str(tmp_path / "x"), "--worlds", str(worlds), "--sim", "substep=3"
+    )
+    assert (
+        refused.exit_code == 1 and "did you mean substeps" in refused.output and not (tmp_path / "x").exists()
+    )

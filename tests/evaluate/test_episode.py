@@ -4,16 +4,21 @@ the clock start, the BARN score, and scans bit-identical to the render kernel's.
 from __future__ import annotations
 
 import dataclasses
+import math
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+from lfhcp_data.errors import InputError
+from lfhcp_data.evaluate.dynabarn import generate_worlds
 from lfhcp_data.evaluate.episode import EpisodeSpec, barn_score, run_episodes
 from lfhcp_data.evaluate.planners.base import Observation
 from lfhcp_data.evaluate.planners.straight import StraightPlanner
+from lfhcp_data.evaluate.run import simulated
 from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.evaluate.worlds import Obstacle, WorldsFile
 from lfhcp_data.kernels.raycast import render_scans_mm
 from lfhcp_data.kernels.sim.lidar import scan_metres
 from tests.evaluate.helpers import mover, static, world
@@ -170,3 +175,27 @@ def test_the_simulator_and_the_baselines_never_import_torch():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_an_obstacle_crossing_the_footprint_between_two_fixed_substeps_is_a_collision():
+    """At 100 m/s a 0.1 m obstacle moves 1 m per fixed 0.01 s physics step and lands either side of
+    the parked robot's 0.63 m wide contact band; the worlds' fastest motion sets the steps instead."""
+    fast = Obstacle(radius=0.1, loop_s=1.0, keyframes=[(0.0, 3.0, -50.5), (1.0, 3.0, 49.5)])
+    w = world(obstacles=[fast], timeout=2.0, start=(3.0, 0.0, 0.0), goal=(-20.0, 0.0))
+    worlds = WorldsFile(source="test", worlds=[w])
+    assert run(w, Parked()).outcome != "collision"  # what fixed substeps missed
+    derived = simulated(worlds, SETTINGS)
+    assert derived.substeps == math.ceil(
+        (SETTINGS.max_speed + 100.0) / SETTINGS.control_hz / SETTINGS.contact_step_m
+    )
+    hit = run(w, Parked(), settings=derived)
+    assert hit.outcome == "collision" and hit.sim_time_s == pytest.approx(
+        (50.5 - 0.315) / 100, abs=0.05 / derived.substeps
+    )
+
+
+def test_the_default_worlds_keep_five_substeps_and_a_world_too_fast_to_simulate_is_refused():
+    assert simulated(generate_worlds(), SETTINGS).substeps == SETTINGS.substeps  # 2 m/s obstacles: as before
+    absurd = Obstacle(radius=0.5, loop_s=1.0, keyframes=[(0.0, 0.0, -5000.0), (1.0, 0.0, 5000.0)])
+    with pytest.raises(InputError, match=r"worlds\[0\]\.obstacles.*peaks at 10,000.0 m/s"):
+        simulated(WorldsFile(source="test", worlds=[world(obstacles=[absurd])]), SETTINGS)

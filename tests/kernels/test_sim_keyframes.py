@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfhcp_data.kernels.sim.keyframes import make_tracks
+from lfhcp_data.kernels.sim.keyframes import catmull_rom_tangents, make_tracks, peak_speeds
 
 
 def test_linear_in_time_between_keyframes_with_uneven_timing():
@@ -65,3 +65,61 @@ def test_tracks_take_memory_for_their_keyframes_only_and_agree_with_each_track_a
     i = int(times[-1] % 10_000)
     frac = times[-1] % 10_000 - i
     np.testing.assert_allclose(together[-1], long[i, 1:] + frac * (long[(i + 1) % 10_000, 1:] - long[i, 1:]))
+
+
+def hermite(p0, p1, m0, m1, u):
+    """The cubic Hermite curve between p0 and p1 with tangents m0, m1 at u in [0, 1], written out."""
+    return (
+        (2 * u**3 - 3 * u**2 + 1) * p0
+        + (u**3 - 2 * u**2 + u) * m0
+        + (-2 * u**3 + 3 * u**2) * p1
+        + (u**3 - u**2) * m1
+    )
+
+
+def test_gazebo_plays_a_catmull_rom_spline_in_the_keyframe_index_with_hand_computed_values():
+    points = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [3.0, 1.0]])
+    times = np.array([0.0, 1.0, 1.2, 5.0])  # a short middle segment: the spline ignores the timing
+    tracks = make_tracks([np.column_stack([times, points])], [5.0], [True])
+    # Catmull-Rom, tension 0: (P1 - P0) / 2 at the start, (P[i+1] - P[i-1]) / 2 inside, (Pn - Pn-1) / 2 at the end
+    m = np.array([[0.5, 0.0], [0.5, 0.5], [1.0, 0.5], [1.0, 0.0]])
+    for t, i in [(0.25, 0), (0.5, 0), (1.1, 1), (3.0, 2), (4.9, 2)]:
+        u = (t - times[i]) / (times[i + 1] - times[i])
+        np.testing.assert_allclose(
+            tracks.positions(t), [hermite(points[i], points[i + 1], m[i], m[i + 1], u)], atol=1e-12
+        )
+    np.testing.assert_allclose(tracks.positions(1.0), [[1.0, 0.0]])  # through every keyframe
+    np.testing.assert_allclose(tracks.positions(1.2), [[1.0, 1.0]], atol=1e-12)
+    # the 1 m middle segment takes 0.2 s: at its middle the spline runs ~6 m/s where the timing says 5
+    assert peak_speeds(tracks)[0] > 6.0
+
+
+def test_gazebo_holds_the_last_keyframe_then_jumps_back_at_the_loop():
+    tracks = make_tracks([np.array([[0, 0, 0], [2, 4, 0]])], [6.0], [True])
+    np.testing.assert_allclose(
+        tracks.positions(3.0), [[4.0, 0.0]]
+    )  # no segment after the last keyframe: it holds
+    np.testing.assert_allclose(tracks.positions(6.0), [[4.0, 0.0]])  # Gazebo's time stays in (0, length]
+    np.testing.assert_allclose(tracks.positions(6.0 + 1e-9), [[0.0, 0.0]], atol=1e-6)  # then the jump
+    np.testing.assert_allclose(tracks.positions(7.0), tracks.positions(1.0))
+    # two keyframes: the straight path, but eased (Catmull-Rom ends: speed 0.5 x, 1.25 x the segment's at its middle)
+    np.testing.assert_allclose(tracks.positions(1.0), [[2.0, 0.0]])
+    np.testing.assert_allclose(peak_speeds(tracks), [1.25 * 2.0], rtol=1e-3)
+
+
+def test_a_closed_gazebo_spline_shares_its_end_tangent():
+    square = np.array([[0, 0, 0], [1, 1, 0], [2, 1, 1], [3, 0, 1], [4, 0, 0]], dtype=float)
+    tangents = catmull_rom_tangents(square[:, 1:])
+    np.testing.assert_allclose(tangents[0], (square[1, 1:] - square[3, 1:]) / 2)
+    np.testing.assert_allclose(tangents[-1], tangents[0])
+    open_path = catmull_rom_tangents(square[:-1, 1:])
+    np.testing.assert_allclose(open_path[0], (square[1, 1:] - square[0, 1:]) / 2)
+
+
+def test_linear_tracks_are_unchanged_beside_gazebo_ones():
+    frames = [np.array([[0, 0, 0], [1, 2, 0], [4, 2, 1]]), np.array([[0, 0, 0], [1, 1, 0], [2, 1, 1]])]
+    mixed = make_tracks(frames, [4.0, 2.0], [False, True])
+    alone = make_tracks(frames[:1], [4.0])
+    for t in (0.3, 1.7, 3.9, 5.2):
+        np.testing.assert_array_equal(mixed.positions(t)[0], alone.positions(t)[0])
+    np.testing.assert_allclose(peak_speeds(alone), [2.0])  # the fastest segment: 2 m in 1 s
