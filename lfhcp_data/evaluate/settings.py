@@ -128,7 +128,9 @@ def settings_from(values: Mapping[str, Any], origin: str = "--sim") -> Evaluatio
         err = exc.errors()[0]
         key = ".".join(str(part) for part in err["loc"]) or "settings"
         field = EvaluationSettings.model_fields.get(key)
-        meaning = f"; {key}: {field.description.rstrip('.')}" if field is not None and field.description else ""
+        meaning = (
+            f"; {key}: {field.description.rstrip('.')}" if field is not None and field.description else ""
+        )
         raise InputError(
             f"{origin} {key}",
             key,
