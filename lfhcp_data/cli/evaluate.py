@@ -158,7 +158,7 @@ def print_summary(out: Console, summary: EvaluationSummary) -> None:
         for g in planner.groups:
             rate = lambda r: f"{100 * r.rate:.1f} [{100 * r.low:.0f}, {100 * r.high:.0f}]"  # noqa: E731
             table.add_row(
-                planner.planner,
+                planner.planner + (" (privileged)" if planner.privileged else ""),
                 g.group,
                 str(g.episodes),
                 rate(g.success),

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lfhcp_data.evaluate.planners.base import Observation, Planner
+from lfhcp_data.evaluate.planners.base import Observation, Planner, WorldView
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.evaluate.worlds import World
 from lfhcp_data.kernels.raycast import N_BEAMS
@@ -144,8 +144,9 @@ class _Lockstep:
         self.outcome = np.full(n, -1)
         self.rows: list[list[np.ndarray]] = [[] for _ in range(n)]
 
-    def observe(self, step: int) -> Observation:
-        """What the robots know at control step ``step`` (a new scan every ``scan_every`` steps)."""
+    def observe(self, step: int, privileged: bool = False) -> Observation:
+        """What the robots know at control step ``step`` (a new scan every ``scan_every`` steps);
+        with ``privileged``, the worlds too."""
         t = step / self.settings.control_hz
         new = step % self.settings.scan_every == 0
         if new:
@@ -157,8 +158,9 @@ class _Lockstep:
             )
         for b in np.flatnonzero(self.active):
             self.rows[b].append(np.array([t, *self.pose[b], *self.velocity[b]]))
+        world = WorldView(self.scene.centres, self.scene.radii, self.scene.walls) if privileged else None
         return Observation(
-            t, self.scan, new, self.pose.copy(), self.velocity.copy(), self.goal, self.active.copy()
+            t, self.scan, new, self.pose.copy(), self.velocity.copy(), self.goal, self.active.copy(), world
         )
 
     def advance(self, step: int, command: np.ndarray) -> None:
@@ -224,9 +226,10 @@ def run_episodes(
     """Run the episodes of ``specs`` in lockstep under ``planner``; results in the order of ``specs``."""
     state = _Lockstep(specs, settings)
     planner.reset(len(specs))
+    privileged = bool(getattr(planner, "privileged", False))
     step = 0
     while state.active.any():
-        command = clip_command(planner.act(state.observe(step)), state.limits)
+        command = clip_command(planner.act(state.observe(step, privileged)), state.limits)
         state.advance(step, command)
         step += 1
     interventions = planner.interventions()

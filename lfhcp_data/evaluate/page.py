@@ -79,7 +79,7 @@ def _results_table(summary: EvaluationSummary) -> str:
         for g in p.groups:
             rows.append(
                 [
-                    p.planner,
+                    p.planner + (" (privileged: reads the worlds)" if p.privileged else ""),
                     "on" if p.safety else "off",
                     g.group,
                     g.episodes,

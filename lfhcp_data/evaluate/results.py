@@ -41,6 +41,11 @@ EPISODES_SCHEMA = pa.schema(
             "learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...).",
         ),
         described_field("safety", pa.bool_(), "Whether the deployment's safety check was on."),
+        described_field(
+            "privileged",
+            pa.bool_(),
+            "Whether the planner read the worlds (a reference such as oracle, not a deployable planner).",
+        ),
         described_field("world", pa.int32(), "Index of the world in worlds.json."),
         described_field("world_name", pa.string(), "Name of the world."),
         described_field("tier", pa.string(), "Tier of the world."),
@@ -108,6 +113,7 @@ def episodes_table(results: Sequence[PlannerResults], worlds: WorldsFile) -> pa.
         "planner": [s.label for s, _ in rows],
         "kind": [s.kind for s, _ in rows],
         "safety": [s.safety for s, _ in rows],
+        "privileged": [s.privileged for s, _ in rows],
         "world": [e.world_index for _, e in rows],
         "world_name": [w.name for w in world],
         "tier": [w.tier for w in world],
@@ -159,7 +165,13 @@ def summarise(
                 )
             )
         planners.append(
-            PlannerSummary(planner=r.spec.label, kind=r.spec.kind, safety=r.spec.safety, groups=groups)
+            PlannerSummary(
+                planner=r.spec.label,
+                kind=r.spec.kind,
+                safety=r.spec.safety,
+                privileged=r.spec.privileged,
+                groups=groups,
+            )
         )
     return EvaluationSummary(
         worlds=len(worlds.worlds),

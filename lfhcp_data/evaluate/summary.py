@@ -64,6 +64,10 @@ class PlannerSummary(StrictModel):
         description="learned (a planner folder), or the registered name or import path of the planner's factory (straight, dwa, ...)."
     )
     safety: bool = Field(description="Whether the deployment's safety check was on (learned planners only).")
+    privileged: bool = Field(
+        False,
+        description="Whether the planner read the worlds: a reference (oracle), not a deployable planner.",
+    )
     groups: list[GroupSummary] = Field(description="Per tier in the worlds' order, then 'all'.")
 
 

@@ -123,7 +123,7 @@ def test_the_planner_gets_scans_bit_identical_to_the_render_kernel_every_second_
     assert second.scan.tobytes() == first.scan.tobytes()
 
 
-def test_observations_carry_no_obstacle_state():
+def test_observations_carry_no_obstacle_state_but_for_a_privileged_planner():
     assert [f.name for f in dataclasses.fields(Observation)] == [
         "t",
         "scan",
@@ -132,7 +132,21 @@ def test_observations_carry_no_obstacle_state():
         "velocity",
         "goal",
         "active",
+        "world",
     ]
+    w = world(obstacles=[mover([(0, 6, 0), (3, 3, 0)], 10.0)])
+    plain = Parked()
+    run(w, plain)
+    assert all(o.world is None for o in plain.seen)
+
+    class Privileged(Parked):
+        privileged = True
+
+    seeing = Privileged()
+    run(w, seeing)
+    view = seeing.seen[0].world
+    assert view is not None and view.radii.shape == (1, 1)
+    np.testing.assert_allclose(view.centres(2.0), [[[4.0, 0.0]]])  # any time, the future included
 
 
 def test_lockstep_episodes_match_the_same_episodes_alone():

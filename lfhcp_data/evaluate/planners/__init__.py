@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -50,8 +50,10 @@ __all__ = [
 @dataclass(frozen=True)
 class PlannerSpec:
     """A planner by name: its label in the results, its kind (the registered name or import path of
-    its factory, or ``learned``), the factory's import path and options, and for a learned planner a
-    picklable function that loads its policy (``LoadedPolicy``) and whether the safety check is on."""
+    its factory, or ``learned``), the factory's import path and options, whether the planner is
+    privileged (it reads the worlds: a reference, not a deployable planner), and for a learned
+    planner a picklable function that loads its policy (``LoadedPolicy``) and whether the safety
+    check is on."""
 
     label: str
     kind: str
@@ -59,6 +61,7 @@ class PlannerSpec:
     options: tuple[tuple[str, Any], ...] = ()
     policy: Callable[[], Any] | None = None
     safety: bool = False
+    privileged: bool = False
 
 
 def planner_spec(name: str, *, safety: bool, options: Mapping[str, Any] | None = None) -> PlannerSpec:
@@ -94,8 +97,7 @@ def planner_spec(name: str, *, safety: bool, options: Mapping[str, Any] | None =
     spec = PlannerSpec(
         label=name, kind=name, factory=PLANNERS.path(name), options=tuple(sorted(options.items()))
     )
-    build_planner(spec)
-    return spec
+    return replace(spec, privileged=bool(getattr(build_planner(spec), "privileged", False)))
 
 
 def build_planner(spec: PlannerSpec) -> Planner:

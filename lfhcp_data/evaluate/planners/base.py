@@ -4,16 +4,36 @@ A planner drives B episodes in lockstep. At every control step it gets an :class
 (the latest LiDAR scans, the robots' own odometry and velocities, their goals) and returns one
 command per episode. The observation carries no obstacle state, so a planner cannot see the
 obstacle tracks: what it knows of them is what the scans show.
+
+The one exception is a *privileged* planner, a reference rather than a deployable planner (the
+``oracle`` ceilings): one whose ``privileged`` attribute is true is also given the worlds
+themselves (:class:`WorldView`: every obstacle's track and every wall), and the results mark its
+rows so.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from lfhcp_data.kernels.frames import to_robot_frame
+
+
+@dataclass(frozen=True)
+class WorldView:
+    """What only a privileged planner is given of B lockstep episodes' worlds.
+
+    centres(t): the obstacle centres (B, K, 2) m at episode time ``t`` s (NaN in empty slots), at
+    any time, future ones included; radii (B, K) m (NaN in empty slots); walls (B, W, 4) m:
+    x_min, y_min, x_max, y_max (NaN rows where a world has fewer walls).
+    """
+
+    centres: Callable[[float], np.ndarray]
+    radii: np.ndarray
+    walls: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -24,7 +44,8 @@ class Observation:
     (the loader's units and values). scan_is_new: whether that scan was taken at this step. pose
     (B, 3) m, m, rad: odometry x, y, yaw in the world frame. velocity (B, 2): the robot's measured
     v (m/s) and omega (rad/s). goal (B, 2) m: each goal in the world frame. active (B,) bool:
-    episodes still running (a planner may skip the others; their commands are ignored).
+    episodes still running (a planner may skip the others; their commands are ignored). world:
+    the worlds themselves, for a privileged planner only (None for every other).
     """
 
     t: float
@@ -34,6 +55,7 @@ class Observation:
     velocity: np.ndarray
     goal: np.ndarray
     active: np.ndarray
+    world: WorldView | None = None
 
 
 class Planner(Protocol):
