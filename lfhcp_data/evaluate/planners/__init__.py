@@ -3,7 +3,8 @@
 A planner is any object with the :class:`~lfhcp_data.evaluate.planners.base.Planner` protocol
 (``reset``, ``act``, ``interventions``), made by a *factory* called with the planner's options as
 keywords. :data:`PLANNERS` names the factories: the built-ins ``straight`` (drive at the goal) and
-``dwa`` (BARN's dynamic-window baseline on the scan), and every factory a distribution registers in
+``dwa`` (BARN's dynamic-window baseline on the scan), the references ``oracle`` and ``oracle-sensed``
+(privileged: they read the worlds; ``oracle`` module), and every factory a distribution registers in
 the entry-point group ``lfhcp_data.planners``; an import path ``package.module:factory`` works
 too. A folder that ``train-planner`` wrote is a learned planner, deployed as ``run_policy.py``
 deploys it, with the optional safety check. A :class:`PlannerSpec` names a planner picklably
@@ -33,6 +34,8 @@ from lfhcp_data.registry import Registry, load_object
 PLANNERS: Registry[Callable[..., Planner]] = Registry("planner", "lfhcp_data.planners")
 PLANNERS.register("straight", "lfhcp_data.evaluate.planners.straight:StraightPlanner")
 PLANNERS.register("dwa", "lfhcp_data.evaluate.planners.dwa:dwa_planner")
+PLANNERS.register("oracle", "lfhcp_data.evaluate.planners.oracle:oracle")
+PLANNERS.register("oracle-sensed", "lfhcp_data.evaluate.planners.oracle:oracle_sensed")
 
 LEARNED = "learned"
 
