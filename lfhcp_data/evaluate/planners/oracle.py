@@ -20,6 +20,7 @@ walls are the arena's sides, beside and behind the robot's path, never across it
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -141,12 +142,12 @@ class OraclePlanner:
         return np.where(seen[None, ..., None], predicted, np.nan)
 
 
-def oracle(**parameters: float) -> OraclePlanner:
+def oracle(**parameters: Any) -> OraclePlanner:
     """The ``oracle`` planner: the MPC on every obstacle's true future (privileged)."""
     return OraclePlanner(OracleParameters(**parameters), sensed=False)
 
 
-def oracle_sensed(**parameters: float) -> OraclePlanner:
+def oracle_sensed(**parameters: Any) -> OraclePlanner:
     """The ``oracle-sensed`` planner: the MPC on what a scan could tell (present positions and
     velocities within range and field of view, predicted at constant velocity)."""
     return OraclePlanner(OracleParameters(**parameters), sensed=True)
