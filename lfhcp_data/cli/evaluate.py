@@ -168,3 +168,35 @@ def print_summary(out: Console, summary: EvaluationSummary) -> None:
                 "" if g.score.mean is None else f"{g.score.mean:.3f}",
             )
     out.print(table)
+    if summary.seed_groups:
+        print_seed_groups(out, summary)
+
+
+def print_seed_groups(out: Console, summary: EvaluationSummary) -> None:
+    """Per seed group and tier: success pooled over the seeds (95 % interval), their mean +- sd, each seed's."""
+    table = Table(title="learned planners that differ only by training seed, as one row")
+    for col in (
+        "planners",
+        "seeds",
+        "tier",
+        "episodes",
+        "success % pooled",
+        "mean +- sd",
+        "per seed",
+        "collision %",
+    ):
+        table.add_column(col, justify="left" if col in ("planners", "seeds", "tier", "per seed") else "right")
+    for group in summary.seed_groups:
+        for g in group.groups:
+            spread = "" if g.sd is None else f" +- {100 * g.sd:.1f}"
+            table.add_row(
+                group.label,
+                ", ".join(map(str, group.seeds)),
+                g.group,
+                str(g.episodes),
+                f"{100 * g.success.rate:.1f} [{100 * g.success.low:.0f}, {100 * g.success.high:.0f}]",
+                f"{100 * g.mean:.1f}{spread}",
+                " / ".join(f"{100 * r:.1f}" for r in g.seed_success),
+                f"{100 * g.collision.rate:.1f}",
+            )
+    out.print(table)

@@ -18,6 +18,7 @@ import pyarrow as pa
 from lfhcp_data.evaluate.episode import EpisodeResult
 from lfhcp_data.evaluate.page import evaluation_page
 from lfhcp_data.evaluate.planners import PlannerSpec
+from lfhcp_data.evaluate.seeds import seed_groups
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.evaluate.summary import ALL, INTERVALS, EvaluationSummary, PlannerSummary, group_summary
 from lfhcp_data.evaluate.worlds import WorldsFile, worlds_json
@@ -171,6 +172,8 @@ def summarise(
                 safety=r.spec.safety,
                 privileged=r.spec.privileged,
                 groups=groups,
+                training_seed=r.spec.training_seed,
+                training_key=r.spec.training_key,
             )
         )
     return EvaluationSummary(
@@ -181,6 +184,7 @@ def summarise(
         intervals=INTERVALS,
         settings=settings.model_dump(mode="json"),
         planners=planners,
+        seed_groups=seed_groups(planners),
     )
 
 

@@ -69,6 +69,35 @@ class PlannerSummary(StrictModel):
         description="Whether the planner read the worlds: a reference (oracle), not a deployable planner.",
     )
     groups: list[GroupSummary] = Field(description="Per tier in the worlds' order, then 'all'.")
+    training_seed: int | None = Field(None, description="A learned planner's training seed (planner.seed).")
+    training_key: str | None = Field(
+        None,
+        description="A learned planner's training without its seed (seeds.training_key): planners "
+        "sharing it differ only by seed and form a seed group.",
+    )
+
+
+class SeedTier(StrictModel):
+    """One seed group's results over one tier, or over every episode (group ``all``)."""
+
+    group: str = Field(description="Tier name, or 'all'.")
+    episodes: int = Field(ge=0, description="Episodes of every seed together.")
+    success: Rate = Field(description="Success pooled over every seed's episodes, Wilson 95 %.")
+    collision: Rate = Field(description="Collision pooled over every seed's episodes, Wilson 95 %.")
+    timeout: Rate = Field(description="Timeout pooled over every seed's episodes, Wilson 95 %.")
+    seed_success: list[float] = Field(description="Each seed's success rate, in the order of seeds.")
+    mean: float = Field(ge=0, le=1, description="Mean of the seeds' success rates.")
+    sd: float | None = Field(description="Their sample standard deviation (absent below two seeds).")
+
+
+class SeedGroupSummary(StrictModel):
+    """Learned planners trained alike but for the seed, as one row per tier (the seeds module)."""
+
+    label: str = Field(description="The members' common label, '*' where they differ.")
+    planners: list[str] = Field(description="The members as named on the command line.")
+    seeds: list[int] = Field(description="Their training seeds (planner.seed), in the same order.")
+    training_key: str = Field(description="The training the members share but for the seed.")
+    groups: list[SeedTier] = Field(description="Per tier in the worlds' order, then 'all'.")
 
 
 class EvaluationSummary(StrictModel):
@@ -85,6 +114,9 @@ class EvaluationSummary(StrictModel):
         "substeps as simulated: at least the one asked for, more where the worlds' fastest obstacle needs them."
     )
     planners: list[PlannerSummary]
+    seed_groups: list[SeedGroupSummary] = Field(
+        [], description="Learned planners that differ only by training seed, aggregated (seeds module)."
+    )
 
 
 INTERVALS = "rates: Wilson score 95 %; means: Student t 95 % (mean +- t(0.975, n-1) s / sqrt(n)), clipped to the values' range"

@@ -56,7 +56,8 @@ class PlannerSpec:
     its factory, or ``learned``), the factory's import path and options, whether the planner is
     privileged (it reads the worlds: a reference, not a deployable planner), and for a learned
     planner a picklable function that loads its policy (``LoadedPolicy``) and whether the safety
-    check is on."""
+    check is on; a learned planner's training seed and its training without the seed
+    (``seeds.training_key``), by which ``evaluate`` groups the seeds of one training."""
 
     label: str
     kind: str
@@ -65,6 +66,8 @@ class PlannerSpec:
     policy: Callable[[], Any] | None = None
     safety: bool = False
     privileged: bool = False
+    training_seed: int | None = None
+    training_key: str | None = None
 
 
 def planner_spec(name: str, *, safety: bool, options: Mapping[str, Any] | None = None) -> PlannerSpec:
@@ -86,10 +89,24 @@ def planner_spec(name: str, *, safety: bool, options: Mapping[str, Any] | None =
                 "give options to a registered planner only",
             )
         from lfhcp_data.evaluate.planners.learned import load_folder_policy
+        from lfhcp_data.evaluate.seeds import training_key
 
         loader = partial(load_folder_policy, str(folder.resolve()))
-        loader()  # fail here, not in a worker, on a folder that does not load
-        return PlannerSpec(label=name, kind=LEARNED, policy=loader, safety=safety)
+        policy = loader()  # fail here, not in a worker, on a folder that does not load
+        key = training_key(
+            {
+                "planner": policy.config.model_dump(mode="json"),
+                "datasets": [dict(vars(ref)) for ref in policy.datasets],
+            }
+        )
+        return PlannerSpec(
+            label=name,
+            kind=LEARNED,
+            policy=loader,
+            safety=safety,
+            training_seed=policy.config.seed,
+            training_key=key,
+        )
     if name not in PLANNERS.names() and ":" not in name:
         raise InputError(
             name,

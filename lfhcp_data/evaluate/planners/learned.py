@@ -21,13 +21,16 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import torch
 
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate.planners.base import Observation, goal_direction
+
+if TYPE_CHECKING:
+    from lfhcp_data.planner.folder import LoadedPlanner
 
 
 class LoadedPolicy(Protocol):
@@ -50,7 +53,7 @@ class LoadedPolicy(Protocol):
 
 
 @lru_cache(maxsize=8)
-def load_folder_policy(folder: str) -> LoadedPolicy:
+def load_folder_policy(folder: str) -> LoadedPlanner:
     """The planner of a ``train-planner`` folder (loaded once per process)."""
     from lfhcp_data.planner.folder import load_planner
 
