@@ -110,6 +110,11 @@ COMMANDS: dict[str, CommandEntry] = {
     "evaluate": CommandEntry(
         "evaluate", PLANNER_PANEL, "Run every planner over every world in closed loop and write the results."
     ),
+    "worlds": CommandEntry(
+        "worlds",
+        PLANNER_PANEL,
+        "Worlds files for evaluate: import DynaBARN's worlds, or print a worlds file's per-tier statistics.",
+    ),
     "pipelines": CommandEntry(
         "pipelines",
         TOOLS_PANEL,
@@ -123,12 +128,12 @@ COMMANDS: dict[str, CommandEntry] = {
 }
 
 
-def load_command(name: str) -> TyperCommand:
-    """The command ``name`` of :data:`COMMANDS`, importing its module."""
+def load_command(name: str) -> TyperCommand | TyperGroup:
+    """The command (or command group) ``name`` of :data:`COMMANDS`, importing its module."""
     entry = COMMANDS[name]
     module = importlib.import_module(f"{__name__}.{entry.module}")
-    command = typer.main.get_group(module.app).commands[name]
-    if not isinstance(command, TyperCommand):
+    command = typer.main.get_group(module.app).commands.get(name)
+    if not isinstance(command, TyperCommand | TyperGroup):
         raise TypeError(f"{entry.module}.app has no command {name!r}")
     return command
 
@@ -141,7 +146,7 @@ class LazyGroup(TyperGroup):
     def list_commands(self, ctx: Any) -> list[str]:  # ctx: the click Context typer vendors
         return list(COMMANDS)
 
-    def get_command(self, ctx: Any, cmd_name: str) -> TyperCommand | None:
+    def get_command(self, ctx: Any, cmd_name: str) -> TyperCommand | TyperGroup | None:
         entry = COMMANDS.get(cmd_name)
         if entry is None:
             return None

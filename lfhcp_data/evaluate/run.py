@@ -11,6 +11,7 @@ runs every planner's. Worlds whose robot starts in contact are refused before an
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from itertools import islice
 from pathlib import Path
@@ -22,6 +23,7 @@ from rich.console import Console
 from lfhcp_data.errors import InputError
 from lfhcp_data.evaluate.dynabarn import DynabarnConfig, generate_worlds
 from lfhcp_data.evaluate.episode import EpisodeResult
+from lfhcp_data.evaluate.main_guard import check_main_guard
 from lfhcp_data.evaluate.planners import PlannerSpec, planner_spec
 from lfhcp_data.evaluate.results import PlannerResults, summarise, write_results
 from lfhcp_data.evaluate.settings import EvaluationSettings
@@ -175,8 +177,12 @@ def run_evaluation(
     tasks = episode_tasks(specs, worlds, trials, seed, settings)
     with _progress(console, len(specs) * len(worlds.worlds) * trials) as advance:
         if executor is None:
-            with LocalExecutor(workers) as pool:
-                done = _run_tasks(pool, tasks, advance)
+            try:
+                with LocalExecutor(workers) as pool:
+                    done = _run_tasks(pool, tasks, advance)
+            except BrokenProcessPool:
+                check_main_guard()  # a script without the __main__ guard: say so, else the error stands
+                raise
         else:
             done = _run_tasks(executor, tasks, advance)
     results = [
