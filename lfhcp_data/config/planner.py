@@ -226,6 +226,10 @@ class PlannerConfig(StrictModel):
         True,
         description="Use torch's deterministic algorithms, so a resumed run ends with the weights of an uninterrupted one (same machine, device and thread count).",
     )
+    precision: Literal["fp32", "bf16"] = Field(
+        "fp32",
+        description="Arithmetic of the forward pass and the loss: fp32, or bf16 mixed precision (torch.autocast to bfloat16; weights, gradients and Adam stay fp32), for a GPU with bfloat16 units. The public code trains in fp32.",
+    )
     loader_workers: int = Field(
         1,
         ge=0,

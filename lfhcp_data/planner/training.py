@@ -17,6 +17,7 @@ device and thread count (with ``deterministic``).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import os
@@ -94,18 +95,30 @@ def training_identity(config: PlannerConfig, fingerprints: Sequence[str]) -> str
     return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
 
 
+def arithmetic(precision: str, device: torch.device) -> contextlib.AbstractContextManager[Any]:
+    """The forward pass's arithmetic: nothing for fp32, torch.autocast to bfloat16 for bf16."""
+    if precision == "bf16":
+        return torch.autocast(device.type, dtype=torch.bfloat16)
+    return contextlib.nullcontext()
+
+
 def validation_loss(
-    model: torch.nn.Module, batches: Sequence[PlannerBatch], max_range: float, device: torch.device
+    model: torch.nn.Module,
+    batches: Sequence[PlannerBatch],
+    max_range: float,
+    device: torch.device,
+    precision: str = "fp32",
 ) -> float:
-    """Mean training loss over the items of ``batches`` (clipped, eval mode, no gradients)."""
+    """Mean training loss over the items of ``batches`` (clipped, eval mode, no gradients), in the
+    training's arithmetic ``precision``."""
     total, items = 0.0, 0
     model.eval()
     with torch.no_grad():
         for raw in batches:
             batch = clipped(raw, max_range).to(device)
-            total += planner_loss(
-                model(batch.scans, batch.past_actions, batch.goal), batch.targets()
-            ).item() * len(batch)
+            with arithmetic(precision, device):
+                predicted = model(batch.scans, batch.past_actions, batch.goal)
+            total += planner_loss(predicted.float(), batch.targets()).item() * len(batch)
             items += len(batch)
     model.train()
     return total / max(items, 1)
@@ -272,7 +285,9 @@ def _steps(
             ready = time.perf_counter()
             assert int(raw["number"]) == step - 1, "the loader served batches out of order"
             batch = augmented(PlannerBatch.from_loader(raw).to(device), config, augment)
-            loss = planner_loss(model(batch.scans, batch.past_actions, batch.goal), batch.targets())
+            with arithmetic(config.precision, device):
+                predicted = model(batch.scans, batch.past_actions, batch.goal)
+            loss = planner_loss(predicted.float(), batch.targets())
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip_norm)
@@ -288,7 +303,7 @@ def _steps(
             run.step, run.cursors = step, raw["cursors"].numpy().copy()
             last = step == config.steps
             val_loss = (
-                validation_loss(model, val, config.max_range, device)
+                validation_loss(model, val, config.max_range, device, config.precision)
                 if step % config.validate_every == 0 or last
                 else None
             )

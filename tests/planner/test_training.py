@@ -139,3 +139,17 @@ def test_kill_9_then_the_same_call_resumes_to_the_uninterrupted_weights(learnabl
     a, b = weights(tmp_path / "clean"), weights(tmp_path / "killed")
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert load_planner(tmp_path / "killed").horizon == 5
+
+
+def test_bf16_mixed_precision_trains_close_to_fp32_and_keeps_fp32_weights(learnable: str, tmp_path: Path):
+    """bf16 changes the forward pass's arithmetic, not the recipe: the same data order, weights kept in
+    fp32, and a loss curve within bfloat16's ~3 significant digits of fp32's early on."""
+    config = small_config(steps=6, log_every=2, validate_every=6, checkpoint_every=6, test_batches=1)
+    fp32 = train_planner([learnable], tmp_path / "fp32", config)
+    bf16 = train_planner([learnable], tmp_path / "bf16", config.model_copy(update={"precision": "bf16"}))
+    w = weights(tmp_path / "bf16")
+    assert all(t.dtype == torch.float32 for t in w.values())
+    a, b = (pq.read_table(tmp_path / n / LOG_FILE).column("train_loss").to_pylist() for n in ("fp32", "bf16"))
+    assert a[0] == pytest.approx(b[0], rel=0.02)  # the first interval: bf16 rounding only
+    assert a != b  # the arithmetic did change
+    assert all(math.isfinite(x) for x in b) and fp32.resumed_from == bf16.resumed_from == 0
