@@ -34,3 +34,8 @@ class StageError(LfhcpError):
 
 class RenamedKeyWarning(FutureWarning):
     """A configuration key was given by the name it had before a rename: it still works, for now."""
+
+
+class InputWarning(UserWarning):
+    """Input taken, but maybe not as its writer meant: a default stands in for a missing value, or a
+    part was skipped. One line naming the file and the part, shown as such by the CLI."""

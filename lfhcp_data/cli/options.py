@@ -30,7 +30,7 @@ import typer
 from rich.console import Console
 
 from lfhcp_data.config.run_pipeline import ChosenPipeline, RunPipeline, choose_pipeline
-from lfhcp_data.errors import InputError, LfhcpError, RenamedKeyWarning
+from lfhcp_data.errors import InputError, InputWarning, LfhcpError, RenamedKeyWarning
 from lfhcp_data.executors import ExecutorKind, check_executor
 from lfhcp_data.layout import RUN_PIPELINE
 from lfhcp_data.models.device import check_device_name, resolve_device
@@ -369,7 +369,7 @@ def _show_warning(
     line: str | None = None,
 ) -> None:
     """Our own warnings as one yellow line on the console (no source line); any other as Python shows it."""
-    if issubclass(category, RenamedKeyWarning):
+    if issubclass(category, RenamedKeyWarning | InputWarning):
         console.print(f"[yellow]warning:[/] {message}", highlight=False, soft_wrap=True)
     else:
         _default_showwarning(message, category, filename, lineno, file, line)

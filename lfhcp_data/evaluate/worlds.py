@@ -25,6 +25,7 @@ import json
 import math
 import os
 import stat
+import warnings
 from itertools import pairwise
 from pathlib import Path
 from typing import Annotated, Literal
@@ -33,7 +34,7 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from lfhcp_data.config.base import StrictModel
-from lfhcp_data.errors import InputError
+from lfhcp_data.errors import InputError, InputWarning
 from lfhcp_data.kernels.sim.keyframes import Tracks, make_tracks
 
 WORLDS_FORMAT: Literal["lfhcp-worlds/1"] = "lfhcp-worlds/1"
@@ -50,6 +51,8 @@ MAX_YAW = 10.0  # rad either way: any wrapping of a heading, but not degrees
 MAX_LOOP_S = 1e6
 MAX_NAME = 200  # characters of a world's name or tier
 MAX_SOURCE = 1_000  # characters of a file's source
+MAX_LISTED_ERRORS = 50  # validation problems one error names; the rest are counted
+MAX_LISTED_WORLDS = 5  # worlds a warning names; the rest are counted
 
 Coordinate = Annotated[
     float,
@@ -289,15 +292,51 @@ def parse_worlds(text: str, file: str) -> WorldsFile:
             f'set "format": "{WORLDS_FORMAT}"',
         )
     try:
-        return WorldsFile.model_validate(data)
+        worlds = WorldsFile.model_validate(data)
     except ValidationError as exc:
-        error = exc.errors(include_url=False, include_input=False)[0]
-        raise InputError(
-            file,
-            field_path(tuple(error["loc"])),
-            error["msg"],
-            "correct that field (see the worlds JSON Schema)",
-        ) from None
+        raise validation_error(exc, file) from None
+    warn_defaulted(data["worlds"], file)
+    return worlds
+
+
+def validation_error(exc: ValidationError, file: str) -> InputError:
+    """Every problem of a worlds document that does not validate, as one InputError: its field is
+    the first problem's path, its problem names each one's path (up to MAX_LISTED_ERRORS), so a file
+    is corrected in one pass."""
+    errors = exc.errors(include_url=False, include_input=False)
+    paths = [field_path(tuple(e["loc"])) for e in errors]
+    problem = errors[0]["msg"]
+    if len(errors) > 1:
+        listed = [f"{p}: {e['msg']}" for p, e in zip(paths[1:MAX_LISTED_ERRORS], errors[1:])]
+        unlisted = len(errors) - 1 - len(listed)
+        problem += f"; and {len(errors) - 1} more: " + "; ".join(listed)
+        problem += f"; ... ({unlisted} more not listed)" if unlisted else ""
+    fix = "correct that field" if len(errors) == 1 else f"correct those {len(errors)} fields"
+    return InputError(file, paths[0], problem, fix + " (see the worlds JSON Schema)")
+
+
+def warn_defaulted(raw_worlds: list[object], file: str) -> None:
+    """Warn (InputWarning, one line naming ``file`` and each ``worlds[i]``) when worlds give no start
+    or no goal: they get DynaBARN's, and a world given by its name alone is an empty arena, not the
+    DynaBARN world of that name."""
+    bare = {
+        i: w for i, w in enumerate(raw_worlds) if isinstance(w, dict) and not {"start", "goal"} <= w.keys()
+    }
+    if not bare:
+        return
+    wall_less = all("walls" not in w for w in bare.values())
+    shown = ", ".join(f"worlds[{i}]" for i in list(bare)[:MAX_LISTED_WORLDS]) + (
+        f", ... ({len(bare)} of {len(raw_worlds)} worlds)" if len(bare) > MAX_LISTED_WORLDS else ""
+    )
+    warnings.warn(
+        f"{file}: {shown} give no start or no goal, so they get "
+        f"DynaBARN's: start (11, 0) facing -x, goal (-9, 0)"
+        + (", and they have no walls" if wall_less else "")
+        + ". Give each world its start, goal and walls, or import DynaBARN's worlds "
+        "(lfhcp-data worlds import-dynabarn)",
+        InputWarning,
+        stacklevel=2,
+    )
 
 
 def read_worlds(path: Path) -> WorldsFile:

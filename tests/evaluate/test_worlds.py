@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from lfhcp_data.errors import InputError
+from lfhcp_data.errors import InputError, InputWarning
 from lfhcp_data.evaluate.worlds import WORLDS_FORMAT, WorldsFile, parse_worlds, read_worlds, worlds_json
 from tests.evaluate.helpers import mover, static, world
 
@@ -103,3 +103,56 @@ def test_the_json_schema_documents_every_field():
     assert "keyframes" in obstacle and "t (s)" in obstacle["keyframes"]["description"]
     for model in ("World", "Obstacle", "Wall", "Pose", "Point"):
         assert all("description" in p for p in schema["$defs"][model]["properties"].values()), model
+
+
+def test_every_problem_of_a_file_is_reported_at_once():
+    text = json.dumps(
+        {
+            "format": WORLDS_FORMAT,
+            "worlds": [
+                {"name": "a", "timeout_s": "long"},
+                {"name": "b", "goal": {"x": 1}},
+                {"name": "c", "speed": 3},
+            ],
+        }
+    )
+    with pytest.raises(InputError) as caught:
+        parse_worlds(text, "my-worlds.json")
+    assert caught.value.field == "worlds[0].timeout_s"
+    message = str(caught.value)
+    assert message.startswith("my-worlds.json: worlds[0].timeout_s: ") and "\n" not in message
+    assert "2 more: worlds[1].goal.y: Field required; worlds[2].speed: Extra inputs" in message
+    assert "correct those 3 fields" in message
+
+
+def test_a_file_of_many_bad_worlds_lists_the_first_problems_and_counts_the_rest():
+    text = json.dumps({"format": WORLDS_FORMAT, "worlds": [{"name": f"w{i}", "speed": 1} for i in range(80)]})
+    with pytest.raises(InputError) as caught:
+        parse_worlds(text, "f")
+    message = str(caught.value)
+    assert "worlds[49].speed" in message and "worlds[50].speed" not in message
+    assert "and 79 more" in message and "(30 more not listed)" in message
+
+
+def test_a_world_given_by_name_only_is_warned_about_naming_the_file_and_world():
+    text = json.dumps(
+        {
+            "format": WORLDS_FORMAT,
+            "worlds": [
+                {"name": "world_0"},
+                {"name": "full", "start": {"x": 1, "y": 0}, "goal": {"x": 0, "y": 0}},
+            ],
+        }
+    )
+    with pytest.warns(InputWarning) as caught:
+        worlds = parse_worlds(text, "mine.json")
+    assert len(caught) == 1
+    message = str(caught[0].message)
+    assert message.startswith("mine.json: worlds[0] give no start or no goal") and "worlds[1]" not in message
+    assert "(-9, 0)" in message and "no walls" in message and "import-dynabarn" in message
+    assert worlds.worlds[0].start.x == 11.0  # the defaults still stand
+
+
+def test_worlds_with_start_and_goal_give_no_warning(recwarn):
+    parse_worlds(document(start={"x": 1, "y": 0}, goal={"x": 0, "y": 0}), "f")
+    assert not [w for w in recwarn if issubclass(w.category, InputWarning)]
