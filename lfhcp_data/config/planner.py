@@ -208,6 +208,12 @@ class PlannerConfig(StrictModel):
         le=100_000_000,
         description="Steps between resumable checkpoints, and after the last step; a multiple of log_every (steps).",
     )
+    snapshots: tuple[Annotated[int, Field(ge=1)], ...] = Field(
+        (),
+        strict=False,
+        max_length=64,
+        description="Steps, increasing and below steps, at which the weights are also written as a planner folder of their own, snapshots/STEP/, whose config says steps = STEP: what a training of STEP steps gives, since weights never depend on the schedule's length (constant learning rate, the same batches), so one run measures a schedule's curve in closed loop (steps).",
+    )
     test_batches: int = Field(
         0,
         ge=0,
@@ -254,6 +260,12 @@ class PlannerConfig(StrictModel):
                 raise ValueError(
                     f"{name} ({getattr(self, name)}) must be a multiple of log_every ({self.log_every})"
                 )
+        if list(self.snapshots) != sorted(set(self.snapshots)) or any(
+            s >= self.steps for s in self.snapshots
+        ):
+            raise ValueError(
+                f"snapshots {list(self.snapshots)} must increase and lie below steps ({self.steps})"
+            )
         if len(set(self.kinds)) != len(self.kinds):
             raise ValueError(f"kinds {list(self.kinds)} name a kind twice")
         if self.kind_weights and len(self.kind_weights) != len(self.kinds):

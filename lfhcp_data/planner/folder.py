@@ -8,6 +8,8 @@
     README.md              the model card
     manifest.parquet       path, bytes, sha256 of every other file (as for datasets)
     checkpoint.pt          while training only: the resumable state, removed once the manifest is written
+    snapshots/STEP/        with planner.snapshots: a planner folder (model.pt, config.json saying
+                           steps = STEP, manifest.parquet) of the weights after STEP steps
 
 Every file is written atomically. ``load_planner`` reads a folder without trusting it: plain files
 only, bounded in size, checked against the manifest, the weights never fully unpickled.
@@ -50,6 +52,7 @@ LOG_FILE = "training_log.parquet"
 METRICS_FILE = "metrics.json"
 CARD_FILE = "README.md"
 CHECKPOINT_FILE = "checkpoint.pt"
+SNAPSHOTS_DIR = "snapshots"
 LOSS_UNIT = "(m/s)^2 + (rad/s)^2"
 MAX_CONFIG_BYTES = 1 << 20  # config.json: a few kB
 MAX_MANIFEST_BYTES = 1 << 20  # manifest.parquet: one short row per file of the folder

@@ -21,6 +21,7 @@ from lfhcp_data.planner.evaluation import PREDICTORS, PlannerMetrics, evaluate, 
 from lfhcp_data.planner.folder import (
     CARD_FILE,
     CHECKPOINT_FILE,
+    SNAPSHOTS_DIR,
     DatasetRef,
     write_config,
     write_log,
@@ -118,7 +119,15 @@ def train_planner(
     out.mkdir(parents=True, exist_ok=True)
     clean_temporaries(out)
     identity = training_identity(config, [ref.fingerprint for ref in refs])
-    result = train(config, train_sources, val, out / CHECKPOINT_FILE, identity, device, on_step)
+
+    def snapshot(step: int, model: torch.nn.Module) -> None:
+        folder = out / SNAPSHOTS_DIR / str(step)
+        as_trained = config.model_copy(update={"steps": step, "snapshots": ()})
+        write_weights(folder, model)
+        write_config(folder, as_trained, list(refs), model)
+        write_manifest(folder)
+
+    result = train(config, train_sources, val, out / CHECKPOINT_FILE, identity, device, on_step, snapshot)
 
     tests = (
         every_batch(test_sources, config.batch_size, config.loader_workers)

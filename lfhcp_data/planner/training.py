@@ -56,7 +56,11 @@ LOG_COLUMNS = (
     "wall_time_s",
 )
 #: Fields that change speed only: a checkpoint written under other values of them is resumed.
-SPEED_ONLY_FIELDS = frozenset({"loader_workers"})
+SPEED_ONLY_FIELDS = frozenset({"loader_workers", "snapshots"})
+"""Fields that change neither the weights nor the batches: left out of a checkpoint's identity."""
+
+SnapshotCallback = Callable[[int, torch.nn.Module], None]
+"""Called with the step and the model after each step of ``config.snapshots``."""
 
 
 @dataclass(frozen=True)
@@ -188,8 +192,10 @@ def train(
     identity: str,
     device: torch.device | str = "cpu",
     on_step: StepCallback | None = None,
+    on_snapshot: SnapshotCallback | None = None,
 ) -> TrainingResult:
-    """Train to ``config.steps``, resuming from ``checkpoint`` when it holds this ``identity``'s run."""
+    """Train to ``config.steps``, resuming from ``checkpoint`` when it holds this ``identity``'s run;
+    ``on_snapshot`` gets the model after each step of ``config.snapshots``."""
     device = torch.device(device)
     counts = batch_counts(sources, config.batch_size)
     cuda = (
@@ -258,6 +264,7 @@ def train(
                 device,
                 save,
                 on_step,
+                on_snapshot,
             )
     return TrainingResult(model, run.log, resumed_from, run.elapsed_s)
 
@@ -273,6 +280,7 @@ def _steps(
     device: torch.device,
     save: Callable[[], None],
     on_step: StepCallback | None,
+    on_snapshot: SnapshotCallback | None,
 ) -> None:
     """Steps ``run.step + 1 .. config.steps`` on the batches of ``loader``, logging, validating and saving."""
     interval, started = _Interval(), time.perf_counter()
@@ -322,6 +330,8 @@ def _steps(
                 for key in LOG_COLUMNS:
                     run.log[key].append(row[key])
                 interval = _Interval()
+            if on_snapshot is not None and step in config.snapshots:
+                on_snapshot(step, model)
             if step % config.checkpoint_every == 0 or last:
                 now = time.perf_counter()
                 run.elapsed_s, started = run.elapsed_s + now - started, now

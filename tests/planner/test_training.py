@@ -153,3 +153,26 @@ def test_bf16_mixed_precision_trains_close_to_fp32_and_keeps_fp32_weights(learna
     assert a[0] == pytest.approx(b[0], rel=0.02)  # the first interval: bf16 rounding only
     assert a != b  # the arithmetic did change
     assert all(math.isfinite(x) for x in b) and fp32.resumed_from == bf16.resumed_from == 0
+
+
+def test_a_snapshot_is_the_planner_a_shorter_schedule_trains_bit_for_bit(learnable: str, tmp_path: Path):
+    from lfhcp_data.planner.folder import SNAPSHOTS_DIR
+
+    config = small_config(steps=8, log_every=2, validate_every=4, checkpoint_every=4, test_batches=1)
+    train_planner([learnable], tmp_path / "long", config.model_copy(update={"snapshots": (2, 6)}))
+    train_planner([learnable], tmp_path / "short", config.model_copy(update={"steps": 6}))
+    snapshot = tmp_path / "long" / SNAPSHOTS_DIR / "6"
+    a, b = weights(snapshot), weights(tmp_path / "short")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    loaded = load_planner(snapshot)
+    assert loaded.config.steps == 6 and loaded.config.snapshots == ()
+    assert loaded.config.model_dump(exclude={"steps"}) == config.model_dump(exclude={"steps"})
+    assert (tmp_path / "long" / SNAPSHOTS_DIR / "2" / WEIGHTS_FILE).is_file()
+    listed = pq.read_table(tmp_path / "long" / "manifest.parquet").column("path").to_pylist()
+    assert f"{SNAPSHOTS_DIR}/6/{WEIGHTS_FILE}" in listed
+
+
+@pytest.mark.parametrize("snapshots", [(4, 2), (8,), (3, 3)])
+def test_snapshots_must_increase_below_the_schedule(snapshots):
+    with pytest.raises(ValueError, match="snapshots"):
+        small_config(steps=8, snapshots=snapshots)
