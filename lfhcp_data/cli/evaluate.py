@@ -78,7 +78,7 @@ def evaluate_command(
         typer.Option(
             "--sim",
             help="KEY=VALUE, a simulator or deployment setting (repeatable): substeps, contact_step_m, control_hz, "
-            "scan_every, footprint_length, footprint_width, max_speed, max_accel, trial_offset_max_s, ... "
+            "scan_every, footprint_length, footprint_width, max_speed, max_accel, max_yaw_accel, latency_steps, trial_offset_max_s, ... "
             "(lfhcp_data/evaluate/settings.py); recorded in summary.json and part of the fingerprint.",
         ),
     ] = None,
@@ -168,8 +168,39 @@ def print_summary(out: Console, summary: EvaluationSummary) -> None:
                 "" if g.score.mean is None else f"{g.score.mean:.3f}",
             )
     out.print(table)
+    print_failures(out, summary)
     if summary.seed_groups:
         print_seed_groups(out, summary)
+
+
+def print_failures(out: Console, summary: EvaluationSummary) -> None:
+    """Per planner and tier, what the collisions were (summary.json's failures; docs/evaluation.md):
+    obstacle / wall hits, front / side / rear, robot stopped / reversing, the safety check had
+    intervened, obstacles never in a scan, the mean time from first seen to contact."""
+    columns = ("planner", "tier", "coll.", "obst/wall", "f/s/r", "stop/rev", "safety", "unseen")
+    table = Table(
+        title="collisions: hit obstacle/wall, front/side/rear, robot stopped/reversing, safety had "
+        "intervened, obstacle never in a scan, mean s from first seen (episodes.parquet: each one)"
+    )
+    for col in (*columns, "seen s"):
+        table.add_column(col, justify="left" if col in ("planner", "tier") else "right")
+    for planner in summary.planners:
+        for g in planner.groups:
+            f = g.failures
+            if f is None:
+                continue
+            table.add_row(
+                planner.planner,
+                g.group,
+                str(f.collisions),
+                f"{f.obstacle}/{f.wall}",
+                f"{f.front}/{f.side}/{f.rear}",
+                f"{f.stopped}/{f.reversing}",
+                str(f.intervened),
+                str(f.unseen),
+                "" if f.warning_s.mean is None else f"{f.warning_s.mean:.1f}",
+            )
+    out.print(table)
 
 
 def print_seed_groups(out: Console, summary: EvaluationSummary) -> None:

@@ -3,24 +3,29 @@
 B episodes (each a world, a trial and the world time its obstacles start at) run on one clock.
 Every control step (20 Hz) the planner gets an :class:`~.planners.base.Observation` (a new scan
 every second step: the LiDAR at 10 Hz) and returns commands, which are clipped to the drive limits
-and held until the next step. In between, ``substeps`` physics steps (100 Hz) ramp the velocity
+and held through a control step: the same one (``latency_steps`` 0), or ``latency_steps`` steps
+later, the first steps holding (0, 0) (a command acts one control step after its observation at
+1). In between, ``substeps`` physics steps (100 Hz) ramp the velocity
 towards the command under the acceleration limits, move the robot along the exact arc, and check
 the footprint against every obstacle and wall. An episode ends at the first of: contact (gap 0;
 touching counts, at any time, before the clock starts too), the robot's centre within the goal
 tolerance (success), or the timeout counted from the clock start, which is the moment the robot
 is ``start_distance_m`` from its start (or ``start_wait_s``, if it never moves that far).
 Metrics: outcome, time (from the clock start), path length (the arc length driven), the smallest
-gap to any obstacle or wall, safety interventions, and the BARN score
-``success x T_opt / clip(T, 2 T_opt, 8 T_opt)`` with ``T_opt = path length / 2 m/s``.
+gap to any obstacle or wall, safety interventions, the BARN score
+``success x T_opt / clip(T, 2 T_opt, 8 T_opt)`` with ``T_opt = path length / 2 m/s``, and for a
+collision its failure fields (:mod:`.failure`).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from lfhcp_data.evaluate.failure import Failure, collision_failure
 from lfhcp_data.evaluate.planners.base import Observation, Planner, WorldView
 from lfhcp_data.evaluate.settings import EvaluationSettings
 from lfhcp_data.evaluate.worlds import World
@@ -53,7 +58,7 @@ class EpisodeResult:
     started). sim_time_s: from the episode start to the end. path_length_m: arc length driven.
     min_clearance_m: smallest footprint gap to any obstacle or wall (inf in an empty world).
     trajectory (T, 6) float64: t (s), x, y (m), yaw (rad), v (m/s), omega (rad/s) at every control
-    step, then once more at the end.
+    step, then once more at the end. failure: what a collision was (None for any other outcome).
     """
 
     world_index: int
@@ -67,6 +72,7 @@ class EpisodeResult:
     score: float
     interventions: int
     trajectory: np.ndarray
+    failure: Failure | None = None
 
 
 def barn_score(success: bool, time_s: float, path_length_m: float) -> float:
@@ -227,17 +233,31 @@ def run_episodes(
     state = _Lockstep(specs, settings)
     planner.reset(len(specs))
     privileged = bool(getattr(planner, "privileged", False))
+    # Commands computed but not yet acting, oldest first: latency_steps of them, (0, 0) at the start.
+    pending = deque(np.zeros((len(specs), 2)) for _ in range(settings.latency_steps))
+    interventions = np.zeros(len(specs), dtype=np.int64)
+    last_intervention = np.full(len(specs), np.nan)  # s: the last step whose command the check replaced
     step = 0
     while state.active.any():
-        command = clip_command(planner.act(state.observe(step, privileged)), state.limits)
-        state.advance(step, command)
+        observation = state.observe(step, privileged)
+        pending.append(clip_command(planner.act(observation), state.limits))
+        counts = np.asarray(planner.interventions(), dtype=np.int64)
+        last_intervention[counts > interventions] = observation.t
+        interventions = counts
+        state.advance(step, pending.popleft())
         step += 1
-    interventions = planner.interventions()
     results = []
     for b, spec in enumerate(specs):
         started = not np.isnan(state.clock[b])
         time_s = float(state.end[b] - state.clock[b]) if started else 0.0
         name = OUTCOMES[state.outcome[b]]
+        trajectory = np.stack(state.rows[b])
+        failure = None
+        if name == "collision":
+            last = None if np.isnan(last_intervention[b]) else float(last_intervention[b])
+            failure = collision_failure(
+                spec.world, spec.start_offset_s, trajectory, settings.scan_every, state.half, last
+            )
         results.append(
             EpisodeResult(
                 world_index=spec.world_index,
@@ -250,7 +270,8 @@ def run_episodes(
                 min_clearance_m=float(state.clearance[b]),
                 score=barn_score(name == "success", time_s, spec.world.optimal_path_m()),
                 interventions=int(interventions[b]),
-                trajectory=np.stack(state.rows[b]),
+                trajectory=trajectory,
+                failure=failure,
             )
         )
     return results

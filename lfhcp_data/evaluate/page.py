@@ -5,7 +5,11 @@ are inline SVG. A world map shows its walls, the obstacles' keyframe paths, the 
 circle and every planner's path in trial 0 (a cross where it collided). A film strip shows one
 episode at six instants, 10 m around the robot: the obstacles where they stood, the robot's
 footprint and its path so far.
-Strips are drawn for each planner's first success and first collision, in world order.
+Strips are drawn for each planner's first success and first collision, in world order; a
+collision's strip carries its failure fields (:mod:`.failure`) and an anchor
+(``strip-PLANNER-WORLD-TRIAL``, indexes from 0) that its row of the collisions section links to.
+That section lists the first MAX_COLLISION_ROWS collisions with their failure fields, and the
+results section has the failure counts per planner and tier beside the rates.
 
 The page draws what a reader can see, so its size stays bounded whatever the worlds hold: maps of
 the first MAX_MAPS worlds, at most PATH_POINTS keyframes of paths per map (evenly chosen along
@@ -25,6 +29,8 @@ from lfhcp_data.kernels.sim.footprint import JACKAL_LENGTH, JACKAL_WIDTH
 from lfhcp_data.report.html import Section, page, paragraph, table, text
 
 if TYPE_CHECKING:
+    from lfhcp_data.evaluate.episode import EpisodeResult
+    from lfhcp_data.evaluate.failure import Failure
     from lfhcp_data.evaluate.results import PlannerResults
 
 COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#7f7f7f")
@@ -35,14 +41,16 @@ FRAME_M = 10.0  # m: width of a film-strip frame, centred on the robot
 GRID = 'style="display:flex;flex-wrap:wrap;gap:10px"'
 MAX_MAPS = 100  # worlds drawn as maps
 PATH_POINTS = 5_000  # keyframes drawn per map, shared by its obstacles' paths
+MAX_COLLISION_ROWS = 500  # collisions listed with their failure fields
 
 
 def evaluation_page(results: Sequence[PlannerResults], worlds: WorldsFile, summary: EvaluationSummary) -> str:
     """The whole HTML document."""
     subtitle = f"{summary.worlds} worlds x {summary.trials} trials, seed {summary.seed}; worlds: {worlds.source.split(':')[0] or 'given'}"
     sections = [
-        Section("results", "Results", _results_table(summary)),
+        Section("results", "Results", _results_table(summary) + _failure_table(summary)),
         Section("worlds", "Worlds", _legend(results) + _world_maps(results, worlds)),
+        Section("collisions", "Collisions", _collision_rows(results, worlds)),
         Section("episodes", "Episodes", _film_strips(results, worlds)),
     ]
     return page("lfhcp-data closed-loop evaluation", subtitle, sections)
@@ -94,6 +102,126 @@ def _results_table(summary: EvaluationSummary) -> str:
         f"Intervals: {summary.intervals}. Score: BARN's success x T_opt / clip(T, 2 T_opt, 8 T_opt)."
     )
     return table(header, rows, numeric=(3, 4, 5, 6, 7, 8), rules=rules[1:]) + note
+
+
+def _failure_table(summary: EvaluationSummary) -> str:
+    """Per planner and group: what its collisions were (the counts of summary.json's failures)."""
+    header = [
+        "planner",
+        "group",
+        "collisions",
+        "obstacle",
+        "wall",
+        "front",
+        "side",
+        "rear",
+        "stopped",
+        "reversing",
+        "safety had intervened",
+        "obstacle never in a scan",
+        "warning (s)",
+    ]
+    rows: list[list[object]] = []
+    rules: list[int] = []
+    for p in summary.planners:
+        rules.append(len(rows))
+        for g in p.groups:
+            f = g.failures
+            if f is not None:
+                rows.append(
+                    [
+                        p.planner,
+                        g.group,
+                        f.collisions,
+                        f.obstacle,
+                        f.wall,
+                        f.front,
+                        f.side,
+                        f.rear,
+                        f.stopped,
+                        f.reversing,
+                        f.intervened,
+                        f.unseen,
+                        _mean(f.warning_s, 1),
+                    ]
+                )
+    note = paragraph(
+        "What the collisions were (episodes.parquet's failure fields): front, side and rear are the "
+        "bearing of the thing hit within 45 degrees of ahead, between, within 45 degrees of behind; "
+        "stopped |v| < 0.05 m/s; reversing v <= -0.05 m/s; warning: from the first scan in which the "
+        "obstacle gave a return (in range and field of view, not occluded) to the contact."
+    )
+    return (table(header, rows, numeric=tuple(range(2, 13)), rules=rules[1:]) + note) if rows else ""
+
+
+def _strip_anchor(planner: int, episode: EpisodeResult) -> str:
+    return f"strip-{planner}-{episode.world_index}-{episode.trial}"
+
+
+def _failure_cells(failure: Failure) -> list[str]:
+    """A collision's failure fields as the cells of the collisions table (after planner, world, trial, time)."""
+    seen = "never" if failure.first_seen_s is None else f"{failure.first_seen_s:.1f}"
+    return [
+        f"{failure.hit} {failure.hit_index}",
+        f"{failure.approach} ({failure.approach_deg:+.0f} deg)",
+        f"{failure.robot_v_mps:+.2f}",
+        "-" if failure.obstacle_speed_mps is None else f"{failure.obstacle_speed_mps:.2f}",
+        "stopped" if failure.stopped else "reversing" if failure.reversing else "forward",
+        "-" if failure.last_intervention_s is None else f"yes (last {failure.last_intervention_s:.2f} s)",
+        "-" if failure.hit == "wall" else seen,
+        "-" if failure.warning_s is None else f"{failure.warning_s:.1f}",
+    ]
+
+
+FAILURE_HEADER = (
+    "hit",
+    "approach",
+    "robot v (m/s)",
+    "obstacle speed (m/s)",
+    "robot",
+    "safety had intervened",
+    "first seen (s)",
+    "warning (s)",
+)
+
+
+def _collision_rows(results: Sequence[PlannerResults], worlds: WorldsFile) -> str:
+    """The first MAX_COLLISION_ROWS collisions, one row each, linked to their film strip where one is drawn."""
+    stripped = {(i, _first(r, "collision")) for i, r in enumerate(results)}
+    collisions = [
+        (i, r, e, failure)
+        for i, r in enumerate(results)
+        for e in r.episodes
+        if (failure := e.failure) is not None
+    ]
+    head = "".join(
+        f"<th>{text(h)}</th>" for h in ("planner", "world", "trial", "sim time (s)", *FAILURE_HEADER)
+    )
+    body = []
+    for i, r, e, failure in collisions[:MAX_COLLISION_ROWS]:
+        name = text(worlds.worlds[e.world_index].name)
+        if (i, (e.world_index, e.trial)) in stripped:
+            name = f'<a href="#{_strip_anchor(i, e)}">{name}</a>'
+        cells = [text(r.spec.label), name, str(e.trial), f"{e.sim_time_s:.2f}"]
+        cells += [text(c) for c in _failure_cells(failure)]
+        body.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+    if not body:
+        return paragraph("No collisions.")
+    more = len(collisions) > MAX_COLLISION_ROWS
+    note = paragraph(
+        f"The first {MAX_COLLISION_ROWS} of {len(collisions)} collisions; episodes.parquet holds them all."
+    )
+    return (
+        f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+        + (note if more else "")
+        + paragraph("A world's name links to the episode's film strip where one is drawn.")
+    )
+
+
+def _first(r: PlannerResults, outcome: str) -> tuple[int, int] | None:
+    """(world index, trial) of a planner's first episode with ``outcome``, in world order (None: none)."""
+    episode = next((e for e in r.episodes if e.outcome == outcome), None)
+    return None if episode is None else (episode.world_index, episode.trial)
 
 
 def _legend(results: Sequence[PlannerResults]) -> str:
@@ -231,5 +359,10 @@ def _film_strips(results: Sequence[PlannerResults], worlds: WorldsFile) -> str:
             title = (
                 f"{r.spec.label}: {world.name} trial {episode.trial}, {outcome} after {episode.time_s:.1f} s"
             )
-            strips.append(f"<h3>{text(title)}</h3><div {GRID}>{''.join(frames)}</div>")
+            fields = ""
+            if episode.failure is not None:
+                fields = table(FAILURE_HEADER, [_failure_cells(episode.failure)])
+            strips.append(
+                f'<h3 id="{_strip_anchor(i, episode)}">{text(title)}</h3><div {GRID}>{"".join(frames)}</div>{fields}'
+            )
     return "".join(strips) or paragraph("No episodes to show.")

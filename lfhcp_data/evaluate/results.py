@@ -33,6 +33,74 @@ from lfhcp_data.store.atomic import write_text
 from lfhcp_data.store.location import StorePath
 from lfhcp_data.store.tables import described_field, write_parquet
 
+#: A collision's failure fields (lfhcp_data/evaluate/failure.py); null in every other row.
+FAILURE_FIELDS = [
+    described_field("hit", pa.string(), "Collision: what was touched, obstacle or wall.", nullable=True),
+    described_field(
+        "hit_index", pa.int32(), "Collision: its index in the world's obstacles or walls.", nullable=True
+    ),
+    described_field(
+        "approach",
+        pa.string(),
+        "Collision: the sector of the thing hit in the robot frame: front (|bearing| <= 45 deg), side, rear (>= 135 deg).",
+        nullable=True,
+    ),
+    described_field(
+        "approach_deg",
+        pa.float64(),
+        "Collision: bearing from the robot's centre to the obstacle's centre or the wall's nearest point (0 ahead, + left).",
+        "deg",
+        nullable=True,
+    ),
+    described_field(
+        "robot_v_mps",
+        pa.float64(),
+        "Collision: the robot's speed (negative: backwards).",
+        "m/s",
+        nullable=True,
+    ),
+    described_field(
+        "robot_omega_rps", pa.float64(), "Collision: the robot's yaw rate.", "rad/s", nullable=True
+    ),
+    described_field("stopped", pa.bool_(), "Collision: |v| < 0.05 m/s.", nullable=True),
+    described_field("reversing", pa.bool_(), "Collision: v <= -0.05 m/s.", nullable=True),
+    described_field(
+        "obstacle_speed_mps",
+        pa.float64(),
+        "Collision with an obstacle: its speed over the last 0.01 s (null for a wall).",
+        "m/s",
+        nullable=True,
+    ),
+    described_field(
+        "first_seen_s",
+        pa.float64(),
+        "Collision with an obstacle: episode time of the first scan in which it gave a beam's return "
+        "(in range and field of view, not occluded); null for a wall or one never seen.",
+        "s",
+        nullable=True,
+    ),
+    described_field(
+        "warning_s",
+        pa.float64(),
+        "Collision with an obstacle: from the scan that first showed it to the contact (null: never shown).",
+        "s",
+        nullable=True,
+    ),
+    described_field(
+        "intervened",
+        pa.bool_(),
+        "Collision: whether the safety check had replaced a command before the contact.",
+        nullable=True,
+    ),
+    described_field(
+        "last_intervention_s",
+        pa.float64(),
+        "Collision: episode time of the last control step whose command the safety check replaced (null: none).",
+        "s",
+        nullable=True,
+    ),
+]
+
 EPISODES_SCHEMA = pa.schema(
     [
         described_field("planner", pa.string(), "The planner as named on the command line."),
@@ -80,6 +148,7 @@ EPISODES_SCHEMA = pa.schema(
         described_field(
             "interventions", pa.int64(), "Commands the safety check replaced by a stop or a back-up."
         ),
+        *FAILURE_FIELDS,
     ]
 )
 
@@ -127,6 +196,10 @@ def episodes_table(results: Sequence[PlannerResults], worlds: WorldsFile) -> pa.
         "min_clearance_m": [e.min_clearance_m for _, e in rows],
         "score": [e.score for _, e in rows],
         "interventions": [e.interventions for _, e in rows],
+        **{
+            f.name: [None if e.failure is None else getattr(e.failure, f.name) for _, e in rows]
+            for f in FAILURE_FIELDS
+        },
     }
     return pa.table(columns, schema=EPISODES_SCHEMA)
 
@@ -162,7 +235,11 @@ def summarise(
             chosen = [e for e in r.episodes if group == ALL or worlds.worlds[e.world_index].tier == group]
             groups.append(
                 group_summary(
-                    group, [e.outcome for e in chosen], [e.time_s for e in chosen], [e.score for e in chosen]
+                    group,
+                    [e.outcome for e in chosen],
+                    [e.time_s for e in chosen],
+                    [e.score for e in chosen],
+                    failures=[e.failure for e in chosen if e.failure is not None],
                 )
             )
         planners.append(

@@ -58,10 +58,22 @@ class EvaluationSettings(StrictModel):
         JACKAL.max_yaw_rate, gt=0, le=50, description="|omega| limit (rad/s; control.yaml: 4.0)."
     )
     max_accel: float = Field(
-        JACKAL.max_accel, gt=0, description="Linear acceleration limit (m/s^2; control.yaml: 20.0)."
+        JACKAL.max_accel,
+        gt=0,
+        le=1000,
+        description="Linear acceleration limit of the drive, |dv/dt| (m/s^2; control.yaml: 20.0, 0 to 2 m/s in 0.1 s; lower it, e.g. to 2, to test a slower drive: docs/method.md section 11).",
     )
     max_yaw_accel: float = Field(
-        JACKAL.max_yaw_accel, gt=0, description="Angular acceleration limit (rad/s^2; control.yaml: 25.0)."
+        JACKAL.max_yaw_accel,
+        gt=0,
+        le=1000,
+        description="Angular acceleration limit of the drive, |domega/dt| (rad/s^2; control.yaml: 25.0; e.g. 4 for a slower drive).",
+    )
+    latency_steps: int = Field(
+        0,
+        ge=0,
+        le=100,
+        description="Control steps from an observation to the command computed from it acting (steps; 0: at once, the protocol; 1: from the next step, the first step acting (0, 0); run_policy.py lines 485-502 publish a command computed from the latest scan, up to 0.1 s old, after the policy's inference).",
     )
     start_wait_s: float = Field(
         10.0,

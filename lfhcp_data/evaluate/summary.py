@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import Field
 
 from lfhcp_data.config.base import StrictModel
+from lfhcp_data.evaluate.failure import SECTORS, Failure
 
 SUMMARY_FORMAT = "lfhcp-evaluation/1"
 Z_95 = NormalDist().inv_cdf(0.975)
@@ -44,6 +45,24 @@ class Mean(StrictModel):
     high: float | None = Field(description="Upper end of the 95 % t interval.")
 
 
+class FailureCounts(StrictModel):
+    """What a group's collisions were (lfhcp_data/evaluate/failure.py): counts of collisions."""
+
+    collisions: int = Field(ge=0, description="Collisions these counts break down.")
+    obstacle: int = Field(ge=0, description="Collisions with an obstacle.")
+    wall: int = Field(ge=0, description="Collisions with a wall.")
+    front: int = Field(ge=0, description="The thing hit within 45 degrees of the robot's heading.")
+    side: int = Field(ge=0, description="The thing hit 45 to 135 degrees off the heading.")
+    rear: int = Field(ge=0, description="The thing hit within 45 degrees of behind.")
+    stopped: int = Field(ge=0, description="The robot at |v| < 0.05 m/s.")
+    reversing: int = Field(ge=0, description="The robot backing up at v <= -0.05 m/s.")
+    intervened: int = Field(ge=0, description="The safety check had replaced a command before the contact.")
+    unseen: int = Field(ge=0, description="Obstacle hits no scan before the contact showed.")
+    warning_s: Mean = Field(
+        description="Seconds from the scan that first showed the obstacle to the contact, over the obstacle hits shown."
+    )
+
+
 class GroupSummary(StrictModel):
     """One planner's results over one tier, or over every episode (group ``all``)."""
 
@@ -54,6 +73,10 @@ class GroupSummary(StrictModel):
     timeout: Rate
     time_s: Mean = Field(description="Time of the successful episodes, from the clock start (s).")
     score: Mean = Field(description="BARN score of all episodes (0 for a failure; at most 0.5).")
+    failures: FailureCounts | None = Field(
+        None,
+        description="What the collisions were (absent from summaries written before the failure fields).",
+    )
 
 
 class PlannerSummary(StrictModel):
@@ -150,10 +173,31 @@ def t_mean(values: Sequence[float], low: float = -math.inf, high: float = math.i
     return Mean(n=len(x), mean=mean, low=max(low, mean - half), high=min(high, mean + half))
 
 
+def failure_counts(failures: Sequence[Failure]) -> FailureCounts:
+    """The counts of a group's collisions from their failure fields."""
+    hits = [f for f in failures if f.hit == "obstacle"]
+    return FailureCounts(
+        collisions=len(failures),
+        obstacle=len(hits),
+        wall=len(failures) - len(hits),
+        **{side: sum(1 for f in failures if f.approach == side) for side in SECTORS},
+        stopped=sum(1 for f in failures if f.stopped),
+        reversing=sum(1 for f in failures if f.reversing),
+        intervened=sum(1 for f in failures if f.intervened),
+        unseen=sum(1 for f in hits if f.first_seen_s is None),
+        warning_s=t_mean([f.warning_s for f in hits if f.warning_s is not None], low=0.0),
+    )
+
+
 def group_summary(
-    group: str, outcomes: Sequence[str], times: Sequence[float], scores: Sequence[float]
+    group: str,
+    outcomes: Sequence[str],
+    times: Sequence[float],
+    scores: Sequence[float],
+    failures: Sequence[Failure] | None = None,
 ) -> GroupSummary:
-    """The rows of one group from its episodes' outcomes, times (s) and scores, in one order."""
+    """The rows of one group from its episodes' outcomes, times (s) and scores, in one order, and
+    the failure fields of its collisions (counted when given)."""
     n = len(outcomes)
     count = {o: sum(1 for x in outcomes if x == o) for o in ("success", "collision", "timeout")}
     success_times = [t for o, t in zip(outcomes, times) if o == "success"]
@@ -165,4 +209,5 @@ def group_summary(
         timeout=wilson(count["timeout"], n),
         time_s=t_mean(success_times, low=0.0),
         score=t_mean(scores, low=0.0, high=MAX_SCORE),
+        failures=None if failures is None else failure_counts(failures),
     )

@@ -17,7 +17,7 @@ from lfhcp_data.evaluate.episode import EpisodeSpec, barn_score, run_episodes
 from lfhcp_data.evaluate.planners.base import Observation
 from lfhcp_data.evaluate.planners.straight import StraightPlanner
 from lfhcp_data.evaluate.run import simulated
-from lfhcp_data.evaluate.settings import EvaluationSettings
+from lfhcp_data.evaluate.settings import EvaluationSettings, settings_from
 from lfhcp_data.evaluate.worlds import Obstacle, WorldsFile
 from lfhcp_data.kernels.raycast import render_scans_mm
 from lfhcp_data.kernels.sim.lidar import scan_metres
@@ -213,3 +213,68 @@ def test_the_default_worlds_keep_five_substeps_and_a_world_too_fast_to_simulate_
     absurd = Obstacle(radius=0.5, loop_s=1.0, keyframes=[(0.0, 0.0, -5000.0), (1.0, 0.0, 5000.0)])
     with pytest.raises(InputError, match=r"worlds\[0\]\.obstacles.*peaks at 10,000.0 m/s"):
         simulated(WorldsFile(source="test", worlds=[world(obstacles=[absurd])]), SETTINGS)
+
+
+class Constant:
+    """A planner that commands (v, omega) at every step."""
+
+    def __init__(self, v: float, omega: float = 0.0):
+        self.command = (v, omega)
+
+    def reset(self, n_episodes: int) -> None:
+        self.n = n_episodes
+
+    def act(self, observation: Observation) -> np.ndarray:
+        return np.tile(self.command, (len(observation.pose), 1))
+
+    def interventions(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=np.int64)
+
+
+class Counting(Constant):
+    """Commands v = 0.1 (k + 1) m/s at its k-th call (from 0), no turn."""
+
+    def __init__(self):
+        super().__init__(0.0)
+        self.calls = 0
+
+    def act(self, observation: Observation) -> np.ndarray:
+        self.calls += 1
+        return np.tile((0.1 * self.calls, 0.0), (len(observation.pose), 1))
+
+
+# A drive that reaches any command within one 0.01 s physics step: rows show the commands that acted.
+INSTANT = SETTINGS.model_copy(update={"max_accel": 1000.0, "max_yaw_accel": 1000.0})
+
+
+@pytest.mark.parametrize("latency", [0, 1, 3])
+def test_a_command_acts_latency_steps_after_its_observation_the_first_ones_holding_a_stop(latency):
+    far = world(goal=(-20.0, 0.0), timeout=0.5)
+    settings = INSTANT.model_copy(update={"latency_steps": latency})
+    v = run(far, Counting(), settings=settings).trajectory[:12, 4]
+    # Row k + 1 holds the velocity of control step k: the command of call k - latency, 0 before.
+    expected = [0.0] + [0.1 * (k - latency + 1) if k >= latency else 0.0 for k in range(11)]
+    np.testing.assert_allclose(v, expected, atol=1e-12)
+
+
+def test_the_acceleration_limits_bound_the_velocity_change_per_second():
+    # 2 m/s^2 and 4 rad/s^2 towards (1 m/s, 4 rad/s): per 0.05 s control step, +0.1 m/s and +0.2
+    # rad/s, the speed reaching 1 m/s at 0.5 s and the yaw rate 4 rad/s at 1 s.
+    slow = SETTINGS.model_copy(update={"max_accel": 2.0, "max_yaw_accel": 4.0})
+    rows = run(world(goal=(-20.0, 0.0), timeout=1.5), Constant(1.0, 4.0), settings=slow).trajectory
+    k = np.arange(25)
+    np.testing.assert_allclose(rows[k, 4], np.minimum(1.0, 0.1 * k), atol=1e-12)
+    np.testing.assert_allclose(rows[k, 5], np.minimum(4.0, 0.2 * k), atol=1e-12)
+    # Without a turn, the 50 physics steps of the first 0.5 s drive sum(0.02 i x 0.01 s) = 0.255 m.
+    straight = run(world(goal=(-20.0, 0.0), timeout=1.5), Constant(1.0), settings=slow).trajectory
+    assert straight[10, 1] == pytest.approx(3.0 - 0.255, abs=1e-12)
+
+
+def test_latency_and_acceleration_settings_are_checked_and_recorded():
+    for bad in ({"latency_steps": -1}, {"latency_steps": 101}, {"max_accel": 0}, {"max_yaw_accel": 1e4}):
+        with pytest.raises(InputError, match=next(iter(bad))):
+            settings_from(bad)
+    chosen = settings_from({"latency_steps": 1, "max_accel": 2, "max_yaw_accel": 4})
+    assert chosen.limits().max_accel == 2.0 and chosen.limits().max_yaw_accel == 4.0
+    assert chosen.model_dump(mode="json")["latency_steps"] == 1
+    assert SETTINGS.latency_steps == 0 and (SETTINGS.max_accel, SETTINGS.max_yaw_accel) == (20.0, 25.0)
