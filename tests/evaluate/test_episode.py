@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from lfhcp_data.errors import InputError
-from lfhcp_data.evaluate.dynabarn import generate_worlds
+from lfhcp_data.evaluate.dynabarn import DynabarnConfig, generate_worlds
 from lfhcp_data.evaluate.episode import EpisodeSpec, barn_score, run_episodes
 from lfhcp_data.evaluate.planners.base import Observation
 from lfhcp_data.evaluate.planners.straight import StraightPlanner
@@ -20,6 +20,7 @@ from lfhcp_data.evaluate.run import simulated
 from lfhcp_data.evaluate.settings import EvaluationSettings, settings_from
 from lfhcp_data.evaluate.worlds import Obstacle, WorldsFile
 from lfhcp_data.kernels.raycast import render_scans_mm
+from lfhcp_data.kernels.sim.keyframes import peak_speeds
 from lfhcp_data.kernels.sim.lidar import scan_metres
 from tests.evaluate.helpers import mover, static, world
 
@@ -208,8 +209,15 @@ def test_an_obstacle_crossing_the_footprint_between_two_fixed_substeps_is_a_coll
     )
 
 
-def test_the_default_worlds_keep_five_substeps_and_a_world_too_fast_to_simulate_is_refused():
-    assert simulated(generate_worlds(), SETTINGS).substeps == SETTINGS.substeps  # 2 m/s obstacles: as before
+def test_the_default_worlds_substeps_follow_their_peak_speed_and_a_world_too_fast_to_simulate_is_refused():
+    # linear: segments below 2 m/s need no more than the default 5 steps; gazebo (the default since issue
+    # 24 part 3, as DynaBARN plays them): the spline's overshoot on short segments peaks near 58 m/s
+    assert (
+        simulated(generate_worlds(DynabarnConfig(interpolation="linear")), SETTINGS).substeps
+        == SETTINGS.substeps
+    )
+    peak = max(float(peak_speeds(w.tracks()).max()) for w in generate_worlds().worlds)
+    assert simulated(generate_worlds(), SETTINGS).substeps == SETTINGS.physics_substeps(peak) > 50
     absurd = Obstacle(radius=0.5, loop_s=1.0, keyframes=[(0.0, 0.0, -5000.0), (1.0, 0.0, 5000.0)])
     with pytest.raises(InputError, match=r"worlds\[0\]\.obstacles.*peaks at 10,000.0 m/s"):
         simulated(WorldsFile(source="test", worlds=[world(obstacles=[absurd])]), SETTINGS)
