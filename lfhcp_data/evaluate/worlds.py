@@ -11,8 +11,8 @@ has moved 0.1 m). Any file in this format can be evaluated, and every evaluation
 it ran beside its results, so a result can be replayed. The JSON Schema is
 ``WorldsFile.model_json_schema()``.
 
-Every size is bounded, generously (DynaBARN's 60 worlds take 0.2 MB, 20 obstacles and 14
-keyframes at most), so that no file can make an evaluation take unbounded memory or time: the file
+Every size is bounded, generously (DynaBARN's 60 released worlds take 0.27 MB, 24 obstacles and
+16 keyframes at most), so that no file can make an evaluation take unbounded memory or time: the file
 (MAX_WORLDS_BYTES, checked before it is read), worlds per file, obstacles and walls per world,
 keyframes per obstacle, the lengths of names, and every coordinate (MAX_COORDINATE_M). The file is
 read only when it is a regular file, never through a symbolic link, a device or a pipe.
@@ -43,9 +43,9 @@ MAX_WORLDS_BYTES = (
     16 * 2**20
 )  # 80 times DynaBARN's 60 worlds; parsing one of dense keyframes peaks near 0.5 GB
 MAX_WORLDS = 10_000
-MAX_OBSTACLES = 1_000  # per world; DynaBARN: 20
+MAX_OBSTACLES = 1_000  # per world; DynaBARN: 24
 MAX_WALLS = 1_000  # per world; DynaBARN: 3
-MAX_KEYFRAMES = 10_000  # per obstacle; DynaBARN: 14
+MAX_KEYFRAMES = 10_000  # per obstacle; DynaBARN: 16
 MAX_COORDINATE_M = 10_000.0  # m from the origin along x or y; DynaBARN's arena: 10
 MAX_YAW = 10.0  # rad either way: any wrapping of a heading, but not degrees
 MAX_LOOP_S = 1e6
