@@ -123,7 +123,7 @@ def planner_options(items: list[str], planners: list[str]) -> dict[str, dict[str
                 "--planner-option",
                 item,
                 "not [PLANNER:]KEY=VALUE",
-                "write e.g. --planner-option dwa:max_speed=1.0",
+                "write e.g. --planner-option dwa:max_vel_x=1.0",
             )
         if not planner:
             named = [p for p in planners if ":" in p or not _is_folder(p)]
