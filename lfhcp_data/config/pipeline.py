@@ -17,13 +17,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
-from pydantic import BaseModel, Field, ValidationError
+from pydantic import BaseModel, Field, SerializeAsAny, ValidationError, field_validator
 from pydantic.fields import FieldInfo
 
 from lfhcp_data.config.base import StrictModel
 from lfhcp_data.config.coverage import CoverageConfig
+from lfhcp_data.config.dyna_lflh import DYNA_LFLH, LFH_CP, METHODS, DynaLfLHConfig
 from lfhcp_data.config.filter import FilterConfig
 from lfhcp_data.config.hallucinate import HallucinateConfig
 from lfhcp_data.config.ingest import IngestConfig
@@ -52,8 +53,9 @@ class PipelineConfig(StrictModel):
 
     ingest: IngestConfig = Field(default_factory=IngestConfig, description="Odometry ingest and resampling.")
     window: WindowConfig = Field(default_factory=WindowConfig, description="Windowing of plans.")
-    hallucinate: HallucinateConfig = Field(
-        default_factory=HallucinateConfig, description="Training of the hallucination network h_psi."
+    hallucinate: SerializeAsAny[HallucinateConfig | DynaLfLHConfig] = Field(
+        default_factory=HallucinateConfig,
+        description="Training of the hallucination network h_psi; its method key picks lfh-cp (absent) or dyna-lflh.",
     )
     filter: FilterConfig = Field(
         default_factory=FilterConfig, description="Critical-point sampling, selection and filtering."
@@ -73,6 +75,21 @@ class PipelineConfig(StrictModel):
         default_factory=PlannerConfig,
         description="train-planner: the transformer planner trained on a dataset (not a stage of the run; no stage's fingerprint covers it).",
     )
+
+    @field_validator("hallucinate", mode="before")
+    @classmethod
+    def _method(cls, value: Any) -> Any:
+        """The table as the configuration of its ``method``: DynaLfLHConfig for dyna-lflh, else
+        HallucinateConfig, whose dump has no ``method`` key, so an LfH-CP table's fingerprint is what
+        it was before methods existed."""
+        if not isinstance(value, Mapping):
+            return value
+        method = value.get("method", LFH_CP)
+        if method == DYNA_LFLH:
+            return DynaLfLHConfig.model_validate(value)
+        if method == LFH_CP:
+            return HallucinateConfig.model_validate({k: v for k, v in value.items() if k != "method"})
+        raise ValueError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
 
 
 @dataclass(frozen=True)
@@ -295,5 +312,7 @@ def _model_at(model: type[BaseModel], path: Sequence[str | int]) -> type[BaseMod
     for part in path:
         field = current.model_fields.get(str(part)) if current else None
         annotation = field.annotation if field else None
+        if annotation is not None and not isinstance(annotation, type):  # a union of tables: the first
+            annotation = next((a for a in get_args(annotation) if isinstance(a, type)), None)
         current = annotation if isinstance(annotation, type) and issubclass(annotation, BaseModel) else None
     return current
