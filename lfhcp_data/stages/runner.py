@@ -14,7 +14,7 @@ from lfhcp_data.config.run_pipeline import RunPipeline
 from lfhcp_data.errors import DiskError, InputError, LfhcpError, StageError
 from lfhcp_data.stages.base import Stage, StageContext
 from lfhcp_data.stages.options import RunOptions
-from lfhcp_data.stages.registry import PIPELINE
+from lfhcp_data.stages.registry import stages_for
 from lfhcp_data.stages.staleness import StaleReasons, stale_reasons
 from lfhcp_data.store.artefact import StageState
 from lfhcp_data.store.code_identity import CodeIdentity, code_identity
@@ -41,10 +41,13 @@ class StagePlan:
 
 
 def plan_stages(
-    run: RunDir, pipeline: PipelineConfig, options: RunOptions, stages: Sequence[Stage] = PIPELINE
+    run: RunDir, pipeline: PipelineConfig, options: RunOptions, stages: Sequence[Stage] | None = None
 ) -> list[StagePlan]:
-    """Expected fingerprints of every stage of ``stages`` (in order; default the package's pipeline),
-    computed from the code, the configuration and the inputs (nothing runs)."""
+    """Expected fingerprints of every stage of ``stages`` (in order; default the package's pipeline
+    with the stages of its hallucination method, ``stages_for``), computed from the code, the
+    configuration and the inputs (nothing runs)."""
+    if stages is None:
+        stages = stages_for(pipeline)
     expected: dict[str, str | None] = {}
     plans = []
     for stage in stages:
@@ -138,11 +141,12 @@ def run_stages(
     options: RunOptions,
     names: Sequence[str] | None = None,
     record: RunPipeline | None = None,
-    stages: Sequence[Stage] = PIPELINE,
+    stages: Sequence[Stage] | None = None,
 ) -> list[StageManifest]:
     """Run the named stages (default: all) of ``stages`` in their order under the run lock.
 
-    ``stages`` defaults to the package's pipeline; a pipeline with a stage of its own passes its
+    ``stages`` defaults to the package's pipeline with the stages of the configuration's
+    hallucination method (``stages_for``); a pipeline with a stage of its own passes its
     list (each stage after its upstream; one outside the package overrides ``Stage.config`` when
     its table is not part of PipelineConfig).
 
@@ -152,6 +156,8 @@ def run_stages(
     so upstream always runs first. The parallel stages share one executor (a Dask cluster starts
     once), closed when the run ends.
     """
+    if stages is None:
+        stages = stages_for(pipeline)
     known = [s.name for s in stages]
     if len(set(known)) != len(known):
         raise StageError(f"stages: {known}: a name appears twice. Fix: give each stage its own name")
