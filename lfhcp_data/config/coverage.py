@@ -7,10 +7,17 @@ bounds and resolutions are configurable.
 
 from __future__ import annotations
 
-from pydantic import Field, field_validator, model_validator
+from typing import Any, Literal
+
+from pydantic import Field, SerializerFunctionWrapHandler, field_validator, model_serializer, model_validator
 
 from lfhcp_data.config.base import StrictModel
 from lfhcp_data.kernels.coverage.bins import TABLE_I
+
+AuthorsColumn = Literal["lfh-cp", "dyna-lflh"]
+LFH_CP_COLUMN: AuthorsColumn = "lfh-cp"
+DYNA_LFLH_COLUMN: AuthorsColumn = "dyna-lflh"
+"""The columns of the paper's Table II the authors'-frame diagnostic can be scored as (``authors_column``)."""
 
 
 class ComponentBins(StrictModel):
@@ -86,12 +93,30 @@ class CoverageConfig(StrictModel):
             "robot-frame DCS. Needs the run's window and filter stages: a published dataset reports it as null, with the reason."
         ),
     )
+    authors_column: AuthorsColumn = Field(
+        LFH_CP_COLUMN,
+        description=(
+            "Which column of the paper's Table II the authors'-frame diagnostic is scored as, with that column's settings, and shown "
+            "beside: lfh-cp (the render's recipe above, beside both paper columns) or dyna-lflh (visualization/coverage_metric.ipynb "
+            "cell 3: every accepted window, sample ids below 1, speed bounds [0, 1] m/s on the authors' grid, tracks every 5th "
+            "step; beside the paper's Dyna-LfLH column). The robot-frame headline keeps the configured bins either way. "
+            "Left out of the dump when lfh-cp, so an LfH-CP table's fingerprint is what it was before this key."
+        ),
+    )
     sequences_per_task: int | None = Field(
         None,
         ge=1,
         le=1_000_000,
         description="Sequences read per parallel task (sequences); None = one dataset shard. Never changes the result.",
     )
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> Any:
+        """The dump without ``authors_column`` when it is lfh-cp (the fingerprint of every earlier table)."""
+        data = handler(self)
+        if self.authors_column == LFH_CP_COLUMN:
+            data.pop("authors_column", None)
+        return data
 
     @field_validator("curve_samples")
     @classmethod

@@ -128,9 +128,9 @@ def coverage_section(
     ]
     if frame is not None:
         against = (
-            f"the paper's {frame.subsets[0].paper:.2f} %"
-            if comparable
-            else f"not comparable with the paper's 62.21 %: {frame.differs}"
+            f"the paper's {frame.paper_dcs:.2f} %"
+            if comparable and frame.paper_dcs is not None
+            else f"not comparable with the paper's {'11.05' if frame.column == 'dyna-lflh' else '62.21'} %: {frame.differs}"
         )
         lines.append(
             html.paragraph(
@@ -148,9 +148,13 @@ def coverage_section(
         + (["random obstacles alone (%)"] if doc.random is not None else [])
         + [f"{t} (%)" for t, _ in extra]
     )
-    # the figure's bars: this dataset and each column but the Dyna-LfLH one (another speed range)
+    # the figure's bars: this dataset and each column but, beside an lfh-cp diagnostic, the Dyna-LfLH
+    # one (another speed range); beside a dyna-lflh diagnostic that column is the comparable one
+    other_speeds = frame is None or frame.column != "dyna-lflh"
     columns: dict[str, list[float | None]] = {"this dataset": [s.dcs for s in doc.subsets]}
-    columns |= {title: values for title, values in extra if not title.startswith("paper Dyna-LfLH")}
+    columns |= {
+        title: values for title, values in extra if not (other_speeds and title.startswith("paper Dyna-LfLH"))
+    }
     rows = []
     for i, subset in enumerate(doc.subsets):
         row: list[object] = [", ".join(subset.components), f"{subset.dcs:.2f}"]

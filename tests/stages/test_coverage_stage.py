@@ -17,6 +17,8 @@ import zarr
 from rich.console import Console
 
 from lfhcp_data.config.coverage import CoverageConfig
+from lfhcp_data.config.pipeline import load_pipeline
+from lfhcp_data.config.report import ReportConfig
 from lfhcp_data.dataset.format import BEAMS, CRITICAL, EMPTY, MAX_RANGE_MM, RANDOM, SAMPLES_SCHEMA, STEPS
 from lfhcp_data.dataset.info import DcsSummary
 from lfhcp_data.dataset.writer import create_dataset, write_samples, write_shard
@@ -38,6 +40,7 @@ from lfhcp_data.stages.coverage.grids import CoverageTask, Grids, GridSpec, task
 from lfhcp_data.stages.coverage.stage import CoverageStage
 from lfhcp_data.stages.coverage.stream import dataset_coverage, open_source, stream_grids, summarize
 from lfhcp_data.stages.options import RunOptions
+from lfhcp_data.stages.report import coverage_section
 from lfhcp_data.store.manifest import StageManifest
 from lfhcp_data.store.run import RunDir
 from lfhcp_data.testing.synthetic_dataset import SyntheticSpec, write_synthetic
@@ -450,6 +453,80 @@ def test_the_paper_is_quoted_only_beside_the_diagnostic_computed_its_way(tmp_pat
     assert (
         dataset_coverage(str(folder), CoverageConfig(authors_frame=False)).authors_frame_unavailable is None
     )
+
+
+def speeds_dataset(folder: Path) -> Path:
+    """101 one-slot sequences (window = id // 50, sample = id % 50) of obstacles at r = 1 m, theta = psi = 0
+    whose speeds (m/s) lie below Table I's [1, 2]: window 0 sample 0 moves at 0.05, 0.15, ..., 0.45
+    over its steps, window 0 sample 1 and window 1 sample 0 at 0.55, window 2 sample 0 at 0.65, ...,
+    0.95; every other sequence is out of bounds (r = 10 m)."""
+    points = np.tile([[10.0, 0.0, 0.5, 0.0]], (101 * STEPS, 1))
+
+    def moving(sequence: int, speeds: list[float]) -> None:
+        rows = slice(sequence * STEPS, (sequence + 1) * STEPS)
+        points[rows] = [1.0, 0.0, 0.0, 0.0]
+        points[rows, 2] = np.resize(speeds, STEPS)
+
+    moving(0, [0.05, 0.15, 0.25, 0.35, 0.45])
+    moving(1, [0.55])
+    moving(50, [0.55])
+    moving(100, [0.65, 0.75, 0.85, 0.95])
+    return write_points(folder, points, slots=1, shard=128)
+
+
+def test_the_dyna_lflh_column_scores_every_accepted_windows_first_draw_on_speeds_0_to_1(tmp_path: Path):
+    folder = speeds_dataset(tmp_path / "speeds")
+    accepted = np.array([True, False, True, True, True, True, True, True])  # window 1 rejected
+    dyna = CoverageConfig(authors_column="dyna-lflh")
+    _, out = stage_run(tmp_path / "run", folder, accepted, dyna)
+    doc = load_coverage(out / COVERAGE_DOCUMENT)
+    frame = doc.authors_frame
+    assert frame is not None and frame.column == "dyna-lflh"
+    # the authors' grid on [0, 1] m/s: 11 bins of 1/11; 0.05 ... 0.45 and 0.65 ... 0.95 fill 9 of them,
+    # 0.55 (bin 6) only in window 0's second draw and the rejected window 1, neither scored
+    assert (frame.bins["s"].low, frame.bins["s"].high, frame.bins["s"].n_bins) == (0.0, 1.0, 11)
+    assert frame.bins["r"] == doc.authors_grid.bins["r"]
+    by_subset = {tuple(r.components): r for r in frame.subsets}
+    assert by_subset[("s",)].dcs == pytest.approx(9 / 11 * 100)
+    assert frame.windows == 2 and frame.sequences == 2 and frame.samples_below == 1
+    # the headline stays on Table I's [1, 2] m/s, where none of these speeds falls
+    assert doc.dcs(("s",)) == 0.0 and doc.points["kept"] == 0
+    # comparable: the paper's Dyna-LfLH column beside it, not LfH-CP's (other speed bounds), no curve
+    assert frame.differs is None and frame.comparable and frame.paper_dcs == 11.05
+    assert [r.paper_dyna_lflh for r in frame.subsets] == [
+        PAPER_TABLE_II[tuple(r.components)][1] for r in frame.subsets
+    ]
+    assert all(r.paper is None for r in frame.subsets) and frame.paper_curve is None
+    assert [title for title, _ in doc.comparison_columns()] == [
+        "authors' grid, robot frame",
+        "authors' frame, diagnostic, Dyna-LfLH's settings",
+        "paper Dyna-LfLH, speed [0, 1] m/s",
+    ]
+    table = pq.read_table(out / COVERAGE_TABLE)
+    assert table.column("paper_dyna_lflh_dcs").to_pylist()[0] == 11.05
+    assert table.column("paper_dcs").to_pylist() == [None] * 15
+    line = headline(doc)
+    assert "Dyna-LfLH 11.05 %" in line and "(paper 11.05 %)" in line and "62.21" not in line
+    page = coverage_section(doc, ReportConfig()).body
+    assert "against the paper&#x27;s 11.05 %" in page
+    assert "paper Dyna-LfLH, speed [0, 1] m/s (%)" in page
+    # LfH-CP's recipe on the same run: [1, 2] m/s, every 4th accepted window (0 and 5), S2 = 50
+    _, out = stage_run(tmp_path / "lfh", folder, accepted)
+    lfh = load_coverage(out / COVERAGE_DOCUMENT).authors_frame
+    assert lfh is not None and lfh.column == "lfh-cp" and lfh.bins["s"].low == 1.0
+    assert lfh.subsets[0].paper == 62.21 and lfh.windows == 1
+
+
+def test_the_authors_column_is_dumped_only_when_dyna_lflh():
+    paper = load_pipeline("paper").config.coverage
+    assert paper.authors_column == "lfh-cp" and "authors_column" not in paper.model_dump(mode="json")
+    explicit = load_pipeline("paper", ["coverage.authors_column=lfh-cp"]).config.coverage
+    assert explicit.model_dump(mode="json") == paper.model_dump(mode="json")
+    dyna = load_pipeline("dyna-lflh").config.coverage
+    assert dyna.model_dump(mode="json")["authors_column"] == "dyna-lflh"
+    assert CoverageConfig.model_validate(dyna.model_dump(mode="json")) == dyna
+    with pytest.raises(InputError, match="authors_column"):
+        load_pipeline("paper", ["coverage.authors_column=lflh"])
 
 
 def test_not_a_dataset_is_an_input_error(tmp_path: Path, synthetic: Path):

@@ -64,8 +64,9 @@ class CurvePoint(_Doc):
 
 class PaperRow(_Doc):
     """One subset next to the paper's Table II: ``paper`` (LfH-CP) and ``paper_dyna_lflh`` are given only
-    beside a score computed the paper's way (the authors' frame and grid on Table I's bounds, S2 >= 50),
-    else None."""
+    beside a score computed that column's way (the authors' frame and grid: for LfH-CP on Table I's
+    bounds at S2 >= 50, with Dyna-LfLH's beside it; for Dyna-LfLH with its speed bounds, ``paper`` then
+    None), else None."""
 
     components: list[str]
     dcs: float
@@ -110,9 +111,10 @@ class AuthorsGrid(_Doc):
 
 
 class AuthorsFrame(_Doc):
-    """The authors'-frame diagnostic (``label`` says what it is): the DCS the way the paper's was most
-    likely computed, beside Table II and the authors' curve when ``differs`` is None; else ``differs``
-    says what is not the paper's and the paper's numbers are left out."""
+    """The authors'-frame diagnostic (``label`` says what it is): the DCS the way the paper's ``column``
+    of Table II was most likely computed (lfh-cp or dyna-lflh, ``coverage.authors_column``), beside
+    that column (and, for lfh-cp, the authors' curve) when ``differs`` is None; else ``differs`` says
+    what is not the paper's and the paper's numbers are left out."""
 
     label: str
     windows: int
@@ -124,11 +126,23 @@ class AuthorsFrame(_Doc):
     paper_curve: list[CurvePoint] | None
     differs: str | None
     paper_note: str
+    column: str = "lfh-cp"
+
+    @property
+    def paper_dcs(self) -> float | None:
+        """The paper's four-way number of this diagnostic's column, None when not comparable."""
+        row = self.subsets[0]
+        return row.paper_dyna_lflh if self.column == "dyna-lflh" else row.paper
+
+    @property
+    def settings(self) -> str:
+        """What titles add for a diagnostic scored other than LfH-CP's way ("" for lfh-cp)."""
+        return ", Dyna-LfLH's settings" if self.column == "dyna-lflh" else ""
 
     @property
     def comparable(self) -> bool:
         """Whether this was computed the paper's way, so the paper's numbers may stand beside it."""
-        return self.differs is None and self.subsets[0].paper is not None
+        return self.differs is None and self.paper_dcs is not None
 
 
 class Coverage(_Doc):
@@ -164,15 +178,17 @@ class Coverage(_Doc):
     def comparison_columns(self) -> list[tuple[str, list[float | None]]]:
         """Table II's columns beside the headline, (title, one value per subset) each: the authors' grid
         in the robot frame, the authors'-frame diagnostic and, only when that diagnostic is computed the
-        paper's way, the paper's LfH-CP and Dyna-LfLH columns (the latter with its speed bounds)."""
+        paper's way, the paper's columns it stands beside: LfH-CP's and Dyna-LfLH's for an lfh-cp
+        diagnostic, Dyna-LfLH's alone for a dyna-lflh one (both labelled with the speed bounds of theirs)."""
         columns: list[tuple[str, list[float | None]]] = []
         if self.authors_grid is not None:
             columns.append(("authors' grid, robot frame", [r.dcs for r in self.authors_grid.subsets]))
         frame = self.authors_frame
         if frame is not None:
-            columns.append(("authors' frame, diagnostic", [r.dcs for r in frame.subsets]))
+            columns.append((f"authors' frame, diagnostic{frame.settings}", [r.dcs for r in frame.subsets]))
             if frame.comparable:
-                columns.append(("paper LfH-CP", [r.paper for r in frame.subsets]))
+                if frame.subsets[0].paper is not None:
+                    columns.append(("paper LfH-CP", [r.paper for r in frame.subsets]))
                 columns.append(
                     ("paper Dyna-LfLH, speed [0, 1] m/s", [r.paper_dyna_lflh for r in frame.subsets])
                 )
@@ -288,18 +304,24 @@ def coverage_table(doc: Coverage) -> pa.Table:
 
 def headline(doc: Coverage) -> str:
     """One line of the DCS for a console: the robot-frame headline, what it is not, and the diagnostic
-    beside the paper's 62.21 % only where it is computed the paper's way."""
-    paper = PAPER_TABLE_II[tuple(doc.subsets[0].components)][0]
+    beside the paper's number of its column (62.21 % LfH-CP, 11.05 % Dyna-LfLH) only where it is
+    computed that column's way."""
+    frame = doc.authors_frame
+    lfh_cp, dyna = PAPER_TABLE_II[tuple(doc.subsets[0].components)]
+    where = (
+        f"the paper's Dyna-LfLH {dyna:.2f} % is in the authors' frame with speed bounds [0, 1] m/s"
+        if frame is not None and frame.column == "dyna-lflh"
+        else f"the paper's {lfh_cp:.2f} % is in the authors' frame at S2 = 50"
+    )
     line = (
         f"DCS {doc.dcs():.2f} % over r, theta, s, psi (robot frame, Table I grid, S2 = {doc.samples_per_window}; "
-        f"the paper's {paper:.2f} % is in the authors' frame at S2 = 50)"
+        f"{where})"
     )
-    frame = doc.authors_frame
     if frame is not None:
-        line += f"; authors' frame (diagnostic) {frame.subsets[0].dcs:.2f} %"
+        line += f"; authors' frame (diagnostic{frame.settings}) {frame.subsets[0].dcs:.2f} %"
         line += (
-            f" (paper {frame.subsets[0].paper:.2f} %)"
-            if frame.comparable
+            f" (paper {frame.paper_dcs:.2f} %)"
+            if frame.comparable and frame.paper_dcs is not None
             else f" ({frame.differs}: not comparable with the paper)"
         )
     return line

@@ -27,6 +27,7 @@ from lfhcp_data.kernels.coverage import (
     pair_components,
     shift_bearings,
 )
+from lfhcp_data.stages.coverage.authors import COLUMNS
 
 OBSTACLE_ARRAYS = (
     "obstacle_kind",
@@ -41,13 +42,15 @@ BLOCK_SEQUENCES = 512  # sequences turned into components at once inside a task 
 @dataclass(frozen=True)
 class GridSpec:
     """Which grids a pass fills: the headline's bins, and the optional random, authors-grid, pair and
-    authors'-frame grids (the last only where the pass is given each sequence's yaw)."""
+    authors'-frame grids (the last only where the pass is given each sequence's yaw). frame_speed:
+    the (low, high) m/s of s on the authors'-frame grid, None for the configured bounds."""
 
     bins: tuple[BinSpec, ...]
     random: bool
     authors: bool
     pairs: bool
     authors_frame: bool = False
+    frame_speed: tuple[float, float] | None = None
 
     @classmethod
     def of(cls, config: CoverageConfig, authors_frame: bool = False) -> GridSpec:
@@ -60,12 +63,23 @@ class GridSpec:
             config.authors_grid,
             config.pairs,
             config.authors_frame and authors_frame,
+            COLUMNS[config.authors_column].speed,
         )
 
     @property
     def authors_bins(self) -> list[BinSpec]:
         """The configured bounds on the authors' notebook grid."""
         return [BinSpec(b.name, b.low, b.high, b.resolution, rule="authors") for b in self.bins]
+
+    @property
+    def authors_frame_bins(self) -> list[BinSpec]:
+        """The authors'-frame grid: the authors' grid with s on ``frame_speed`` where one is given."""
+        return [
+            BinSpec(b.name, *self.frame_speed, b.resolution, rule="authors")
+            if b.name == "s" and self.frame_speed is not None
+            else b
+            for b in self.authors_bins
+        ]
 
     def empty(self) -> Grids:
         """Fresh grids (all bins empty); InputError when the configured grid is too large."""
@@ -75,7 +89,7 @@ class GridSpec:
                 CoverageAccumulator(self.bins) if self.random else None,
                 CoverageAccumulator(self.authors_bins) if self.authors else None,
                 PairCoverageAccumulator(pair_bins(self.bins[0], self.bins[1])) if self.pairs else None,
-                CoverageAccumulator(self.authors_bins) if self.authors_frame else None,
+                CoverageAccumulator(self.authors_frame_bins) if self.authors_frame else None,
             )
         except ValueError as exc:
             raise InputError(

@@ -6,7 +6,7 @@ from __future__ import annotations
 from lfhcp_data.config.coverage import CoverageConfig
 from lfhcp_data.layout import COVERAGE, COVERAGE_DOCUMENT, COVERAGE_TABLE, FILTER, RENDER, WINDOW
 from lfhcp_data.stages.base import Stage, StageContext, StageResult
-from lfhcp_data.stages.coverage.authors import window_yaw_deg
+from lfhcp_data.stages.coverage.authors import COLUMNS, window_yaw_deg
 from lfhcp_data.stages.coverage.document import coverage_table, headline
 from lfhcp_data.stages.coverage.stream import dataset_coverage
 from lfhcp_data.store import atomic
@@ -24,7 +24,11 @@ class CoverageStage(Stage[CoverageConfig]):
     def run(self, ctx: StageContext[CoverageConfig]) -> StageResult:
         config = ctx.config
         yaw = (
-            window_yaw_deg(ctx.upstream_dir(WINDOW), ctx.upstream_dir(FILTER))
+            window_yaw_deg(
+                ctx.upstream_dir(WINDOW),
+                ctx.upstream_dir(FILTER),
+                COLUMNS[config.authors_column].window_every,
+            )
             if config.authors_frame
             else None
         )

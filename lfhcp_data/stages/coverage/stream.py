@@ -82,9 +82,9 @@ def open_source(url: str) -> Source:
     return Source(where, layout, sample_id, samples.column("window_id").to_numpy().astype(np.int64))
 
 
-def sequence_yaw(source: Source, window_yaw_deg: np.ndarray) -> np.ndarray:
+def sequence_yaw(source: Source, window_yaw_deg: np.ndarray, samples: int) -> np.ndarray:
     """Each sequence's authors'-frame turn (n,) float64 deg: its window's (window_yaw_deg (W,), NaN
-    outside the subsample), NaN too for sample ids the diagnostic leaves out."""
+    outside the subsample), NaN too for sample ids the diagnostic leaves out (``samples`` and above)."""
     if len(source.window_id) and source.window_id.max() >= len(window_yaw_deg):
         raise InputError(
             f"{source.url}/{SAMPLES_FILE}",
@@ -93,7 +93,7 @@ def sequence_yaw(source: Source, window_yaw_deg: np.ndarray) -> np.ndarray:
             "score the dataset of this run, or re-run its stages",
         )
     yaw = window_yaw_deg[source.window_id] if len(source.window_id) else np.zeros(0)
-    return np.where(source.sample_id < authors.SAMPLES, yaw, np.nan)
+    return np.where(source.sample_id < samples, yaw, np.nan)
 
 
 def stream_grids(
@@ -111,7 +111,12 @@ def stream_grids(
     (``authors.window_yaw_deg``); without it the authors'-frame grid is not filled.
     """
     spec = GridSpec.of(config, authors_frame=window_yaw_deg is not None)
-    yaw = sequence_yaw(source, window_yaw_deg) if spec.authors_frame and window_yaw_deg is not None else None
+    samples = authors.COLUMNS[config.authors_column].samples
+    yaw = (
+        sequence_yaw(source, window_yaw_deg, samples)
+        if spec.authors_frame and window_yaw_deg is not None
+        else None
+    )
     total = spec.empty()
     step = config.sequences_per_task or source.layout.rows_per_shard
 
@@ -179,17 +184,20 @@ def _authors_frame(
     window_yaw_deg: np.ndarray,
     table_one: bool,
     requested: list[int],
+    column: authors.Column,
 ) -> AuthorsFrame:
-    """The diagnostic's document: beside the paper's numbers only when computed the paper's way; its
-    curve at the ``requested`` sample counts below its S2 (at most 50) and at that S2."""
-    scored = np.isfinite(sequence_yaw(source, window_yaw_deg))
+    """The diagnostic's document, scored as ``column``: beside that column's numbers only when computed
+    its way (Table I's bins on the authors' grid, but for the column's speed bounds, and S2 at least its
+    sample count; LfH-CP's beside Dyna-LfLH's, Dyna-LfLH's alone); its curve at the ``requested`` sample
+    counts below its S2 (at most the column's) and at that S2."""
+    scored = np.isfinite(sequence_yaw(source, window_yaw_deg, column.samples))
     differs = (
         ", ".join(
             ([] if table_one else ["bounds or resolutions other than Table I's"])
             + (
                 []
-                if source.samples_per_window >= authors.SAMPLES
-                else [f"S2 = {source.samples_per_window} (the paper's {authors.SAMPLES})"]
+                if source.samples_per_window >= column.samples
+                else [f"S2 = {source.samples_per_window} (the paper's {column.samples})"]
             )
         )
         or None
@@ -199,23 +207,24 @@ def _authors_frame(
         PaperRow(
             components=list(subset),
             dcs=dcs,
-            paper=PAPER_TABLE_II[subset][0] if comparable else None,
+            paper=PAPER_TABLE_II[subset][0] if comparable and column.paper == 0 else None,
             paper_dyna_lflh=PAPER_TABLE_II[subset][1] if comparable else None,
         )
         for subset, dcs in grid.dcs_table()
     ]
-    counts = curve_counts(requested, min(source.samples_per_window, authors.SAMPLES))
+    counts = curve_counts(requested, min(source.samples_per_window, column.samples))
     return AuthorsFrame(
-        label=authors.LABEL,
+        label=column.label,
         windows=len(np.unique(source.window_id[scored])),
         sequences=int(scored.sum()),
-        samples_below=authors.SAMPLES,
+        samples_below=column.samples,
         bins=_bins_info(grid),
         subsets=rows,
         curve=_curve(grid.curve(counts)),
-        paper_curve=_curve(list(PAPER_CURVE)) if comparable else None,
+        paper_curve=_curve(list(PAPER_CURVE)) if comparable and column.paper == 0 else None,
         differs=differs,
-        paper_note=authors.DYNA_LFLH_NOTE,
+        paper_note=column.paper_note,
+        column=column.name,
     )
 
 
@@ -239,7 +248,14 @@ def summarize(
         )
     frame = None
     if grids.authors_frame is not None and window_yaw_deg is not None:
-        frame = _authors_frame(grids.authors_frame, source, window_yaw_deg, table_one, config.curve_samples)
+        frame = _authors_frame(
+            grids.authors_frame,
+            source,
+            window_yaw_deg,
+            table_one,
+            config.curve_samples,
+            authors.COLUMNS[config.authors_column],
+        )
     pairs = None
     if grids.pairs is not None:
         pairs = PairScores(
