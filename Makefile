@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 # pytest-xdist workers of make test and make test-fast (auto: one per core)
 TEST_WORKERS ?= auto
 
-.PHONY: setup demo test test-fast test-wheel lint schemas experiment fidelity clean
+.PHONY: setup demo test test-fast test-wheel lint schemas experiment fidelity compare clean
 
 setup: $(STAMP)
 
@@ -53,6 +53,13 @@ experiment: setup
 # overrides to every generate.
 fidelity: setup
 	LFHCP_DATA=$(BIN)/lfhcp-data PYTHON=$(BIN)/python bash experiments/fidelity.sh $(RECORDING) runs/fidelity $(FIDELITY_SET)
+
+# Issue 25's comparison (many hours on 2 cores): the paper and dyna-lflh pipelines on RECORDING (h_psi
+# seeds SEEDS, default 0; SEEDS="0 1 2" for three), planner-cpu planners with training seeds 0, 1, 2 on
+# each, one evaluate of them all with the baselines, the tables in runs/compare/table.md. COMPARE_SET
+# passes --set overrides to both pipelines' generate.
+compare: setup
+	SEEDS="$(or $(SEEDS),0)" LFHCP_DATA=$(BIN)/lfhcp-data PYTHON=$(BIN)/python bash experiments/compare.sh $(RECORDING) runs/compare $(COMPARE_SET)
 
 clean:
 	rm -rf $(VENV) runs
