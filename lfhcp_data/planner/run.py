@@ -120,23 +120,30 @@ def train_planner(
     clean_temporaries(out)
     identity = training_identity(config, [ref.fingerprint for ref in refs])
 
+    def test_metrics(model: torch.nn.Module) -> PlannerMetrics:
+        """The model and both baselines on the test items (the same items at every call)."""
+        tests = (
+            every_batch(test_sources, config.batch_size, config.loader_workers)
+            if config.test_batches == 0
+            else subset_batches(
+                test_sources, config.test_batches, config.batch_size, derived_seed(config.seed, TEST_PURPOSE)
+            )
+        )
+        return evaluate(model, tests, training_mean_action(train_sources), config.max_range, device)
+
     def snapshot(step: int, model: torch.nn.Module) -> None:
         folder = out / SNAPSHOTS_DIR / str(step)
         as_trained = config.model_copy(update={"steps": step, "snapshots": ()})
+        metrics = test_metrics(model)
         write_weights(folder, model)
         write_config(folder, as_trained, list(refs), model)
+        write_metrics(
+            folder, {"steps": step, "beats_baselines": metrics.beats_baselines(), "test": metrics.to_json()}
+        )
         write_manifest(folder)
 
     result = train(config, train_sources, val, out / CHECKPOINT_FILE, identity, device, on_step, snapshot)
-
-    tests = (
-        every_batch(test_sources, config.batch_size, config.loader_workers)
-        if config.test_batches == 0
-        else subset_batches(
-            test_sources, config.test_batches, config.batch_size, derived_seed(config.seed, TEST_PURPOSE)
-        )
-    )
-    metrics = evaluate(result.model, tests, training_mean_action(train_sources), config.max_range, device)
+    metrics = test_metrics(result.model)
     final_train, final_val = result.log["train_loss"][-1], result.log["val_loss"][-1]
     parameters = parameter_count(result.model)
 

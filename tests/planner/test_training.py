@@ -3,6 +3,7 @@ exception mid-run, and after kill -9 of a real process)."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -18,7 +19,7 @@ import torch
 from lfhcp_data.errors import InputError
 from lfhcp_data.planner import load_planner, train_planner
 from lfhcp_data.planner.evaluation import planner_loss
-from lfhcp_data.planner.folder import CHECKPOINT_FILE, LOG_FILE, WEIGHTS_FILE
+from lfhcp_data.planner.folder import CHECKPOINT_FILE, LOG_FILE, METRICS_FILE, WEIGHTS_FILE
 from lfhcp_data.planner.training import StepReport
 from tests.planner.conftest import small_config
 
@@ -168,6 +169,10 @@ def test_a_snapshot_is_the_planner_a_shorter_schedule_trains_bit_for_bit(learnab
     assert loaded.config.steps == 6 and loaded.config.snapshots == ()
     assert loaded.config.model_dump(exclude={"steps"}) == config.model_dump(exclude={"steps"})
     assert (tmp_path / "long" / SNAPSHOTS_DIR / "2" / WEIGHTS_FILE).is_file()
+    # its test metrics are the shorter schedule's: the same items, the same weights
+    snap_metrics = json.loads((snapshot / METRICS_FILE).read_text())
+    short_metrics = json.loads((tmp_path / "short" / METRICS_FILE).read_text())
+    assert snap_metrics["steps"] == 6 and snap_metrics["test"] == short_metrics["test"]
     listed = pq.read_table(tmp_path / "long" / "manifest.parquet").column("path").to_pylist()
     assert f"{SNAPSHOTS_DIR}/6/{WEIGHTS_FILE}" in listed
 
