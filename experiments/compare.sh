@@ -7,7 +7,8 @@
 # (TRAINING_SEEDS, default "0 1 2"); every planner and the baselines (straight, dwa, oracle,
 # oracle-sensed) in ONE evaluate on the same 60 dynabarn-like worlds x 2 trials, so the planners that
 # differ only by training seed are one row (summary.json seed_groups); then the tables
-# (experiments/compare_table.py) in OUT/table.md.
+# (experiments/compare_table.py) in OUT/table.md, and the first seed's two datasets compared by
+# `coverage --against` (OUT/coverage.html: both curves against the sequences scored).
 #
 #   usage: experiments/compare.sh RECORDING OUT [--set stage.key=value ...]
 #
@@ -48,5 +49,10 @@ done
 
 "$CLI" evaluate "${planners[@]}" straight dwa oracle oracle-sensed --worlds dynabarn-like --trials 2 \
   --workers "$WORKERS" --out "$OUT/evaluation"
+# The first h_psi seed's two datasets side by side: Table II's subsets and both curves against the
+# sequences scored (one figure, OUT/coverage.html).
+first=${SEEDS%% *}
+"$CLI" coverage "$OUT/runs/paper-h$first/render" --against "$OUT/runs/dyna-lflh-h$first/render" \
+  --workers "$WORKERS" --report "$OUT/coverage.html" > "$OUT/coverage.txt"
 "$PYTHON" "$HERE/compare_table.py" "$OUT" --base "$PWD" | tee "$OUT/table.md"
-echo "done: $OUT/table.md, $OUT/evaluation/page.html"
+echo "done: $OUT/table.md, $OUT/coverage.html, $OUT/evaluation/page.html"

@@ -9,9 +9,15 @@ import numpy as np
 
 from lfhcp_data.report.png import new_figure, png_bytes
 
+SAMPLES_AXIS = "samples per window S (sample ids below S)"
+SEQUENCES_AXIS = "sequences (those of sample id below S)"
 
-def dcs_curve_png(curves: Mapping[str, Sequence[tuple[int, float]]], dpi: int) -> bytes:
-    """DCS (%) over all four components against S, one line per named curve of (S, DCS) points.
+
+def dcs_curve_png(
+    curves: Mapping[str, Sequence[tuple[int, float]]], dpi: int, x_label: str = SAMPLES_AXIS
+) -> bytes:
+    """DCS (%) over all four components against S (or, with ``x_label`` SEQUENCES_AXIS, against the
+    sequences scored), one line per named curve of (x, DCS) points.
 
     A curve named with "paper" is drawn dashed (the authors' figure), one named with "pool" dotted
     (the sample stage's pool, before render).
@@ -24,7 +30,7 @@ def dcs_curve_png(curves: Mapping[str, Sequence[tuple[int, float]]], dpi: int) -
         s, dcs = np.array([p[0] for p in points]), np.array([p[1] for p in points])
         ax.plot(s, dcs, "--" if "paper" in name else ":" if "pool" in name else "-", marker="o", label=name)
     ax.set_xscale("log")
-    ax.set_xlabel("samples per window S (sample ids below S)")
+    ax.set_xlabel(x_label)
     ax.set_ylabel("DCS, r, theta, s, psi (%)")
     ax.set_ylim(0, 100)
     ax.grid(True, which="both", alpha=0.3)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from lfhcp_data.cli import app
+from lfhcp_data.cli.coverage import configured_method
 from lfhcp_data.config.coverage import CoverageConfig
 from lfhcp_data.dataset.publish import publish_run
 from lfhcp_data.layout import COVERAGE_DOCUMENT
@@ -74,6 +76,7 @@ def test_a_published_version_says_why_the_paper_columns_are_not_beside_it(tmp_pa
     assert "authors' grid, robot frame" in out and "paper LfH-CP" not in out
     assert "robot frame, Table I grid" in out and "the paper's 62.21 % is in the authors' frame" in out
     assert "authors' frame diagnostic not computed" in out
+    assert f"A: {url} (lfh-cp;" in out  # dataset.json's config.hallucinate names no method: lfh-cp
 
 
 def test_run_form_runs_the_stage_then_prints_its_result(
@@ -102,3 +105,35 @@ def test_not_a_dataset_is_one_red_line(tmp_path: Path):
     result = invoke("coverage", str(tmp_path))
     assert result.exit_code == 1
     assert "not a published lfhcp dataset" in result.output and "Traceback" not in result.output
+
+
+def test_against_labels_each_method_and_draws_both_curves_against_sequences(two_datasets, tmp_path: Path):
+    """A render folder's method is its run's (pipeline.json); the curves carry the sequences each point
+    scores, and --report draws both on one figure."""
+    a, b = two_datasets
+    run = tmp_path / "run"
+    shutil.copytree(b, run / "render")
+    record = {"pipeline": "dyna-lflh", "overrides": [], "config": {"hallucinate": {"method": "dyna-lflh"}}}
+    (run / "pipeline.json").write_text(json.dumps(record))
+    page = tmp_path / "compare.html"
+    result = invoke(
+        "coverage", str(a), "--against", str(run / "render"), "--workers", "1", "--report", str(page)
+    )
+    assert result.exit_code == 0, result.output
+    out = " ".join(result.stdout.split())
+    assert f"A: {a} (lfh-cp; 30 sequences, S2 = 5" in out
+    assert f"B: {run / 'render'} (dyna-lflh; 40 sequences, S2 = 5" in out
+    assert "A (lfh-cp)" in out and "B (dyna-lflh)" in out
+    left = dataset_coverage(str(a), CoverageConfig())
+    # sample ids below S = 1, 2, 5 of 6 windows x 5 samples: 6, 12 and 30 sequences
+    assert left.curve_sequences == [6, 12, 30]
+    assert left.sequence_curve() == [(n, p.dcs) for n, p in zip([6, 12, 30], left.curve)]
+    assert f"{left.curve[0].dcs:.2f} (6)" in out and f"{left.curve[-1].dcs:.2f} (30)" in out
+    html = page.read_text()
+    assert html.count("<img ") == 1 and "DCS against sequences" in html
+    assert "A (lfh-cp) against B (dyna-lflh)" in html and f"{left.dcs():.2f}" in html
+
+
+def test_a_configuration_without_a_method_is_lfh_cp():
+    assert configured_method({"hallucinate": {"seed": 0}}) == "lfh-cp" and configured_method({}) == "lfh-cp"
+    assert configured_method({"hallucinate": {"method": "dyna-lflh"}}) == "dyna-lflh"

@@ -196,5 +196,10 @@ def test_compare_sh_runs_both_pipelines_trains_each_per_seed_and_evaluates_all_a
         f"evaluate {' '.join(planners)} straight dwa oracle oracle-sensed --worlds dynabarn-like --trials 2 "
         "--workers 2 --out out/evaluation"
     )
+    (coverage,) = [c for c in commands if c.startswith("coverage")]
+    assert coverage == (
+        "coverage out/runs/paper-h0/render --against out/runs/dyna-lflh-h0/render --workers 2 "
+        "--report out/coverage.html"
+    )
     table = (tmp_path / "out" / "table.md").read_text()
     assert table.startswith("Closed loop: 60 worlds x 2 trials") and "| method | h_psi seeds |" in table

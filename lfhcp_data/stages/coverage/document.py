@@ -152,7 +152,9 @@ class Coverage(_Doc):
     (NaN) and out_of_bounds_by_component. ``samples_per_window`` is the dataset's S2 (largest sample
     id + 1); the curve stops there. ``obstacles``: critical and random obstacle slots in the dataset.
     ``authors_frame``: the diagnostic, or None with ``authors_frame_unavailable`` saying why (None
-    too when it was not asked for).
+    too when it was not asked for). ``curve_sequences``: the sequences each ``curve`` point scores
+    (sample ids below its S), in the same order, so datasets of other S2 compare per sequence (None
+    in a document written before it).
     """
 
     subsets: list[SubsetDcs]
@@ -169,6 +171,13 @@ class Coverage(_Doc):
     authors_grid: AuthorsGrid | None
     authors_frame: AuthorsFrame | None = None
     authors_frame_unavailable: str | None = None
+    curve_sequences: list[int] | None = None
+
+    def sequence_curve(self) -> list[tuple[int, float]]:
+        """The headline curve as (sequences scored, DCS %) points; [] without ``curve_sequences``."""
+        if self.curve_sequences is None:
+            return []
+        return [(n, p.dcs) for n, p in zip(self.curve_sequences, self.curve)]
 
     def dcs(self, components: tuple[str, ...] = COMPONENTS) -> float:
         """The headline DCS of one subset (all four components by default), percent."""

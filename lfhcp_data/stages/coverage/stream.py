@@ -280,6 +280,7 @@ def summarize(
         authors_grid=authors_grid,
         authors_frame=frame,
         authors_frame_unavailable=authors.UNAVAILABLE if config.authors_frame and frame is None else None,
+        curve_sequences=[int((source.sample_id < s).sum()) for s in counts],
     )
 
 
