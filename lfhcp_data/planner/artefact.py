@@ -18,11 +18,12 @@ from lfhcp_data.config.planner import PlannerConfig
 from lfhcp_data.dataset.reader import Dataset, as_dataset
 from lfhcp_data.errors import InputError
 from lfhcp_data.progress import progress_bar
-from lfhcp_data.store.artefact import Built, build_artefact
+from lfhcp_data.store.artefact import Built, build_artefact, commit_written
 from lfhcp_data.store.location import StorePath, is_remote
 from lfhcp_data.store.manifest import StageManifest
 
 if TYPE_CHECKING:
+    from lfhcp_data.planner.evaluation import PlannerMetrics
     from lfhcp_data.planner.training import StepCallback, StepReport
 
 #: The module whose import graph is the planner's code identity.
@@ -50,7 +51,26 @@ def planner_folder(
         )
     opened = [as_dataset(source, storage_options) for source in datasets]
     inputs = {f"dataset{i}": dataset.info.fingerprint for i, dataset in enumerate(opened)}
-    fingerprinted = {"planner": config.model_dump(mode="json", exclude={"loader_workers"}), "device": device}
+
+    def fingerprinted(trained: PlannerConfig) -> dict[str, Any]:
+        return {"planner": trained.model_dump(mode="json", exclude={"loader_workers"}), "device": device}
+
+    def snapshot_complete(folder: Path, trained: PlannerConfig, metrics: PlannerMetrics) -> None:
+        """A snapshot is the planner its shorter schedule trains, so it completes as that folder
+        would: the same fingerprint, evaluable like any planner folder."""
+        commit_written(
+            folder,
+            ARTEFACT,
+            PLANNER_CODE,
+            fingerprinted(trained),
+            inputs,
+            Built(
+                rows={"steps": trained.steps, "test_items": metrics.items},
+                counts={f"test_loss.{name}": errors.loss for name, errors in metrics.errors.items()},
+                extra={"snapshot_of": str(out), "loader_workers": config.loader_workers},
+            ),
+            wall_time_s=0.0,
+        )
 
     def build(folder: StorePath) -> Built:
         if is_remote(folder):
@@ -70,7 +90,13 @@ def planner_folder(
                     on_step(report)
 
             summary = train_planner(
-                opened, Path(folder), config, device=device, on_step=step, console=console
+                opened,
+                Path(folder),
+                config,
+                device=device,
+                on_step=step,
+                on_snapshot=snapshot_complete,
+                console=console,
             )
         return Built(
             rows={
@@ -90,4 +116,4 @@ def planner_folder(
             },
         )
 
-    return build_artefact(out, ARTEFACT, PLANNER_CODE, fingerprinted, inputs, build)
+    return build_artefact(out, ARTEFACT, PLANNER_CODE, fingerprinted(config), inputs, build)

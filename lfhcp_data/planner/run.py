@@ -3,7 +3,7 @@ write the model folder (``folder``). The CLI's ``train-planner`` wraps it."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +36,10 @@ from lfhcp_data.planner.training import StepCallback, train, training_identity
 from lfhcp_data.store.atomic import clean_temporaries, write_text
 
 VAL_PURPOSE, TEST_PURPOSE = 2, 3  # derived_seed(seed, purpose) draws the validation and test subsets
+
+SnapshotWritten = Callable[[Path, PlannerConfig, PlannerMetrics], None]
+"""Called with a snapshot's folder once its files are written, the configuration it was trained
+with (``steps`` = the snapshot's step) and its test metrics."""
 
 
 @dataclass(frozen=True)
@@ -85,11 +89,14 @@ def train_planner(
     storage_options: dict[str, Any] | None = None,
     device: str | torch.device = "cpu",
     on_step: StepCallback | None = None,
+    on_snapshot: SnapshotWritten | None = None,
     console: Console | None = None,
 ) -> TrainingSummary:
     """Train on the train splits of ``datasets`` (paths, URLs or opened datasets, mixed as ``config`` says), resuming
     from a checkpoint in ``out`` for the same configuration and datasets, evaluate on their test
-    splits against both baselines, and write the model folder ``out``.
+    splits against both baselines, and write the model folder ``out``. Each step of
+    ``config.snapshots`` writes a planner folder of its own under ``out/snapshots/STEP`` and then
+    calls ``on_snapshot`` with it.
 
     Refuses (InputError) a dataset of an unknown major format, one without scans, cmd and goal, one
     whose split holds no item, a checkpoint of another configuration, and an absent CUDA device.
@@ -141,6 +148,8 @@ def train_planner(
             folder, {"steps": step, "beats_baselines": metrics.beats_baselines(), "test": metrics.to_json()}
         )
         write_manifest(folder)
+        if on_snapshot is not None:
+            on_snapshot(folder, as_trained, metrics)
 
     result = train(config, train_sources, val, out / CHECKPOINT_FILE, identity, device, on_step, snapshot)
     metrics = test_metrics(result.model)

@@ -11,7 +11,8 @@ planner, an evaluation). Layout::
     <folder>/_COMPLETE      the fingerprint again, written last: its presence means "complete"
 
 :func:`build_artefact` is the whole protocol for a command's own folder: skip a complete one,
-resume a partial one of the same fingerprint, build, commit.
+resume a partial one of the same fingerprint, build, commit. :func:`commit_written` commits a folder
+another build wrote on the way (a training's snapshot) as the artefact it is.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pydantic import ValidationError
 from lfhcp_data.errors import InputError
 from lfhcp_data.layout import BUILDING, COMPLETE, KIND, MANIFEST, MARKERS, SCRATCH, TMP_PREFIX
 from lfhcp_data.store import atomic
-from lfhcp_data.store.code_identity import code_identity
+from lfhcp_data.store.code_identity import CodeIdentity, code_identity
 from lfhcp_data.store.hashing import Hashed, fingerprint, hash_files
 from lfhcp_data.store.location import StorePath, list_files, make_dirs, refuse_inside_published, store_path
 from lfhcp_data.store.manifest import CodeRecord, OutputFile, StageManifest
@@ -212,7 +213,52 @@ def build_artefact(
             keep_folder=existed
         )  # a build refused before writing anything leaves nothing behind
         raise
-    manifest = StageManifest(
+    manifest = _manifest(folder, name, code, expected, config, inputs, built, time.perf_counter() - start)
+    folder.commit(manifest)
+    return manifest, True
+
+
+def commit_written(
+    path: StorePath | str,
+    name: str,
+    module: str,
+    config: Mapping[str, Any],
+    inputs: Mapping[str, str],
+    built: Built,
+    wall_time_s: float,
+) -> StageManifest:
+    """Mark a folder another build wrote as a by-product (a training's snapshot) complete as the
+    artefact ``name`` of this fingerprint: the manifest and marker :func:`build_artefact` would have
+    committed had it built the folder with this ``config``, over the files in it now."""
+    code = code_identity(module)
+    folder = ArtefactFolder(path)
+    manifest = _manifest(
+        folder,
+        name,
+        code,
+        fingerprint(name, code.sha256, dict(config), dict(inputs)),
+        config,
+        inputs,
+        built,
+        wall_time_s,
+    )
+    atomic.write_text(folder.path / KIND, name)
+    folder.commit(manifest)
+    return manifest
+
+
+def _manifest(
+    folder: ArtefactFolder,
+    name: str,
+    code: CodeIdentity,
+    expected: str,
+    config: Mapping[str, Any],
+    inputs: Mapping[str, str],
+    built: Built,
+    wall_time_s: float,
+) -> StageManifest:
+    """The manifest of a built folder: its files now, with their sizes and sha256."""
+    return StageManifest(
         stage=name,
         code=CodeRecord.of(code),
         fingerprint=expected,
@@ -222,9 +268,7 @@ def build_artefact(
         rows=built.rows,
         counts=built.counts,
         extra=built.extra,
-        wall_time_s=time.perf_counter() - start,
+        wall_time_s=wall_time_s,
         package_version=__version__,
         created_at=datetime.now(UTC),
     )
-    folder.commit(manifest)
-    return manifest, True

@@ -181,3 +181,22 @@ def test_a_snapshot_is_the_planner_a_shorter_schedule_trains_bit_for_bit(learnab
 def test_snapshots_must_increase_below_the_schedule(snapshots):
     with pytest.raises(ValueError, match="snapshots"):
         small_config(steps=8, snapshots=snapshots)
+
+
+def test_a_snapshot_completes_as_the_folder_of_its_shorter_schedule(learnable: str, tmp_path: Path):
+    """train-planner's snapshot is a complete artefact with the shorter schedule's fingerprint, so
+    evaluate takes it (and would reuse results of the same planner trained on its own)."""
+    from lfhcp_data.evaluate.artefact import folder_fingerprint
+    from lfhcp_data.planner.artefact import planner_folder
+    from lfhcp_data.planner.folder import SNAPSHOTS_DIR
+    from lfhcp_data.store.artefact import ArtefactFolder
+
+    config = small_config(steps=8, log_every=2, validate_every=4, checkpoint_every=4, test_batches=1)
+    long, _ = planner_folder([learnable], str(tmp_path / "long"), config.model_copy(update={"snapshots": (6,)}))
+    short, _ = planner_folder([learnable], str(tmp_path / "short"), config.model_copy(update={"steps": 6}))
+    snapshot = tmp_path / "long" / SNAPSHOTS_DIR / "6"
+    manifest = ArtefactFolder(snapshot).manifest()
+    assert manifest is not None and manifest.fingerprint == short.fingerprint != long.fingerprint
+    assert manifest.config == short.config and manifest.inputs == short.inputs
+    assert manifest.counts["test_loss.planner"] == short.counts["test_loss.planner"]
+    assert folder_fingerprint(str(snapshot)) == folder_fingerprint(str(tmp_path / "short"))
