@@ -192,7 +192,9 @@ def test_a_snapshot_completes_as_the_folder_of_its_shorter_schedule(learnable: s
     from lfhcp_data.store.artefact import ArtefactFolder
 
     config = small_config(steps=8, log_every=2, validate_every=4, checkpoint_every=4, test_batches=1)
-    long, _ = planner_folder([learnable], str(tmp_path / "long"), config.model_copy(update={"snapshots": (6,)}))
+    long, _ = planner_folder(
+        [learnable], str(tmp_path / "long"), config.model_copy(update={"snapshots": (6,)})
+    )
     short, _ = planner_folder([learnable], str(tmp_path / "short"), config.model_copy(update={"steps": 6}))
     snapshot = tmp_path / "long" / SNAPSHOTS_DIR / "6"
     manifest = ArtefactFolder(snapshot).manifest()
