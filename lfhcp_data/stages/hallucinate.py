@@ -16,7 +16,8 @@ the outputs are written.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
@@ -197,44 +198,56 @@ class HallucinateStage(Stage[HallucinateConfig]):
     uses = frozenset({"device"})
 
     def run(self, ctx: StageContext[HallucinateConfig]) -> StageResult:
-        from lfhcp_data.models.checkpoint import (
-            save_model,  # torch loads when the stage runs, not when it is listed
-        )
-        from lfhcp_data.models.training import Trainer
+        from lfhcp_data.models.training import Trainer  # torch loads when the stage runs, not when listed
 
-        config = ctx.config
         device = resolve_device(ctx.options.device)
         plans = read_plans(ctx.upstream_dir(WINDOW), device)
-        checkpoint = ctx.out / HALLUCINATE_CHECKPOINT
-        trainer = Trainer(config, plans, device, checkpoint)
-        total = config.total_epochs
-        with progress_bar(ctx.options.console, "hallucinate", total, unit="epochs") as bar:
-            bar.advance(
-                trainer.next_epoch,
-                status=f"resumed at epoch {trainer.next_epoch}" if trainer.next_epoch else "",
-            )
-            result = trainer.run(lambda row: bar.advance(1, status=_status(row, total)))
-        save_model(ctx.out / HALLUCINATOR_MODEL, config, result.model.state_dict(), result.phase1_state)
-        write_parquet(_log_table(result.log), ctx.out / HALLUCINATE_LOG)
-        report = _write_reconstructions(ctx.out / RECONSTRUCTIONS, trainer, result.phase1_state, config)
-        remove(checkpoint)
-        last = result.log[-1]
-        finals = {
-            f"final_{key}": last[key]
-            for key in ("recon_loss", "val_recon_loss", "total_loss")
-            if not math.isnan(last[key])
-        }
-        return StageResult(
-            rows={
-                "epochs": len(result.log),
-                "training_windows": len(trainer.train_index),
-                "validation_windows": len(trainer.val_index),
-            },
-            counts={
-                **finals,
-                "decoder_fallbacks": float(sum(row["decoder_fallbacks"] for row in result.log)),
-                "training_time_s": float(sum(row["wall_time_s"] for row in result.log)),
-                **report,
-            },
-            extra={"device": str(device)},
+        trainer = Trainer(ctx.config, plans, device, ctx.out / HALLUCINATE_CHECKPOINT)
+        return train_and_write(ctx, ctx.config, trainer, _write_reconstructions, {"device": str(device)})
+
+
+def train_and_write(
+    ctx: StageContext[Any],
+    config: HallucinateConfig,
+    trainer: Trainer,
+    write_reconstructions: Callable[..., dict[str, float]],
+    extra: dict[str, Any],
+) -> StageResult:
+    """Run ``trainer`` (resuming its checkpoint) to ``config.total_epochs`` under a progress bar, then
+    write what every hallucination method's stage writes: the model, the training log, the
+    reconstructions (``write_reconstructions(folder, trainer, phase1_state, config)`` returns their
+    counts), and drop the checkpoint. The result counts the windows, losses and time; ``extra`` goes
+    into the manifest as it is."""
+    from lfhcp_data.models.checkpoint import save_model
+
+    total = config.total_epochs
+    with progress_bar(ctx.options.console, "hallucinate", total, unit="epochs") as bar:
+        bar.advance(
+            trainer.next_epoch,
+            status=f"resumed at epoch {trainer.next_epoch}" if trainer.next_epoch else "",
         )
+        result = trainer.run(lambda row: bar.advance(1, status=_status(row, total)))
+    save_model(ctx.out / HALLUCINATOR_MODEL, config, result.model.state_dict(), result.phase1_state)
+    write_parquet(_log_table(result.log), ctx.out / HALLUCINATE_LOG)
+    report = write_reconstructions(ctx.out / RECONSTRUCTIONS, trainer, result.phase1_state, config)
+    remove(ctx.out / HALLUCINATE_CHECKPOINT)
+    last = result.log[-1]
+    finals = {
+        f"final_{key}": last[key]
+        for key in ("recon_loss", "val_recon_loss", "total_loss")
+        if not math.isnan(last[key])
+    }
+    return StageResult(
+        rows={
+            "epochs": len(result.log),
+            "training_windows": len(trainer.train_index),
+            "validation_windows": len(trainer.val_index),
+        },
+        counts={
+            **finals,
+            "decoder_fallbacks": float(sum(row["decoder_fallbacks"] for row in result.log)),
+            "training_time_s": float(sum(row["wall_time_s"] for row in result.log)),
+            **report,
+        },
+        extra=extra,
+    )

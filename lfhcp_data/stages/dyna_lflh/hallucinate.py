@@ -9,7 +9,6 @@ arrays are the static network's and whose phase-2 arrays are the final network's
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,20 +19,15 @@ from lfhcp_data.errors import InputError
 from lfhcp_data.kernels.bspline import N_CONTROL
 from lfhcp_data.layout import (
     HALLUCINATE_CHECKPOINT,
-    HALLUCINATE_LOG,
-    HALLUCINATOR_MODEL,
-    RECONSTRUCTIONS,
     WINDOW,
 )
 from lfhcp_data.models.device import resolve_device
-from lfhcp_data.progress import progress_bar
 from lfhcp_data.stages.base import StageContext, StageResult
-from lfhcp_data.stages.hallucinate import RECONSTRUCTION_ARRAYS, HallucinateStage, _log_table, _status
+from lfhcp_data.stages.hallucinate import RECONSTRUCTION_ARRAYS, HallucinateStage, train_and_write
 from lfhcp_data.stages.window_plans import read_plans
 from lfhcp_data.store.arrays import create_array, open_new_group
-from lfhcp_data.store.atomic import remove, staged_path
+from lfhcp_data.store.atomic import staged_path
 from lfhcp_data.store.location import StorePath
-from lfhcp_data.store.tables import write_parquet
 
 if TYPE_CHECKING:
     import torch
@@ -114,42 +108,11 @@ class MotionHallucinateStage(HallucinateStage):
     """Train Dyna-LfLH's h_psi (phase 1 static, phase 2 moving obstacles) on the windows."""
 
     def run(self, ctx: StageContext[HallucinateConfig]) -> StageResult:
-        from lfhcp_data.models.checkpoint import save_model
         from lfhcp_data.models.dyna_lflh.training import MotionTrainer
 
         config = motion_config(ctx.config)
         device = resolve_device(ctx.options.device)
         plans = read_plans(ctx.upstream_dir(WINDOW), device)
-        checkpoint = ctx.out / HALLUCINATE_CHECKPOINT
-        trainer = MotionTrainer(config, plans, device, checkpoint)
-        total = config.total_epochs
-        with progress_bar(ctx.options.console, "hallucinate", total, unit="epochs") as bar:
-            bar.advance(
-                trainer.next_epoch,
-                status=f"resumed at epoch {trainer.next_epoch}" if trainer.next_epoch else "",
-            )
-            result = trainer.run(lambda row: bar.advance(1, status=_status(row, total)))
-        save_model(ctx.out / HALLUCINATOR_MODEL, config, result.model.state_dict(), result.phase1_state)
-        write_parquet(_log_table(result.log), ctx.out / HALLUCINATE_LOG)
-        report = _write_reconstructions(ctx.out / RECONSTRUCTIONS, trainer, result.phase1_state, config)
-        remove(checkpoint)
-        last = result.log[-1]
-        finals = {
-            f"final_{key}": last[key]
-            for key in ("recon_loss", "val_recon_loss", "total_loss")
-            if not math.isnan(last[key])
-        }
-        return StageResult(
-            rows={
-                "epochs": len(result.log),
-                "training_windows": len(trainer.train_index),
-                "validation_windows": len(trainer.val_index),
-            },
-            counts={
-                **finals,
-                "decoder_fallbacks": float(sum(row["decoder_fallbacks"] for row in result.log)),
-                "training_time_s": float(sum(row["wall_time_s"] for row in result.log)),
-                **report,
-            },
-            extra={"device": str(device), "method": config.method},
-        )
+        trainer = MotionTrainer(config, plans, device, ctx.out / HALLUCINATE_CHECKPOINT)
+        extra = {"device": str(device), "method": config.method}
+        return train_and_write(ctx, config, trainer, _write_reconstructions, extra)
