@@ -29,8 +29,9 @@ def worlds_file(tmp_path: Path) -> Path:
     return path
 
 
-def test_stats_as_json_and_as_a_table_beside_dynabarn_like(tmp_path):
-    path = worlds_file(tmp_path)
+def test_stats_as_json_and_as_a_table_beside_dynabarn_like(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a short name: a long temporary path would wrap in the table's file column
+    path = worlds_file(tmp_path).relative_to(tmp_path)
     result = invoke("worlds", "stats", str(path), "--json")
     assert result.exit_code == 0, result.output
     rows = {r["tier"]: r for r in json.loads(result.stdout)[str(path)]}
