@@ -56,6 +56,7 @@ from lfhcp_data.kernels.trajectories import (
     sample_rng,
     window_rng,
 )
+from lfhcp_data.kernels.trajectories.random_obstacles import RandomSample
 from lfhcp_data.layout import (
     CRITICAL_POINTS,
     FILTER,
@@ -237,18 +238,7 @@ def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
                         plan_vel=w.plan_vel,
                     )
                     n_random = rand.count
-                    zeros = np.zeros((n_random, 2))
-                    parts.append(
-                        _motion_rows(
-                            RANDOM,
-                            rand.positions[:, 0],
-                            times[:1].repeat(n_random),
-                            _polar(rand.speed, rand.heading),
-                            zeros,
-                            zeros,
-                            cfg.radius,
-                        )
-                    )
+                    parts.append(random_rows(rand, times, cfg.radius))
                 made.append(
                     (
                         (w.window_id, sample_id, draw, "critical", len(w.critical_xy), n_random),
@@ -386,6 +376,16 @@ def selection_curves(
 def _polar(speed: np.ndarray, heading: np.ndarray) -> np.ndarray:
     """Velocity vectors (k, 2) m/s of speeds (k,) and headings (k,) rad."""
     return np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=-1)
+
+
+def random_rows(rand: RandomSample, times: np.ndarray, radius: float) -> np.ndarray:
+    """(k, 13) rows of k random obstacles (``sample_random_obstacles``' draw): constant velocity from
+    their first position at the first of ``times`` (s)."""
+    still = np.zeros((rand.count, 2))
+    velocity = _polar(rand.speed, rand.heading)
+    return _motion_rows(
+        RANDOM, rand.positions[:, 0], times[:1].repeat(rand.count), velocity, still, still, radius
+    )
 
 
 def _motion_rows(kind: int, origin, t0, velocity, acceleration, jerk, radius: float) -> np.ndarray:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from lfhcp_data.config.sample import SampleConfig
-from lfhcp_data.dataset.format import CRITICAL, RANDOM
+from lfhcp_data.dataset.format import CRITICAL
 from lfhcp_data.kernels.trajectories import (
     goal_directions,
     is_open_space,
@@ -38,7 +38,7 @@ from lfhcp_data.layout import (
 )
 from lfhcp_data.stages.base import StageContext, StageResult
 from lfhcp_data.stages.motion_tables import MOTION_FIELDS
-from lfhcp_data.stages.sample import SampleStage, _motion_rows, _polar, _tables
+from lfhcp_data.stages.sample import SampleStage, _motion_rows, _tables, random_rows
 from lfhcp_data.store.arrays import open_group, read
 from lfhcp_data.store.tables import read_parquet, write_parquet
 
@@ -74,18 +74,7 @@ def window_sequences(
                 plan_vel=plan["plan_vel"],
             )
             n_random = rand.count
-            still = np.zeros((n_random, 2))
-            parts.append(
-                _motion_rows(
-                    RANDOM,
-                    rand.positions[:, 0],
-                    times[:1].repeat(n_random),
-                    _polar(rand.speed, rand.heading),
-                    still,
-                    still,
-                    cfg.radius,
-                )
-            )
+            parts.append(random_rows(rand, times, cfg.radius))
         made.append(((window_id, sample_id, slot, "critical", len(xy), n_random), np.concatenate(parts)))
     n_open = 0
     if cfg.open_space:
