@@ -3,11 +3,13 @@ write the model folder (``folder``). The CLI's ``train-planner`` wraps it."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from rich.console import Console
 from rich.table import Table
@@ -127,6 +129,11 @@ def train_planner(
     clean_temporaries(out)
     identity = training_identity(config, [ref.fingerprint for ref in refs])
 
+    @functools.cache
+    def mean_action() -> np.ndarray:
+        """(2,) the mean-action baseline: one pass over the training targets, at the first test."""
+        return training_mean_action(train_sources)
+
     def test_metrics(model: torch.nn.Module) -> PlannerMetrics:
         """The model and both baselines on the test items (the same items at every call)."""
         tests = (
@@ -136,7 +143,7 @@ def train_planner(
                 test_sources, config.test_batches, config.batch_size, derived_seed(config.seed, TEST_PURPOSE)
             )
         )
-        return evaluate(model, tests, training_mean_action(train_sources), config.max_range, device)
+        return evaluate(model, tests, mean_action(), config.max_range, device)
 
     def snapshot(step: int, model: torch.nn.Module) -> None:
         folder = out / SNAPSHOTS_DIR / str(step)
