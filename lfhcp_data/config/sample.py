@@ -92,6 +92,16 @@ class SampleConfig(StrictModel):
     jerk_max: float = Field(
         DEFAULT.jerk_max, ge=0, le=100, description="Largest jerk of order-3 motion (m/s^3)."
     )
+    trajectories_per_point: int = Field(
+        1,
+        ge=1,
+        le=16,
+        description="Trajectories drawn through each critical point of a sample and rendered together, so a plan meets several "
+        "obstacles at once (the paper's proposed extension; 1: one per point, as the paper's datasets). The extra draws come "
+        "from the sample's generator after the first, each set valid against the plan on its own; a set that finds no valid "
+        "trajectory is left out of the sample. render.obstacle_slots must hold trajectories_per_point x filter.max_obstacles "
+        "plus random_count_max.",
+    )
     random_obstacles: bool = Field(
         True, description="Add random non-critical dynamic obstacles to each sample."
     )

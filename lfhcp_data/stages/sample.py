@@ -198,6 +198,22 @@ def _critical_draws(
         )
 
 
+def _extra_critical_sets(
+    rng: np.random.Generator, w: WindowInput, n: int, params: TrajectoryParams, times: np.ndarray
+) -> list[CriticalSample]:
+    """``n`` more sets of trajectories through window ``w``'s critical points (``trajectories_per_point``
+    - 1), drawn from ``rng`` after the sample's first; a set with no valid trajectory for some point
+    is left out."""
+    sets = []
+    for _ in range(n):
+        more = sample_critical_obstacles(
+            rng, w.critical_xy, w.t_crit_s, w.plan_pos, w.plan_yaw, times, params, w.plan_vel
+        )
+        if not isinstance(more, CriticalFailure):
+            sets.append(more)
+    return sets
+
+
 def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
     """Sequences, obstacles and window outcomes of one task (candidate ids local to the task)."""
     cfg, params, times = task.config, task.config.trajectory_params(), odometry_times()
@@ -214,16 +230,18 @@ def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
                 if isinstance(crit, CriticalFailure):
                     made, reason = [], crit.reason
                     break
+                sets = [crit, *_extra_critical_sets(rng, w, cfg.trajectories_per_point - 1, params, times)]
                 parts = [
                     _motion_rows(
                         CRITICAL,
                         w.critical_xy,
                         w.t_crit_s,
-                        _polar(crit.speed, crit.heading),
-                        crit.acceleration,
-                        crit.jerk,
+                        _polar(c.speed, c.heading),
+                        c.acceleration,
+                        c.jerk,
                         cfg.radius,
                     )
+                    for c in sets
                 ]
                 n_random = 0
                 if cfg.random_obstacles and cfg.random_count_max > 0:
@@ -234,14 +252,14 @@ def sample_windows(task: Task) -> tuple[pa.Table, pa.Table, pa.Table]:
                         w.plan_yaw,
                         times,
                         params,
-                        existing=crit.positions,
+                        existing=np.concatenate([c.positions for c in sets]),
                         plan_vel=w.plan_vel,
                     )
                     n_random = rand.count
                     parts.append(random_rows(rand, times, cfg.radius))
                 made.append(
                     (
-                        (w.window_id, sample_id, draw, "critical", len(w.critical_xy), n_random),
+                        (w.window_id, sample_id, draw, "critical", len(sets) * len(w.critical_xy), n_random),
                         np.concatenate(parts),
                     )
                 )

@@ -55,6 +55,27 @@ def test_sample_makes_s2_sequences_with_critical_obstacles_through_their_points(
     assert ((n_random >= 2) & (n_random <= 3)).all()
 
 
+def test_several_trajectories_per_point_pass_through_every_point_and_keep_the_first_draw():
+    one = SampleConfig(samples_per_window=3, random_obstacles=False, open_space=False)
+    three = SampleConfig(
+        samples_per_window=3, random_obstacles=False, open_space=False, trajectories_per_point=3
+    )
+    ((_, obs1, _),) = run_sample([straight_window(7)], one)
+    ((seqs3, obs3, _),) = run_sample([straight_window(7)], three)
+    assert seqs3.column("n_critical").to_pylist() == [6, 6, 6]  # 3 sets x 2 points per sample
+    x = obs3.column("x").to_numpy().reshape(3, 3, 2)  # sample, set, point
+    t0 = obs3.column("t0").to_numpy().reshape(3, 3, 2)
+    np.testing.assert_allclose(x, np.broadcast_to([2.0, 3.5], x.shape))  # every set through the points
+    np.testing.assert_allclose(t0, np.broadcast_to([1.95, 3.3], t0.shape))
+    v3 = np.stack([obs3.column("vx").to_numpy(), obs3.column("vy").to_numpy()], -1).reshape(3, 3, 2, 2)
+    v1 = np.stack([obs1.column("vx").to_numpy(), obs1.column("vy").to_numpy()], -1).reshape(3, 2, 2)
+    np.testing.assert_array_equal(v3[:, 0], v1)  # the first set is the one-per-point sample's draw
+    assert not np.allclose(v3[:, 1], v3[:, 0]) and not np.allclose(
+        v3[:, 2], v3[:, 1]
+    )  # the others are new draws
+    assert obs3.column("slot").to_pylist() == list(range(6)) * 3
+
+
 def test_fast_aligned_window_gives_open_space_and_slow_one_does_not():
     config = SampleConfig(samples_per_window=1, random_obstacles=False)
     ((seqs, _, wins),) = run_sample(
