@@ -42,11 +42,15 @@ lint: setup
 schemas: setup
 	$(BIN)/lfhcp-data schemas lfhcp_data/schemas
 
-# Issue 17's experiment (hours on 2 cores): three datasets from RECORDING, a planner on each, all
-# evaluated with the baselines. EXPERIMENT_SET passes --set overrides to every generate.
+# An experiment spec (hours on 2 cores; default issue 17's diversity question, SPEC=experiments/levers.toml
+# for issue 26's levers): each variant's dataset from RECORDING, planners over 3 training seeds, all
+# evaluated with the baselines, one table in runs/<spec name>/results/table.md. EXPERIMENT_SET passes
+# --set overrides to every variant (e.g. a shorter h_psi schedule), VARIANTS="a b" runs a subset.
 RECORDING ?= ../shared/data/jackal-odometry-1ms.p
+SPEC ?= experiments/diversity.toml
 experiment: setup
-	LFHCP_DATA=$(BIN)/lfhcp-data bash experiments/diversity.sh $(RECORDING) runs/experiment $(EXPERIMENT_SET)
+	$(BIN)/lfhcp-data experiment $(SPEC) --recording $(RECORDING) --out runs/$(basename $(notdir $(SPEC))) \
+		$(foreach v,$(VARIANTS),--variant $(v)) $(EXPERIMENT_SET)
 
 # Issue 15's fidelity table (hours on 2 cores): the paper, public and diverse pipelines over h_psi
 # seeds 0, 1 and 2 (SEEDS=...), the table in runs/fidelity/table.md. FIDELITY_SET passes --set

@@ -110,6 +110,11 @@ COMMANDS: dict[str, CommandEntry] = {
     "evaluate": CommandEntry(
         "evaluate", PLANNER_PANEL, "Run every planner over every world in closed loop and write the results."
     ),
+    "experiment": CommandEntry(
+        "experiment",
+        PLANNER_PANEL,
+        "Build each variant's dataset, train a planner per training seed, evaluate all on the same worlds, tabulate.",
+    ),
     "worlds": CommandEntry(
         "worlds",
         PLANNER_PANEL,
