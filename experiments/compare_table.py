@@ -45,6 +45,11 @@ class RunCoverage:
     dcs: float | None = None
     authors_frame: float | None = None
     authors_column: str | None = None
+    #: every subset (components joined by ", ") -> DCS, robot frame and authors' frame; the paper's
+    #: column for this method beside the authors' frame
+    subsets: dict[str, float] | None = None
+    authors_subsets: dict[str, float] | None = None
+    paper_subsets: dict[str, float | None] | None = None
 
 
 def read_json(path: Path) -> Any:
@@ -67,10 +72,19 @@ def read_run(run: Path) -> RunCoverage:
         coverage = read_json(coverage_file)
         figures.sequences = int(coverage["sequences"])
         figures.dcs = float(coverage["subsets"][0]["dcs"])
+        figures.subsets = {_subset(row): float(row["dcs"]) for row in coverage["subsets"]}
         if frame := coverage.get("authors_frame"):
             figures.authors_frame = float(frame["subsets"][0]["dcs"])
             figures.authors_column = frame.get("column", "lfh-cp")
+            paper_key = "paper_dyna_lflh" if figures.authors_column == "dyna-lflh" else "paper"
+            figures.authors_subsets = {_subset(row): float(row["dcs"]) for row in frame["subsets"]}
+            figures.paper_subsets = {_subset(row): row.get(paper_key) for row in frame["subsets"]}
     return figures
+
+
+def _subset(row: dict[str, Any]) -> str:
+    """A subset's name: its components, ``r, theta, s, psi``."""
+    return ", ".join(row["components"])
 
 
 def planner_run(planner: str, base: Path) -> Path | None:
@@ -188,6 +202,42 @@ def coverage_table(runs: list[RunCoverage]) -> list[str]:
     return lines
 
 
+def subsets_table(runs: list[RunCoverage]) -> list[str]:
+    """Table II's 15 subsets, one row each: per method the robot frame and the authors' frame, mean ±
+    sd over its h_psi seeds, and the paper's column beside each method's authors' frame."""
+    by_method: dict[str, list[RunCoverage]] = {}
+    for run in sorted(runs, key=lambda r: (r.method, r.seed)):
+        if run.subsets is not None:
+            by_method.setdefault(run.method, []).append(run)
+    if not by_method:
+        return []
+    head = ["components"]
+    for method, members in by_method.items():
+        seeds = ", ".join(str(m.seed) for m in members)
+        head += [f"{method} robot frame (seeds {seeds})", f"{method} authors' frame", f"paper {method}"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+
+    def mean_sd(values: list[float]) -> str:
+        if not values:
+            return ""
+        if len(values) == 1:
+            return f"{values[0]:.2f}"
+        return f"{statistics.mean(values):.2f} ± {statistics.stdev(values):.2f}"
+
+    first = next(iter(by_method.values()))[0].subsets or {}
+    for subset in first:
+        cells = [subset]
+        for members in by_method.values():
+            paper = next((m.paper_subsets[subset] for m in members if m.paper_subsets), None)
+            cells += [
+                mean_sd([m.subsets[subset] for m in members if m.subsets]),
+                mean_sd([m.authors_subsets[subset] for m in members if m.authors_subsets]),
+                "" if paper is None else f"{paper:.2f}",
+            ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def tables(out: Path, base: Path) -> str:
     """Both markdown tables of a compare.sh OUT (planner names resolved against ``base``, the folder
     compare.sh ran in)."""
@@ -210,6 +260,10 @@ def tables(out: Path, base: Path) -> str:
             "Coverage of each method's datasets (critical obstacles).",
             "",
             *coverage_table(list(runs.values())),
+            "",
+            "Table II's subsets, mean ± sd over h_psi seeds (%).",
+            "",
+            *subsets_table(list(runs.values())),
         ]
     )
 

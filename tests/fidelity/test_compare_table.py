@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+FOUR = ["r", "theta", "s", "psi"]
 SCRIPT = Path(__file__).resolve().parents[2] / "experiments" / "compare_table.py"
 
 
@@ -58,7 +59,16 @@ def test_the_tables_read_methods_from_the_records_and_put_the_paper_beside_them(
         out,
         "paper-h0",
         {"seed": 0},  # no method key: lfh-cp
-        {"sequences": 1000, "subsets": [{"dcs": 40.0}], "authors_frame": {"subsets": [{"dcs": 50.0}]}},
+        {
+            "sequences": 1000,
+            "subsets": [{"components": FOUR, "dcs": 40.0}, {"components": ["r"], "dcs": 100.0}],
+            "authors_frame": {
+                "subsets": [
+                    {"components": FOUR, "dcs": 50.0, "paper": 62.21, "paper_dyna_lflh": 11.05},
+                    {"components": ["r"], "dcs": 100.0, "paper": 100.0, "paper_dyna_lflh": 89.47},
+                ]
+            },
+        },
     )
     a_run(
         out,
@@ -66,8 +76,14 @@ def test_the_tables_read_methods_from_the_records_and_put_the_paper_beside_them(
         {"method": "dyna-lflh", "seed": 0},
         {
             "sequences": 300,
-            "subsets": [{"dcs": 8.0}],
-            "authors_frame": {"column": "dyna-lflh", "subsets": [{"dcs": 12.5}]},
+            "subsets": [{"components": FOUR, "dcs": 8.0}, {"components": ["r"], "dcs": 90.0}],
+            "authors_frame": {
+                "column": "dyna-lflh",
+                "subsets": [
+                    {"components": FOUR, "dcs": 12.5, "paper": None, "paper_dyna_lflh": 11.05},
+                    {"components": ["r"], "dcs": 95.0, "paper": None, "paper_dyna_lflh": 89.47},
+                ],
+            },
         },
     )
     a_run(out, "paper-h1", {"seed": 1}, None)  # coverage not finished
@@ -126,13 +142,30 @@ def test_the_tables_read_methods_from_the_records_and_put_the_paper_beside_them(
     assert ("straight", "all") in row
     assert not any("paper-h0-t0`" in line for line in lines)  # grouped members are not repeated
 
-    coverage = {
-        cells[1].strip(): [c.strip() for c in cells[2:-1]]
-        for cells in (line.split("|") for line in lines[-8:] if "|" in line)
+    cells = {
+        line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+        for line in lines
+        if "|" in line
     }
-    assert coverage["lfh-cp"] == ["0", "1,000", "40.00", "50.00", "lfh-cp", "62.21"]
-    assert coverage["dyna-lflh"] == ["0", "300", "8.00", "12.50", "dyna-lflh", "11.05"]
-    assert lines[-1] == "- coverage unfinished, left out: paper-h1"
+    assert cells["lfh-cp"] == ["0", "1,000", "40.00", "50.00", "lfh-cp", "62.21"]
+    assert cells["dyna-lflh"] == ["0", "300", "8.00", "12.50", "dyna-lflh", "11.05"]
+    assert "- coverage unfinished, left out: paper-h1" in lines
+    # Table II's subsets: each method's two frames and the paper's column for that method
+    assert cells["r, theta, s, psi"] == ["8.00", "12.50", "11.05", "40.00", "50.00", "62.21"]
+    assert cells["r"] == ["90.00", "95.00", "89.47", "100.00", "100.00", "100.00"]
+
+
+def test_the_subsets_table_gives_each_subsets_mean_and_sd_over_seeds():
+    script = load_script()
+    runs = [
+        script.RunCoverage(
+            "a", "lfh-cp", seed, subsets={"r": dcs}, authors_subsets={"r": 2 * dcs}, paper_subsets={"r": 9.0}
+        )
+        for seed, dcs in ((0, 10.0), (1, 20.0))
+    ]
+    head, rule, row = script.subsets_table(runs)
+    assert "lfh-cp robot frame (seeds 0, 1)" in head and rule.count("---") == 4
+    assert [c.strip() for c in row.split("|")[1:-1]] == ["r", "15.00 ± 7.07", "30.00 ± 14.14", "9.00"]
 
 
 def test_the_spread_is_the_mean_and_sample_sd_then_each_value():
