@@ -180,6 +180,10 @@ def print_coverage(out: Console, scored: list[Scored]) -> None:
             notes.append(f"authors' frame diagnostic not computed: {doc.authors_frame_unavailable}")
         if doc.pairs is not None:
             notes.append(f"two nearest obstacles (r1, theta1, r2, theta2) {doc.pairs.dcs:.2f} %")
+        if doc.approach is not None:
+            notes.append(
+                f"approach (r, theta, closing speed of closing critical obstacles) {doc.approach.dcs:.2f} %"
+            )
         if doc.random is not None:
             notes.append(f"random obstacles alone (not in the headline) {doc.random.subsets[0].dcs:.2f} %")
         out.print(f"{label}: " + "; ".join(notes), highlight=False, soft_wrap=True)

@@ -38,6 +38,9 @@ class Measure:
 MEASURES: dict[str, Measure] = {
     "dcs": Measure("four-way DCS %", lambda doc: doc.dcs()),
     "pair_dcs": Measure("two-obstacle DCS %", lambda doc: None if doc.pairs is None else doc.pairs.dcs),
+    "approach_dcs": Measure(
+        "approach coverage %", lambda doc: None if doc.approach is None else doc.approach.dcs
+    ),
     "sequences": Measure("sequences", lambda doc: float(doc.sequences)),
 }
 

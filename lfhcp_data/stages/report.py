@@ -200,6 +200,14 @@ def coverage_section(
                 f"with two or more critical obstacles in bounds."
             )
         )
+    if doc.approach is not None:
+        lines.append(
+            html.paragraph(
+                f"Approach coverage (beyond the paper): the (r, theta, closing speed) of critical obstacles while they close in on "
+                f"the robot fill {doc.approach.dcs:.2f} % of the {doc.approach.joint_bins:,} joint bins, from "
+                f"{doc.approach.points['kept']:,} of {doc.approach.points['seen']:,} critical obstacle-steps."
+            )
+        )
     by = doc.points.get("out_of_bounds_by_component", {})
     lines.append(
         html.table(

@@ -372,6 +372,12 @@ def test_stage_writes_coverage_json_and_parquet(synthetic: Path, tmp_path: Path)
         "samples_per_window": 12
     }
     assert result.counts["dcs_authors_frame"] == document["authors_frame"]["subsets"][0]["dcs"]
+    approach = document["approach"]  # every critical obstacle-step scored once, the closing ones kept
+    assert approach["joint_bins"] == 19 * 72 * 16 and 0 < approach["dcs"] <= 100
+    assert approach["points"]["seen"] == 47 * document["obstacles"]["critical"]
+    assert 0 < approach["points"]["kept"] < approach["points"]["seen"]  # some step moves apart
+    assert [p["dcs"] for p in approach["curve"]] == sorted(p["dcs"] for p in approach["curve"])
+    assert approach["curve"][-1]["dcs"] == approach["dcs"]
 
 
 def test_the_authors_frame_turns_every_4th_accepted_windows_bearings_by_its_world_yaw(

@@ -100,6 +100,17 @@ class PairScores(_Doc):
     points: dict[str, Any]
 
 
+class ApproachScores(_Doc):
+    """Approach coverage: (r, theta, closing speed) of critical obstacles while they close in
+    (docs/method.md section 8), over every joint bin of ``bins``."""
+
+    dcs: float
+    joint_bins: int
+    bins: dict[str, BinsInfo]
+    curve: list[CurvePoint]
+    points: dict[str, Any]
+
+
 class AuthorsGrid(_Doc):
     """The headline's obstacle-steps (robot frame) on the authors' notebook grid; the paper's numbers are
     not beside it (``PaperRow``: its frame is not theirs), so ``paper`` and ``paper_curve`` are None."""
@@ -154,7 +165,8 @@ class Coverage(_Doc):
     ``authors_frame``: the diagnostic, or None with ``authors_frame_unavailable`` saying why (None
     too when it was not asked for). ``curve_sequences``: the sequences each ``curve`` point scores
     (sample ids below its S), in the same order, so datasets of other S2 compare per sequence (None
-    in a document written before it).
+    in a document written before it). ``approach``: the approach coverage (None in a document
+    written before it).
     """
 
     subsets: list[SubsetDcs]
@@ -172,6 +184,7 @@ class Coverage(_Doc):
     authors_frame: AuthorsFrame | None = None
     authors_frame_unavailable: str | None = None
     curve_sequences: list[int] | None = None
+    approach: ApproachScores | None = None
 
     def sequence_curve(self) -> list[tuple[int, float]]:
         """The headline curve as (sequences scored, DCS %) points; [] without ``curve_sequences``."""

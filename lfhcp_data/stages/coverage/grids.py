@@ -27,6 +27,7 @@ from lfhcp_data.kernels.coverage import (
     pair_components,
     shift_bearings,
 )
+from lfhcp_data.kernels.coverage.approach import ApproachCoverageAccumulator, approach_bins, closing_speeds
 from lfhcp_data.stages.coverage.authors import COLUMNS
 
 OBSTACLE_ARRAYS = (
@@ -37,6 +38,9 @@ OBSTACLE_ARRAYS = (
     "obstacle_radius",
 )  # all a pass reads
 BLOCK_SEQUENCES = 512  # sequences turned into components at once inside a task (bounds its memory)
+SCAN_DT_S = (
+    0.1  # seconds between a sequence's steps: the format's scans are at 10 Hz (dataset/format.py STEPS)
+)
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,7 @@ class GridSpec:
                 CoverageAccumulator(self.authors_bins) if self.authors else None,
                 PairCoverageAccumulator(pair_bins(self.bins[0], self.bins[1])) if self.pairs else None,
                 CoverageAccumulator(self.authors_frame_bins) if self.authors_frame else None,
+                ApproachCoverageAccumulator(approach_bins(self.bins[0], self.bins[1])),
             )
         except ValueError as exc:
             raise InputError(
@@ -102,7 +107,7 @@ def _bounds(config: CoverageConfig, name: str) -> tuple[float, float, float]:
     return b.low, b.high, b.resolution
 
 
-GRID_NAMES = ("critical", "random", "authors", "pairs", "authors_frame")
+GRID_NAMES = ("critical", "random", "authors", "pairs", "authors_frame", "approach")
 
 
 @dataclass
@@ -117,6 +122,7 @@ class Grids:
     authors: CoverageAccumulator | None
     pairs: PairCoverageAccumulator | None
     authors_frame: CoverageAccumulator | None = None
+    approach: ApproachCoverageAccumulator | None = None
     slots: np.ndarray = field(default_factory=lambda: np.zeros(3, np.int64))
 
     def merge(self, other: Grids) -> Grids:
@@ -148,6 +154,7 @@ class Grids:
             grid("authors", CoverageAccumulator),
             grid("pairs", PairCoverageAccumulator),
             grid("authors_frame", CoverageAccumulator),
+            grid("approach", ApproachCoverageAccumulator),
             np.asarray(arrays["slots"], np.int64),
         )
 
@@ -222,6 +229,13 @@ def add_block(
             grid.update(comps[rows].reshape(-1, 4), np.repeat(sample_id[seq[rows]], steps))
     if grids.pairs is not None:
         _add_pairs(grids.pairs, comps[is_critical], seq[is_critical], sample_id)
+    if grids.approach is not None and is_critical.any():
+        rows = np.flatnonzero(is_critical)
+        closing = closing_speeds(
+            pose[seq[rows]], pos[seq[rows], slot[rows]], vel[seq[rows], slot[rows]], SCAN_DT_S
+        )
+        points = np.stack([comps[rows, :, 0], comps[rows, :, 1], closing], axis=-1)  # (U_critical, 47, 3)
+        grids.approach.update(points.reshape(-1, 3), np.repeat(sample_id[seq[rows]], steps))
     if grids.authors_frame is not None and yaw_deg is not None:
         rows = is_critical & np.isfinite(yaw_deg[seq])
         if rows.any():

@@ -17,12 +17,19 @@ from lfhcp_data.dataset.format import Layout
 from lfhcp_data.dataset.reader import checked_group, layout_of, open_dataset, read_samples
 from lfhcp_data.errors import InputError
 from lfhcp_data.executors import Executor, LocalExecutor
-from lfhcp_data.kernels.coverage import NEVER, PAPER_BINS, CoverageAccumulator, PairCoverageAccumulator
+from lfhcp_data.kernels.coverage import (
+    NEVER,
+    PAPER_BINS,
+    CoverageAccumulator,
+    MinIdGrid,
+    PairCoverageAccumulator,
+)
 from lfhcp_data.layout import DATASET_JSON, DATASET_ZARR, SAMPLES_FILE
 from lfhcp_data.stages.coverage import authors
 from lfhcp_data.stages.coverage.document import (
     PAPER_CURVE,
     PAPER_TABLE_II,
+    ApproachScores,
     AuthorsFrame,
     AuthorsGrid,
     BinsInfo,
@@ -163,7 +170,7 @@ def curve_counts(requested: list[int], samples_per_window: int) -> list[int]:
     )
 
 
-def _bins_info(grid: CoverageAccumulator) -> dict[str, BinsInfo]:
+def _bins_info(grid: MinIdGrid) -> dict[str, BinsInfo]:
     return {
         b.name: BinsInfo(low=b.low, high=b.high, resolution=b.resolution, n_bins=b.n_bins, rule=b.rule)
         for b in grid.bins
@@ -264,6 +271,15 @@ def summarize(
             curve=_curve(grids.pairs.curve(counts)),
             points=grids.pairs.points(),
         )
+    approach = None
+    if grids.approach is not None:
+        approach = ApproachScores(
+            dcs=grids.approach.dcs(),
+            joint_bins=math.prod(grids.approach.shape),
+            bins=_bins_info(grids.approach),
+            curve=_curve(grids.approach.curve(counts)),
+            points=grids.approach.points(),
+        )
     return Coverage(
         subsets=_subsets(grids.critical),
         curve=_curve(grids.critical.curve(counts)),
@@ -281,6 +297,7 @@ def summarize(
         authors_frame=frame,
         authors_frame_unavailable=authors.UNAVAILABLE if config.authors_frame and frame is None else None,
         curve_sequences=[int((source.sample_id < s).sum()) for s in counts],
+        approach=approach,
     )
 
 
