@@ -18,7 +18,7 @@ from scipy.stats import spearmanr
 
 from lfhcp_data.config.base import StrictModel
 from lfhcp_data.errors import StageError
-from lfhcp_data.evaluate.summary import ALL, EvaluationSummary, GroupSummary, PlannerSummary, Rate
+from lfhcp_data.evaluate.summary import ALL, EvaluationSummary, GroupSummary, PlannerSummary, Rate, SeedTier
 from lfhcp_data.stages.coverage.document import Coverage
 
 TABLE_FORMAT = "lfhcp-experiment/1"
@@ -45,19 +45,6 @@ MEASURES: dict[str, Measure] = {
 }
 
 
-class TierOutcome(StrictModel):
-    """One tier's outcomes: pooled rates with 95 % intervals, and the seeds' success (mean, sd, each)."""
-
-    tier: str = Field(description="Tier name, or 'all'.")
-    episodes: int = Field(ge=0, description="Episodes of every seed together.")
-    success: Rate
-    collision: Rate
-    timeout: Rate
-    mean: float = Field(ge=0, le=1, description="Mean of the seeds' success rates.")
-    sd: float | None = Field(description="Their sample standard deviation (absent below two seeds).")
-    seed_success: list[float] = Field(description="Each seed's success rate, in the order of seeds.")
-
-
 class VariantRow(StrictModel):
     """One dataset variant: what it changes, its coverage, its planners' outcomes and its cost."""
 
@@ -65,7 +52,7 @@ class VariantRow(StrictModel):
     description: str
     overrides: list[str] = Field(description="The variant's own stage.key=value overrides.")
     measures: dict[str, float | None] = Field(description="Each coverage measure of MEASURES.")
-    tiers: list[TierOutcome] = Field(description="Per tier in the worlds' order, then 'all'.")
+    tiers: list[SeedTier] = Field(description="Per tier in the worlds' order, then 'all'.")
     seeds: list[int]
     dataset_s: float = Field(
         ge=0, description="Wall time of every stage of the dataset, shared ones included (s)."
@@ -81,7 +68,7 @@ class BaselineRow(StrictModel):
     """A baseline planner on the same worlds (no seeds: mean is its rate, sd absent)."""
 
     planner: str
-    tiers: list[TierOutcome]
+    tiers: list[SeedTier]
 
 
 class Correlation(StrictModel):
@@ -156,7 +143,7 @@ def experiment_table(
     )
 
 
-def seed_tiers(name: str, evaluation: EvaluationSummary) -> list[TierOutcome]:
+def seed_tiers(name: str, evaluation: EvaluationSummary) -> list[SeedTier]:
     """A variant's tiers from the evaluation of its planners: the seed group they form, or the one
     planner's rates when there is one seed. Planners that are not one seed group are an error."""
     if len(evaluation.planners) == 1:
@@ -167,25 +154,13 @@ def seed_tiers(name: str, evaluation: EvaluationSummary) -> list[TierOutcome]:
             f"variant {name}: its {len(evaluation.planners)} planners are not one training differing only by seed. "
             "Fix: give the variant's planners one schedule (the spec's [planner]) and distinct seeds"
         )
-    return [
-        TierOutcome(
-            tier=t.group,
-            episodes=t.episodes,
-            success=t.success,
-            collision=t.collision,
-            timeout=t.timeout,
-            mean=t.mean,
-            sd=t.sd,
-            seed_success=list(t.seed_success),
-        )
-        for t in groups[0].groups
-    ]
+    return list(groups[0].groups)
 
 
-def _single(g: GroupSummary) -> TierOutcome:
+def _single(g: GroupSummary) -> SeedTier:
     """One planner's tier: its rates, its success as the mean of one seed."""
-    return TierOutcome(
-        tier=g.group,
+    return SeedTier(
+        group=g.group,
         episodes=g.episodes,
         success=g.success,
         collision=g.collision,
@@ -196,9 +171,9 @@ def _single(g: GroupSummary) -> TierOutcome:
     )
 
 
-def overall(row: VariantRow | BaselineRow) -> TierOutcome:
+def overall(row: VariantRow | BaselineRow) -> SeedTier:
     """The row's outcome over every tier."""
-    return next(t for t in row.tiers if t.tier == ALL)
+    return next(t for t in row.tiers if t.group == ALL)
 
 
 def correlation(rows: Sequence[VariantRow], measure: str) -> Correlation:
@@ -219,7 +194,7 @@ def _pct(rate: Rate) -> str:
     return f"{100 * rate.rate:.1f} [{100 * rate.low:.0f}, {100 * rate.high:.0f}]"
 
 
-def _spread(t: TierOutcome) -> str:
+def _spread(t: SeedTier) -> str:
     return f"{100 * t.mean:.1f}" + ("" if t.sd is None else f" ± {100 * t.sd:.1f}")
 
 
@@ -232,7 +207,7 @@ def _measure(value: float | None, key: str) -> str:
 def markdown(table: ExperimentTable) -> str:
     """The table as Markdown: outcomes (success per tier with intervals, the seeds' mean ± sd,
     collision and timeout over every tier), then coverage and cost, then the correlations."""
-    tiers = [t.tier for t in (table.variants[0].tiers if table.variants else [])]
+    tiers = [t.group for t in (table.variants[0].tiers if table.variants else [])]
     head = ["variant", *(f"success % {t}" for t in tiers), "mean ± sd", "collision %", "timeout %"]
     lines = [
         f"Closed loop: {table.worlds} worlds x {table.trials} trials, training seeds "
@@ -244,7 +219,7 @@ def markdown(table: ExperimentTable) -> str:
     rows: list[VariantRow | BaselineRow] = [*table.variants, *table.baselines]
     for row in rows:
         name = row.name if isinstance(row, VariantRow) else f"{row.planner} (baseline)"
-        by_tier = {t.tier: t for t in row.tiers}
+        by_tier = {t.group: t for t in row.tiers}
         everything = overall(row)
         cells = [
             name,

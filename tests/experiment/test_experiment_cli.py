@@ -81,7 +81,7 @@ def test_an_experiment_shares_stages_trains_evaluates_and_tabulates_then_resumes
     assert other["overrides"] == ["sample.seed=1"] and other["measures"]["sequences"] > 0
     assert other["own_s"] < other["dataset_s"]
     everything = other["tiers"][-1]
-    assert everything["tier"] == "all" and everything["episodes"] == 2
+    assert everything["group"] == "all" and everything["episodes"] == 2
     assert everything["mean"] == pytest.approx(sum(everything["seed_success"]) / 2)
     assert [b["planner"] for b in table["baselines"]] == ["straight"]
     assert (out / "results" / "success_vs_coverage.png").read_bytes()[:4] == b"\x89PNG"
