@@ -32,7 +32,7 @@ from lfhcp_data.evaluate.summary import EvaluationSummary
 from lfhcp_data.executors import LocalExecutor
 from lfhcp_data.experiment.figure import success_against_measures
 from lfhcp_data.experiment.reuse import share_stages
-from lfhcp_data.experiment.spec import ExperimentSpec, ResolvedVariant, resolve_variants
+from lfhcp_data.experiment.spec import BASELINES, ExperimentSpec, ResolvedVariant, resolve_variants
 from lfhcp_data.experiment.table import ExperimentTable, VariantResult, experiment_table, markdown
 from lfhcp_data.layout import COVERAGE, COVERAGE_DOCUMENT
 from lfhcp_data.planner.artefact import planner_folder
@@ -137,7 +137,7 @@ def run_experiment(
         )
     baselines = (
         evaluate(
-            spec, worlds, list(spec.evaluation.baselines), out / "evaluations" / "baselines", workers, console
+            spec, worlds, list(spec.evaluation.baselines), out / "evaluations" / BASELINES, workers, console
         )
         if spec.evaluation.baselines
         else None

@@ -41,6 +41,8 @@ from lfhcp_data.evaluate.run import DYNABARN_LIKE, MAX_TRIALS
 #: A variant's name is a folder name under the experiment's runs/ and planners/.
 NAME = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 MAX_VARIANTS = 64
+#: The folder name of the baselines' evaluation, so no variant may take it.
+BASELINES = "baselines"
 MAX_SEEDS = 16
 
 
@@ -65,6 +67,8 @@ class VariantSpec(StrictModel):
     def _folder_safe(cls, name: str) -> str:
         if not NAME.match(name):
             raise ValueError(f"{name!r} is not lower-case letters, digits, '-' and '_' (at most 64)")
+        if name == BASELINES:
+            raise ValueError(f"{name!r} is the baselines' evaluation folder: give the variant another name")
         return name
 
 

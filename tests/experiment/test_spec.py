@@ -48,6 +48,7 @@ set = ["sample.samples_per_window=5"]
     [
         ('[[variants]]\nname = "a"\n[[variants]]\nname = "a"\n', "variants", "appear twice"),
         ('[[variants]]\nname = "A b"\n', "variants.0.name", "not lower-case"),
+        ('[[variants]]\nname = "baselines"\n', "variants.0.name", "baselines' evaluation folder"),
         ("[dataset]\npipeline = 'paper'\n", "variants", "required"),
         ('colour = "red"\n[[variants]]\nname = "a"\n', "colour", "Extra inputs"),
         ('[planner]\nseeds = [1, 1]\n[[variants]]\nname = "a"\n', "planner.seeds", "distinct"),
