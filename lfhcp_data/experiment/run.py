@@ -43,6 +43,7 @@ from lfhcp_data.stages.registry import stages_for
 from lfhcp_data.stages.runner import run_stages
 from lfhcp_data.store import atomic
 from lfhcp_data.store.artefact import Built, build_artefact
+from lfhcp_data.store.manifest import StageManifest
 from lfhcp_data.store.run import RunDir
 
 #: The module whose import graph (the figure, the table) is the results' code identity.
@@ -126,7 +127,8 @@ def run_experiment(
         load_pipeline(spec.planner.pipeline, planner_overrides(spec, seed))
 
     runs = {v.spec.name: RunDir(out / "runs" / v.spec.name) for v in variants}
-    shared = {v.spec.name: build_dataset(v, runs, recording, workers, console) for v in variants}
+    for v in variants:
+        build_dataset(v, runs, recording, workers, console)
     trained = train_planners(spec, variants, runs, out, workers, console)
 
     evaluations = {}
@@ -143,16 +145,20 @@ def run_experiment(
         else None
     )
 
+    manifests = {v.spec.name: stage_manifests(runs[v.spec.name], v) for v in variants}
+    # A stage folder belongs to the first variant (in the spec's order) holding its fingerprint; the
+    # others share it. Read from the records, so the table says the same however often it is rebuilt.
+    owner: dict[tuple[str, str], str] = {}
+    for name, held in manifests.items():
+        for stage, m in held.items():
+            owner.setdefault((stage, m.fingerprint), name)
     results = []
     inputs: dict[str, str] = {}
     for v in variants:
-        name = v.spec.name
-        run = runs[name]
-        manifests = {s.name: run.manifest(s.name) for s in stages_for(v.pipeline.config)}
-        coverage_manifest = manifests[COVERAGE]
-        if coverage_manifest is None:
-            raise StageError(f"{run.root}: stage coverage: not complete. Fix: run the experiment again")
-        inputs[f"{name}.coverage"] = coverage_manifest.fingerprint
+        name, run = v.spec.name, runs[v.spec.name]
+        held = manifests[name]
+        shared = [stage for stage, m in held.items() if owner[(stage, m.fingerprint)] != name]
+        inputs[f"{name}.coverage"] = held[COVERAGE].fingerprint
         inputs[f"{name}.evaluation"] = evaluations[name][1]
         results.append(
             VariantResult(
@@ -161,11 +167,9 @@ def run_experiment(
                 overrides=v.spec.set,
                 coverage=load_coverage(run.stage_dir(COVERAGE) / COVERAGE_DOCUMENT),
                 evaluation=evaluations[name][0],
-                dataset_s=sum(m.wall_time_s for m in manifests.values() if m is not None),
-                own_s=sum(
-                    m.wall_time_s for s, m in manifests.items() if m is not None and s not in shared[name]
-                ),
-                shared_stages=tuple(shared[name]),
+                dataset_s=sum(m.wall_time_s for m in held.values()),
+                own_s=sum(m.wall_time_s for stage, m in held.items() if stage not in shared),
+                shared_stages=tuple(shared),
                 planner_s=sum(trained[(name, seed)].wall_time_s for seed in spec.planner.seeds),
             )
         )
@@ -190,6 +194,17 @@ def run_experiment(
     return ExperimentResult(table, out / "results", built)
 
 
+def stage_manifests(run: RunDir, variant: ResolvedVariant) -> dict[str, StageManifest]:
+    """Every stage's manifest of the variant's complete run, in pipeline order."""
+    held = {}
+    for stage in stages_for(variant.pipeline.config):
+        manifest = run.manifest(stage.name)
+        if manifest is None:
+            raise StageError(f"{run.root}: stage {stage.name}: not complete. Fix: run the experiment again")
+        held[stage.name] = manifest
+    return held
+
+
 def planner_overrides(spec: ExperimentSpec, seed: int) -> tuple[str, ...]:
     """The planner pipeline's overrides for one training seed (the seed last, so it wins)."""
     return (*spec.planner.set, f"planner.seed={seed}")
@@ -201,10 +216,9 @@ def planner_dir(out: Path, variant: str, seed: int) -> Path:
 
 def build_dataset(
     variant: ResolvedVariant, runs: dict[str, RunDir], recording: str, workers: int, console: Console
-) -> list[str]:
+) -> None:
     """Make the variant's run complete: first take every stage another run of the experiment (any
-    variant's, of this spec or an earlier one) holds for the same fingerprint, then run the rest.
-    Returns the stages taken."""
+    variant's, of this spec or an earlier one) holds for the same fingerprint, then run the rest."""
     name = variant.spec.name
     run = runs[name]
     options = RunOptions(sources=(recording,), workers=workers, console=console)
@@ -218,7 +232,6 @@ def build_dataset(
         highlight=False,
     )
     run_stages(run, variant.pipeline.config, options, record=RunPipeline.of(variant.pipeline))
-    return taken
 
 
 def train_planners(

@@ -106,3 +106,7 @@ def test_an_experiment_shares_stages_trains_evaluates_and_tabulates_then_resumes
     assert after["other-t0"] != planners["other-t0"] and after["other-t1"] != planners["other-t1"]
     assert manifest(out / "evaluations" / "base").created_at == base_eval
     assert manifest(out / "results").created_at != results
+    rebuilt = json.loads((out / "results" / "table.json").read_text())["variants"]
+    assert (
+        rebuilt[0]["shared_stages"] == [] and rebuilt[1]["shared_stages"] == SHARED
+    )  # read from the records
