@@ -27,6 +27,7 @@ from lfhcp_data.config.run_pipeline import RunPipeline
 from lfhcp_data.dataset.publish import run_dataset
 from lfhcp_data.errors import StageError
 from lfhcp_data.evaluate.artefact import evaluate_folder
+from lfhcp_data.evaluate.planners.learned import one_torch_thread
 from lfhcp_data.evaluate.run import DYNABARN_LIKE
 from lfhcp_data.evaluate.summary import EvaluationSummary
 from lfhcp_data.executors import LocalExecutor
@@ -50,9 +51,6 @@ from lfhcp_data.store.run import RunDir
 RESULTS_CODE = "lfhcp_data.experiment.figure"
 RESULTS_ARTEFACT = "experiment"
 TABLE_MD, TABLE_JSON, FIGURE = "table.md", "table.json", "success_vs_coverage.png"
-#: Torch threads of one planner's training: fixed, so a planner is the same bytes whether it trains
-#: alone or beside others in the pool.
-PLANNER_THREADS = 1
 
 
 @dataclass(frozen=True)
@@ -77,19 +75,14 @@ class TrainedPlanner:
 
 
 def train_one(task: PlannerTask) -> TrainedPlanner:
-    """Train (or find complete) one planner folder, on ``PLANNER_THREADS`` torch threads. Runs in a
-    worker process, so it reads its configuration itself and prints nothing."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(PLANNER_THREADS)
-    try:
-        config = load_pipeline(task.pipeline, task.overrides).config.planner
+    """Train (or find complete) one planner folder on one torch thread, so a planner is the same bytes
+    alone or beside others in the pool. Runs in a worker process: it reads its configuration itself
+    and prints nothing."""
+    config = load_pipeline(task.pipeline, task.overrides).config.planner
+    with one_torch_thread():
         manifest, built = planner_folder(
             [run_dataset(RunDir(task.run))], task.out, config, console=Console(quiet=True)
         )
-    finally:
-        torch.set_num_threads(before)
     return TrainedPlanner(manifest.fingerprint, built, manifest.wall_time_s)
 
 
@@ -263,11 +256,8 @@ def train_planners(
             verb = "trained" if result.built else "complete"
             bar.advance(1, f"{task.variant} seed {task.seed} {verb} ({result.wall_time_s:,.0f} s)")
 
-        executor = LocalExecutor(workers)
-        try:
+        with LocalExecutor(workers) as executor:
             executor.run(train_one, tasks, finished)
-        finally:
-            executor.close()
     return done
 
 

@@ -216,7 +216,8 @@ def add_block(
     pose, pos, vel, radius = (
         arrays[name] for name in ("pose", "obstacles", "obstacle_velocity", "obstacle_radius")
     )
-    parts = obstacle_components(pose[seq], pos[seq, slot], vel[seq, slot], radius[seq, slot][:, None])
+    poses, positions, velocities = pose[seq], pos[seq, slot], vel[seq, slot]  # (U, 47, 3), (U, 47, 2) x 2
+    parts = obstacle_components(poses, positions, velocities, radius[seq, slot][:, None])
     comps = np.stack(parts, axis=-1)  # (U, 47, 4)
     steps = comps.shape[1]
     is_critical = kind[seq, slot] == CRITICAL
@@ -230,12 +231,13 @@ def add_block(
     if grids.pairs is not None:
         _add_pairs(grids.pairs, comps[is_critical], seq[is_critical], sample_id)
     if grids.approach is not None and is_critical.any():
-        rows = np.flatnonzero(is_critical)
         closing = closing_speeds(
-            pose[seq[rows]], pos[seq[rows], slot[rows]], vel[seq[rows], slot[rows]], SCAN_DT_S
+            poses[is_critical], positions[is_critical], velocities[is_critical], SCAN_DT_S
         )
-        points = np.stack([comps[rows, :, 0], comps[rows, :, 1], closing], axis=-1)  # (U_critical, 47, 3)
-        grids.approach.update(points.reshape(-1, 3), np.repeat(sample_id[seq[rows]], steps))
+        points = np.stack(
+            [comps[is_critical, :, 0], comps[is_critical, :, 1], closing], axis=-1
+        )  # (Uc, 47, 3)
+        grids.approach.update(points.reshape(-1, 3), np.repeat(sample_id[seq[is_critical]], steps))
     if grids.authors_frame is not None and yaw_deg is not None:
         rows = is_critical & np.isfinite(yaw_deg[seq])
         if rows.any():
